@@ -1,0 +1,185 @@
+//! Stroke averages of one wing in hover (MODEL.md §2.5, §5): the body held fixed, the
+//! stroke prescribed, the impedance command held, the averages taken over one cycle after
+//! `warmup_cycles` cycles from rest, once the motion is periodic.
+//!
+//! The averaged quantities are integrated as extra RK4 components, so they get the
+//! integrator's own fourth-order accuracy.
+
+use std::f64::consts::FRAC_PI_2;
+
+use serde::{Deserialize, Serialize};
+
+use crate::aero;
+use crate::error::{check_field, Error};
+use crate::integrate::rk4_step;
+use crate::params::{Params, Range};
+use crate::stroke::{CycleGrid, Stroke};
+use crate::wing::{wing_rates, ImpedanceCommand, WingState};
+
+/// What one wing does over a stroke cycle: its impedance command and its stroke.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WingCommand {
+    /// The impedance command (held over the cycle).
+    pub impedance: ImpedanceCommand,
+    /// The stroke of the cycle.
+    pub stroke: Stroke,
+}
+
+impl WingCommand {
+    /// Checks the command. k_rot and psi0 are checked against their physical ranges
+    /// (k_rot > 0, |psi0| < 90 deg), not against the controllers' range of §2.4.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_field("krot", self.impedance.krot, Range::Positive, "N*m/rad")?;
+        check_field("psi0", self.impedance.psi0, Range::Open(-FRAC_PI_2, FRAC_PI_2), "rad")?;
+        self.stroke.validate()
+    }
+}
+
+
+/// Stroke-averaged forces and powers of the right wing, in body axes (§2.3, §4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StrokeAverages {
+    /// Mean lift F_Z (N), along body z.
+    pub lift: f64,
+    /// Mean forward thrust F_X (N), along body x.
+    pub thrust: f64,
+    /// Mean outward force F_Y (N), away from the body's mid-plane.
+    pub lateral: f64,
+    /// Mean stroke power P_phi (W).
+    pub stroke_power: f64,
+    /// Mean impedance-actuator power |P_IM| (W); zero for a held command.
+    pub impedance_power: f64,
+    /// Smallest pitch angle over the cycle, sampled at the substeps (rad).
+    pub pitch_min: f64,
+    /// Largest pitch angle over the cycle, sampled at the substeps (rad).
+    pub pitch_max: f64,
+}
+
+// Layout of the RK4 state: the wing joint, then the integrated quantities.
+const PSI: usize = 0;
+const DPSI: usize = 1;
+const LOGK: usize = 2;
+const PSI0: usize = 3;
+const LIFT: usize = 4;
+const THRUST: usize = 5;
+const LATERAL: usize = 6;
+const P_STROKE: usize = 7;
+const P_IMP: usize = 8;
+const N: usize = 9;
+
+fn unpack(y: &[f64; N]) -> WingState {
+    WingState { psi: y[PSI], dpsi: y[DPSI], log10_krot: y[LOGK], psi0: y[PSI0] }
+}
+
+/// The stroke averages of one wing under `cmd` (§5). Validates `p` and `cmd`.
+pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
+    p.validate()?;
+    cmd.validate()?;
+    Ok(stroke_average_unchecked(p, cmd))
+}
+
+/// [`stroke_average`] for many commands at once, over `threads` threads (0: all cores).
+/// Each command is independent, so the result does not depend on the thread count.
+pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) -> Result<Vec<StrokeAverages>, Error> {
+    p.validate()?;
+    for c in cmds {
+        c.validate()?;
+    }
+    let threads = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    }
+    .min(cmds.len().max(1));
+    let chunk = cmds.len().div_ceil(threads).max(1);
+    let mut out = vec![None; cmds.len()];
+    std::thread::scope(|scope| {
+        for (ins, outs) in cmds.chunks(chunk).zip(out.chunks_mut(chunk)) {
+            scope.spawn(move || {
+                for (c, o) in ins.iter().zip(outs) {
+                    *o = Some(stroke_average_unchecked(p, c));
+                }
+            });
+        }
+    });
+    Ok(out.into_iter().map(|o| o.expect("every chunk was computed")).collect())
+}
+
+fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
+    let grid = CycleGrid::new(&cmd.stroke, p.substeps_per_cycle);
+    let w0 = WingState::settled(&cmd.impedance);
+    let mut y = [0.0; N];
+    (y[PSI], y[DPSI], y[LOGK], y[PSI0]) = (w0.psi, w0.dpsi, w0.log10_krot, w0.psi0);
+    let mut pitch = (f64::INFINITY, f64::NEG_INFINITY);
+    for cycle in 0..=p.warmup_cycles {
+        let measuring = cycle == p.warmup_cycles;
+        y[LIFT..].fill(0.0);
+        for (half, steps, h) in grid.halves() {
+            let s = half.sign();
+            for j in 0..steps {
+                rk4_step(&mut y, f64::from(j) * h, h, |tau, y| {
+                    let kin = cmd.stroke.kinematics(half, tau);
+                    let r = wing_rates(p, &kin, s, &unpack(y), &cmd.impedance);
+                    let mut dy = [0.0; N];
+                    (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) = (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
+                    dy[LIFT] = r.forces.lift;
+                    dy[THRUST] = aero::forward_force(r.forces.drag, s, kin.phi);
+                    dy[LATERAL] = aero::outward_force(r.forces.drag, s, kin.phi);
+                    dy[P_STROKE] = r.stroke_power;
+                    dy[P_IMP] = r.impedance_power;
+                    dy
+                });
+                if measuring {
+                    pitch = (pitch.0.min(y[PSI]), pitch.1.max(y[PSI]));
+                }
+            }
+        }
+    }
+    let period = cmd.stroke.period();
+    StrokeAverages {
+        lift: y[LIFT] / period,
+        thrust: y[THRUST] / period,
+        lateral: y[LATERAL] / period,
+        stroke_power: y[P_STROKE] / period,
+        impedance_power: y[P_IMP] / period,
+        pitch_min: pitch.0,
+        pitch_max: pitch.1,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cmd(krot: f64, psi0: f64) -> WingCommand {
+        WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke: Params::default().nominal_stroke() }
+    }
+
+    #[test]
+    fn thrust_is_odd_in_psi0_and_lift_even() {
+        let p = Params::default();
+        let plus = stroke_average(&p, &cmd(5e-3, 0.1)).unwrap();
+        let minus = stroke_average(&p, &cmd(5e-3, -0.1)).unwrap();
+        assert!(minus.thrust > 0.0, "psi0 < 0 gives forward thrust (§5)");
+        assert!((plus.thrust + minus.thrust).abs() < 1e-9 * minus.thrust);
+        assert!((plus.lift - minus.lift).abs() < 1e-9 * plus.lift);
+    }
+
+    #[test]
+    fn batch_equals_one_by_one_on_any_thread_count() {
+        let p = Params::default();
+        let cmds: Vec<_> = (0..7).map(|i| cmd(1e-3 * f64::from(i + 1), 0.02 * f64::from(i) - 0.05)).collect();
+        let single: Vec<_> = cmds.iter().map(|c| stroke_average(&p, c).unwrap()).collect();
+        for threads in [1, 2, 3, 0] {
+            assert_eq!(stroke_average_batch(&p, &cmds, threads).unwrap(), single);
+        }
+    }
+
+    #[test]
+    fn bad_commands_are_refused_by_name() {
+        let p = Params::default();
+        let e = stroke_average(&p, &cmd(-1e-3, 0.0)).unwrap_err().to_string();
+        assert!(e.starts_with("krot = -0.001"), "{e}");
+        let e = stroke_average(&p, &cmd(1e-3, 1.6)).unwrap_err().to_string();
+        assert!(e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"), "{e}");
+    }
+}

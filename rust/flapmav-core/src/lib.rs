@@ -1,0 +1,41 @@
+//! # flapmav-core
+//!
+//! The physics of a hummingbird-scale, two-winged flapping-wing micro air vehicle whose
+//! wings pitch passively on a tunable torsional spring, after H. Mahjoubi, *Passive
+//! Dynamics and Maneuverability in Flapping-Wing Robots* (UC Santa Barbara, 2013). The
+//! specification is `MODEL.md` (shipped beside the repository as `shared/MODEL.md`); every
+//! equation in this crate cites its section.
+//!
+//! - Units are SI; angles are radians. A name carries its unit where it is not SI radians.
+//! - Body frame: x forward, y left, z up (§3.1). Forces of one wing are reported for the
+//!   right wing, with the lateral force positive outward (§2.3).
+//! - Stroke angle phi, positive toward the front; pitch psi from the vertical, positive
+//!   when the trailing edge swings toward the direction of positive phi_dot (§2.2).
+//!
+//! This crate knows nothing of Python; `flapmav-py` wraps it.
+//!
+//! ```
+//! use flapmav_core::{stroke_average, trim, ImpedanceCommand, Params, WingCommand};
+//! let p = Params::default();
+//! let k_op = trim(&p).unwrap().k_op;
+//! let cmd = WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: p.nominal_stroke() };
+//! let avg = stroke_average(&p, &cmd).unwrap();
+//! assert!((avg.lift / p.weight() - 0.5).abs() < 1e-6);
+//! ```
+
+pub mod aero;
+pub mod average;
+pub mod energy;
+pub mod error;
+pub mod integrate;
+pub mod params;
+pub mod stroke;
+pub mod trim;
+pub mod wing;
+
+pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingCommand};
+pub use error::Error;
+pub use params::{FieldInfo, Params, Range, FIELDS};
+pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
+pub use trim::{trim, Trim};
+pub use wing::{ImpedanceCommand, WingState};

@@ -1,0 +1,319 @@
+//! The one configuration of the model (MODEL.md §1, plus the stroke, filter and
+//! numerics choices of §2).
+//!
+//! Every parameter is a field of [`Params`]. Its default, unit, meaning and allowed
+//! range are written once, in the `params!` table below, and everything else (the
+//! Python `Params` class, the CLI, the docs) reads them from here.
+//!
+//! Units are SI and angles are radians, as inside all of the code; a field whose unit
+//! is not SI radians says so in its name (`impedance_filter_hz`).
+
+use std::f64::consts::PI;
+use std::fmt;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{check_field, Error};
+
+/// The allowed range of a parameter, checked by [`Params::validate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Range {
+    /// Finite and strictly positive.
+    Positive,
+    /// Finite and zero or positive.
+    NonNegative,
+    /// Finite and strictly between the two bounds.
+    Open(f64, f64),
+    /// Finite and between the two bounds, both included.
+    Closed(f64, f64),
+    /// A whole number, at least this.
+    AtLeast(u32),
+}
+
+impl Range {
+    /// Whether `x` lies in the range (NaN and infinities never do).
+    pub fn contains(&self, x: f64) -> bool {
+        x.is_finite()
+            && match *self {
+                Range::Positive => x > 0.0,
+                Range::NonNegative => x >= 0.0,
+                Range::Open(lo, hi) => lo < x && x < hi,
+                Range::Closed(lo, hi) => lo <= x && x <= hi,
+                Range::AtLeast(n) => x >= f64::from(n),
+            }
+    }
+}
+
+impl Range {
+    /// The same range with its bounds in degrees (for messages about angles).
+    pub fn to_degrees(self) -> Range {
+        match self {
+            Range::Open(lo, hi) => Range::Open(round_deg(lo), round_deg(hi)),
+            Range::Closed(lo, hi) => Range::Closed(round_deg(lo), round_deg(hi)),
+            r => r,
+        }
+    }
+}
+
+fn round_deg(rad: f64) -> f64 {
+    (rad.to_degrees() * 1e9).round() / 1e9
+}
+
+impl fmt::Display for Range {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Range::Positive => write!(f, "(0, inf)"),
+            Range::NonNegative => write!(f, "[0, inf)"),
+            Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
+            Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
+            Range::AtLeast(n) => write!(f, "whole numbers >= {n}"),
+        }
+    }
+}
+
+/// What is known about one field of [`Params`]: the single source of its docs.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldInfo {
+    /// The field's name, as in config files and in Python.
+    pub name: &'static str,
+    /// Its unit ("1" for a pure number).
+    pub unit: &'static str,
+    /// Its meaning, with the MODEL.md section that defines it.
+    pub doc: &'static str,
+    /// Its allowed range.
+    pub range: Range,
+}
+
+/// A parameter value that can be range-checked.
+trait AsChecked {
+    fn as_checked(&self) -> f64;
+}
+impl AsChecked for f64 {
+    fn as_checked(&self) -> f64 {
+        *self
+    }
+}
+impl AsChecked for u32 {
+    fn as_checked(&self) -> f64 {
+        f64::from(*self)
+    }
+}
+
+macro_rules! params {
+    ($( $(#[doc = $doc:literal])+ $name:ident : $ty:ty = $default:expr, $unit:literal, $range:expr; )*) => {
+        /// Every parameter of the model, with the defaults of MODEL.md §1.
+        ///
+        /// Load overrides with [`Params::from_path`] (TOML or JSON); unknown keys are
+        /// an error. Call [`Params::validate`] before use; the constructors do.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct Params {
+            $(
+                $(#[doc = $doc])+
+                #[doc = concat!("\n\nUnit: ", $unit, ".")]
+                pub $name: $ty,
+            )*
+        }
+
+        impl Default for Params {
+            fn default() -> Self {
+                Self { $( $name: $default, )* }
+            }
+        }
+
+        /// The table of every field of [`Params`]: name, unit, doc and range.
+        pub const FIELDS: &[FieldInfo] = &[
+            $( FieldInfo { name: stringify!($name), unit: $unit, doc: concat!($($doc),+).trim_ascii(), range: $range }, )*
+        ];
+
+        impl Params {
+            /// Each field's value as a number, in the order of [`FIELDS`].
+            fn checked_values(&self) -> Vec<f64> {
+                vec![ $( AsChecked::as_checked(&self.$name), )* ]
+            }
+        }
+    };
+}
+
+params! {
+    /// Air density (§1).
+    rho: f64 = 1.28, "kg/m^3", Range::Positive;
+    /// Gravitational acceleration (§1).
+    g: f64 = 9.81, "m/s^2", Range::Positive;
+    /// Wing span R_w (§1).
+    wing_span: f64 = 0.08, "m", Range::Positive;
+    /// Wing shape coefficient S1 of the translational force; holds the factor 1/2 (§1, §2.3).
+    s1: f64 = 0.0442, "1", Range::Positive;
+    /// Wing shape coefficient S2 of the rotational force; holds the factor 1/2 (§1, §2.3).
+    s2: f64 = 0.0595, "1", Range::Positive;
+    /// Spanwise distance r_CoP of the centre of pressure from the stroke axis, as a fraction of the span (§1).
+    r_cop_per_span: f64 = 0.7221, "1 (of wing_span)", Range::Positive;
+    /// Chordwise distance z_CoP of the centre of pressure from the pitch axis, as a fraction of the span (§1).
+    z_cop_per_span: f64 = 0.0673, "1 (of wing_span)", Range::Positive;
+    /// Moment of inertia J_psi of one wing about its pitch axis (§1).
+    j_psi: f64 = 1.564e-8, "kg*m^2", Range::Positive;
+    /// Passive pitch damping b_psi (§1, §2.4).
+    b_psi: f64 = 5e-6, "N*m*s", Range::NonNegative;
+    /// Moment of inertia J_phi of one wing about its stroke axis (§1, §4).
+    j_phi: f64 = 4.894e-7, "kg*m^2", Range::NonNegative;
+    /// Stroke damping b_phi (§1, §4).
+    b_phi: f64 = 1e-5, "N*m*s", Range::NonNegative;
+    /// Rotational-force coefficient c_rot (§2.3). The default 0.4*pi fits the thesis's
+    /// hover figures best; thin-airfoil theory with the pitch axis at the quarter chord gives pi/2.
+    c_rot: f64 = 0.4 * PI, "1", Range::NonNegative;
+    /// Vehicle mass; the wings' mass is neglected (§1).
+    m_body: f64 = 4e-3, "kg", Range::Positive;
+    /// Body moment of inertia about x (§1, §3.3).
+    j_roll: f64 = 4.38e-6, "kg*m^2", Range::Positive;
+    /// Body moment of inertia about y (§1, §3.3).
+    j_pitch: f64 = 4.38e-6, "kg*m^2", Range::Positive;
+    /// Body moment of inertia about z (§1, §3.3).
+    j_yaw: f64 = 1.15e-7, "kg*m^2", Range::Positive;
+    /// Body rotational damping b_omega (§1, §3.3).
+    b_omega: f64 = 3e-3, "N*m*s", Range::NonNegative;
+    /// Body quadratic drag coefficient b_v (§1, §3.3).
+    b_v: f64 = 4e-4, "N*s^2/m^2", Range::NonNegative;
+    /// Height H0 of the centre of pressure above the centre of mass at psi = 0 (§1, §3.2).
+    h0: f64 = 2.89e-2, "m", Range::Closed(-1.0, 1.0);
+    /// Forward offset U0 of the stroke axes from the centre of mass (§1, §3.2).
+    u0: f64 = 5.8e-3, "m", Range::Closed(-1.0, 1.0);
+    /// Body width W_body at the wing roots (§1).
+    w_body: f64 = 1.16e-2, "m", Range::NonNegative;
+    /// Muscle-spring constant A^2 R^6 of the impedance actuator (§1, §4).
+    a2r6: f64 = 2.5e-5, "N^2*m^2", Range::Positive;
+    /// Nominal stroke amplitude A0 (§1, §2.1).
+    stroke_amplitude: f64 = PI / 3.0, "rad", Range::Open(0.0, PI / 2.0);
+    /// Nominal stroke angular frequency omega, 2*pi times the flapping frequency (§1, §2.1).
+    stroke_omega: f64 = 50.0 * PI, "rad/s", Range::Positive;
+    /// Nominal split-cycle fraction delta: the share of the period spent on the backstroke (§2.1).
+    stroke_split: f64 = 0.5, "1", Range::Open(0.0, 1.0);
+    /// Nominal stroke bias beta_phi (§2.1).
+    stroke_bias: f64 = 0.0, "rad", Range::Open(-PI / 2.0, PI / 2.0);
+    /// Lower end of the controllers' stiffness range (§2.4). A limit for controllers, not a validation bound.
+    krot_min: f64 = 2e-3, "N*m/rad", Range::Positive;
+    /// Upper end of the controllers' stiffness range (§2.4).
+    krot_max: f64 = 2e-2, "N*m/rad", Range::Positive;
+    /// Largest |psi0| the controllers may command (§2.4): 20 degrees.
+    psi0_max: f64 = 20.0 * PI / 180.0, "rad", Range::Open(0.0, PI / 2.0);
+    /// Cut-off of the first-order low-pass filter between an impedance command and the joint,
+    /// on log10(k_rot) and on psi0 (§2.4).
+    impedance_filter_hz: f64 = 10.0, "Hz", Range::Positive;
+    /// RK4 substeps per stroke cycle (§2.5); stroke reversals fall on substep boundaries.
+    substeps_per_cycle: u32 = 160, "1", Range::AtLeast(8);
+    /// Cycles flown from rest before a stroke average is taken, so that the motion is
+    /// periodic (§2.5); the pitch transient decays with 2 J_psi / b_psi, about 6 ms.
+    warmup_cycles: u32 = 5, "1", Range::AtLeast(0);
+}
+
+impl Params {
+    /// Checks every field against its range, and the relations between fields.
+    pub fn validate(&self) -> Result<(), Error> {
+        for (info, value) in FIELDS.iter().zip(self.checked_values()) {
+            check_field(info.name, value, info.range, info.unit)?;
+        }
+        if self.krot_min >= self.krot_max {
+            return Err(Error::Invalid(format!(
+                "krot_min = {} must be below krot_max = {}",
+                self.krot_min, self.krot_max
+            )));
+        }
+        Ok(())
+    }
+
+    /// Parses a TOML document of overrides and validates the result.
+    pub fn from_toml_str(text: &str) -> Result<Self, Error> {
+        let p: Params = toml::from_str(text).map_err(|e| Error::Config(e.message().to_owned()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Parses a JSON object of overrides and validates the result.
+    pub fn from_json_str(text: &str) -> Result<Self, Error> {
+        let p: Params = serde_json::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
+        p.validate()?;
+        Ok(p)
+    }
+
+    /// Loads overrides from a `.toml` or `.json` file (chosen by the extension).
+    pub fn from_path(path: &Path) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
+        let parsed = match path.extension().and_then(|e| e.to_str()) {
+            Some("json") => Self::from_json_str(&text),
+            Some("toml") => Self::from_toml_str(&text),
+            other => Err(Error::Config(format!(
+                "config file extension {other:?} is not one of \"toml\", \"json\""
+            ))),
+        };
+        parsed.map_err(|e| match e {
+            Error::Config(m) => Error::Config(format!("{}: {m}", path.display())),
+            e => e,
+        })
+    }
+
+    /// The body weight m_body * g (N): the unit "bw" of forces in tables and plots.
+    pub fn weight(&self) -> f64 {
+        self.m_body * self.g
+    }
+
+    /// r_CoP (m), the spanwise distance of the centre of pressure (§1).
+    pub fn r_cop(&self) -> f64 {
+        self.r_cop_per_span * self.wing_span
+    }
+
+    /// z_CoP (m), the chordwise distance of the centre of pressure (§1).
+    pub fn z_cop(&self) -> f64 {
+        self.z_cop_per_span * self.wing_span
+    }
+
+    /// The nominal stroke of §1 with its bias.
+    pub fn nominal_stroke(&self) -> crate::stroke::Stroke {
+        crate::stroke::Stroke {
+            amplitude: self.stroke_amplitude,
+            omega: self.stroke_omega,
+            split: self.stroke_split,
+            bias: self.stroke_bias,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_every_field_is_documented() {
+        Params::default().validate().unwrap();
+        assert_eq!(FIELDS.len(), Params::default().checked_values().len());
+        for f in FIELDS {
+            assert!(!f.doc.is_empty() && !f.unit.is_empty(), "{}", f.name);
+        }
+    }
+
+    #[test]
+    fn toml_overrides_and_rejects_unknown_keys() {
+        let p = Params::from_toml_str("rho = 1.2\nsubsteps_per_cycle = 200").unwrap();
+        assert_eq!(p.rho, 1.2);
+        assert_eq!(p.substeps_per_cycle, 200);
+        assert_eq!(p.g, 9.81);
+        let e = Params::from_toml_str("rhoo = 1.2").unwrap_err().to_string();
+        assert!(e.contains("rhoo"), "{e}");
+    }
+
+    #[test]
+    fn json_round_trips() {
+        let p = Params { c_rot: PI / 2.0, ..Params::default() };
+        let text = serde_json::to_string(&p).unwrap();
+        assert_eq!(Params::from_json_str(&text).unwrap(), p);
+    }
+
+    #[test]
+    fn out_of_range_names_field_value_and_range() {
+        let p = Params { stroke_split: 1.5, ..Params::default() };
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("stroke_split") && e.contains("1.5") && e.contains("(0, 1)"), "{e}");
+        let p = Params { rho: f64::NAN, ..Params::default() };
+        assert!(p.validate().unwrap_err().to_string().contains("rho = NaN"));
+    }
+}

@@ -1,0 +1,113 @@
+//! The hover trim (MODEL.md §5): k_op, the stiffness at which the two wings together lift
+//! exactly one body weight (lift = 0.5 bw per wing) with psi0 = 0 and the nominal stroke,
+//! found by root-finding on the stiff side of the lift peak. It is a result of the model.
+
+use serde::{Deserialize, Serialize};
+
+use crate::average::{stroke_average_batch, WingCommand};
+use crate::error::Error;
+use crate::params::Params;
+use crate::wing::ImpedanceCommand;
+
+/// The hover trim of one vehicle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Trim {
+    /// k_op (N*m/rad): two wings lift one body weight, on the stiff side of the peak.
+    pub k_op: f64,
+    /// Lift of one wing at k_op (N); half the body weight, to the solver's tolerance.
+    pub lift: f64,
+    /// The stiffness of largest lift (N*m/rad).
+    pub k_peak: f64,
+    /// The largest lift of one wing (N).
+    pub peak_lift: f64,
+}
+
+/// Where the lift peak is searched for: log10(k_rot) from here ...
+const LOG10_K_LO: f64 = -4.0;
+/// ... to here.
+const LOG10_K_HI: f64 = 0.0;
+/// Grid of the coarse scan.
+const SCAN_POINTS: usize = 41;
+
+fn lifts(p: &Params, log10_k: &[f64]) -> Result<Vec<f64>, Error> {
+    let stroke = p.nominal_stroke();
+    let cmds: Vec<_> = log10_k
+        .iter()
+        .map(|&x| WingCommand { impedance: ImpedanceCommand { krot: 10f64.powf(x), psi0: 0.0 }, stroke })
+        .collect();
+    Ok(stroke_average_batch(p, &cmds, 1)?.iter().map(|a| a.lift).collect())
+}
+
+fn lift(p: &Params, log10_k: f64) -> Result<f64, Error> {
+    Ok(lifts(p, &[log10_k])?[0])
+}
+
+/// Solves for k_op under `p` (§5).
+pub fn trim(p: &Params) -> Result<Trim, Error> {
+    p.validate()?;
+    let target = 0.5 * p.weight();
+    // Coarse scan for the peak, then golden-section refinement around it.
+    let grid: Vec<f64> = (0..SCAN_POINTS)
+        .map(|i| LOG10_K_LO + (LOG10_K_HI - LOG10_K_LO) * i as f64 / (SCAN_POINTS - 1) as f64)
+        .collect();
+    let scan = lifts(p, &grid)?;
+    let i_max = (0..SCAN_POINTS).max_by(|&a, &b| scan[a].total_cmp(&scan[b])).expect("grid is not empty");
+    let (mut a, mut b) = (grid[i_max.saturating_sub(1)], grid[(i_max + 1).min(SCAN_POINTS - 1)]);
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    while b - a > 1e-6 {
+        let c = b - inv_phi * (b - a);
+        let d = a + inv_phi * (b - a);
+        if lift(p, c)? > lift(p, d)? {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let x_peak = 0.5 * (a + b);
+    let peak_lift = lift(p, x_peak)?;
+    if peak_lift < target {
+        return Err(Error::NoSolution(format!(
+            "no hover trim: the largest lift of a wing is {:.4} bw at k_rot = {:.4e} N*m/rad, below the 0.5 bw needed",
+            peak_lift / p.weight(),
+            10f64.powf(x_peak)
+        )));
+    }
+    // Bracket the root on the stiff side, then bisect in log10(k_rot).
+    let Some(&x_hi) = grid.iter().zip(&scan).find(|&(&x, &l)| x > x_peak && l < target).map(|(x, _)| x) else {
+        return Err(Error::NoSolution(format!(
+            "no hover trim: the lift stays above 0.5 bw up to k_rot = {:.1e} N*m/rad",
+            10f64.powf(LOG10_K_HI)
+        )));
+    };
+    let (mut lo, mut hi) = (x_peak, x_hi);
+    while hi - lo > 1e-13 {
+        let mid = 0.5 * (lo + hi);
+        if lift(p, mid)? > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let x_op = 0.5 * (lo + hi);
+    Ok(Trim { k_op: 10f64.powf(x_op), lift: lift(p, x_op)?, k_peak: 10f64.powf(x_peak), peak_lift })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn k_op_lifts_half_a_body_weight_on_the_stiff_side() {
+        let p = Params::default();
+        let t = trim(&p).unwrap();
+        assert!((t.lift / p.weight() - 0.5).abs() < 1e-9, "{t:?}");
+        assert!(t.k_op > t.k_peak);
+        assert!((1.4e-3..2.0e-3).contains(&t.k_peak), "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}");
+    }
+
+    #[test]
+    fn too_heavy_a_body_has_no_trim() {
+        let p = Params { m_body: 0.1, ..Params::default() };
+        assert!(matches!(trim(&p), Err(Error::NoSolution(_))));
+    }
+}
