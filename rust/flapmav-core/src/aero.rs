@@ -52,7 +52,8 @@ pub fn blade_forces(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> Blade
     let r4 = p.wing_span.powi(4);
     let q = p.rho * p.s1 * r4 * dphi * dphi;
     // F_N,rot = c_rot rho S2 R^4 alpha_dot |phi_dot|, with alpha_dot = s psi_dot.
-    let normal = q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * dphi.abs();
+    let normal =
+        q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * dphi.abs();
     let tangential = q * tangential_coefficient(alpha);
     BladeForces {
         alpha,

@@ -30,11 +30,15 @@ impl WingCommand {
     /// (k_rot > 0, |psi0| < 90 deg), not against the controllers' range of §2.4.
     pub fn validate(&self) -> Result<(), Error> {
         check_field("krot", self.impedance.krot, Range::Positive, "N*m/rad")?;
-        check_field("psi0", self.impedance.psi0, Range::Open(-FRAC_PI_2, FRAC_PI_2), "rad")?;
+        check_field(
+            "psi0",
+            self.impedance.psi0,
+            Range::Open(-FRAC_PI_2, FRAC_PI_2),
+            "rad",
+        )?;
         self.stroke.validate()
     }
 }
-
 
 /// Stroke-averaged forces and powers of the right wing, in body axes (§2.3, §4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -68,7 +72,12 @@ const P_IMP: usize = 8;
 const N: usize = 9;
 
 fn unpack(y: &[f64; N]) -> WingState {
-    WingState { psi: y[PSI], dpsi: y[DPSI], log10_krot: y[LOGK], psi0: y[PSI0] }
+    WingState {
+        psi: y[PSI],
+        dpsi: y[DPSI],
+        log10_krot: y[LOGK],
+        psi0: y[PSI0],
+    }
 }
 
 /// The stroke averages of one wing under `cmd` (§5). Validates `p` and `cmd`.
@@ -80,7 +89,11 @@ pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, E
 
 /// [`stroke_average`] for many commands at once, over `threads` threads (0: all cores).
 /// Each command is independent, so the result does not depend on the thread count.
-pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) -> Result<Vec<StrokeAverages>, Error> {
+pub fn stroke_average_batch(
+    p: &Params,
+    cmds: &[WingCommand],
+    threads: usize,
+) -> Result<Vec<StrokeAverages>, Error> {
     p.validate()?;
     for c in cmds {
         c.validate()?;
@@ -101,7 +114,10 @@ pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) ->
             });
         }
     });
-    Ok(out.into_iter().map(|o| o.expect("every chunk was computed")).collect())
+    Ok(out
+        .into_iter()
+        .map(|o| o.expect("every chunk was computed"))
+        .collect())
 }
 
 fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
@@ -120,7 +136,8 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
                     let kin = cmd.stroke.kinematics(half, tau);
                     let r = wing_rates(p, &kin, s, &unpack(y), &cmd.impedance);
                     let mut dy = [0.0; N];
-                    (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) = (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
+                    (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) =
+                        (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
                     dy[LIFT] = r.forces.lift;
                     dy[THRUST] = aero::forward_force(r.forces.drag, s, kin.phi);
                     dy[LATERAL] = aero::outward_force(r.forces.drag, s, kin.phi);
@@ -151,7 +168,10 @@ mod tests {
     use super::*;
 
     fn cmd(krot: f64, psi0: f64) -> WingCommand {
-        WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke: Params::default().nominal_stroke() }
+        WingCommand {
+            impedance: ImpedanceCommand { krot, psi0 },
+            stroke: Params::default().nominal_stroke(),
+        }
     }
 
     #[test]
@@ -167,8 +187,13 @@ mod tests {
     #[test]
     fn batch_equals_one_by_one_on_any_thread_count() {
         let p = Params::default();
-        let cmds: Vec<_> = (0..7).map(|i| cmd(1e-3 * f64::from(i + 1), 0.02 * f64::from(i) - 0.05)).collect();
-        let single: Vec<_> = cmds.iter().map(|c| stroke_average(&p, c).unwrap()).collect();
+        let cmds: Vec<_> = (0..7)
+            .map(|i| cmd(1e-3 * f64::from(i + 1), 0.02 * f64::from(i) - 0.05))
+            .collect();
+        let single: Vec<_> = cmds
+            .iter()
+            .map(|c| stroke_average(&p, c).unwrap())
+            .collect();
         for threads in [1, 2, 3, 0] {
             assert_eq!(stroke_average_batch(&p, &cmds, threads).unwrap(), single);
         }
@@ -177,9 +202,14 @@ mod tests {
     #[test]
     fn bad_commands_are_refused_by_name() {
         let p = Params::default();
-        let e = stroke_average(&p, &cmd(-1e-3, 0.0)).unwrap_err().to_string();
+        let e = stroke_average(&p, &cmd(-1e-3, 0.0))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("krot = -0.001"), "{e}");
         let e = stroke_average(&p, &cmd(1e-3, 1.6)).unwrap_err().to_string();
-        assert!(e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"), "{e}");
+        assert!(
+            e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"),
+            "{e}"
+        );
     }
 }

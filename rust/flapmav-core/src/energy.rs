@@ -17,7 +17,9 @@ pub fn stroke_power(p: &Params, s: f64, drag: f64, dphi: f64, ddphi: f64) -> f64
 /// P_IM = k^2 k_dot / (8 A^2 R^6) + 1/2 k_dot (psi - psi0)^2 - k (psi - psi0) psi0_dot.
 /// `deflection` is psi - psi0; `dkrot` and `dpsi0` come from the impedance filter (§2.4).
 pub fn impedance_power(p: &Params, krot: f64, dkrot: f64, deflection: f64, dpsi0: f64) -> f64 {
-    (krot * krot * dkrot / (8.0 * p.a2r6) + 0.5 * dkrot * deflection * deflection - krot * deflection * dpsi0).abs()
+    (krot * krot * dkrot / (8.0 * p.a2r6) + 0.5 * dkrot * deflection * deflection
+        - krot * deflection * dpsi0)
+        .abs()
 }
 
 #[cfg(test)]

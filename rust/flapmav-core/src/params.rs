@@ -237,17 +237,21 @@ impl Params {
 
     /// Loads overrides from a `.toml` or `.json` file (chosen by the extension).
     pub fn from_path(path: &Path) -> Result<Self, Error> {
+        let in_file = |m: String| Error::Config(format!("{}: {m}", path.display()));
+        let parse: fn(&str) -> Result<Self, Error> = match path.extension().and_then(|e| e.to_str())
+        {
+            Some("json") => Self::from_json_str,
+            Some("toml") => Self::from_toml_str,
+            other => {
+                return Err(in_file(format!(
+                    "extension {other:?} is not one of \"toml\", \"json\""
+                )))
+            }
+        };
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
-        let parsed = match path.extension().and_then(|e| e.to_str()) {
-            Some("json") => Self::from_json_str(&text),
-            Some("toml") => Self::from_toml_str(&text),
-            other => Err(Error::Config(format!(
-                "config file extension {other:?} is not one of \"toml\", \"json\""
-            ))),
-        };
-        parsed.map_err(|e| match e {
-            Error::Config(m) => Error::Config(format!("{}: {m}", path.display())),
+        parse(&text).map_err(|e| match e {
+            Error::Config(m) => in_file(m),
             e => e,
         })
     }
@@ -303,17 +307,29 @@ mod tests {
 
     #[test]
     fn json_round_trips() {
-        let p = Params { c_rot: PI / 2.0, ..Params::default() };
+        let p = Params {
+            c_rot: PI / 2.0,
+            ..Params::default()
+        };
         let text = serde_json::to_string(&p).unwrap();
         assert_eq!(Params::from_json_str(&text).unwrap(), p);
     }
 
     #[test]
     fn out_of_range_names_field_value_and_range() {
-        let p = Params { stroke_split: 1.5, ..Params::default() };
+        let p = Params {
+            stroke_split: 1.5,
+            ..Params::default()
+        };
         let e = p.validate().unwrap_err().to_string();
-        assert!(e.contains("stroke_split") && e.contains("1.5") && e.contains("(0, 1)"), "{e}");
-        let p = Params { rho: f64::NAN, ..Params::default() };
+        assert!(
+            e.contains("stroke_split") && e.contains("1.5") && e.contains("(0, 1)"),
+            "{e}"
+        );
+        let p = Params {
+            rho: f64::NAN,
+            ..Params::default()
+        };
         assert!(p.validate().unwrap_err().to_string().contains("rho = NaN"));
     }
 }

@@ -39,7 +39,12 @@ pub struct ImpedanceCommand {
 impl WingState {
     /// A wing at rest at the spring's equilibrium, with the filter settled on `cmd`.
     pub fn settled(cmd: &ImpedanceCommand) -> Self {
-        WingState { psi: cmd.psi0, dpsi: 0.0, log10_krot: cmd.krot.log10(), psi0: cmd.psi0 }
+        WingState {
+            psi: cmd.psi0,
+            dpsi: 0.0,
+            log10_krot: cmd.krot.log10(),
+            psi0: cmd.psi0,
+        }
     }
 
     /// The joint's current stiffness k_rot = 10^log10_krot (N*m/rad).
@@ -62,7 +67,13 @@ pub struct WingRates {
 }
 
 /// The rates of one wing in hover airflow, given its stroke kinematics and s = sign(phi_dot).
-pub fn wing_rates(p: &Params, kin: &StrokeKinematics, s: f64, w: &WingState, cmd: &ImpedanceCommand) -> WingRates {
+pub fn wing_rates(
+    p: &Params,
+    kin: &StrokeKinematics,
+    s: f64,
+    w: &WingState,
+    cmd: &ImpedanceCommand,
+) -> WingRates {
     let forces = aero::blade_forces(p, w.psi, w.dpsi, kin.dphi, s);
     let krot = w.krot();
     let deflection = w.psi - w.psi0;
@@ -74,7 +85,12 @@ pub fn wing_rates(p: &Params, kin: &StrokeKinematics, s: f64, w: &WingState, cmd
     let dpsi0 = omega_c * (cmd.psi0 - w.psi0);
     let dkrot = krot * LN_10 * d_log10_krot;
     WingRates {
-        d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
+        d: WingState {
+            psi: w.dpsi,
+            dpsi: ddpsi,
+            log10_krot: d_log10_krot,
+            psi0: dpsi0,
+        },
         forces,
         stroke_power: energy::stroke_power(p, s, forces.drag, kin.dphi, kin.ddphi),
         impedance_power: energy::impedance_power(p, krot, dkrot, deflection, dpsi0),
@@ -88,9 +104,16 @@ mod tests {
     #[test]
     fn a_settled_wing_at_rest_stays_put_without_airflow() {
         let p = Params::default();
-        let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.2 };
+        let cmd = ImpedanceCommand {
+            krot: 5e-3,
+            psi0: 0.2,
+        };
         let w = WingState::settled(&cmd);
-        let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
+        let still = StrokeKinematics {
+            phi: 0.0,
+            dphi: 0.0,
+            ddphi: 0.0,
+        };
         let r = wing_rates(&p, &still, 1.0, &w, &cmd);
         assert_eq!(r.d, WingState::default());
         assert_eq!(r.impedance_power, 0.0);
@@ -99,9 +122,19 @@ mod tests {
     #[test]
     fn the_filter_moves_toward_the_command_at_its_cut_off() {
         let p = Params::default();
-        let w = WingState::settled(&ImpedanceCommand { krot: 1e-3, psi0: 0.0 });
-        let cmd = ImpedanceCommand { krot: 1e-2, psi0: 0.1 };
-        let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
+        let w = WingState::settled(&ImpedanceCommand {
+            krot: 1e-3,
+            psi0: 0.0,
+        });
+        let cmd = ImpedanceCommand {
+            krot: 1e-2,
+            psi0: 0.1,
+        };
+        let still = StrokeKinematics {
+            phi: 0.0,
+            dphi: 0.0,
+            ddphi: 0.0,
+        };
         let r = wing_rates(&p, &still, 1.0, &w, &cmd);
         let omega_c = 2.0 * PI * 10.0;
         assert!((r.d.log10_krot - omega_c).abs() < 1e-12);
@@ -112,9 +145,16 @@ mod tests {
     #[test]
     fn air_load_pitches_the_trailing_edge_back() {
         let p = Params::default();
-        let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.0 };
+        let cmd = ImpedanceCommand {
+            krot: 5e-3,
+            psi0: 0.0,
+        };
         let w = WingState::settled(&cmd);
-        let fore = StrokeKinematics { phi: 0.0, dphi: 150.0, ddphi: 0.0 };
+        let fore = StrokeKinematics {
+            phi: 0.0,
+            dphi: 150.0,
+            ddphi: 0.0,
+        };
         assert!(wing_rates(&p, &fore, 1.0, &w, &cmd).d.dpsi < 0.0);
     }
 }

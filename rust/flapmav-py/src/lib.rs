@@ -32,25 +32,46 @@ impl PyParams {
     }
 
     /// `base` with the overrides applied one by one, so an error names the key at fault.
-    fn with_overrides(base: &core::Params, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn with_overrides(
+        base: &core::Params,
+        overrides: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         let mut map = PyParams(base.clone()).as_json();
         if let Some(kw) = overrides {
             for (k, v) in kw.iter() {
                 let key: String = k.extract()?;
-                if !map.contains_key(&key) {
+                let Some(info) = core::FIELDS.iter().find(|f| f.name == key) else {
                     let names: Vec<_> = core::FIELDS.iter().map(|f| f.name).collect();
                     return Err(PyValueError::new_err(format!(
                         "unknown parameter {key:?}; the parameters are: {}",
                         names.join(", ")
                     )));
+                };
+                if let Ok(x) = v.extract::<f64>() {
+                    if !x.is_finite() {
+                        // JSON holds no NaN or infinity: refuse them here, with the field's range.
+                        return Err(to_py(core::Error::OutOfRange {
+                            name: key,
+                            value: x,
+                            range: info.range,
+                            unit: info.unit,
+                        }));
+                    }
                 }
                 let value = conv::to_json(&key, &v)?;
                 map.insert(key.clone(), value.clone());
-                serde_json::from_value::<core::Params>(Value::Object(map.clone()))
-                    .map_err(|e| PyValueError::new_err(format!("{key} = {value}: {e}")))?;
+                serde_json::from_value::<core::Params>(Value::Object(map.clone())).map_err(
+                    |e| {
+                        PyValueError::new_err(format!(
+                            "{key} = {value}: {e}; the allowed range is {} ({})",
+                            info.range, info.unit
+                        ))
+                    },
+                )?;
             }
         }
-        let p: core::Params = serde_json::from_value(Value::Object(map)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let p: core::Params = serde_json::from_value(Value::Object(map))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         p.validate().map_err(to_py)?;
         Ok(PyParams(p))
     }
@@ -113,7 +134,9 @@ impl PyParams {
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {
         match self.as_json().get(name) {
             Some(v) => conv::to_py(py, v),
-            None => Err(PyAttributeError::new_err(format!("Params has no field {name:?}"))),
+            None => Err(PyAttributeError::new_err(format!(
+                "Params has no field {name:?}"
+            ))),
         }
     }
 
@@ -210,7 +233,10 @@ impl PyTrim {
         self.0.peak_lift
     }
     fn __repr__(&self) -> String {
-        format!("Trim(k_op={:.6e}, lift_N={:.6e}, k_peak={:.6e}, peak_lift_N={:.6e})", self.0.k_op, self.0.lift, self.0.k_peak, self.0.peak_lift)
+        format!(
+            "Trim(k_op={:.6e}, lift_N={:.6e}, k_peak={:.6e}, peak_lift_N={:.6e})",
+            self.0.k_op, self.0.lift, self.0.k_peak, self.0.peak_lift
+        )
     }
 }
 
@@ -218,7 +244,13 @@ fn params_or_default(params: Option<&PyParams>) -> core::Params {
     params.map_or_else(core::Params::default, |p| p.0.clone())
 }
 
-fn stroke_of(p: &core::Params, amplitude: Option<f64>, omega: Option<f64>, split: Option<f64>, bias: Option<f64>) -> core::Stroke {
+fn stroke_of(
+    p: &core::Params,
+    amplitude: Option<f64>,
+    omega: Option<f64>,
+    split: Option<f64>,
+    bias: Option<f64>,
+) -> core::Stroke {
     let n = p.nominal_stroke();
     core::Stroke {
         amplitude: amplitude.unwrap_or(n.amplitude),
@@ -244,8 +276,13 @@ fn stroke_average(
     params: Option<&PyParams>,
 ) -> PyResult<PyStrokeAverages> {
     let p = params_or_default(params);
-    let cmd = core::WingCommand { impedance: core::ImpedanceCommand { krot, psi0 }, stroke: stroke_of(&p, amplitude, omega, split, bias) };
-    py.allow_threads(|| core::stroke_average(&p, &cmd)).map(PyStrokeAverages).map_err(to_py)
+    let cmd = core::WingCommand {
+        impedance: core::ImpedanceCommand { krot, psi0 },
+        stroke: stroke_of(&p, amplitude, omega, split, bias),
+    };
+    py.allow_threads(|| core::stroke_average(&p, &cmd))
+        .map(PyStrokeAverages)
+        .map_err(to_py)
 }
 
 /// Stroke averages for arrays of k_rot and psi0 (same length), in parallel over `threads`
@@ -269,14 +306,23 @@ fn stroke_average_batch<'py>(
     let stroke = stroke_of(&p, amplitude, omega, split, bias);
     let (krot, psi0) = (krot.as_slice()?, psi0.as_slice()?);
     if krot.len() != psi0.len() {
-        return Err(PyValueError::new_err(format!("krot and psi0 differ in length: {} and {}", krot.len(), psi0.len())));
+        return Err(PyValueError::new_err(format!(
+            "krot and psi0 differ in length: {} and {}",
+            krot.len(),
+            psi0.len()
+        )));
     }
     let cmds: Vec<_> = krot
         .iter()
         .zip(psi0)
-        .map(|(&krot, &psi0)| core::WingCommand { impedance: core::ImpedanceCommand { krot, psi0 }, stroke })
+        .map(|(&krot, &psi0)| core::WingCommand {
+            impedance: core::ImpedanceCommand { krot, psi0 },
+            stroke,
+        })
         .collect();
-    let out = py.allow_threads(|| core::stroke_average_batch(&p, &cmds, threads)).map_err(to_py)?;
+    let out = py
+        .allow_threads(|| core::stroke_average_batch(&p, &cmds, threads))
+        .map_err(to_py)?;
     let d = PyDict::new(py);
     let columns: [(&str, fn(&core::StrokeAverages) -> f64); 7] = [
         ("lift_N", |a| a.lift),
@@ -298,7 +344,9 @@ fn stroke_average_batch<'py>(
 #[pyo3(signature = (params = None))]
 fn trim(py: Python<'_>, params: Option<&PyParams>) -> PyResult<PyTrim> {
     let p = params_or_default(params);
-    py.allow_threads(|| core::trim(&p)).map(PyTrim).map_err(to_py)
+    py.allow_threads(|| core::trim(&p))
+        .map(PyTrim)
+        .map_err(to_py)
 }
 
 #[pymodule]

@@ -1,0 +1,47 @@
+# flapmav: `make demo` and `make test` are all a fresh clone needs.
+# Both create .venv/ at the repo root, install maturin and the dependencies into it, and
+# build the Rust extension into it (release mode).
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+OUT    ?= results
+
+.DEFAULT_GOAL := help
+.PHONY: help venv build demo test test-rust test-python lint clean
+
+help:  ## List the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
+
+$(VENV)/.ready: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet "maturin>=1.5,<2"
+	touch $@
+
+venv: $(VENV)/.ready  ## Create the virtual environment
+
+build: venv  ## Build the extension and install the package (with test extras) into .venv
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test
+
+demo: build  ## Set up, then print the hover trim and write the force sweep to $(OUT)/
+	$(VENV)/bin/flapmav trim
+	$(VENV)/bin/flapmav forces --krot 1.5e-3
+	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
+
+test: build test-rust test-python  ## Set up, then run cargo test and pytest
+
+test-rust:
+	cargo test --release
+
+test-python:
+	$(PY) -m pytest -q
+
+lint:  ## clippy, rustfmt and the stub check
+	cargo clippy --workspace --all-targets -- -D warnings
+	cargo fmt --check
+	$(PY) -m mypy.stubtest flapmav_env._core
+
+clean:  ## Remove build products and the virtual environment
+	rm -rf target $(VENV) $(OUT)

@@ -1,0 +1,26 @@
+"""flapmav: a flapping-wing micro air vehicle whose wings pitch passively on tunable springs.
+
+The physics lives in the Rust core (``flapmav_env._core``); this package is its Python
+front. Units are SI and angles radians, except where a name says otherwise
+(``psi0_deg``). The specification is MODEL.md; see the README.
+"""
+
+from ._core import (
+    Params,
+    StrokeAverages,
+    Trim,
+    __version__,
+    stroke_average,
+    stroke_average_batch,
+    trim,
+)
+
+__all__ = [
+    "Params",
+    "StrokeAverages",
+    "Trim",
+    "__version__",
+    "stroke_average",
+    "stroke_average_batch",
+    "trim",
+]

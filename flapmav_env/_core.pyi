@@ -1,0 +1,113 @@
+"""Typed stubs of the Rust extension ``flapmav_env._core``."""
+
+from os import PathLike
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Params", "StrokeAverages", "Trim", "__version__", "stroke_average", "stroke_average_batch", "trim"]
+__version__: str
+
+@final
+class Params:
+    """Every parameter of the model (MODEL.md §1). Defaults come from the Rust core."""
+
+    def __new__(cls, **overrides: float | int | str) -> Params: ...
+    @staticmethod
+    def from_file(path: str | PathLike[str]) -> Params: ...
+    def replace(self, **overrides: float | int | str) -> Params: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def to_json(self) -> str: ...
+    @staticmethod
+    def fields() -> list[dict[str, Any]]: ...
+    @property
+    def weight_N(self) -> float: ...
+    # The fields, read through __getattr__ (see Params.fields() for units and docs).
+    rho: float
+    g: float
+    wing_span: float
+    s1: float
+    s2: float
+    r_cop_per_span: float
+    z_cop_per_span: float
+    j_psi: float
+    b_psi: float
+    j_phi: float
+    b_phi: float
+    c_rot: float
+    m_body: float
+    j_roll: float
+    j_pitch: float
+    j_yaw: float
+    b_omega: float
+    b_v: float
+    h0: float
+    u0: float
+    w_body: float
+    a2r6: float
+    stroke_amplitude: float
+    stroke_omega: float
+    stroke_split: float
+    stroke_bias: float
+    krot_min: float
+    krot_max: float
+    psi0_max: float
+    impedance_filter_hz: float
+    substeps_per_cycle: int
+    warmup_cycles: int
+
+@final
+class StrokeAverages:
+    """Stroke-averaged forces (N, right wing, body axes) and powers (W)."""
+
+    @property
+    def lift_N(self) -> float: ...
+    @property
+    def thrust_N(self) -> float: ...
+    @property
+    def lateral_N(self) -> float: ...
+    @property
+    def stroke_power_W(self) -> float: ...
+    @property
+    def impedance_power_W(self) -> float: ...
+    @property
+    def pitch_min(self) -> float: ...
+    @property
+    def pitch_max(self) -> float: ...
+
+@final
+class Trim:
+    """The hover trim (MODEL.md §5)."""
+
+    @property
+    def k_op(self) -> float: ...
+    @property
+    def lift_N(self) -> float: ...
+    @property
+    def k_peak(self) -> float: ...
+    @property
+    def peak_lift_N(self) -> float: ...
+
+def stroke_average(
+    krot: float,
+    psi0: float = 0.0,
+    *,
+    bias: float | None = None,
+    amplitude: float | None = None,
+    omega: float | None = None,
+    split: float | None = None,
+    params: Params | None = None,
+) -> StrokeAverages: ...
+def stroke_average_batch(
+    krot: npt.NDArray[np.float64],
+    psi0: npt.NDArray[np.float64],
+    *,
+    bias: float | None = None,
+    amplitude: float | None = None,
+    omega: float | None = None,
+    split: float | None = None,
+    params: Params | None = None,
+    threads: int = 0,
+) -> dict[str, npt.NDArray[np.float64]]: ...
+def trim(params: Params | None = None) -> Trim: ...

@@ -1,0 +1,193 @@
+"""The ``flapmav`` command line (also ``python -m flapmav_env``).
+
+Subcommands:
+
+- ``flapmav forces``: stroke averages of one wing (the right one), body fixed.
+- ``flapmav trim``: the hover stiffness k_op.
+- ``flapmav sweep``: lift, thrust and lateral force over log10(k_rot) x psi0, as CSV and plots.
+
+Flags take degrees and hertz where their names say so; everything else is SI. Bad input
+ends the command with exit status 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from . import _core
+
+# Which flag sets which core parameter, so that an error about a parameter can name the
+# flag the user typed.
+_FLAG_OF = {
+    "krot": "--krot",
+    "psi0": "--psi0-deg",
+    "bias": "--bias-deg",
+    "amplitude": "--amplitude-deg",
+    "omega": "--frequency-hz",
+    "split": "--split",
+}
+
+
+class CliError(Exception):
+    """A user error: reported as one line on stderr, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr (and ``-h`` still shows usage)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _load_params(path: Path | None) -> _core.Params:
+    return _core.Params() if path is None else _core.Params.from_file(path)
+
+
+def _rad(deg: float | None) -> float | None:
+    return None if deg is None else math.radians(deg)
+
+
+def _print(obj: dict[str, Any], as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(obj))
+        return
+    width = max(map(len, obj))
+    for key, value in obj.items():
+        text = f"{value:.6g}" if isinstance(value, float) else str(value)
+        print(f"{key:<{width}}  {text}")
+
+
+def cmd_forces(args: argparse.Namespace) -> None:
+    params = _load_params(args.config)
+    krot = args.krot if args.krot is not None else _core.trim(params).k_op
+    omega = None if args.frequency_hz is None else 2 * math.pi * args.frequency_hz
+    avg = _core.stroke_average(
+        krot,
+        _rad(args.psi0_deg) or 0.0,
+        bias=_rad(args.bias_deg),
+        amplitude=_rad(args.amplitude_deg),
+        omega=omega,
+        split=args.split,
+        params=params,
+    )
+    weight = params.weight_N
+    _print(
+        {
+            "krot": krot,
+            "psi0_deg": args.psi0_deg or 0.0,
+            "lift_N": avg.lift_N,
+            "thrust_N": avg.thrust_N,
+            "lateral_N": avg.lateral_N,
+            "lift_bw": avg.lift_N / weight,
+            "thrust_bw": avg.thrust_N / weight,
+            "lateral_bw": avg.lateral_N / weight,
+            "stroke_power_W": avg.stroke_power_W,
+            "impedance_power_W": avg.impedance_power_W,
+            "pitch_min_deg": math.degrees(avg.pitch_min),
+            "pitch_max_deg": math.degrees(avg.pitch_max),
+        },
+        args.json,
+    )
+
+
+def cmd_trim(args: argparse.Namespace) -> None:
+    params = _load_params(args.config)
+    t = _core.trim(params)
+    weight = params.weight_N
+    _print(
+        {
+            "k_op": t.k_op,
+            "lift_N": t.lift_N,
+            "lift_bw": t.lift_N / weight,
+            "k_peak": t.k_peak,
+            "peak_lift_N": t.peak_lift_N,
+            "peak_lift_bw": t.peak_lift_N / weight,
+        },
+        args.json,
+    )
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from .sweep import SweepGrid, run_sweep
+
+    grid = SweepGrid(
+        log10_krot_min=args.log10_krot_min,
+        log10_krot_max=args.log10_krot_max,
+        n_krot=args.n_krot,
+        psi0_max_deg=args.psi0_max_deg,
+        n_psi0=args.n_psi0,
+    )
+    files = run_sweep(_load_params(args.config), grid, Path(args.out), progress=not args.quiet)
+    for f in files:
+        print(f)
+
+
+def _finite(text: str) -> float:
+    """A float flag that refuses NaN and infinities up front."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="flapmav", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"flapmav {_core.__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name: str, func: Callable[[argparse.Namespace], None], help_: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=func)
+        p.add_argument("--config", type=Path, metavar="FILE", help="TOML or JSON file of parameter overrides")
+        return p
+
+    f = add("forces", cmd_forces, "Stroke-averaged forces and power of one wing (the right one), body fixed.")
+    f.add_argument("--krot", type=_finite, metavar="N*m/rad", help="joint stiffness k_rot (default: k_op)")
+    f.add_argument("--psi0-deg", type=_finite, metavar="D", help="spring equilibrium psi0 (default 0)")
+    f.add_argument("--bias-deg", type=_finite, metavar="D", help="stroke bias beta_phi (default: config)")
+    f.add_argument("--amplitude-deg", type=_finite, metavar="D", help="stroke amplitude A0 (default: config, 60)")
+    f.add_argument("--frequency-hz", type=_finite, metavar="F", help="flapping frequency (default: config, 25)")
+    f.add_argument("--split", type=_finite, metavar="S", help="split-cycle fraction delta in (0, 1) (default 0.5)")
+    f.add_argument("--json", action="store_true", help="print one JSON object")
+
+    t = add("trim", cmd_trim, "The hover stiffness k_op: two wings lift one body weight, stiff side of the peak.")
+    t.add_argument("--json", action="store_true", help="print one JSON object")
+
+    s = add("sweep", cmd_sweep, "Lift, thrust and lateral force over log10(k_rot) x psi0: CSV and PNG plots.")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    s.add_argument("--log10-krot-min", type=_finite, default=-3.5, metavar="X", help="default -3.5")
+    s.add_argument("--log10-krot-max", type=_finite, default=-1.0, metavar="X", help="default -1")
+    s.add_argument("--n-krot", type=int, default=61, metavar="N", help="grid points in k_rot (default 61)")
+    s.add_argument("--psi0-max-deg", type=_finite, default=40.0, metavar="D", help="psi0 spans +-D (default 40)")
+    s.add_argument("--n-psi0", type=int, default=41, metavar="N", help="grid points in psi0 (default 41)")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def _explain(message: str) -> str:
+    """Prefix a core error about a parameter with the flag that set it."""
+    name = message.split(" = ", 1)[0]
+    flag = _FLAG_OF.get(name)
+    return f"{flag}: {message}" if flag else message
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, CliError, OSError) as e:
+        message = " ".join(str(e).split())  # one line, whatever the source
+        print(f"flapmav {args.command}: error: {_explain(message)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
