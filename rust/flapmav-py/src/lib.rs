@@ -285,6 +285,9 @@ fn stroke_average(
         .map_err(to_py)
 }
 
+/// A named column of a batch result.
+type Column = (&'static str, fn(&core::StrokeAverages) -> f64);
+
 /// Stroke averages for arrays of k_rot and psi0 (same length), in parallel over `threads`
 /// threads (0: all cores) with the GIL released. Returns a dict of arrays named like the
 /// fields of `StrokeAverages`.
@@ -324,7 +327,7 @@ fn stroke_average_batch<'py>(
         .allow_threads(|| core::stroke_average_batch(&p, &cmds, threads))
         .map_err(to_py)?;
     let d = PyDict::new(py);
-    let columns: [(&str, fn(&core::StrokeAverages) -> f64); 7] = [
+    let columns: [Column; 7] = [
         ("lift_N", |a| a.lift),
         ("thrust_N", |a| a.thrust),
         ("lateral_N", |a| a.lateral),
