@@ -84,7 +84,27 @@ fn unpack(y: &[f64; N]) -> WingState {
 pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
     p.validate()?;
     cmd.validate()?;
-    Ok(stroke_average_unchecked(p, cmd))
+    finite(stroke_average_unchecked(p, cmd), cmd)
+}
+
+/// Refuses a result that is not finite (a diverged integration), so that no NaN reaches a table.
+fn finite(a: StrokeAverages, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
+    let values = [
+        a.lift,
+        a.thrust,
+        a.lateral,
+        a.stroke_power,
+        a.impedance_power,
+        a.pitch_min,
+        a.pitch_max,
+    ];
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(a)
+    } else {
+        Err(Error::NoSolution(format!(
+            "the stroke average diverged for {cmd:?}; try more substeps_per_cycle"
+        )))
+    }
 }
 
 /// [`stroke_average`] for many commands at once, over `threads` threads (0: all cores).
@@ -197,6 +217,15 @@ mod tests {
         for threads in [1, 2, 3, 0] {
             assert_eq!(stroke_average_batch(&p, &cmds, threads).unwrap(), single);
         }
+    }
+
+    #[test]
+    fn a_diverging_integration_is_an_error_not_a_nan() {
+        let p = Params::default();
+        let mut c = cmd(5e-3, 0.0);
+        c.stroke.split = 1e-300;
+        assert!(matches!(stroke_average(&p, &c), Err(Error::NoSolution(_))));
+        assert!(stroke_average_batch(&p, &[], 0).unwrap().is_empty());
     }
 
     #[test]
