@@ -52,26 +52,71 @@ pub fn blade_forces(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> Blade
     let r4 = p.wing_span.powi(4);
     let q = p.rho * p.s1 * r4 * dphi * dphi;
     // F_N,rot = c_rot rho S2 R^4 alpha_dot |phi_dot|, with alpha_dot = s psi_dot.
-    let normal =
-        q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * dphi.abs();
+    let normal = q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * dphi.abs();
     let tangential = q * tangential_coefficient(alpha);
-    BladeForces {
-        alpha,
-        normal,
-        lift: normal * cos_a - tangential * sin_a,
-        drag: normal * sin_a + tangential * cos_a,
+    BladeForces { alpha, normal, lift: normal * cos_a - tangential * sin_a, drag: normal * sin_a + tangential * cos_a }
+}
+
+/// The force of one wing in its stroke plane, in the wing's own (right-wing) axes: the
+/// components along e_t (the stroke direction at phi, §3.2) and along body z. The spanwise
+/// component is zero in this model.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlaneForce {
+    /// Component along e_t = (cos phi, sin phi, 0) (N).
+    pub along_t: f64,
+    /// Component along body z (N): the lift.
+    pub along_z: f64,
+    /// Total normal force F_N (N), which loads the pitch joint (§2.4).
+    pub normal: f64,
+    /// s: the sign of the wing's stroke-wise motion through the air (§2.2).
+    pub s: f64,
+}
+
+impl PlaneForce {
+    /// Forward force F_X (N), along body x (§2.3: -s F_D cos phi in hover).
+    pub fn forward(&self, phi: f64) -> f64 {
+        self.along_t * phi.cos()
+    }
+
+    /// Outward force F_Y (N), away from the body's mid-plane (§2.3: s F_D sin phi in hover).
+    pub fn outward(&self, phi: f64) -> f64 {
+        -self.along_t * phi.sin()
     }
 }
 
-/// Forward force F_X = -s F_D cos(phi) (§2.3), in body x.
-pub fn forward_force(drag: f64, s: f64, phi: f64) -> f64 {
-    -s * drag * phi.cos()
+/// Hover airflow (§2.3, §3.4): F = F_Z e_z - s F_D e_t.
+pub fn hover_force(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> PlaneForce {
+    let f = blade_forces(p, psi, dpsi, dphi, s);
+    PlaneForce { along_t: -s * f.drag, along_z: f.lift, normal: f.normal, s }
 }
 
-/// Outward force F_Y = s F_D sin(phi) (§2.3): away from the body's mid-plane, toward the
-/// wing's own side.
-pub fn outward_force(drag: f64, s: f64, phi: f64) -> f64 {
-    s * drag * phi.sin()
+/// Relative airflow (§3.4): the wing's velocity through the air at the centre of pressure
+/// is (u_t, u_z) in the (e_t, e_z) plane, flapping and body motion together. The one blade
+/// element at the CoP stands for the wing: the flapping rate is replaced by the equivalent
+/// rate |u| / r_CoP, the angle of attack is that between the motion and the chord, drag
+/// opposes the motion and lift is normal to it. With u_z = 0 and u_t = phi_dot r_CoP this is
+/// [`hover_force`] to rounding. `s_stroke` is used for s when u_t = 0.
+pub fn relative_force(p: &Params, psi: f64, dpsi: f64, u_t: f64, u_z: f64, s_stroke: f64) -> PlaneForce {
+    let speed = u_t.hypot(u_z);
+    let s = if u_t == 0.0 { s_stroke } else { u_t.signum() };
+    if speed == 0.0 {
+        return PlaneForce { s, ..PlaneForce::default() };
+    }
+    let (d_t, d_z) = (u_t / speed, u_z / speed);
+    let (sin_psi, cos_psi) = psi.sin_cos();
+    // alpha is the angle between the motion and the chord from trailing to leading edge,
+    // -e_chord = (-sin psi, cos psi); with d = (s, 0) it is pi/2 + s psi (§2.2).
+    let alpha = (-d_t * sin_psi + d_z * cos_psi).clamp(-1.0, 1.0).acos();
+    let (sin_a, cos_a) = alpha.sin_cos();
+    let rate = speed / p.r_cop();
+    let r4 = p.wing_span.powi(4);
+    let q = p.rho * p.s1 * r4 * rate * rate;
+    let normal = q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * rate;
+    let tangential = q * tangential_coefficient(alpha);
+    let lift = normal * cos_a - tangential * sin_a;
+    let drag = normal * sin_a + tangential * cos_a;
+    // Drag along -d; lift along l = s (-d_z, d_t), which is +e_z for d = (s, 0).
+    PlaneForce { along_t: -drag * d_t - lift * s * d_z, along_z: -drag * d_z + lift * s * d_t, normal, s }
 }
 
 #[cfg(test)]
@@ -103,8 +148,28 @@ mod tests {
         let fore = blade_forces(&p, -0.6, 0.0, 100.0, 1.0);
         let back = blade_forces(&p, 0.6, 0.0, -100.0, -1.0);
         assert!(fore.lift > 0.0 && (fore.lift - back.lift).abs() < 1e-15);
-        assert!(forward_force(fore.drag, 1.0, 0.3) < 0.0);
-        assert!(outward_force(fore.drag, 1.0, 0.3) > 0.0);
+        let plane = hover_force(&p, -0.6, 0.0, 100.0, 1.0);
+        assert!(plane.forward(0.3) < 0.0 && plane.outward(0.3) > 0.0);
+    }
+
+    #[test]
+    fn relative_airflow_at_rest_is_hover_airflow() {
+        let p = Params::default();
+        for (psi, dpsi, dphi, s) in [(-0.5, 30.0, 120.0, 1.0), (0.4, -80.0, -90.0, -1.0), (0.0, 0.0, 50.0, 1.0)] {
+            let h = hover_force(&p, psi, dpsi, dphi, s);
+            let r = relative_force(&p, psi, dpsi, dphi * p.r_cop(), 0.0, s);
+            for (a, b) in [(h.along_t, r.along_t), (h.along_z, r.along_z), (h.normal, r.normal)] {
+                assert!((a - b).abs() <= 1e-12 * h.normal.abs().max(1e-9), "{h:?} {r:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_rising_wing_sees_less_angle_and_loses_lift() {
+        let p = Params::default();
+        let still = relative_force(&p, -0.5, 0.0, 8.0, 0.0, 1.0);
+        let rising = relative_force(&p, -0.5, 0.0, 8.0, 1.0, 1.0);
+        assert!(rising.along_z < still.along_z);
     }
 
     #[test]

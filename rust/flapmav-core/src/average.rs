@@ -30,12 +30,7 @@ impl WingCommand {
     /// (k_rot > 0, |psi0| < 90 deg), not against the controllers' range of §2.4.
     pub fn validate(&self) -> Result<(), Error> {
         check_field("krot", self.impedance.krot, Range::Positive, "N*m/rad")?;
-        check_field(
-            "psi0",
-            self.impedance.psi0,
-            Range::Open(-FRAC_PI_2, FRAC_PI_2),
-            "rad",
-        )?;
+        check_field("psi0", self.impedance.psi0, Range::Open(-FRAC_PI_2, FRAC_PI_2), "rad")?;
         self.stroke.validate()
     }
 }
@@ -72,48 +67,29 @@ const P_IMP: usize = 8;
 const N: usize = 9;
 
 fn unpack(y: &[f64; N]) -> WingState {
-    WingState {
-        psi: y[PSI],
-        dpsi: y[DPSI],
-        log10_krot: y[LOGK],
-        psi0: y[PSI0],
-    }
+    WingState { psi: y[PSI], dpsi: y[DPSI], log10_krot: y[LOGK], psi0: y[PSI0] }
 }
 
 /// The stroke averages of one wing under `cmd` (§5). Validates `p` and `cmd`.
 pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
     p.validate()?;
     cmd.validate()?;
-    finite(stroke_average_unchecked(p, cmd), cmd)
+    finite(stroke_average_unchecked(p, cmd).0, cmd)
 }
 
 /// Refuses a result that is not finite (a diverged integration), so that no NaN reaches a table.
 fn finite(a: StrokeAverages, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
-    let values = [
-        a.lift,
-        a.thrust,
-        a.lateral,
-        a.stroke_power,
-        a.impedance_power,
-        a.pitch_min,
-        a.pitch_max,
-    ];
+    let values = [a.lift, a.thrust, a.lateral, a.stroke_power, a.impedance_power, a.pitch_min, a.pitch_max];
     if values.iter().all(|v| v.is_finite()) {
         Ok(a)
     } else {
-        Err(Error::NoSolution(format!(
-            "the stroke average diverged for {cmd:?}; try more substeps_per_cycle"
-        )))
+        Err(Error::NoSolution(format!("the stroke average diverged for {cmd:?}; try more substeps_per_cycle")))
     }
 }
 
 /// [`stroke_average`] for many commands at once, over `threads` threads (0: all cores).
 /// Each command is independent, so the result does not depend on the thread count.
-pub fn stroke_average_batch(
-    p: &Params,
-    cmds: &[WingCommand],
-    threads: usize,
-) -> Result<Vec<StrokeAverages>, Error> {
+pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) -> Result<Vec<StrokeAverages>, Error> {
     p.validate()?;
     for c in cmds {
         c.validate()?;
@@ -129,18 +105,23 @@ pub fn stroke_average_batch(
         for (ins, outs) in cmds.chunks(chunk).zip(out.chunks_mut(chunk)) {
             scope.spawn(move || {
                 for (c, o) in ins.iter().zip(outs) {
-                    *o = Some(stroke_average_unchecked(p, c));
+                    *o = Some(stroke_average_unchecked(p, c).0);
                 }
             });
         }
     });
-    Ok(out
-        .into_iter()
-        .map(|o| o.expect("every chunk was computed"))
-        .collect())
+    Ok(out.into_iter().map(|o| o.expect("every chunk was computed")).collect())
 }
 
-fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
+/// The wing's state at the start of a cycle once the motion is periodic: where a vehicle
+/// that has hovered for a while finds its wings. Validates `p` and `cmd`.
+pub fn periodic_wing_state(p: &Params, cmd: &WingCommand) -> Result<WingState, Error> {
+    p.validate()?;
+    cmd.validate()?;
+    Ok(stroke_average_unchecked(p, cmd).1)
+}
+
+fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, WingState) {
     let grid = CycleGrid::new(&cmd.stroke, p.substeps_per_cycle);
     let w0 = WingState::settled(&cmd.impedance);
     let mut y = [0.0; N];
@@ -154,13 +135,14 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
             for j in 0..steps {
                 rk4_step(&mut y, f64::from(j) * h, h, |tau, y| {
                     let kin = cmd.stroke.kinematics(half, tau);
-                    let r = wing_rates(p, &kin, s, &unpack(y), &cmd.impedance);
+                    let w = unpack(y);
+                    let force = aero::hover_force(p, w.psi, w.dpsi, kin.dphi, s);
+                    let r = wing_rates(p, &kin, &w, &cmd.impedance, &force);
                     let mut dy = [0.0; N];
-                    (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) =
-                        (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
-                    dy[LIFT] = r.forces.lift;
-                    dy[THRUST] = aero::forward_force(r.forces.drag, s, kin.phi);
-                    dy[LATERAL] = aero::outward_force(r.forces.drag, s, kin.phi);
+                    (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) = (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
+                    dy[LIFT] = force.along_z;
+                    dy[THRUST] = force.forward(kin.phi);
+                    dy[LATERAL] = force.outward(kin.phi);
                     dy[P_STROKE] = r.stroke_power;
                     dy[P_IMP] = r.impedance_power;
                     dy
@@ -172,7 +154,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
         }
     }
     let period = cmd.stroke.period();
-    StrokeAverages {
+    let averages = StrokeAverages {
         lift: y[LIFT] / period,
         thrust: y[THRUST] / period,
         lateral: y[LATERAL] / period,
@@ -180,7 +162,8 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> StrokeAverages {
         impedance_power: y[P_IMP] / period,
         pitch_min: pitch.0,
         pitch_max: pitch.1,
-    }
+    };
+    (averages, unpack(&y))
 }
 
 #[cfg(test)]
@@ -188,10 +171,7 @@ mod tests {
     use super::*;
 
     fn cmd(krot: f64, psi0: f64) -> WingCommand {
-        WingCommand {
-            impedance: ImpedanceCommand { krot, psi0 },
-            stroke: Params::default().nominal_stroke(),
-        }
+        WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke: Params::default().nominal_stroke() }
     }
 
     #[test]
@@ -207,13 +187,8 @@ mod tests {
     #[test]
     fn batch_equals_one_by_one_on_any_thread_count() {
         let p = Params::default();
-        let cmds: Vec<_> = (0..7)
-            .map(|i| cmd(1e-3 * f64::from(i + 1), 0.02 * f64::from(i) - 0.05))
-            .collect();
-        let single: Vec<_> = cmds
-            .iter()
-            .map(|c| stroke_average(&p, c).unwrap())
-            .collect();
+        let cmds: Vec<_> = (0..7).map(|i| cmd(1e-3 * f64::from(i + 1), 0.02 * f64::from(i) - 0.05)).collect();
+        let single: Vec<_> = cmds.iter().map(|c| stroke_average(&p, c).unwrap()).collect();
         for threads in [1, 2, 3, 0] {
             assert_eq!(stroke_average_batch(&p, &cmds, threads).unwrap(), single);
         }
@@ -231,14 +206,9 @@ mod tests {
     #[test]
     fn bad_commands_are_refused_by_name() {
         let p = Params::default();
-        let e = stroke_average(&p, &cmd(-1e-3, 0.0))
-            .unwrap_err()
-            .to_string();
+        let e = stroke_average(&p, &cmd(-1e-3, 0.0)).unwrap_err().to_string();
         assert!(e.starts_with("krot = -0.001"), "{e}");
         let e = stroke_average(&p, &cmd(1e-3, 1.6)).unwrap_err().to_string();
-        assert!(
-            e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"),
-            "{e}"
-        );
+        assert!(e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"), "{e}");
     }
 }

@@ -54,11 +54,6 @@ pub fn check_field(name: &str, value: f64, range: Range, unit: &'static str) -> 
     if range.contains(value) {
         Ok(())
     } else {
-        Err(Error::OutOfRange {
-            name: name.to_owned(),
-            value,
-            range,
-            unit,
-        })
+        Err(Error::OutOfRange { name: name.to_owned(), value, range, unit })
     }
 }

@@ -6,12 +6,7 @@
 
 /// Advances `y` by one RK4 step of size `h` from time `t`, for y' = f(t, y).
 #[inline]
-pub fn rk4_step<const N: usize>(
-    y: &mut [f64; N],
-    t: f64,
-    h: f64,
-    mut f: impl FnMut(f64, &[f64; N]) -> [f64; N],
-) {
+pub fn rk4_step<const N: usize>(y: &mut [f64; N], t: f64, h: f64, mut f: impl FnMut(f64, &[f64; N]) -> [f64; N]) {
     let k1 = f(t, y);
     let k2 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k1));
     let k3 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k2));

@@ -31,11 +31,13 @@ pub mod integrate;
 pub mod params;
 pub mod stroke;
 pub mod trim;
+pub mod vehicle;
 pub mod wing;
 
 pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingCommand};
 pub use error::Error;
-pub use params::{FieldInfo, Params, Range, FIELDS};
+pub use params::{Airflow, FieldInfo, Params, Range, FIELDS};
 pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
 pub use trim::{trim, Trim};
+pub use vehicle::{step_cycle, CycleCommand, Disturbance, Energy, VehicleState};
 pub use wing::{ImpedanceCommand, WingState};

@@ -29,6 +29,8 @@ pub enum Range {
     Closed(f64, f64),
     /// A whole number, at least this.
     AtLeast(u32),
+    /// One of the named choices (serde checks it when parsing).
+    OneOf(&'static str),
 }
 
 impl Range {
@@ -41,6 +43,7 @@ impl Range {
                 Range::Open(lo, hi) => lo < x && x < hi,
                 Range::Closed(lo, hi) => lo <= x && x <= hi,
                 Range::AtLeast(n) => x >= f64::from(n),
+                Range::OneOf(_) => true,
             }
     }
 }
@@ -68,6 +71,7 @@ impl fmt::Display for Range {
             Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
             Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
             Range::AtLeast(n) => write!(f, "whole numbers >= {n}"),
+            Range::OneOf(choices) => write!(f, "one of {choices}"),
         }
     }
 }
@@ -85,9 +89,27 @@ pub struct FieldInfo {
     pub range: Range,
 }
 
+/// How the air meets the wings (MODEL.md §3.4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Airflow {
+    /// The thesis's model: air moves over a wing only through its flapping, even in
+    /// forward flight.
+    #[default]
+    Hover,
+    /// Each wing sees the air relative to the moving, rotating body: v + Omega x p is
+    /// added to the flapping velocity at the centre of pressure.
+    Relative,
+}
+
 /// A parameter value that can be range-checked.
 trait AsChecked {
     fn as_checked(&self) -> f64;
+}
+impl AsChecked for Airflow {
+    fn as_checked(&self) -> f64 {
+        0.0 // any variant serde accepts is valid
+    }
 }
 impl AsChecked for f64 {
     fn as_checked(&self) -> f64 {
@@ -201,6 +223,8 @@ params! {
     impedance_filter_hz: f64 = 10.0, "Hz", Range::Positive;
     /// RK4 substeps per stroke cycle (§2.5); stroke reversals fall on substep boundaries.
     substeps_per_cycle: u32 = 160, "1", Range::AtLeast(8);
+    /// How the air meets the wings in flight (§3.4): "hover" (the thesis's model) or "relative".
+    airflow: Airflow = Airflow::Hover, "1", Range::OneOf("\"hover\", \"relative\"");
     /// Cycles flown from rest before a stroke average is taken, so that the motion is
     /// periodic (§2.5); the pitch transient decays with 2 J_psi / b_psi, about 6 ms.
     warmup_cycles: u32 = 5, "1", Range::AtLeast(0);
@@ -238,18 +262,13 @@ impl Params {
     /// Loads overrides from a `.toml` or `.json` file (chosen by the extension).
     pub fn from_path(path: &Path) -> Result<Self, Error> {
         let in_file = |m: String| Error::Config(format!("{}: {m}", path.display()));
-        let parse: fn(&str) -> Result<Self, Error> = match path.extension().and_then(|e| e.to_str())
-        {
+        let parse: fn(&str) -> Result<Self, Error> = match path.extension().and_then(|e| e.to_str()) {
             Some("json") => Self::from_json_str,
             Some("toml") => Self::from_toml_str,
-            other => {
-                return Err(in_file(format!(
-                    "extension {other:?} is not one of \"toml\", \"json\""
-                )))
-            }
+            other => return Err(in_file(format!("extension {other:?} is not one of \"toml\", \"json\""))),
         };
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
         parse(&text).map_err(|e| match e {
             Error::Config(m) => in_file(m),
             e => e,
@@ -307,29 +326,17 @@ mod tests {
 
     #[test]
     fn json_round_trips() {
-        let p = Params {
-            c_rot: PI / 2.0,
-            ..Params::default()
-        };
+        let p = Params { c_rot: PI / 2.0, ..Params::default() };
         let text = serde_json::to_string(&p).unwrap();
         assert_eq!(Params::from_json_str(&text).unwrap(), p);
     }
 
     #[test]
     fn out_of_range_names_field_value_and_range() {
-        let p = Params {
-            stroke_split: 1.5,
-            ..Params::default()
-        };
+        let p = Params { stroke_split: 1.5, ..Params::default() };
         let e = p.validate().unwrap_err().to_string();
-        assert!(
-            e.contains("stroke_split") && e.contains("1.5") && e.contains("(0, 1)"),
-            "{e}"
-        );
-        let p = Params {
-            rho: f64::NAN,
-            ..Params::default()
-        };
+        assert!(e.contains("stroke_split") && e.contains("1.5") && e.contains("(0, 1)"), "{e}");
+        let p = Params { rho: f64::NAN, ..Params::default() };
         assert!(p.validate().unwrap_err().to_string().contains("rho = NaN"));
     }
 }

@@ -58,12 +58,7 @@ pub struct StrokeKinematics {
 impl Stroke {
     /// Checks the stroke against its physical ranges. Names the offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_field(
-            "amplitude",
-            self.amplitude,
-            Range::Open(0.0, PI / 2.0),
-            "rad",
-        )?;
+        check_field("amplitude", self.amplitude, Range::Open(0.0, PI / 2.0), "rad")?;
         check_field("omega", self.omega, Range::Positive, "rad/s")?;
         check_field("split", self.split, Range::Open(0.0, 1.0), "1")?;
         check_field("bias", self.bias, Range::Open(-PI / 2.0, PI / 2.0), "rad")
@@ -121,8 +116,7 @@ impl CycleGrid {
     /// Splits `substeps` between the halves in proportion to their durations, at least one
     /// each, so that the two step sizes are as close as a whole number allows.
     pub fn new(stroke: &Stroke, substeps: u32) -> Self {
-        let back_steps =
-            ((stroke.split * f64::from(substeps)).round() as u32).clamp(1, substeps - 1);
+        let back_steps = ((stroke.split * f64::from(substeps)).round() as u32).clamp(1, substeps - 1);
         let fore_steps = substeps - back_steps;
         CycleGrid {
             back_steps,
@@ -134,10 +128,7 @@ impl CycleGrid {
 
     /// The halves in order, each with its step count and step size.
     pub fn halves(&self) -> [(Half, u32, f64); 2] {
-        [
-            (Half::Back, self.back_steps, self.back_h),
-            (Half::Fore, self.fore_steps, self.fore_h),
-        ]
+        [(Half::Back, self.back_steps, self.back_h), (Half::Fore, self.fore_steps, self.fore_h)]
     }
 }
 
@@ -146,12 +137,7 @@ mod tests {
     use super::*;
 
     fn stroke(split: f64) -> Stroke {
-        Stroke {
-            amplitude: PI / 3.0,
-            omega: 50.0 * PI,
-            split,
-            bias: 0.1,
-        }
+        Stroke { amplitude: PI / 3.0, omega: 50.0 * PI, split, bias: 0.1 }
     }
 
     #[test]

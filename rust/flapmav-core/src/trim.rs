@@ -33,18 +33,9 @@ fn lifts(p: &Params, log10_k: &[f64]) -> Result<Vec<f64>, Error> {
     let stroke = p.nominal_stroke();
     let cmds: Vec<_> = log10_k
         .iter()
-        .map(|&x| WingCommand {
-            impedance: ImpedanceCommand {
-                krot: 10f64.powf(x),
-                psi0: 0.0,
-            },
-            stroke,
-        })
+        .map(|&x| WingCommand { impedance: ImpedanceCommand { krot: 10f64.powf(x), psi0: 0.0 }, stroke })
         .collect();
-    Ok(stroke_average_batch(p, &cmds, 1)?
-        .iter()
-        .map(|a| a.lift)
-        .collect())
+    Ok(stroke_average_batch(p, &cmds, 1)?.iter().map(|a| a.lift).collect())
 }
 
 fn lift(p: &Params, log10_k: f64) -> Result<f64, Error> {
@@ -60,13 +51,8 @@ pub fn trim(p: &Params) -> Result<Trim, Error> {
         .map(|i| LOG10_K_LO + (LOG10_K_HI - LOG10_K_LO) * i as f64 / (SCAN_POINTS - 1) as f64)
         .collect();
     let scan = lifts(p, &grid)?;
-    let i_max = (0..SCAN_POINTS)
-        .max_by(|&a, &b| scan[a].total_cmp(&scan[b]))
-        .expect("grid is not empty");
-    let (mut a, mut b) = (
-        grid[i_max.saturating_sub(1)],
-        grid[(i_max + 1).min(SCAN_POINTS - 1)],
-    );
+    let i_max = (0..SCAN_POINTS).max_by(|&a, &b| scan[a].total_cmp(&scan[b])).expect("grid is not empty");
+    let (mut a, mut b) = (grid[i_max.saturating_sub(1)], grid[(i_max + 1).min(SCAN_POINTS - 1)]);
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
     while b - a > 1e-6 {
         let c = b - inv_phi * (b - a);
@@ -87,12 +73,7 @@ pub fn trim(p: &Params) -> Result<Trim, Error> {
         )));
     }
     // Bracket the root on the stiff side, then bisect in log10(k_rot).
-    let Some(&x_hi) = grid
-        .iter()
-        .zip(&scan)
-        .find(|&(&x, &l)| x > x_peak && l < target)
-        .map(|(x, _)| x)
-    else {
+    let Some(&x_hi) = grid.iter().zip(&scan).find(|&(&x, &l)| x > x_peak && l < target).map(|(x, _)| x) else {
         return Err(Error::NoSolution(format!(
             "no hover trim: the lift stays above 0.5 bw up to k_rot = {:.1e} N*m/rad",
             10f64.powf(LOG10_K_HI)
@@ -108,12 +89,7 @@ pub fn trim(p: &Params) -> Result<Trim, Error> {
         }
     }
     let x_op = 0.5 * (lo + hi);
-    Ok(Trim {
-        k_op: 10f64.powf(x_op),
-        lift: lift(p, x_op)?,
-        k_peak: 10f64.powf(x_peak),
-        peak_lift,
-    })
+    Ok(Trim { k_op: 10f64.powf(x_op), lift: lift(p, x_op)?, k_peak: 10f64.powf(x_peak), peak_lift })
 }
 
 #[cfg(test)]
@@ -126,18 +102,12 @@ mod tests {
         let t = trim(&p).unwrap();
         assert!((t.lift / p.weight() - 0.5).abs() < 1e-9, "{t:?}");
         assert!(t.k_op > t.k_peak);
-        assert!(
-            (1.4e-3..2.0e-3).contains(&t.k_peak),
-            "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}"
-        );
+        assert!((1.4e-3..2.0e-3).contains(&t.k_peak), "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}");
     }
 
     #[test]
     fn too_heavy_a_body_has_no_trim() {
-        let p = Params {
-            m_body: 0.1,
-            ..Params::default()
-        };
+        let p = Params { m_body: 0.1, ..Params::default() };
         assert!(matches!(trim(&p), Err(Error::NoSolution(_))));
     }
 }

@@ -9,7 +9,7 @@
 
 use std::f64::consts::{LN_10, PI};
 
-use crate::aero::{self, BladeForces};
+use crate::aero::PlaneForce;
 use crate::energy;
 use crate::params::Params;
 use crate::stroke::StrokeKinematics;
@@ -39,12 +39,7 @@ pub struct ImpedanceCommand {
 impl WingState {
     /// A wing at rest at the spring's equilibrium, with the filter settled on `cmd`.
     pub fn settled(cmd: &ImpedanceCommand) -> Self {
-        WingState {
-            psi: cmd.psi0,
-            dpsi: 0.0,
-            log10_krot: cmd.krot.log10(),
-            psi0: cmd.psi0,
-        }
+        WingState { psi: cmd.psi0, dpsi: 0.0, log10_krot: cmd.krot.log10(), psi0: cmd.psi0 }
     }
 
     /// The joint's current stiffness k_rot = 10^log10_krot (N*m/rad).
@@ -53,46 +48,38 @@ impl WingState {
     }
 }
 
-/// The time derivative of a wing's state, with the loads that produced it.
+/// The time derivative of a wing's state, with the powers it costs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WingRates {
     /// d/dt of each field of [`WingState`].
     pub d: WingState,
-    /// The aerodynamic forces (§2.3).
-    pub forces: BladeForces,
     /// Stroke power P_phi (W), §4.
     pub stroke_power: f64,
     /// Impedance-actuator power |P_IM| (W), §4.
     pub impedance_power: f64,
 }
 
-/// The rates of one wing in hover airflow, given its stroke kinematics and s = sign(phi_dot).
+/// The rates of one wing under the aerodynamic force `force` (hover or relative airflow,
+/// see [`crate::aero`]), given its stroke kinematics.
 pub fn wing_rates(
     p: &Params,
     kin: &StrokeKinematics,
-    s: f64,
     w: &WingState,
     cmd: &ImpedanceCommand,
+    force: &PlaneForce,
 ) -> WingRates {
-    let forces = aero::blade_forces(p, w.psi, w.dpsi, kin.dphi, s);
     let krot = w.krot();
     let deflection = w.psi - w.psi0;
     // §2.4: J_psi psi_ddot = -b_psi psi_dot - k_rot (psi - psi0) - s z_CoP F_N.
-    let ddpsi = (-p.b_psi * w.dpsi - krot * deflection - s * p.z_cop() * forces.normal) / p.j_psi;
+    let ddpsi = (-p.b_psi * w.dpsi - krot * deflection - force.s * p.z_cop() * force.normal) / p.j_psi;
     // §2.4: first-order low-pass on log10(k_rot) and psi0.
     let omega_c = 2.0 * PI * p.impedance_filter_hz;
     let d_log10_krot = omega_c * (cmd.krot.log10() - w.log10_krot);
     let dpsi0 = omega_c * (cmd.psi0 - w.psi0);
     let dkrot = krot * LN_10 * d_log10_krot;
     WingRates {
-        d: WingState {
-            psi: w.dpsi,
-            dpsi: ddpsi,
-            log10_krot: d_log10_krot,
-            psi0: dpsi0,
-        },
-        forces,
-        stroke_power: energy::stroke_power(p, s, forces.drag, kin.dphi, kin.ddphi),
+        d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
+        stroke_power: energy::stroke_power(p, force.along_t, kin.dphi, kin.ddphi),
         impedance_power: energy::impedance_power(p, krot, dkrot, deflection, dpsi0),
     }
 }
@@ -100,21 +87,15 @@ pub fn wing_rates(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::aero;
 
     #[test]
     fn a_settled_wing_at_rest_stays_put_without_airflow() {
         let p = Params::default();
-        let cmd = ImpedanceCommand {
-            krot: 5e-3,
-            psi0: 0.2,
-        };
+        let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.2 };
         let w = WingState::settled(&cmd);
-        let still = StrokeKinematics {
-            phi: 0.0,
-            dphi: 0.0,
-            ddphi: 0.0,
-        };
-        let r = wing_rates(&p, &still, 1.0, &w, &cmd);
+        let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
+        let r = wing_rates(&p, &still, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
         assert_eq!(r.d, WingState::default());
         assert_eq!(r.impedance_power, 0.0);
     }
@@ -122,20 +103,10 @@ mod tests {
     #[test]
     fn the_filter_moves_toward_the_command_at_its_cut_off() {
         let p = Params::default();
-        let w = WingState::settled(&ImpedanceCommand {
-            krot: 1e-3,
-            psi0: 0.0,
-        });
-        let cmd = ImpedanceCommand {
-            krot: 1e-2,
-            psi0: 0.1,
-        };
-        let still = StrokeKinematics {
-            phi: 0.0,
-            dphi: 0.0,
-            ddphi: 0.0,
-        };
-        let r = wing_rates(&p, &still, 1.0, &w, &cmd);
+        let w = WingState::settled(&ImpedanceCommand { krot: 1e-3, psi0: 0.0 });
+        let cmd = ImpedanceCommand { krot: 1e-2, psi0: 0.1 };
+        let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
+        let r = wing_rates(&p, &still, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
         let omega_c = 2.0 * PI * 10.0;
         assert!((r.d.log10_krot - omega_c).abs() < 1e-12);
         assert!((r.d.psi0 - 0.1 * omega_c).abs() < 1e-12);
@@ -145,16 +116,9 @@ mod tests {
     #[test]
     fn air_load_pitches_the_trailing_edge_back() {
         let p = Params::default();
-        let cmd = ImpedanceCommand {
-            krot: 5e-3,
-            psi0: 0.0,
-        };
+        let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.0 };
         let w = WingState::settled(&cmd);
-        let fore = StrokeKinematics {
-            phi: 0.0,
-            dphi: 150.0,
-            ddphi: 0.0,
-        };
-        assert!(wing_rates(&p, &fore, 1.0, &w, &cmd).d.dpsi < 0.0);
+        let fore = StrokeKinematics { phi: 0.0, dphi: 150.0, ddphi: 0.0 };
+        assert!(wing_rates(&p, &fore, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, fore.dphi, 1.0)).d.dpsi < 0.0);
     }
 }

@@ -18,10 +18,7 @@ pub fn to_json(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
             .map(Value::Number)
             .ok_or_else(|| PyValueError::new_err(format!("{name} = {x:?} is not a finite number")))
     } else {
-        Err(PyTypeError::new_err(format!(
-            "{name}: expected a number or a string, got {}",
-            v.get_type().name()?
-        )))
+        Err(PyTypeError::new_err(format!("{name}: expected a number or a string, got {}", v.get_type().name()?)))
     }
 }
 
@@ -31,17 +28,12 @@ pub fn to_py(py: Python<'_>, v: &Value) -> PyResult<PyObject> {
         Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any().unbind(),
         Value::Number(n) => match n.as_i64() {
             Some(i) => i.into_pyobject(py)?.into_any().unbind(),
-            None => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN))
-                .into_any()
-                .unbind(),
+            None => PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any().unbind(),
         },
         Value::String(s) => PyString::new(py, s).into_any().unbind(),
         Value::Null => py.None(),
         Value::Array(a) => {
-            let items = a
-                .iter()
-                .map(|x| to_py(py, x))
-                .collect::<PyResult<Vec<_>>>()?;
+            let items = a.iter().map(|x| to_py(py, x)).collect::<PyResult<Vec<_>>>()?;
             pyo3::types::PyList::new(py, items)?.into_any().unbind()
         }
         Value::Object(m) => to_py_dict(py, m)?.into_any().unbind(),

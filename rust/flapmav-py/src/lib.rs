@@ -32,10 +32,7 @@ impl PyParams {
     }
 
     /// `base` with the overrides applied one by one, so an error names the key at fault.
-    fn with_overrides(
-        base: &core::Params,
-        overrides: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<Self> {
+    fn with_overrides(base: &core::Params, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let mut map = PyParams(base.clone()).as_json();
         if let Some(kw) = overrides {
             for (k, v) in kw.iter() {
@@ -60,18 +57,16 @@ impl PyParams {
                 }
                 let value = conv::to_json(&key, &v)?;
                 map.insert(key.clone(), value.clone());
-                serde_json::from_value::<core::Params>(Value::Object(map.clone())).map_err(
-                    |e| {
-                        PyValueError::new_err(format!(
-                            "{key} = {value}: {e}; the allowed range is {} ({})",
-                            info.range, info.unit
-                        ))
-                    },
-                )?;
+                serde_json::from_value::<core::Params>(Value::Object(map.clone())).map_err(|e| {
+                    PyValueError::new_err(format!(
+                        "{key} = {value}: {e}; the allowed range is {} ({})",
+                        info.range, info.unit
+                    ))
+                })?;
             }
         }
-        let p: core::Params = serde_json::from_value(Value::Object(map))
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let p: core::Params =
+            serde_json::from_value(Value::Object(map)).map_err(|e| PyValueError::new_err(e.to_string()))?;
         p.validate().map_err(to_py)?;
         Ok(PyParams(p))
     }
@@ -134,9 +129,7 @@ impl PyParams {
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {
         match self.as_json().get(name) {
             Some(v) => conv::to_py(py, v),
-            None => Err(PyAttributeError::new_err(format!(
-                "Params has no field {name:?}"
-            ))),
+            None => Err(PyAttributeError::new_err(format!("Params has no field {name:?}"))),
         }
     }
 
@@ -280,9 +273,7 @@ fn stroke_average(
         impedance: core::ImpedanceCommand { krot, psi0 },
         stroke: stroke_of(&p, amplitude, omega, split, bias),
     };
-    py.allow_threads(|| core::stroke_average(&p, &cmd))
-        .map(PyStrokeAverages)
-        .map_err(to_py)
+    py.allow_threads(|| core::stroke_average(&p, &cmd)).map(PyStrokeAverages).map_err(to_py)
 }
 
 /// A named column of a batch result.
@@ -318,14 +309,9 @@ fn stroke_average_batch<'py>(
     let cmds: Vec<_> = krot
         .iter()
         .zip(psi0)
-        .map(|(&krot, &psi0)| core::WingCommand {
-            impedance: core::ImpedanceCommand { krot, psi0 },
-            stroke,
-        })
+        .map(|(&krot, &psi0)| core::WingCommand { impedance: core::ImpedanceCommand { krot, psi0 }, stroke })
         .collect();
-    let out = py
-        .allow_threads(|| core::stroke_average_batch(&p, &cmds, threads))
-        .map_err(to_py)?;
+    let out = py.allow_threads(|| core::stroke_average_batch(&p, &cmds, threads)).map_err(to_py)?;
     let d = PyDict::new(py);
     let columns: [Column; 7] = [
         ("lift_N", |a| a.lift),
@@ -347,9 +333,7 @@ fn stroke_average_batch<'py>(
 #[pyo3(signature = (params = None))]
 fn trim(py: Python<'_>, params: Option<&PyParams>) -> PyResult<PyTrim> {
     let p = params_or_default(params);
-    py.allow_threads(|| core::trim(&p))
-        .map(PyTrim)
-        .map_err(to_py)
+    py.allow_threads(|| core::trim(&p)).map(PyTrim).map_err(to_py)
 }
 
 #[pymodule]

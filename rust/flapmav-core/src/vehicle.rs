@@ -1,0 +1,557 @@
+//! The vehicle in flight: a 6-DoF rigid body with two passively pitching wings
+//! (MODEL.md §3), advanced one stroke cycle at a time.
+//!
+//! - Frames (§3.1): body x forward, y left, z up, origin at the centre of mass; world X
+//!   forward, Y left, Z up. `attitude` rotates body axes into world axes.
+//! - The right wing is computed in its own axes as written in §3.2; the left wing is its
+//!   mirror image in the body's x-z plane. Its inputs are mirrored into the right-wing
+//!   frame (velocity y flipped, angular velocity as a pseudovector) and its force and
+//!   centre of pressure mirrored back, so that equal commands give a mirror-symmetric
+//!   flight to the last bit.
+//! - Integration (§2.5, §3.3): the body, both wings, the filters and the energy are one
+//!   state, advanced by RK4 substeps aligned with every stroke reversal of both wings. The
+//!   body's rotational damping -b_omega/J Omega is stiff (b_omega/J_yaw = 2.6e4 1/s), so it
+//!   is integrated exactly by exponential time differencing (ETDRK4); everything else,
+//!   gyroscopic terms included, is classical RK4. The integrating-factor (Lawson) RK4 that
+//!   MODEL.md suggests is stable too, but it follows the forced yaw rate poorly at h*lambda
+//!   ~ 6 (it missed the yaw rate by 25 % against a ten times finer step); ETDRK4 is exact for
+//!   constant forcing and keeps fourth order. The accuracy of the choice is tested against a
+//!   ten times finer step under an asymmetric disturbance.
+//! - Stroke bias (§2.1, §6): the commanded bias passes through the same 10 Hz low-pass as
+//!   the impedance, as a continuous state, so phi stays continuous when the bias changes.
+//!   Both wings share it. The sign s of each wing is that of its half-stroke; a moving bias
+//!   shifts the true zero of phi_dot off the reversal by ~beta_dot/(A0 omega^2), where the
+//!   forces, which scale with phi_dot^2, are negligible.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Quaternion, Rotation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::aero::{self, PlaneForce};
+use crate::average::{periodic_wing_state, WingCommand};
+use crate::error::{check_field, Error};
+use crate::params::{Airflow, Params, Range};
+use crate::stroke::{Half, Stroke, StrokeKinematics};
+use crate::wing::{wing_rates, ImpedanceCommand, WingState};
+
+/// Index of the right wing in per-wing arrays.
+pub const RIGHT: usize = 0;
+/// Index of the left wing in per-wing arrays.
+pub const LEFT: usize = 1;
+
+/// Energy spent since the start of the flight, both wings together (§4), J.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Energy {
+    /// E_stroke = sum over wings of the integral of P_phi.
+    pub stroke: f64,
+    /// The integral of |P_IM| over both wings.
+    pub impedance: f64,
+}
+
+impl Energy {
+    /// E_IM = E_stroke + the impedance term: the energy reported for a flight (§4). For a
+    /// held impedance (SCFM) the second term is zero and this is E_stroke.
+    pub fn total(&self) -> f64 {
+        self.stroke + self.impedance
+    }
+}
+
+/// The whole state of one vehicle: plain data, serialisable, so that a run can be saved
+/// and resumed bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VehicleState {
+    /// Time since the start of the flight (s).
+    pub time: f64,
+    /// Position of the centre of mass in world axes (m).
+    pub position: Vector3<f64>,
+    /// Velocity of the centre of mass in body axes (m/s).
+    pub velocity: Vector3<f64>,
+    /// Rotation from body axes to world axes.
+    pub attitude: UnitQuaternion<f64>,
+    /// Angular velocity Omega in body axes (rad/s).
+    pub rates: Vector3<f64>,
+    /// The wing joints, `[RIGHT, LEFT]`.
+    pub wings: [WingState; 2],
+    /// Filtered stroke bias beta_phi (rad), shared by both wings.
+    pub bias: f64,
+    /// Energy spent so far.
+    pub energy: Energy,
+}
+
+/// What both wings do over one stroke cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CycleCommand {
+    /// Stroke angular frequency omega, shared by both wings so that they stay in phase (rad/s).
+    pub omega: f64,
+    /// Split-cycle fraction delta of each wing, `[RIGHT, LEFT]`.
+    pub split: [f64; 2],
+    /// Impedance command of each wing (the input of its 10 Hz filter).
+    pub impedance: [ImpedanceCommand; 2],
+    /// Commanded stroke bias beta_phi (rad), the input of the bias filter.
+    pub bias: f64,
+}
+
+impl CycleCommand {
+    /// Both wings alike: stiffness `krot`, equilibrium `psi0`, frequency `omega`, split `split`.
+    pub fn symmetric(krot: f64, psi0: f64, omega: f64, split: f64, bias: f64) -> Self {
+        let imp = ImpedanceCommand { krot, psi0 };
+        CycleCommand { omega, split: [split; 2], impedance: [imp; 2], bias }
+    }
+
+    /// Checks the command against its physical ranges, naming the field at fault.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_field("omega", self.omega, Range::Positive, "rad/s")?;
+        check_field("bias", self.bias, Range::Open(-PI / 2.0, PI / 2.0), "rad")?;
+        for (impedance, split) in self.impedance.into_iter().zip(self.split) {
+            WingCommand { impedance, stroke: Stroke { amplitude: 1.0, omega: self.omega, split, bias: 0.0 } }.validate()?;
+        }
+        Ok(())
+    }
+}
+
+/// External loads held over a cycle, for robustness studies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Disturbance {
+    /// Force on the centre of mass, world axes (N).
+    pub force: Vector3<f64>,
+    /// Torque about the centre of mass, body axes (N*m).
+    pub torque: Vector3<f64>,
+}
+
+impl VehicleState {
+    /// Hovering at the origin, level and at rest, with both wings at stiffness `krot`,
+    /// psi0 = 0 and the nominal stroke, their pitch already periodic (as after a while of
+    /// hovering with the body held).
+    pub fn hovering(p: &Params, krot: f64) -> Result<Self, Error> {
+        let cmd = WingCommand {
+            impedance: ImpedanceCommand { krot, psi0: 0.0 },
+            stroke: Stroke { bias: 0.0, ..p.nominal_stroke() },
+        };
+        let wing = periodic_wing_state(p, &cmd)?;
+        Ok(VehicleState {
+            time: 0.0,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            rates: Vector3::zeros(),
+            wings: [wing; 2],
+            bias: 0.0,
+            energy: Energy::default(),
+        })
+    }
+
+    /// Velocity of the centre of mass in world axes (m/s).
+    pub fn world_velocity(&self) -> Vector3<f64> {
+        self.attitude * self.velocity
+    }
+
+    /// Roll, pitch and yaw (rad): intrinsic X-Y'-Z'' Tait-Bryan angles (§3.1), so that the
+    /// attitude is Rx(roll) Ry(pitch) Rz(yaw). Positive pitch turns the nose down (about +y,
+    /// which points left).
+    pub fn roll_pitch_yaw(&self) -> [f64; 3] {
+        let r = self.attitude.to_rotation_matrix();
+        let m = r.matrix();
+        [(-m[(1, 2)]).atan2(m[(2, 2)]), m[(0, 2)].clamp(-1.0, 1.0).asin(), (-m[(0, 1)]).atan2(m[(0, 0)])]
+    }
+
+    /// The angle between the body's z axis and the world's Z (rad).
+    pub fn tilt(&self) -> f64 {
+        self.attitude.to_rotation_matrix().matrix()[(2, 2)].clamp(-1.0, 1.0).acos()
+    }
+
+    /// Whether every number in the state is finite.
+    pub fn is_finite(&self) -> bool {
+        pack(self).iter().all(|x| x.is_finite()) && self.time.is_finite()
+    }
+}
+
+// Layout of the flat RK4 state.
+const POS: usize = 0;
+const VEL: usize = 3;
+const QUAT: usize = 6; // w, x, y, z
+const OMEGA: usize = 10;
+const WING: [usize; 2] = [13, 17]; // psi, dpsi, log10_krot, psi0
+const BIAS: usize = 21;
+const E_STROKE: usize = 22;
+const E_IMP: usize = 23;
+const N: usize = 24;
+
+fn vec3(y: &[f64; N], i: usize) -> Vector3<f64> {
+    Vector3::new(y[i], y[i + 1], y[i + 2])
+}
+
+fn set3(y: &mut [f64; N], i: usize, v: &Vector3<f64>) {
+    y[i..i + 3].copy_from_slice(v.as_slice());
+}
+
+fn pack(s: &VehicleState) -> [f64; N] {
+    let mut y = [0.0; N];
+    set3(&mut y, POS, &s.position);
+    set3(&mut y, VEL, &s.velocity);
+    let q = s.attitude.quaternion();
+    y[QUAT..QUAT + 4].copy_from_slice(&[q.w, q.i, q.j, q.k]);
+    set3(&mut y, OMEGA, &s.rates);
+    for (w, &i) in s.wings.iter().zip(&WING) {
+        y[i..i + 4].copy_from_slice(&[w.psi, w.dpsi, w.log10_krot, w.psi0]);
+    }
+    y[BIAS] = s.bias;
+    y[E_STROKE] = s.energy.stroke;
+    y[E_IMP] = s.energy.impedance;
+    y
+}
+
+fn unpack_into(y: &[f64; N], s: &mut VehicleState) {
+    s.position = vec3(y, POS);
+    s.velocity = vec3(y, VEL);
+    s.attitude = UnitQuaternion::new_normalize(Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]));
+    s.rates = vec3(y, OMEGA);
+    for (w, &i) in s.wings.iter_mut().zip(&WING) {
+        *w = WingState { psi: y[i], dpsi: y[i + 1], log10_krot: y[i + 2], psi0: y[i + 3] };
+    }
+    s.bias = y[BIAS];
+    s.energy = Energy { stroke: y[E_STROKE], impedance: y[E_IMP] };
+}
+
+/// Mirror image in the body's x-z plane.
+fn mirror(v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(v.x, -v.y, v.z)
+}
+
+/// Where one wing is within the current substep segment.
+#[derive(Clone, Copy)]
+struct WingPhase {
+    stroke: Stroke,
+    half: Half,
+    /// Time at which the current half started, from the start of the cycle (s).
+    half_start: f64,
+}
+
+/// What one evaluation of the dynamics needs besides the state.
+struct Context<'a> {
+    p: &'a Params,
+    cmd: &'a CycleCommand,
+    dist: &'a Disturbance,
+    phases: [WingPhase; 2],
+    /// 2 pi f_c of the 10 Hz filters (rad/s).
+    omega_c: f64,
+}
+
+/// The geometry and load of one wing in its own (right-wing) axes (§3.2).
+struct WingLoad {
+    /// Centre of pressure p (m).
+    cop: Vector3<f64>,
+    /// Aerodynamic force F (N).
+    force: Vector3<f64>,
+}
+
+/// §3.2: the centre of pressure p and the stroke direction e_t of the right wing at stroke
+/// angle phi and pitch psi.
+fn cop_and_stroke_direction(p: &Params, phi: f64, psi: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let (sin_phi, cos_phi) = phi.sin_cos();
+    let (sin_psi, cos_psi) = psi.sin_cos();
+    let e_span = Vector3::new(sin_phi, -cos_phi, 0.0);
+    let e_t = Vector3::new(cos_phi, sin_phi, 0.0);
+    let e_chord = e_t * sin_psi - Vector3::z() * cos_psi;
+    let root = Vector3::new(p.u0, 0.0, p.h0 + p.z_cop());
+    (root + e_span * p.r_cop() + e_chord * p.z_cop(), e_t)
+}
+
+/// Derivative of the flat state at time `t` from the start of the cycle, without the
+/// body's linear rotational damping (it is applied exactly by the integrating factor).
+fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
+    let p = ctx.p;
+    let q_raw = Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]);
+    let attitude = UnitQuaternion::new_normalize(q_raw);
+    let rot: Rotation3<f64> = attitude.to_rotation_matrix();
+    let v = vec3(y, VEL);
+    let omega = vec3(y, OMEGA);
+    // The stroke-bias filter (§2.1, §6): beta_dot = omega_c (u - beta), beta_ddot = -omega_c beta_dot.
+    let dbias = ctx.omega_c * (ctx.cmd.bias - y[BIAS]);
+    let ddbias = -ctx.omega_c * dbias;
+
+    let mut dy = [0.0; N];
+    let mut force = Vector3::zeros();
+    let mut torque = Vector3::zeros();
+    for side in [RIGHT, LEFT] {
+        let ph = &ctx.phases[side];
+        let k = ph.stroke.kinematics(ph.half, t - ph.half_start);
+        let kin = StrokeKinematics { phi: y[BIAS] + k.phi, dphi: dbias + k.dphi, ddphi: ddbias + k.ddphi };
+        let i = WING[side];
+        let w = WingState { psi: y[i], dpsi: y[i + 1], log10_krot: y[i + 2], psi0: y[i + 3] };
+        // Body motion seen from this wing's own (right-wing) axes.
+        let (v_w, omega_w) = if side == RIGHT { (v, omega) } else { (mirror(&v), -mirror(&omega)) };
+        let (cop, e_t) = cop_and_stroke_direction(p, kin.phi, w.psi);
+        let s = ph.half.sign();
+        let plane: PlaneForce = match p.airflow {
+            Airflow::Hover => aero::hover_force(p, w.psi, w.dpsi, kin.dphi, s),
+            Airflow::Relative => {
+                let u_body = v_w + omega_w.cross(&cop);
+                let u_t = u_body.dot(&e_t) + kin.dphi * p.r_cop();
+                aero::relative_force(p, w.psi, w.dpsi, u_t, u_body.z, s)
+            }
+        };
+        let r = wing_rates(p, &kin, &w, &ctx.cmd.impedance[side], &plane);
+        dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
+        dy[E_STROKE] += r.stroke_power;
+        dy[E_IMP] += r.impedance_power;
+        let load = WingLoad { cop, force: e_t * plane.along_t + Vector3::z() * plane.along_z };
+        let (cop, f) = if side == RIGHT { (load.cop, load.force) } else { (mirror(&load.cop), mirror(&load.force)) };
+        force += f;
+        torque += cop.cross(&f);
+    }
+    // §3.3 translation: m (v_dot + Omega x v) = F_l + F_r + m R^T (0, 0, -g) - b_v |v| v.
+    let gravity = rot.inverse() * Vector3::new(0.0, 0.0, -p.m_body * p.g);
+    let drag = -v * (p.b_v * v.norm());
+    let external = rot.inverse() * ctx.dist.force;
+    let dv = (force + gravity + drag + external) / p.m_body - omega.cross(&v);
+    // §3.3 rotation: J Omega_dot + Omega x (J Omega) = p_l x F_l + p_r x F_r (- b_omega Omega, exact).
+    let j = Vector3::new(p.j_roll, p.j_pitch, p.j_yaw);
+    let gyro = omega.cross(&j.component_mul(&omega));
+    let domega = (torque + ctx.dist.torque - gyro).component_div(&j);
+    set3(&mut dy, POS, &(rot * v));
+    set3(&mut dy, VEL, &dv);
+    let dq = q_raw * Quaternion::from_imag(omega) * 0.5;
+    dy[QUAT..QUAT + 4].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
+    set3(&mut dy, OMEGA, &domega);
+    dy[BIAS] = dbias;
+    dy
+}
+
+/// The coefficients of one ETDRK4 step of size h for the components with linear decay
+/// rate lambda (L = -lambda): e^{Lh}, e^{Lh/2}, (e^{Lh/2} - 1)/L and the three weights of
+/// Cox & Matthews (2002). With lambda = 0 they are those of classical RK4.
+#[derive(Clone, Copy)]
+struct Etd {
+    e: f64,
+    e_half: f64,
+    q: f64,
+    f1: f64,
+    f2: f64,
+    f3: f64,
+}
+
+impl Etd {
+    fn new(lambda: f64, h: f64) -> Self {
+        let z = -lambda * h;
+        let q = if z == 0.0 { 0.5 * h } else { h * (0.5 * z).exp_m1() / z };
+        // f_i = h g_i(z) / z^3. Near z = 0 the closed forms cancel, so sum their series there.
+        let (f1, f2, f3) = if z.abs() < 1.0 {
+            let (mut c1, mut c2, mut c3) = (0.0, 0.0, 0.0);
+            let mut zn = 1.0; // z^n
+            let mut inv_fact = [1.0 / 6.0, 0.5, 1.0, 1.0]; // 1/(n+3)!, 1/(n+2)!, 1/(n+1)!, (unused)
+            for n in 0..24 {
+                let (a3, a2, a1) = (inv_fact[0], inv_fact[1], inv_fact[2]);
+                // Coefficient of z^(n+3) in g1 = -4 - z + e^z (4 - 3z + z^2), g2 = 2 + z + e^z (z - 2),
+                // g3 = -4 - 3z - z^2 + e^z (4 - z); m = n + 3.
+                c1 += zn * (4.0 * a3 - 3.0 * a2 + a1);
+                c2 += zn * (a2 - 2.0 * a3);
+                c3 += zn * (4.0 * a3 - a2);
+                zn *= z;
+                let m = f64::from(n + 4);
+                inv_fact = [a3 / m, a3, a2, 0.0];
+            }
+            (h * c1, h * c2, h * c3)
+        } else {
+            let ez = z.exp();
+            let z3 = z * z * z;
+            (
+                h * (-4.0 - z + ez * (4.0 - 3.0 * z + z * z)) / z3,
+                h * (2.0 + z + ez * (z - 2.0)) / z3,
+                h * (-4.0 - 3.0 * z - z * z + ez * (4.0 - z)) / z3,
+            )
+        };
+        Etd { e: z.exp(), e_half: (0.5 * z).exp(), q, f1, f2, f3 }
+    }
+}
+
+/// One exponential-time-differencing RK4 step (ETDRK4, Cox & Matthews 2002): the
+/// components OMEGA..OMEGA+3 have their linear damping -lambda Omega integrated exactly,
+/// with the forcing weighted by the matching phi-functions; every other component has
+/// lambda = 0, for which the step is classical RK4. Unlike the Lawson (integrating-factor)
+/// form, it stays accurate in the stiff, forced limit, where Omega_z follows the yaw torque
+/// within 38 us.
+fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) {
+    let nu = rates(ctx, t, y);
+    let mut a = [0.0; N];
+    for i in 0..N {
+        a[i] = etd[i].e_half * y[i] + etd[i].q * nu[i];
+    }
+    let na = rates(ctx, t + 0.5 * h, &a);
+    let mut b = [0.0; N];
+    for i in 0..N {
+        b[i] = etd[i].e_half * y[i] + etd[i].q * na[i];
+    }
+    let nb = rates(ctx, t + 0.5 * h, &b);
+    let mut c = [0.0; N];
+    for i in 0..N {
+        c[i] = etd[i].e_half * a[i] + etd[i].q * (2.0 * nb[i] - nu[i]);
+    }
+    let nc = rates(ctx, t + h, &c);
+    for i in 0..N {
+        let k = &etd[i];
+        y[i] = k.e * y[i] + k.f1 * nu[i] + 2.0 * k.f2 * (na[i] + nb[i]) + k.f3 * nc[i];
+    }
+    // Keep the attitude a unit quaternion.
+    let norm = y[QUAT..QUAT + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
+    y[QUAT..QUAT + 4].iter_mut().for_each(|x| *x /= norm);
+}
+
+/// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
+///
+/// The cycle is cut at both wings' reversals (0, delta_r T, delta_l T, T) and each piece
+/// into substeps in proportion to its length, `p.substeps_per_cycle` in all (at least one
+/// per piece). The command is validated; `p` is assumed valid.
+pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
+    cmd.validate()?;
+    let strokes = [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
+    let period = strokes[0].period();
+    let reversals = [0, 1].map(|i| strokes[i].half_duration(Half::Back));
+    let mut cuts = [0.0, reversals[0].min(reversals[1]), reversals[0].max(reversals[1]), period];
+    cuts.sort_by(f64::total_cmp);
+    let lambda = [p.b_omega / p.j_roll, p.b_omega / p.j_pitch, p.b_omega / p.j_yaw];
+    let mut y = pack(state);
+    let substeps = f64::from(p.substeps_per_cycle);
+    for seg in cuts.windows(2) {
+        let (t0, t1) = (seg[0], seg[1]);
+        if t1 <= t0 {
+            continue;
+        }
+        let phases = [0, 1].map(|i| {
+            let back = t1 <= reversals[i];
+            WingPhase {
+                stroke: strokes[i],
+                half: if back { Half::Back } else { Half::Fore },
+                half_start: if back { 0.0 } else { reversals[i] },
+            }
+        });
+        let ctx = Context { p, cmd, dist, phases, omega_c: 2.0 * PI * p.impedance_filter_hz };
+        let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
+        let h = (t1 - t0) / f64::from(n);
+        let mut etd = [Etd::new(0.0, h); N];
+        for a in 0..3 {
+            etd[OMEGA + a] = Etd::new(lambda[a], h);
+        }
+        for j in 0..n {
+            etd_rk4_step(&ctx, &mut y, t0 + f64::from(j) * h, h, &etd);
+        }
+    }
+    unpack_into(&y, state);
+    state.time += period;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trim::trim;
+
+    fn hover_cmd(p: &Params, k: f64) -> CycleCommand {
+        CycleCommand::symmetric(k, 0.0, p.stroke_omega, 0.5, 0.0)
+    }
+
+    #[test]
+    fn state_round_trips_through_json_exactly() {
+        let p = Params::default();
+        let k = trim(&p).unwrap().k_op;
+        let mut s = VehicleState::hovering(&p, k).unwrap();
+        step_cycle(&p, &mut s, &hover_cmd(&p, k), &Disturbance::default()).unwrap();
+        let text = serde_json::to_string(&s).unwrap();
+        let back: VehicleState = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn equal_commands_keep_the_flight_in_the_sagittal_plane_exactly() {
+        let p = Params::default();
+        let k = trim(&p).unwrap().k_op;
+        let mut s = VehicleState::hovering(&p, k).unwrap();
+        let cmd = CycleCommand::symmetric(k * 0.9, 0.1, p.stroke_omega, 0.45, 0.05);
+        for _ in 0..25 {
+            step_cycle(&p, &mut s, &cmd, &Disturbance::default()).unwrap();
+        }
+        let [roll, _, yaw] = s.roll_pitch_yaw();
+        assert_eq!((s.position.y, s.velocity.y, roll, yaw, s.rates.x, s.rates.z), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0));
+        assert!(s.position.z.abs() > 1e-3, "the vehicle did move");
+    }
+
+    #[test]
+    fn etd_rk4_converges_under_an_asymmetric_disturbance() {
+        // A yaw and roll torque and unequal wings: the stiff yaw mode is excited. The
+        // default step must agree with a ten times finer one.
+        let run = |substeps: u32, airflow: Airflow| {
+            let p = Params { substeps_per_cycle: substeps, airflow, ..Params::default() };
+            let k = trim(&p).unwrap().k_op;
+            let mut s = VehicleState::hovering(&p, k).unwrap();
+            let mut cmd = hover_cmd(&p, k);
+            cmd.impedance[LEFT].psi0 = 0.05;
+            cmd.split[RIGHT] = 0.47;
+            let dist = Disturbance { force: Vector3::new(0.0, 1e-3, 0.0), torque: Vector3::new(2e-6, 0.0, 1e-6) };
+            for _ in 0..10 {
+                step_cycle(&p, &mut s, &cmd, &dist).unwrap();
+            }
+            s
+        };
+        for airflow in [Airflow::Hover, Airflow::Relative] {
+            let (coarse, fine) = (run(160, airflow), run(1600, airflow));
+            assert!(coarse.is_finite());
+            assert!(fine.rates.z.abs() > 1e-3, "yaw was excited");
+            assert!((coarse.position - fine.position).norm() < 2e-5 * fine.position.norm(), "{airflow:?}");
+            let (a, b) = (coarse.roll_pitch_yaw(), fine.roll_pitch_yaw());
+            let tol = if airflow == Airflow::Hover { 1e-3 } else { 5e-3 };
+            for axis in 0..3 {
+                assert!((a[axis] - b[axis]).abs() < tol * b[axis].abs(), "{airflow:?} {a:?} {b:?}");
+            }
+            if airflow == Airflow::Hover {
+                // The instantaneous rates too. (With relative airflow the sign s flips off
+                // the grid near the reversals, and the yaw rate there converges slowly.)
+                assert!((coarse.rates - fine.rates).norm() < 1e-4 * fine.rates.norm());
+                assert!((coarse.rates.z - fine.rates.z).abs() < 2e-3 * fine.rates.z.abs());
+            }
+        }
+    }
+
+    #[test]
+    fn relative_airflow_reduces_to_hover_airflow_with_the_body_at_rest() {
+        let p = Params::default();
+        let k = trim(&p).unwrap().k_op;
+        let mut s = VehicleState::hovering(&p, k).unwrap();
+        s.wings[LEFT].psi = 0.3; // the wings need not be alike
+        let y = pack(&s);
+        let cmd = CycleCommand::symmetric(k, 0.1, p.stroke_omega, 0.45, 0.05);
+        let stroke = Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: 0.45, bias: 0.0 };
+        let phases = [WingPhase { stroke, half: Half::Back, half_start: 0.0 }; 2];
+        let dist = Disturbance::default();
+        let eval = |airflow| {
+            let p = Params { airflow, ..p.clone() };
+            let ctx = Context { p: &p, cmd: &cmd, dist: &dist, phases, omega_c: 2.0 * PI * p.impedance_filter_hz };
+            rates(&ctx, 0.004, &y)
+        };
+        let (hover, relative) = (eval(Airflow::Hover), eval(Airflow::Relative));
+        for (a, b) in hover.iter().zip(&relative) {
+            assert!((a - b).abs() <= 1e-9 * a.abs().max(1e-3), "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn hover_trim_roughly_holds_the_vehicle_up() {
+        let p = Params::default();
+        let k = trim(&p).unwrap().k_op;
+        let mut s = VehicleState::hovering(&p, k).unwrap();
+        for _ in 0..5 {
+            step_cycle(&p, &mut s, &hover_cmd(&p, k), &Disturbance::default()).unwrap();
+        }
+        // Five cycles (0.2 s) of open-loop hover: vertical drift only from the transient.
+        assert!(s.position.z.abs() < 0.01, "{}", s.position);
+        assert!(s.energy.stroke > 0.0 && s.energy.impedance >= 0.0);
+    }
+
+    #[test]
+    fn bad_cycle_commands_are_refused() {
+        let p = Params::default();
+        let mut s = VehicleState::hovering(&p, 4e-3).unwrap();
+        let mut cmd = hover_cmd(&p, 4e-3);
+        cmd.split[LEFT] = 1.0;
+        assert!(step_cycle(&p, &mut s, &cmd, &Disturbance::default()).unwrap_err().to_string().contains("split"));
+    }
+}
