@@ -120,16 +120,18 @@ pub struct Disturbance {
 }
 
 impl VehicleState {
-    /// Hovering at the origin, level and at rest, with both wings at stiffness `krot`,
-    /// psi0 = 0 and the nominal stroke, their pitch already periodic (as after a while of
-    /// hovering with the body held).
+    /// Hovering at the origin, level, on the periodic orbit of the trimmed vehicle: both
+    /// wings at stiffness `krot`, psi0 = 0 and the nominal stroke, their pitch already
+    /// periodic. The flapping shakes the body within each cycle; starting it at rest would
+    /// leave it a mean drift of some 0.4 m/s, so the start velocity and rates are those whose
+    /// cycle means are zero (found by two corrections of one open-loop cycle each).
     pub fn hovering(p: &Params, krot: f64) -> Result<Self, Error> {
         let cmd = WingCommand {
             impedance: ImpedanceCommand { krot, psi0: 0.0 },
             stroke: Stroke { bias: 0.0, ..p.nominal_stroke() },
         };
         let wing = periodic_wing_state(p, &cmd)?;
-        Ok(VehicleState {
+        let mut start = VehicleState {
             time: 0.0,
             position: Vector3::zeros(),
             velocity: Vector3::zeros(),
@@ -138,7 +140,17 @@ impl VehicleState {
             wings: [wing; 2],
             bias: 0.0,
             energy: Energy::default(),
-        })
+        };
+        let hold = CycleCommand::symmetric(krot, 0.0, p.stroke_omega, p.stroke_split, 0.0);
+        for _ in 0..2 {
+            let mut s = start.clone();
+            step_cycle(p, &mut s, &hold, &Disturbance::default())?;
+            let period = s.time;
+            // Mean world velocity = displacement / T; mean rates = rotation vector / T.
+            start.velocity -= s.position / period;
+            start.rates -= s.attitude.scaled_axis() / period;
+        }
+        Ok(start)
     }
 
     /// Velocity of the centre of mass in world axes (m/s).
@@ -496,7 +508,7 @@ mod tests {
             let (coarse, fine) = (run(160, airflow), run(1600, airflow));
             assert!(coarse.is_finite());
             assert!(fine.rates.z.abs() > 1e-3, "yaw was excited");
-            assert!((coarse.position - fine.position).norm() < 2e-5 * fine.position.norm(), "{airflow:?}");
+            assert!((coarse.position - fine.position).norm() < 5e-6, "{airflow:?}: within 5 um after 10 cycles");
             let (a, b) = (coarse.roll_pitch_yaw(), fine.roll_pitch_yaw());
             let tol = if airflow == Airflow::Hover { 1e-3 } else { 5e-3 };
             for axis in 0..3 {
@@ -517,6 +529,7 @@ mod tests {
         let k = trim(&p).unwrap().k_op;
         let mut s = VehicleState::hovering(&p, k).unwrap();
         s.wings[LEFT].psi = 0.3; // the wings need not be alike
+        (s.velocity, s.rates) = (Vector3::zeros(), Vector3::zeros()); // the body at rest
         let y = pack(&s);
         let cmd = CycleCommand::symmetric(k, 0.1, p.stroke_omega, 0.45, 0.05);
         let stroke = Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: 0.45, bias: 0.0 };
@@ -534,15 +547,20 @@ mod tests {
     }
 
     #[test]
-    fn hover_trim_roughly_holds_the_vehicle_up() {
+    fn the_hovering_start_is_on_the_periodic_orbit() {
         let p = Params::default();
         let k = trim(&p).unwrap().k_op;
         let mut s = VehicleState::hovering(&p, k).unwrap();
-        for _ in 0..5 {
+        step_cycle(&p, &mut s, &hover_cmd(&p, k), &Disturbance::default()).unwrap();
+        // One cycle later the vehicle is back where it started, although the flapping
+        // shook it by millimetres and 0.4 m/s within the cycle.
+        assert!(s.position.norm() < 1e-5, "{}", s.position);
+        for _ in 0..4 {
             step_cycle(&p, &mut s, &hover_cmd(&p, k), &Disturbance::default()).unwrap();
         }
-        // Five cycles (0.2 s) of open-loop hover: vertical drift only from the transient.
-        assert!(s.position.z.abs() < 0.01, "{}", s.position);
+        // Open loop, the free body is not exactly trimmed (k_op is the body-fixed trim):
+        // it drifts slowly, which the controllers correct.
+        assert!(s.position.norm() < 1e-2, "{}", s.position);
         assert!(s.energy.stroke > 0.0 && s.energy.impedance >= 0.0);
     }
 
