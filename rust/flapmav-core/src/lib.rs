@@ -25,9 +25,12 @@
 
 pub mod aero;
 pub mod average;
+pub mod control;
 pub mod energy;
 pub mod error;
+pub mod flight;
 pub mod integrate;
+pub mod maneuver;
 pub mod params;
 pub mod stroke;
 pub mod trim;

@@ -77,6 +77,13 @@ pub struct VehicleState {
     pub bias: f64,
     /// Energy spent so far.
     pub energy: Energy,
+    /// Mean velocity over the last cycle, world axes (m/s): its displacement over its
+    /// period. The flapping shakes the body by some 0.4 m/s within a cycle, so this, not the
+    /// instantaneous velocity, is what a controller should feed back.
+    pub mean_velocity: Vector3<f64>,
+    /// Mean angular velocity over the last cycle (rad/s): the rotation vector of its
+    /// attitude change, in body axes, over its period.
+    pub mean_rates: Vector3<f64>,
 }
 
 /// What both wings do over one stroke cycle.
@@ -104,7 +111,8 @@ impl CycleCommand {
         check_field("omega", self.omega, Range::Positive, "rad/s")?;
         check_field("bias", self.bias, Range::Open(-PI / 2.0, PI / 2.0), "rad")?;
         for (impedance, split) in self.impedance.into_iter().zip(self.split) {
-            WingCommand { impedance, stroke: Stroke { amplitude: 1.0, omega: self.omega, split, bias: 0.0 } }.validate()?;
+            WingCommand { impedance, stroke: Stroke { amplitude: 1.0, omega: self.omega, split, bias: 0.0 } }
+                .validate()?;
         }
         Ok(())
     }
@@ -140,6 +148,8 @@ impl VehicleState {
             wings: [wing; 2],
             bias: 0.0,
             energy: Energy::default(),
+            mean_velocity: Vector3::zeros(),
+            mean_rates: Vector3::zeros(),
         };
         let hold = CycleCommand::symmetric(krot, 0.0, p.stroke_omega, p.stroke_split, 0.0);
         for _ in 0..2 {
@@ -174,7 +184,9 @@ impl VehicleState {
 
     /// Whether every number in the state is finite.
     pub fn is_finite(&self) -> bool {
-        pack(self).iter().all(|x| x.is_finite()) && self.time.is_finite()
+        pack(self).iter().all(|x| x.is_finite())
+            && self.time.is_finite()
+            && self.mean_velocity.iter().chain(self.mean_rates.iter()).all(|x| x.is_finite())
     }
 }
 
@@ -416,7 +428,8 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
 /// per piece). The command is validated; `p` is assumed valid.
 pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
     cmd.validate()?;
-    let strokes = [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
+    let strokes =
+        [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
     let period = strokes[0].period();
     let reversals = [0, 1].map(|i| strokes[i].half_duration(Half::Back));
     let mut cuts = [0.0, reversals[0].min(reversals[1]), reversals[0].max(reversals[1]), period];
@@ -448,8 +461,11 @@ pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist
             etd_rk4_step(&ctx, &mut y, t0 + f64::from(j) * h, h, &etd);
         }
     }
+    let (position, attitude) = (state.position, state.attitude);
     unpack_into(&y, state);
     state.time += period;
+    state.mean_velocity = (state.position - position) / period;
+    state.mean_rates = (attitude.inverse() * state.attitude).scaled_axis() / period;
     Ok(())
 }
 

@@ -328,6 +328,134 @@ fn stroke_average_batch<'py>(
     Ok(d)
 }
 
+fn maneuver_of(maneuver: &str) -> PyResult<core::maneuver::Maneuver> {
+    if core::maneuver::MANEUVERS.contains(&maneuver) {
+        core::maneuver::Maneuver::builtin(maneuver)
+    } else if maneuver.ends_with(".toml") || maneuver.ends_with(".csv") {
+        core::maneuver::Maneuver::from_path(std::path::Path::new(maneuver))
+    } else {
+        core::maneuver::Maneuver::builtin(maneuver) // names the choices in its error
+    }
+    .map_err(to_py)
+}
+
+fn flight_config_of(gains_json: Option<&str>) -> PyResult<core::control::FlightConfig> {
+    gains_json
+        .map_or_else(|| Ok(core::control::FlightConfig::default()), core::control::FlightConfig::from_json_str)
+        .map_err(to_py)
+}
+
+/// The default flight config (gains and limits) as a JSON document.
+#[pyfunction]
+fn default_flight_config_json() -> String {
+    serde_json::to_string(&core::control::FlightConfig::default()).unwrap_or_default()
+}
+
+/// Reads a flight config (TOML) file and returns it as JSON, checked.
+#[pyfunction]
+fn load_flight_config_json(path: std::path::PathBuf) -> PyResult<String> {
+    let c = core::control::FlightConfig::from_path(&path).map_err(to_py)?;
+    Ok(serde_json::to_string(&c).unwrap_or_default())
+}
+
+/// The reference of a maneuver (a built-in name or a waypoint file) at the times `t` (s):
+/// a dict of arrays x, y, z (m) and vx, vy, vz (m/s), and its default duration (s).
+#[pyfunction]
+fn maneuver_reference<'py>(
+    py: Python<'py>,
+    maneuver: &str,
+    t: PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyDict>, f64)> {
+    let m = maneuver_of(maneuver)?;
+    let refs: Vec<_> = t.as_slice()?.iter().map(|&t| m.reference(t)).collect();
+    let d = PyDict::new(py);
+    for (name, axis, vel) in
+        [("x", 0, false), ("y", 1, false), ("z", 2, false), ("vx", 0, true), ("vy", 1, true), ("vz", 2, true)]
+    {
+        let col = refs.iter().map(|r| if vel { r.velocity[axis] } else { r.position[axis] });
+        d.set_item(name, PyArray1::from_iter(py, col))?;
+    }
+    Ok((d, m.duration))
+}
+
+/// Flies a maneuver with a baseline controller ("mim" or "scfm"). Returns the summary
+/// (a dict) and, if `record`, the history: a dict of arrays with one entry per stroke
+/// cycle (see `flapmav_env.flight` for the columns).
+#[pyfunction]
+#[pyo3(signature = (controller, maneuver, *, duration = None, params = None, gains_json = None, record = true))]
+fn fly<'py>(
+    py: Python<'py>,
+    controller: &str,
+    maneuver: &str,
+    duration: Option<f64>,
+    params: Option<&PyParams>,
+    gains_json: Option<&str>,
+    record: bool,
+) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+    let p = params_or_default(params);
+    p.validate().map_err(to_py)?;
+    let cfg = flight_config_of(gains_json)?;
+    let m = maneuver_of(maneuver)?;
+    let until = duration.unwrap_or(m.duration);
+    core::error::check_field("duration", until, core::Range::Positive, "s").map_err(to_py)?;
+    let log = py
+        .allow_threads(|| -> Result<_, core::Error> {
+            let c = core::control::baseline(controller, &p, &cfg)?;
+            let start = core::VehicleState::hovering(&p, core::trim(&p)?.k_op)?;
+            core::flight::fly_from(&p, c.as_ref(), &m, &cfg.limits, start, until, &core::Disturbance::default(), record)
+        })
+        .map_err(to_py)?;
+    let summary = match serde_json::to_value(&log.summary) {
+        Ok(Value::Object(m)) => conv::to_py_dict(py, &m)?,
+        _ => PyDict::new(py),
+    };
+    Ok((summary, history(py, &log.samples)?))
+}
+
+/// The flight history as columns.
+fn history<'py>(py: Python<'py>, samples: &[core::flight::Sample]) -> PyResult<Bound<'py, PyDict>> {
+    type Col = (&'static str, fn(&core::flight::Sample) -> f64);
+    let columns: [Col; 32] = [
+        ("t", |s| s.state.time),
+        ("x", |s| s.state.position.x),
+        ("y", |s| s.state.position.y),
+        ("z", |s| s.state.position.z),
+        ("x_ref", |s| s.reference.x),
+        ("y_ref", |s| s.reference.y),
+        ("z_ref", |s| s.reference.z),
+        ("vx", |s| s.state.mean_velocity.x),
+        ("vy", |s| s.state.mean_velocity.y),
+        ("vz", |s| s.state.mean_velocity.z),
+        ("roll", |s| s.state.roll_pitch_yaw()[0]),
+        ("pitch", |s| s.state.roll_pitch_yaw()[1]),
+        ("yaw", |s| s.state.roll_pitch_yaw()[2]),
+        ("rate_x", |s| s.state.rates.x),
+        ("rate_y", |s| s.state.rates.y),
+        ("rate_z", |s| s.state.rates.z),
+        ("cmd_omega", |s| s.command.omega),
+        ("cmd_bias", |s| s.command.bias),
+        ("cmd_krot_r", |s| s.command.impedance[0].krot),
+        ("cmd_krot_l", |s| s.command.impedance[1].krot),
+        ("cmd_psi0_r", |s| s.command.impedance[0].psi0),
+        ("cmd_psi0_l", |s| s.command.impedance[1].psi0),
+        ("cmd_split_r", |s| s.command.split[0]),
+        ("cmd_split_l", |s| s.command.split[1]),
+        ("krot_r", |s| s.state.wings[0].krot()),
+        ("krot_l", |s| s.state.wings[1].krot()),
+        ("psi0_r", |s| s.state.wings[0].psi0),
+        ("psi0_l", |s| s.state.wings[1].psi0),
+        ("bias", |s| s.state.bias),
+        ("energy", |s| s.state.energy.total()),
+        ("energy_stroke", |s| s.state.energy.stroke),
+        ("energy_impedance", |s| s.state.energy.impedance),
+    ];
+    let d = PyDict::new(py);
+    for (name, get) in columns {
+        d.set_item(name, PyArray1::from_iter(py, samples.iter().map(get)))?;
+    }
+    Ok(d)
+}
+
 /// Solves the hover trim k_op (MODEL.md §5).
 #[pyfunction]
 #[pyo3(signature = (params = None))]
@@ -344,6 +472,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stroke_average, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_average_batch, m)?)?;
     m.add_function(wrap_pyfunction!(trim, m)?)?;
+    m.add_function(wrap_pyfunction!(fly, m)?)?;
+    m.add_function(wrap_pyfunction!(maneuver_reference, m)?)?;
+    m.add_function(wrap_pyfunction!(default_flight_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(load_flight_config_json, m)?)?;
+    m.add("MANEUVERS", core::maneuver::MANEUVERS.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

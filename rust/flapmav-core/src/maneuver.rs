@@ -1,0 +1,341 @@
+//! The thesis's maneuvers (MODEL.md §7) as smooth references, and user waypoints.
+//!
+//! Every maneuver starts hovering at the origin. A reference is a chain of segments, each
+//! smooth with continuous velocity and acceleration at its joints: minimum-jerk moves
+//! between points where the vehicle is at rest, an arc whose angle follows a minimum-jerk
+//! profile, and a cruise whose speed ramps up along a minimum-jerk profile.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::Error;
+
+/// Where the vehicle should be at one instant, in world axes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Reference {
+    /// Position (m).
+    pub position: Vector3<f64>,
+    /// Velocity (m/s).
+    pub velocity: Vector3<f64>,
+    /// Acceleration (m/s^2).
+    pub acceleration: Vector3<f64>,
+}
+
+impl Reference {
+    fn at_rest(position: Vector3<f64>) -> Self {
+        Reference { position, velocity: Vector3::zeros(), acceleration: Vector3::zeros() }
+    }
+}
+
+/// A point of a user's path: be at `position` at time `t`, at rest.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Waypoint {
+    /// Time (s).
+    pub t: f64,
+    /// Forward position X (m).
+    pub x: f64,
+    /// Lateral position Y (m), left positive; the baselines do not control it.
+    #[serde(default)]
+    pub y: f64,
+    /// Height Z (m).
+    pub z: f64,
+}
+
+/// The minimum-jerk profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] and its first
+/// two derivatives in tau.
+fn min_jerk(tau: f64) -> (f64, f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let (t2, t3) = (t * t, t * t * t);
+    (t3 * (10.0 - 15.0 * t + 6.0 * t2), 30.0 * t2 * (1.0 - t) * (1.0 - t), 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t))
+}
+
+/// One piece of a reference.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+enum Segment {
+    /// Rest to rest from `from` to `to` over [t0, t1].
+    Move { t0: f64, t1: f64, from: Vector3<f64>, to: Vector3<f64> },
+    /// Along the circle of `centre` and `radius` in the X-Z plane, the angle (from +X toward
+    /// +Z) going from `from` to `to` (rad) with a minimum-jerk profile over [t0, t1].
+    Arc { t0: f64, t1: f64, centre: Vector3<f64>, radius: f64, from: f64, to: f64 },
+    /// From rest at `start` along +X, the speed rising to `speed` over [t0, t1] with a
+    /// minimum-jerk profile, then held.
+    Cruise { t0: f64, t1: f64, start: Vector3<f64>, speed: f64 },
+}
+
+impl Segment {
+    fn start(&self) -> f64 {
+        match *self {
+            Segment::Move { t0, .. } | Segment::Arc { t0, .. } | Segment::Cruise { t0, .. } => t0,
+        }
+    }
+
+    fn eval(&self, t: f64) -> Reference {
+        match *self {
+            Segment::Move { t0, t1, from, to } => {
+                let (s, ds, dds) = min_jerk((t - t0) / (t1 - t0));
+                let d = to - from;
+                let span = t1 - t0;
+                Reference { position: from + d * s, velocity: d * (ds / span), acceleration: d * (dds / (span * span)) }
+            }
+            Segment::Arc { t0, t1, centre, radius, from, to } => {
+                let (s, ds, dds) = min_jerk((t - t0) / (t1 - t0));
+                let span = t1 - t0;
+                let theta = from + (to - from) * s;
+                let w = (to - from) * ds / span;
+                let dw = (to - from) * dds / (span * span);
+                let (sin, cos) = theta.sin_cos();
+                let radial = Vector3::new(cos, 0.0, sin);
+                let tangent = Vector3::new(-sin, 0.0, cos);
+                Reference {
+                    position: centre + radial * radius,
+                    velocity: tangent * (radius * w),
+                    acceleration: tangent * (radius * dw) - radial * (radius * w * w),
+                }
+            }
+            Segment::Cruise { t0, t1, start, speed } => {
+                let span = t1 - t0;
+                let tau = ((t - t0) / span).max(0.0);
+                let x = if tau <= 1.0 {
+                    // Integral of the minimum-jerk speed profile: 2.5 tau^4 - 3 tau^5 + tau^6.
+                    speed * span * tau.powi(4) * (2.5 - 3.0 * tau + tau * tau)
+                } else {
+                    speed * span * 0.5 + speed * (t - t1)
+                };
+                let (s, ds, _) = min_jerk(tau);
+                Reference {
+                    position: start + Vector3::x() * x,
+                    velocity: Vector3::x() * (speed * s),
+                    acceleration: Vector3::x() * (speed * ds / span),
+                }
+            }
+        }
+    }
+}
+
+/// A reference trajectory: a named chain of segments, at rest at the origin before the
+/// first and holding the last one's end after it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Maneuver {
+    /// Its name, e.g. "square".
+    pub name: String,
+    /// How long a flight of it lasts by default (s).
+    pub duration: f64,
+    segments: Vec<Segment>,
+}
+
+/// The names of the built-in maneuvers (§7), in the order of the thesis.
+pub const MANEUVERS: [&str; 6] = ["hover", "square", "line", "circle", "takeoff-descent", "forward"];
+
+fn p3(x: f64, z: f64) -> Vector3<f64> {
+    Vector3::new(x, 0.0, z)
+}
+
+/// Rest-to-rest moves through `points` = (t, X, Z), starting at the origin at t = 0.
+fn moves(points: &[(f64, f64, f64)]) -> Vec<Segment> {
+    let mut segments = Vec::new();
+    let mut prev = (0.0, Vector3::zeros());
+    for &(t, x, z) in points {
+        let to = p3(x, z);
+        if to != prev.1 {
+            segments.push(Segment::Move { t0: prev.0, t1: t, from: prev.1, to });
+        }
+        prev = (t, to);
+    }
+    segments
+}
+
+impl Maneuver {
+    /// A built-in maneuver of §7 by name (see [`MANEUVERS`]).
+    pub fn builtin(name: &str) -> Result<Self, Error> {
+        let (duration, segments) = match name {
+            // 1. Hover at the origin for 1 s.
+            "hover" => (1.0, Vec::new()),
+            // 2. A 1 m square in the X-Z plane: takeoff, forward, descent, back.
+            "square" => {
+                (10.0, moves(&[(0.5, 0.0, 0.0), (2.5, 0.0, 1.0), (4.5, 1.0, 1.0), (6.5, 1.0, 0.0), (8.5, 0.0, 0.0)]))
+            }
+            // 3. A line of slope 1: from t = 1 s to X = Z = 1 m by t = 3 s; hold to 4 s; back by 6 s.
+            "line" => (7.0, moves(&[(1.0, 0.0, 0.0), (3.0, 1.0, 1.0), (4.0, 1.0, 1.0), (6.0, 0.0, 0.0)])),
+            // 4. Three quarters of a 0.5 m circle in the X-Z plane, from the origin (its
+            //    lowest point) forward, up over the top and down to its back, then home.
+            "circle" => (
+                8.0,
+                vec![
+                    Segment::Arc { t0: 1.0, t1: 5.0, centre: p3(0.0, 0.5), radius: 0.5, from: -PI / 2.0, to: PI },
+                    Segment::Move { t0: 5.0, t1: 7.0, from: p3(-0.5, 0.5), to: Vector3::zeros() },
+                ],
+            ),
+            // 5. Takeoff to Z = 10 m within 4 s, hover 1 s, then a zigzag descent to 5 m
+            //    within 4 s with X going back and forth; 15 s in all.
+            "takeoff-descent" => (
+                15.0,
+                moves(&[
+                    (0.5, 0.0, 0.0),
+                    (4.5, 0.0, 10.0),
+                    (5.5, 0.0, 10.0),
+                    (6.5, 0.5, 8.75),
+                    (7.5, -0.5, 7.5),
+                    (8.5, 0.5, 6.25),
+                    (9.5, 0.0, 5.0),
+                ]),
+            ),
+            // 6. Forward flight: accelerate to a sustained 10 m/s at constant height; 15 s.
+            "forward" => (15.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
+            other => {
+                return Err(Error::Invalid(format!(
+                    "maneuver {other:?} is not one of {}",
+                    MANEUVERS.map(|m| format!("{m:?}")).join(", ")
+                )))
+            }
+        };
+        Ok(Maneuver { name: name.to_owned(), duration, segments })
+    }
+
+    /// Rest-to-rest minimum-jerk moves through `waypoints` (times strictly increasing, the
+    /// first at t > 0; the vehicle starts at the origin at t = 0). The flight lasts 1 s
+    /// past the last waypoint.
+    pub fn from_waypoints(name: &str, waypoints: &[Waypoint]) -> Result<Self, Error> {
+        if waypoints.is_empty() {
+            return Err(Error::Invalid("a waypoint path needs at least one waypoint".into()));
+        }
+        let mut t_prev = 0.0;
+        let mut from = Vector3::zeros();
+        let mut segments = Vec::new();
+        for (i, w) in waypoints.iter().enumerate() {
+            if ![w.t, w.x, w.y, w.z].iter().all(|v| v.is_finite()) {
+                return Err(Error::Invalid(format!("waypoint {i} = {w:?} is not finite")));
+            }
+            if w.t <= t_prev {
+                return Err(Error::Invalid(format!(
+                    "waypoint {i}: t = {} s must be later than {t_prev} s (the start, or the waypoint before)",
+                    w.t
+                )));
+            }
+            let to = Vector3::new(w.x, w.y, w.z);
+            segments.push(Segment::Move { t0: t_prev, t1: w.t, from, to });
+            (t_prev, from) = (w.t, to);
+        }
+        Ok(Maneuver { name: name.to_owned(), duration: t_prev + 1.0, segments })
+    }
+
+    /// Reads waypoints from a TOML file (`[[waypoint]]` tables with t, x, z and optional y)
+    /// or a CSV file (a header naming t, x, z and optionally y, then one row per waypoint).
+    pub fn from_path(path: &Path) -> Result<Self, Error> {
+        let in_file = |m: String| Error::Config(format!("{}: {m}", path.display()));
+        let text = std::fs::read_to_string(path).map_err(|e| in_file(format!("cannot read: {e}")))?;
+        let waypoints = match path.extension().and_then(|e| e.to_str()) {
+            Some("toml") => {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct File {
+                    waypoint: Vec<Waypoint>,
+                }
+                toml::from_str::<File>(&text).map_err(|e| in_file(e.message().to_owned()))?.waypoint
+            }
+            Some("csv") => parse_csv(&text).map_err(in_file)?,
+            other => return Err(in_file(format!("extension {other:?} is not one of \"toml\", \"csv\""))),
+        };
+        let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("waypoints");
+        Self::from_waypoints(name, &waypoints).map_err(|e| in_file(e.to_string()))
+    }
+
+    /// The reference at time `t` (s).
+    pub fn reference(&self, t: f64) -> Reference {
+        match self.segments.iter().rev().find(|s| s.start() <= t) {
+            Some(seg) => seg.eval(t),
+            None => Reference::at_rest(Vector3::zeros()),
+        }
+    }
+}
+
+fn parse_csv(text: &str) -> Result<Vec<Waypoint>, String> {
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().ok_or("the file is empty")?.split(',').map(str::trim).collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(ct), Some(cx), Some(cz)) = (col("t"), col("x"), col("z")) else {
+        return Err(format!("the header {header:?} must name the columns t, x and z (y is optional)"));
+    };
+    let cy = col("y");
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+            let get = |c: usize| -> Result<f64, String> {
+                cells
+                    .get(c)
+                    .ok_or(format!("row {}: too few columns", i + 1))?
+                    .parse()
+                    .map_err(|e| format!("row {}, column {:?}: {e}", i + 1, header[c]))
+            };
+            Ok(Waypoint { t: get(ct)?, x: get(cx)?, y: cy.map(get).transpose()?.unwrap_or(0.0), z: get(cz)? })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Velocity and acceleration are the derivatives of position, everywhere.
+    fn check_smooth(m: &Maneuver) {
+        let h = 1e-5;
+        let mut t = 0.0;
+        while t < m.duration {
+            let (a, b, c) = (m.reference(t - h), m.reference(t), m.reference(t + h));
+            let v = (c.position - a.position) / (2.0 * h);
+            let acc = (c.velocity - a.velocity) / (2.0 * h);
+            assert!((v - b.velocity).norm() < 1e-4 * (1.0 + b.velocity.norm()), "{} v at {t}", m.name);
+            assert!((acc - b.acceleration).norm() < 1e-3 * (1.0 + b.acceleration.norm()), "{} a at {t}", m.name);
+            t += 0.0123;
+        }
+    }
+
+    #[test]
+    fn every_builtin_starts_at_rest_at_the_origin_and_is_smooth() {
+        for name in MANEUVERS {
+            let m = Maneuver::builtin(name).unwrap();
+            assert_eq!(m.reference(0.0), Reference::at_rest(Vector3::zeros()), "{name}");
+            check_smooth(&m);
+        }
+    }
+
+    #[test]
+    fn the_maneuvers_go_where_the_thesis_says() {
+        let line = Maneuver::builtin("line").unwrap();
+        assert!((line.reference(3.0).position - p3(1.0, 1.0)).norm() < 1e-12);
+        assert!(line.reference(6.5).position.norm() < 1e-12);
+        let td = Maneuver::builtin("takeoff-descent").unwrap();
+        assert!((td.reference(4.5).position.z - 10.0).abs() < 1e-12);
+        assert!((td.reference(12.0).position.z - 5.0).abs() < 1e-12);
+        let fwd = Maneuver::builtin("forward").unwrap();
+        assert!((fwd.reference(10.0).velocity.x - 10.0).abs() < 1e-12);
+        let circle = Maneuver::builtin("circle").unwrap();
+        for t in [1.5, 2.5, 3.5, 4.5] {
+            assert!(((circle.reference(t).position - p3(0.0, 0.5)).norm() - 0.5).abs() < 1e-12);
+        }
+        assert!(Maneuver::builtin("loop").unwrap_err().to_string().contains("\"square\""));
+    }
+
+    #[test]
+    fn waypoints_from_csv_and_toml() {
+        let dir = std::env::temp_dir().join(format!("flapmav-wp-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("hop.csv");
+        std::fs::write(&csv, "t,x,z\n2,0,1\n4,1,1\n").unwrap();
+        let toml = dir.join("hop.toml");
+        std::fs::write(&toml, "[[waypoint]]\nt = 2\nx = 0\nz = 1\n[[waypoint]]\nt = 4\nx = 1\nz = 1\n").unwrap();
+        let (a, b) = (Maneuver::from_path(&csv).unwrap(), Maneuver::from_path(&toml).unwrap());
+        assert_eq!(a, b);
+        assert_eq!(a.duration, 5.0);
+        assert!((a.reference(4.5).position - p3(1.0, 1.0)).norm() < 1e-12);
+        check_smooth(&a);
+        std::fs::write(&csv, "t,x,z\n2,0,1\n1,1,1\n").unwrap();
+        assert!(Maneuver::from_path(&csv).unwrap_err().to_string().contains("must be later"));
+        std::fs::write(&csv, "t,x\n2,0\n").unwrap();
+        assert!(Maneuver::from_path(&csv).unwrap_err().to_string().contains("t, x and z"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,178 @@
+"""Design the LQR gains of the MIM and SCFM baselines (MODEL.md §6) and write them into
+rust/flapmav-core/config/flight.toml.
+
+How the gains are found
+-----------------------
+1. The model's own slopes at hover, by central finite differences of the stroke averages
+   (body fixed, both wings): lift per dK = log10(k_rot / k_op) and thrust per psi0 (MIM),
+   lift per omega and thrust per split delta (SCFM).
+2. A linear plant per axis, sampled at the controllers' rate (one command per stroke
+   cycle, T = 2 pi / omega, held over the cycle: zero-order hold):
+   - MIM:  e'' = (slope / m) u_f,  u_f' = 2 pi f_c (u - u_f)    (the 10 Hz impedance filter)
+   - SCFM: e'' = (slope / m) u                                  (stroke commands act at once)
+   Body drag vanishes at hover and is left out.
+3. Discrete LQR (python-control's ``dlqr``) with the *same* weights for both controllers,
+   written in physical units: position error ``--pos-m``, velocity error ``--vel-mps`` and
+   control force ``--force-bw`` (body weights, the same for both controllers, converted to
+   each one's input through its slope). Equal weights on an equal double-integrator give
+   both controllers nearly the same closed loop, so they track the same references about
+   equally well, which is how the thesis tuned them; what differs is the MIM filter lag.
+4. The pitch PD keeps the thesis's "10 + 0.05 s" (it is not an LQR design); the limits of
+   SCFM and the flight box are kept from the current file.
+
+Run ``python training/design_gains.py`` (after ``make build``); ``--check`` only compares
+with the committed file and fails if they differ (the test suite runs that).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+import flapmav_env as fm
+
+CONFIG = Path(__file__).resolve().parents[1] / "rust" / "flapmav-core" / "config" / "flight.toml"
+
+
+def slopes(params: fm.Params) -> dict[str, float]:
+    """Stroke-averaged force slopes of both wings together at hover (N per unit input)."""
+    k_op = fm.trim(params).k_op
+    h_dk, h_psi0, h_omega, h_split = 0.01, math.radians(0.5), 0.5, 0.005
+
+    def both(**kw: float) -> fm.StrokeAverages:
+        return fm.stroke_average(kw.pop("krot", k_op), kw.pop("psi0", 0.0), params=params, **kw)
+
+    lift_dk = (both(krot=k_op * 10**h_dk).lift_N - both(krot=k_op * 10**-h_dk).lift_N) / (2 * h_dk)
+    thrust_psi0 = (both(psi0=h_psi0).thrust_N - both(psi0=-h_psi0).thrust_N) / (2 * h_psi0)
+    w0 = params.stroke_omega
+    lift_omega = (both(omega=w0 + h_omega).lift_N - both(omega=w0 - h_omega).lift_N) / (2 * h_omega)
+    thrust_split = (both(split=0.5 + h_split).thrust_N - both(split=0.5 - h_split).thrust_N) / (2 * h_split)
+    return {
+        "k_op": k_op,
+        "lift_per_dK": 2 * lift_dk,
+        "thrust_per_psi0": 2 * thrust_psi0,
+        "lift_per_omega": 2 * lift_omega,
+        "thrust_per_split": 2 * thrust_split,
+    }
+
+
+def lqr_gain(slope: float, mass: float, period: float, filter_hz: float | None, q: np.ndarray, r_force: float) -> np.ndarray:
+    """Discrete LQR row for a double integrator driven through `slope` (and the filter)."""
+    import control
+
+    b = slope / mass
+    if filter_hz is None:
+        a_c = np.array([[0.0, 1.0], [0.0, 0.0]])
+        b_c = np.array([[0.0], [b]])
+        q_full = q
+    else:
+        wc = 2 * math.pi * filter_hz
+        a_c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, b], [0.0, 0.0, -wc]])
+        b_c = np.array([[0.0], [0.0], [wc]])
+        q_full = np.diag([q[0, 0], q[1, 1], 0.0])
+    sys_d = control.c2d(control.ss(a_c, b_c, np.eye(len(a_c)), 0), period, method="zoh")
+    # The weight on the input is the weight on the force it makes.
+    r = np.array([[r_force * slope**2]])
+    k, _, _ = control.dlqr(sys_d.A, sys_d.B, q_full, r)
+    return np.asarray(k).ravel()
+
+
+def design(params: fm.Params, pos_m: float, vel_mps: float, force_bw: float) -> dict[str, list[float]]:
+    s = slopes(params)
+    q = np.diag([1 / pos_m**2, 1 / vel_mps**2])
+    r_force = 1 / (force_bw * params.weight_N) ** 2
+    period = 2 * math.pi / params.stroke_omega
+    m = params.m_body
+    f_c = params.impedance_filter_hz
+    return {
+        "mim.lift": lqr_gain(s["lift_per_dK"], m, period, f_c, q, r_force).tolist(),
+        "mim.thrust": lqr_gain(s["thrust_per_psi0"], m, period, f_c, q, r_force).tolist(),
+        "scfm.lift": lqr_gain(s["lift_per_omega"], m, period, None, q, r_force).tolist(),
+        "scfm.thrust": lqr_gain(s["thrust_per_split"], m, period, None, q, r_force).tolist(),
+        "_slopes": [s[k] for k in ("k_op", "lift_per_dK", "thrust_per_psi0", "lift_per_omega", "thrust_per_split")],
+    }
+
+
+def render(current: dict, gains: dict[str, list[float]], args: argparse.Namespace) -> str:
+    """The flight.toml text with the new gains and everything else kept."""
+
+    def row(values: list[float]) -> str:
+        return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+    k_op, l_dk, t_psi0, l_w, t_split = gains["_slopes"]
+    pitch, scfm, limits = current["pitch"], current["scfm"], current["limits"]
+    return f"""# Controller gains and flight limits of flapmav's baseline controllers (MODEL.md §6).
+#
+# The [mim] and [scfm] gains are written by training/design_gains.py (LQR on the model's
+# own stroke-averaged slopes at hover); rerun it after changing the model instead of
+# editing them. The [pitch] gains are the thesis's PD, "10 + 0.05 s". This file is the
+# default that flapmav-core embeds; `flapmav fly --gains FILE` overrides it.
+#
+# Design: python training/design_gains.py --pos-m {args.pos_m} --vel-mps {args.vel_mps} --force-bw {args.force_bw}
+# Slopes at hover (both wings): k_op = {k_op:.6g} N*m/rad; lift {l_dk:.6g} N per dK,
+# thrust {t_psi0:.6g} N/rad of psi0, lift {l_w:.6g} N per rad/s of omega,
+# thrust {t_split:.6g} N per unit split.
+
+[pitch]
+# Stroke bias from body pitch (both controllers): beta = kp * pitch + kd * pitch_rate.
+kp = {pitch['kp']!r}          # rad of stroke bias per rad of body pitch
+kd = {pitch['kd']!r}          # rad of stroke bias per rad/s of pitch rate
+bias_max = {pitch['bias_max']!r}   # |beta| limit, rad (15 deg)
+
+[mim]
+# dK = log10(k_rot / k_op) = -(lift . [Z - Z_ref, Zdot - Zdot_ref, dK_filtered]), units 1/m, s/m, 1.
+lift = {row(gains['mim.lift'])}
+# psi0 = -(thrust . [X - X_ref, Xdot - Xdot_ref, psi0_filtered]), units rad/m, rad*s/m, 1.
+thrust = {row(gains['mim.thrust'])}
+
+[scfm]
+# omega = omega_nominal - (lift . [Z - Z_ref, Zdot - Zdot_ref]), units rad/s per m, rad/s per m/s.
+lift = {row(gains['scfm.lift'])}
+# split = 0.5 - (thrust . [X - X_ref, Xdot - Xdot_ref]), units 1/m, s/m.
+thrust = {row(gains['scfm.thrust'])}
+omega_min = {scfm['omega_min']!r}    # 28.6 pi rad/s
+omega_max = {scfm['omega_max']!r}    # 57 pi rad/s
+split_min = {scfm['split_min']!r}
+split_max = {scfm['split_max']!r}
+
+[limits]
+# A flight that leaves this box (world axes, m), tilts further than max_tilt (rad) or
+# produces a non-finite state has lost control, and ends there.
+box_min = {limits['box_min']!r}
+box_max = {limits['box_max']!r}
+max_tilt = {limits['max_tilt']!r}   # 60 deg
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--pos-m", type=float, default=0.02, help="LQR scale of the position error (m)")
+    parser.add_argument("--vel-mps", type=float, default=0.15, help="LQR scale of the velocity error (m/s)")
+    parser.add_argument("--force-bw", type=float, default=0.25, help="LQR scale of the control force (bw)")
+    parser.add_argument("--out", type=Path, default=CONFIG, help="the flight config to write")
+    parser.add_argument("--check", action="store_true", help="fail if the file differs from a fresh design")
+    args = parser.parse_args(argv)
+    current = tomllib.loads(CONFIG.read_text())
+    if args.check:
+        # Recover the design's arguments from the file's header, then redesign.
+        header = next(line for line in CONFIG.read_text().splitlines() if line.startswith("# Design:"))
+        args = parser.parse_args(header.split("design_gains.py", 1)[1].split() + ["--check"])
+    text = render(current, design(fm.Params(), args.pos_m, args.vel_mps, args.force_bw), args)
+    if args.check:
+        if text != CONFIG.read_text():
+            print(f"{CONFIG} is not what design_gains.py writes; rerun it", file=sys.stderr)
+            return 1
+        print(f"{CONFIG}: up to date")
+        return 0
+    args.out.write_text(text)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
