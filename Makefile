@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 OUT    ?= results
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build demo test test-rust test-python lint clean
+.PHONY: help venv build demo results test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -25,10 +25,15 @@ venv: $(VENV)/.ready  ## Create the virtual environment
 build: venv  ## Build the extension and install the package (with test extras) into .venv
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test
 
-demo: build  ## Set up, then print the hover trim and write the force sweep to $(OUT)/
+demo: build  ## Set up, print the hover trim, write the force sweep and fly the benchmark into $(OUT)/
 	$(VENV)/bin/flapmav trim
-	$(VENV)/bin/flapmav forces --krot 1.5e-3
 	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
+	$(VENV)/bin/flapmav bench --out $(OUT)/bench
+
+results: build  ## Regenerate the committed results that the README shows, and its tables
+	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
+	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
+	$(PY) training/update_readme.py
 
 test: build test-rust test-python  ## Set up, then run cargo test and pytest
 

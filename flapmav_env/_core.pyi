@@ -6,8 +6,22 @@ from typing import Any, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Params", "StrokeAverages", "Trim", "__version__", "stroke_average", "stroke_average_batch", "trim"]
+__all__ = [
+    "MANEUVERS",
+    "Params",
+    "StrokeAverages",
+    "Trim",
+    "__version__",
+    "default_flight_config_json",
+    "fly",
+    "load_flight_config_json",
+    "maneuver_reference",
+    "stroke_average",
+    "stroke_average_batch",
+    "trim",
+]
 __version__: str
+MANEUVERS: list[str]
 
 @final
 class Params:
@@ -54,6 +68,7 @@ class Params:
     krot_max: float
     psi0_max: float
     impedance_filter_hz: float
+    airflow: str
     substeps_per_cycle: int
     warmup_cycles: int
 
@@ -111,3 +126,15 @@ def stroke_average_batch(
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 def trim(params: Params | None = None) -> Trim: ...
+def default_flight_config_json() -> str: ...
+def load_flight_config_json(path: str | PathLike[str]) -> str: ...
+def maneuver_reference(maneuver: str, t: npt.NDArray[np.float64]) -> tuple[dict[str, npt.NDArray[np.float64]], float]: ...
+def fly(
+    controller: str,
+    maneuver: str,
+    *,
+    duration: float | None = None,
+    params: Params | None = None,
+    gains_json: str | None = None,
+    record: bool = True,
+) -> tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...

@@ -5,6 +5,8 @@ Subcommands:
 - ``flapmav forces``: stroke averages of one wing (the right one), body fixed.
 - ``flapmav trim``: the hover stiffness k_op.
 - ``flapmav sweep``: lift, thrust and lateral force over log10(k_rot) x psi0, as CSV and plots.
+- ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot.
+- ``flapmav bench``: every maneuver with both controllers: energy tables and plots.
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
 ends the command with exit status 2 and one line on stderr.
@@ -31,6 +33,7 @@ _FLAG_OF = {
     "amplitude": "--amplitude-deg",
     "omega": "--frequency-hz",
     "split": "--split",
+    "duration": "--duration",
 }
 
 
@@ -128,6 +131,26 @@ def cmd_sweep(args: argparse.Namespace) -> None:
         print(f)
 
 
+def cmd_fly(args: argparse.Namespace) -> None:
+    from .flight import fly
+
+    flight = fly(args.controller, args.maneuver, duration=args.duration, params=_load_params(args.config), gains=args.gains)
+    if args.csv:
+        flight.write_csv(args.csv)
+    if args.plot:
+        flight.plot(args.plot)
+    _print(flight.report(), args.json)
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    from .bench import run_bench
+
+    out = Path(args.out)
+    run_bench(out, params=_load_params(args.config), gains=args.gains, progress=not args.quiet)
+    print((out / "energy_per_maneuver.md").read_text(), end="")
+    print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")
+
+
 def _finite(text: str) -> float:
     """A float flag that refuses NaN and infinities up front."""
     value = float(text)
@@ -167,6 +190,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--psi0-max-deg", type=_finite, default=40.0, metavar="D", help="psi0 spans +-D (default 40)")
     s.add_argument("--n-psi0", type=int, default=41, metavar="N", help="grid points in psi0 (default 41)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    from .flight import CONTROLLERS, MANEUVERS
+
+    fl = add("fly", cmd_fly, "Fly one maneuver with a baseline controller.")
+    fl.add_argument("--controller", required=True, choices=CONTROLLERS)
+    fl.add_argument(
+        "--maneuver", required=True, metavar="NAME", help=f"one of {', '.join(MANEUVERS)}, or a waypoint .toml/.csv file"
+    )
+    fl.add_argument("--duration", type=_finite, metavar="S", help="flight time (default: the maneuver's)")
+    fl.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
+    fl.add_argument("--csv", type=Path, metavar="FILE", help="write the time history")
+    fl.add_argument("--plot", type=Path, metavar="FILE.png", help="write the thesis's panels")
+    fl.add_argument("--json", action="store_true", help="print one JSON object")
+
+    b = add("bench", cmd_bench, "Fly every maneuver with both controllers: energy tables and plots.")
+    b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")
+    b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 

@@ -24,7 +24,7 @@ def test_defaults_come_from_the_core_and_every_field_is_documented():
 def test_the_stub_lists_exactly_the_fields():
     stub = (Path(fm.__file__).parent / "_core.pyi").read_text()
     block = stub.split("class Params:")[1].split("\nclass ")[0]
-    typed = set(re.findall(r"^    (\w+): (?:float|int)$", block, re.M))
+    typed = set(re.findall(r"^    (\w+): (?:float|int|str)$", block, re.M))
     assert typed == {f["name"] for f in fm.Params.fields()}
 
 

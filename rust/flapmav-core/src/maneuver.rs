@@ -60,6 +60,10 @@ enum Segment {
     /// Along the circle of `centre` and `radius` in the X-Z plane, the angle (from +X toward
     /// +Z) going from `from` to `to` (rad) with a minimum-jerk profile over [t0, t1].
     Arc { t0: f64, t1: f64, centre: Vector3<f64>, radius: f64, from: f64, to: f64 },
+    /// Z from `start` down (or up) by `drop` over [t0, t1] with one minimum-jerk profile,
+    /// while X swings through `swings` (offsets from `start`, m, evenly spaced in time,
+    /// rest to rest between them, the last one 0).
+    Zigzag { t0: f64, t1: f64, start: Vector3<f64>, drop: f64, swings: Vec<f64> },
     /// From rest at `start` along +X, the speed rising to `speed` over [t0, t1] with a
     /// minimum-jerk profile, then held.
     Cruise { t0: f64, t1: f64, start: Vector3<f64>, speed: f64 },
@@ -68,19 +72,41 @@ enum Segment {
 impl Segment {
     fn start(&self) -> f64 {
         match *self {
-            Segment::Move { t0, .. } | Segment::Arc { t0, .. } | Segment::Cruise { t0, .. } => t0,
+            Segment::Move { t0, .. }
+            | Segment::Arc { t0, .. }
+            | Segment::Zigzag { t0, .. }
+            | Segment::Cruise { t0, .. } => t0,
         }
     }
 
     fn eval(&self, t: f64) -> Reference {
-        match *self {
-            Segment::Move { t0, t1, from, to } => {
+        match self {
+            Segment::Zigzag { t0, t1, start, drop, swings } => {
+                let z = Segment::Move { t0: *t0, t1: *t1, from: *start, to: start - Vector3::z() * *drop }.eval(t);
+                let leg = (t1 - t0) / swings.len() as f64;
+                let i = (((t - t0) / leg).floor().max(0.0) as usize).min(swings.len() - 1);
+                let from = if i == 0 { 0.0 } else { swings[i - 1] };
+                let leg_start = t0 + leg * i as f64;
+                let x = Segment::Move {
+                    t0: leg_start,
+                    t1: leg_start + leg,
+                    from: Vector3::x() * from,
+                    to: Vector3::x() * swings[i],
+                }
+                .eval(t);
+                Reference {
+                    position: z.position + x.position,
+                    velocity: z.velocity + x.velocity,
+                    acceleration: z.acceleration + x.acceleration,
+                }
+            }
+            &Segment::Move { t0, t1, from, to } => {
                 let (s, ds, dds) = min_jerk((t - t0) / (t1 - t0));
                 let d = to - from;
                 let span = t1 - t0;
                 Reference { position: from + d * s, velocity: d * (ds / span), acceleration: d * (dds / (span * span)) }
             }
-            Segment::Arc { t0, t1, centre, radius, from, to } => {
+            &Segment::Arc { t0, t1, centre, radius, from, to } => {
                 let (s, ds, dds) = min_jerk((t - t0) / (t1 - t0));
                 let span = t1 - t0;
                 let theta = from + (to - from) * s;
@@ -95,7 +121,7 @@ impl Segment {
                     acceleration: tangent * (radius * dw) - radial * (radius * w * w),
                 }
             }
-            Segment::Cruise { t0, t1, start, speed } => {
+            &Segment::Cruise { t0, t1, start, speed } => {
                 let span = t1 - t0;
                 let tau = ((t - t0) / span).max(0.0);
                 let x = if tau <= 1.0 {
@@ -169,19 +195,18 @@ impl Maneuver {
                 ],
             ),
             // 5. Takeoff to Z = 10 m within 4 s, hover 1 s, then a zigzag descent to 5 m
-            //    within 4 s with X going back and forth; 15 s in all.
-            "takeoff-descent" => (
-                15.0,
-                moves(&[
-                    (0.5, 0.0, 0.0),
-                    (4.5, 0.0, 10.0),
-                    (5.5, 0.0, 10.0),
-                    (6.5, 0.5, 8.75),
-                    (7.5, -0.5, 7.5),
-                    (8.5, 0.5, 6.25),
-                    (9.5, 0.0, 5.0),
-                ]),
-            ),
+            //    within 4 s, X going back and forth by 0.25 m; 15 s in all.
+            "takeoff-descent" => (15.0, {
+                let mut s = moves(&[(0.5, 0.0, 0.0), (4.5, 0.0, 10.0)]);
+                s.push(Segment::Zigzag {
+                    t0: 5.5,
+                    t1: 9.5,
+                    start: p3(0.0, 10.0),
+                    drop: 5.0,
+                    swings: vec![0.25, -0.25, 0.25, 0.0],
+                });
+                s
+            }),
             // 6. Forward flight: accelerate to a sustained 10 m/s at constant height; 15 s.
             "forward" => (15.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
             other => {

@@ -1,0 +1,100 @@
+"""Plots of flights and benchmark tables (matplotlib, written to PNG files)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .flight import Flight
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_flight(flight: Flight, path: Path) -> Path:
+    """The thesis's panels for one flight."""
+    plt = _pyplot()
+    h = flight.history
+    t = h["t"]
+    deg = 180.0 / math.pi
+    mim = flight.controller == "mim"
+    fig, axes = plt.subplots(4, 2, figsize=(12, 10), constrained_layout=True)
+    ax = axes.ravel()
+    ax[0].plot(t, h["x"], label="X")
+    ax[0].plot(t, h["x_ref"], "k--", lw=1, label="X ref")
+    ax[0].set_ylabel("X (m)")
+    ax[1].plot(t, h["z"], label="Z")
+    ax[1].plot(t, h["z_ref"], "k--", lw=1, label="Z ref")
+    ax[1].set_ylabel("Z (m)")
+    if mim:
+        ax[2].plot(t, h["cmd_psi0_r"] * deg, label="command")
+        ax[2].plot(t, h["psi0_r"] * deg, label="filtered")
+        ax[2].set_ylabel("psi0 (deg)")
+        ax[3].semilogy(t, h["cmd_krot_r"], label="command")
+        ax[3].semilogy(t, h["krot_r"], label="filtered")
+        ax[3].set_ylabel("k_rot (N m/rad)")
+    else:
+        ax[2].plot(t, h["cmd_split_r"], label="delta")
+        ax[2].set_ylabel("split delta")
+        ax[3].plot(t, h["cmd_omega"] / (2 * math.pi), label="omega / 2 pi")
+        ax[3].set_ylabel("stroke frequency (Hz)")
+    ax[4].plot(t, h["pitch"] * deg)
+    ax[4].set_ylabel("body pitch (deg, + nose down)")
+    ax[5].plot(t, h["cmd_bias"] * deg, label="command")
+    ax[5].plot(t, h["bias"] * deg, label="filtered")
+    ax[5].set_ylabel("stroke bias beta_phi (deg)")
+    ax[6].plot(t, h["energy"])
+    ax[6].set_ylabel("cumulative energy (J)")
+    ax[7].plot(h["x"], h["z"], label="flown")
+    ax[7].plot(h["x_ref"], h["z_ref"], "k--", lw=1, label="reference")
+    ax[7].set_xlabel("X (m)")
+    ax[7].set_ylabel("Z (m)")
+    for a in ax[:7]:
+        a.grid(alpha=0.3)
+    for a in (ax[0], ax[1], ax[2], ax[3], ax[5], ax[7]):
+        a.legend(fontsize=8)
+    ax[6].set_xlabel("t (s)")
+    r = flight.report()
+    title = (
+        f"{flight.maneuver}, {flight.controller.upper()}: E = {r['energy_J']:.2f} J, "
+        f"RMS error {r['rms_error_m']:.3g} m, max {r['max_error_m']:.3g} m"
+    )
+    if r["lost_control"]:
+        title += f" - LOST CONTROL at {r['lost_control_time_s']:.2f} s ({r['lost_control_reason']})"
+    fig.suptitle(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def plot_energy_bars(rows: list[dict], path: Path) -> Path:
+    """Energy per maneuver, one bar per controller."""
+    plt = _pyplot()
+    maneuvers = list(dict.fromkeys(r["maneuver"] for r in rows))
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    x = np.arange(len(maneuvers))
+    width = 0.8 / len(controllers)
+    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+    for i, c in enumerate(controllers):
+        energy = [next(r["energy_J"] for r in rows if r["maneuver"] == m and r["controller"] == c) for m in maneuvers]
+        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, energy, width, label=c.upper())
+    ax.set_xticks(x, maneuvers)
+    ax.set_ylabel("energy (J)")
+    ax.set_title("Energy per maneuver")
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
