@@ -17,6 +17,7 @@
 //! The gains live in `config/flight.toml`; the LQR gains are written there by
 //! `training/design_gains.py`.
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
@@ -161,27 +162,60 @@ impl FlightConfig {
     }
 }
 
+/// What a baseline controller looks at: errors against the reference (world axes), body
+/// pitch and its rate, and the filtered impedance. Built from a vehicle's state, or from an
+/// environment's observation, so that the same controller flies both.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlInput {
+    /// Position minus reference position (m).
+    pub error: Vector3<f64>,
+    /// Mean velocity over the last cycle minus reference velocity (m/s).
+    pub error_rate: Vector3<f64>,
+    /// Body pitch (rad), positive nose down.
+    pub pitch: f64,
+    /// Mean pitch rate over the last cycle (rad/s).
+    pub pitch_rate: f64,
+    /// Mean over the wings of log10(k_rot / k_op), filtered.
+    pub dk_filtered: f64,
+    /// Mean over the wings of psi0 (rad), filtered.
+    pub psi0_filtered: f64,
+}
+
+impl ControlInput {
+    /// The input of a controller trimmed at `k_op`, for `state` tracking `r`.
+    pub fn new(state: &VehicleState, r: &Reference, k_op: f64) -> Self {
+        let n = state.wings.len() as f64;
+        ControlInput {
+            error: state.position - r.position,
+            error_rate: state.mean_velocity - r.velocity,
+            pitch: state.roll_pitch_yaw()[1],
+            pitch_rate: state.mean_rates.y,
+            dk_filtered: state.wings.iter().map(|w| w.log10_krot).sum::<f64>() / n - k_op.log10(),
+            psi0_filtered: state.wings.iter().map(|w| w.psi0).sum::<f64>() / n,
+        }
+    }
+}
+
 /// A baseline controller: one command per stroke cycle from the state at its start.
 pub trait Controller: Send + Sync {
     /// Its name in tables ("mim", "scfm").
     fn name(&self) -> &'static str;
+    /// The hover stiffness it is trimmed at (N*m/rad).
+    fn k_op(&self) -> f64;
+    /// The command for a cycle, from what the controller sees.
+    fn command_from(&self, input: &ControlInput) -> CycleCommand;
     /// The command for the cycle that starts at `state`, tracking `reference`.
-    fn command(&self, state: &VehicleState, reference: &Reference) -> CycleCommand;
+    fn command(&self, state: &VehicleState, reference: &Reference) -> CycleCommand {
+        self.command_from(&ControlInput::new(state, reference, self.k_op()))
+    }
 }
 
 /// The pitch PD (§6): beta = kp * pitch + kd * pitch_rate, limited; the rate is the mean
-/// over the last cycle. Positive pitch is nose
-/// down (§3.1), and a forward bias moves the centre of pressure ahead of the centre of
-/// mass, where lift turns the nose up: so the signs are positive.
-fn pitch_bias(g: &PitchGains, state: &VehicleState) -> f64 {
-    let pitch = state.roll_pitch_yaw()[1];
-    (g.kp * pitch + g.kd * state.mean_rates.y).clamp(-g.bias_max, g.bias_max)
-}
-
-/// Position and velocity errors (world axes) against the reference. The velocity is the
-/// mean over the last cycle (see [`VehicleState::mean_velocity`]).
-fn errors(state: &VehicleState, r: &Reference) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
-    (state.position - r.position, state.mean_velocity - r.velocity)
+/// over the last cycle. Positive pitch is nose down (§3.1), and a forward bias moves the
+/// centre of pressure ahead of the centre of mass, where lift turns the nose up: so the
+/// signs are positive.
+fn pitch_bias(g: &PitchGains, input: &ControlInput) -> f64 {
+    (g.kp * input.pitch + g.kd * input.pitch_rate).clamp(-g.bias_max, g.bias_max)
 }
 
 /// Controller 1 of the thesis: mechanical impedance manipulation.
@@ -212,17 +246,18 @@ impl Controller for Mim {
         "mim"
     }
 
-    fn command(&self, state: &VehicleState, r: &Reference) -> CycleCommand {
-        let (e, de) = errors(state, r);
+    fn k_op(&self) -> f64 {
+        self.k_op
+    }
+
+    fn command_from(&self, c: &ControlInput) -> CycleCommand {
+        let (e, de) = (c.error, c.error_rate);
         let g = &self.gains.mim;
-        let n = state.wings.len() as f64;
-        let dk_filtered = state.wings.iter().map(|w| w.log10_krot).sum::<f64>() / n - self.k_op.log10();
-        let psi0_filtered = state.wings.iter().map(|w| w.psi0).sum::<f64>() / n;
-        let dk = -(g.lift[0] * e.z + g.lift[1] * de.z + g.lift[2] * dk_filtered);
-        let psi0 = -(g.thrust[0] * e.x + g.thrust[1] * de.x + g.thrust[2] * psi0_filtered);
+        let dk = -(g.lift[0] * e.z + g.lift[1] * de.z + g.lift[2] * c.dk_filtered);
+        let psi0 = -(g.thrust[0] * e.x + g.thrust[1] * de.x + g.thrust[2] * c.psi0_filtered);
         let krot = (self.k_op * 10f64.powf(dk)).clamp(self.krot_range.0, self.krot_range.1);
         let psi0 = psi0.clamp(-self.psi0_max, self.psi0_max);
-        CycleCommand::symmetric(krot, psi0, self.omega, 0.5, pitch_bias(&self.gains.pitch, state))
+        CycleCommand::symmetric(krot, psi0, self.omega, 0.5, pitch_bias(&self.gains.pitch, c))
     }
 }
 
@@ -246,12 +281,16 @@ impl Controller for Scfm {
         "scfm"
     }
 
-    fn command(&self, state: &VehicleState, r: &Reference) -> CycleCommand {
-        let (e, de) = errors(state, r);
+    fn k_op(&self) -> f64 {
+        self.k_op
+    }
+
+    fn command_from(&self, c: &ControlInput) -> CycleCommand {
+        let (e, de) = (c.error, c.error_rate);
         let g = &self.gains.scfm;
         let omega = (self.omega - (g.lift[0] * e.z + g.lift[1] * de.z)).clamp(g.omega_min, g.omega_max);
         let split = (0.5 - (g.thrust[0] * e.x + g.thrust[1] * de.x)).clamp(g.split_min, g.split_max);
-        CycleCommand::symmetric(self.k_op, 0.0, omega, split, pitch_bias(&self.gains.pitch, state))
+        CycleCommand::symmetric(self.k_op, 0.0, omega, split, pitch_bias(&self.gains.pitch, c))
     }
 }
 

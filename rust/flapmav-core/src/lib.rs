@@ -27,6 +27,7 @@ pub mod aero;
 pub mod average;
 pub mod control;
 pub mod energy;
+pub mod env;
 pub mod error;
 pub mod flight;
 pub mod integrate;
