@@ -15,7 +15,13 @@ from ._core import (
     trim,
 )
 
+from .envs import FlapMavEnv, FlapMavVectorEnv, register_envs
+
+register_envs()
+
 __all__ = [
+    "FlapMavEnv",
+    "FlapMavVectorEnv",
     "Params",
     "StrokeAverages",
     "Trim",

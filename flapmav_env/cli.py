@@ -151,6 +151,15 @@ def cmd_bench(args: argparse.Namespace) -> None:
     print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")
 
 
+def cmd_evaluate(args: argparse.Namespace) -> None:
+    from .evaluate import evaluate
+
+    out = Path(args.out)
+    evaluate(args.policy, args.seeds, out, progress=not args.quiet)
+    print((out / "evaluation.md").read_text(), end="")
+    print(f"wrote {out}/evaluation.csv and .md")
+
+
 def _finite(text: str) -> float:
     """A float flag that refuses NaN and infinities up front."""
     value = float(text)
@@ -208,6 +217,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")
     b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="Score saved PPO policies and both baselines on every maneuver, over seeds.",
+        description="Score saved PPO policies and both baselines on every maneuver, over seeds (needs the train extra for policies).",
+    )
+    ev.set_defaults(func=cmd_evaluate)
+    ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR", help="a folder written by training/train_ppo.py (repeatable)")
+    ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], metavar="S", help="episode seeds (default 0 1 2 3 4)")
+    ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 

@@ -231,13 +231,18 @@ pub struct Mim {
 impl Mim {
     /// MIM for the vehicle `p`, trimmed at its own k_op.
     pub fn new(p: &Params, gains: &FlightConfig) -> Result<Self, Error> {
-        Ok(Mim {
+        Ok(Self::trimmed(p, gains, trim(p)?.k_op))
+    }
+
+    /// MIM for the vehicle `p` whose k_op is known.
+    pub fn trimmed(p: &Params, gains: &FlightConfig, k_op: f64) -> Self {
+        Mim {
             gains: gains.clone(),
-            k_op: trim(p)?.k_op,
+            k_op,
             omega: p.stroke_omega,
             krot_range: (p.krot_min, p.krot_max),
             psi0_max: p.psi0_max,
-        })
+        }
     }
 }
 
@@ -272,7 +277,12 @@ pub struct Scfm {
 impl Scfm {
     /// SCFM for the vehicle `p`, its wings held at k_op.
     pub fn new(p: &Params, gains: &FlightConfig) -> Result<Self, Error> {
-        Ok(Scfm { gains: gains.clone(), k_op: trim(p)?.k_op, omega: p.stroke_omega })
+        Ok(Self::trimmed(p, gains, trim(p)?.k_op))
+    }
+
+    /// SCFM for the vehicle `p` whose k_op is known.
+    pub fn trimmed(p: &Params, gains: &FlightConfig, k_op: f64) -> Self {
+        Scfm { gains: gains.clone(), k_op, omega: p.stroke_omega }
     }
 }
 
@@ -296,9 +306,14 @@ impl Controller for Scfm {
 
 /// A baseline controller by name: "mim" or "scfm".
 pub fn baseline(name: &str, p: &Params, gains: &FlightConfig) -> Result<Box<dyn Controller>, Error> {
+    baseline_trimmed(name, p, gains, trim(p)?.k_op)
+}
+
+/// [`baseline`] for a vehicle whose k_op is known already.
+pub fn baseline_trimmed(name: &str, p: &Params, gains: &FlightConfig, k_op: f64) -> Result<Box<dyn Controller>, Error> {
     match name {
-        "mim" => Ok(Box::new(Mim::new(p, gains)?)),
-        "scfm" => Ok(Box::new(Scfm::new(p, gains)?)),
+        "mim" => Ok(Box::new(Mim::trimmed(p, gains, k_op))),
+        "scfm" => Ok(Box::new(Scfm::trimmed(p, gains, k_op))),
         other => Err(Error::Invalid(format!("controller {other:?} is not one of \"mim\", \"scfm\""))),
     }
 }

@@ -148,12 +148,16 @@ pub struct EnvConfig {
     pub w_velocity: f64,
     /// Reward weight of the energy, per unit of hover energy of the step (default 0.5).
     pub w_energy: f64,
-    /// Initial position offset, uniform in +-this per axis (m; default 0.02).
+    /// Initial position offset, uniform in +-this along X and Z (m; default 0.02).
     pub init_position_m: f64,
-    /// Initial velocity offset, uniform in +-this per axis (m/s; default 0.05).
+    /// Initial velocity offset, uniform in +-this along X and Z (m/s; default 0.05).
     pub init_velocity_mps: f64,
     /// Initial pitch offset, uniform in +-this (rad; default 2 deg).
     pub init_pitch: f64,
+    /// Whether the initial offsets also act along Y (default false). The baselines do not
+    /// control the lateral axis, so a lateral offset would drift uncorrected; off by
+    /// default so that they are scored on what they control.
+    pub init_lateral: bool,
     /// Standard deviation of a steady force on the body, drawn per episode and axis (N; default 0).
     pub disturbance_force: f64,
     /// Standard deviation of a gust force, drawn per step and axis (N; default 0).
@@ -180,6 +184,7 @@ impl Default for EnvConfig {
             init_position_m: 0.02,
             init_velocity_mps: 0.05,
             init_pitch: 2f64.to_radians(),
+            init_lateral: false,
             disturbance_force: 0.0,
             gust_force: 0.0,
             disturbance_torque: 0.0,
@@ -375,6 +380,16 @@ impl BatchEnv {
     /// The settings.
     pub fn config(&self) -> &EnvConfig {
         &self.cfg
+    }
+
+    /// The vehicle.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The gains and limits.
+    pub fn flight(&self) -> &FlightConfig {
+        &self.flight
     }
 
     /// The hover stiffness the actions are scaled around (N*m/rad).
@@ -631,7 +646,9 @@ impl StepContext<'_> {
 fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
     let rng = &mut slot.rng;
     let mut s = start.clone();
-    let mut uniform3 = |half: f64| Vector3::from_fn(|_, _| if half > 0.0 { rng.gen_range(-half..=half) } else { 0.0 });
+    let axes = if cfg.init_lateral { [1.0, 1.0, 1.0] } else { [1.0, 0.0, 1.0] };
+    let mut uniform3 =
+        |half: f64| Vector3::from_fn(|k, _| if half > 0.0 { axes[k] * rng.gen_range(-half..=half) } else { 0.0 });
     s.position += uniform3(cfg.init_position_m);
     let dv = uniform3(cfg.init_velocity_mps);
     s.velocity += dv;

@@ -7,7 +7,7 @@ mod conv;
 mod errors;
 
 use flapmav_core as core;
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::exceptions::{PyAttributeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -456,6 +456,219 @@ fn history<'py>(py: Python<'py>, samples: &[core::flight::Sample]) -> PyResult<B
     Ok(d)
 }
 
+/// The fields of a step's info, in the column order of `BatchEnv.step`'s info array.
+const INFO_FIELDS: [&str; 11] = [
+    "reward_alive",
+    "reward_position",
+    "reward_velocity",
+    "reward_energy",
+    "energy_J",
+    "tracking_error_m",
+    "time_s",
+    "lost_control",
+    "episode_energy_J",
+    "episode_steps",
+    "episode_rms_error_m",
+];
+
+fn info_row(i: &core::env::StepInfo) -> [f64; 11] {
+    [
+        i.reward_alive,
+        i.reward_position,
+        i.reward_velocity,
+        i.reward_energy,
+        i.energy,
+        i.tracking_error,
+        i.time,
+        f64::from(u8::from(i.lost_control)),
+        i.episode_energy,
+        i.episode_steps as f64,
+        i.episode_rms_error,
+    ]
+}
+
+/// N vehicles as reinforcement-learning environments, stepped together in Rust (see
+/// `flapmav_env.envs` for the Gymnasium classes built on it). Every method writes into
+/// numpy arrays that the caller preallocated.
+#[pyclass(module = "flapmav_env._core", name = "BatchEnv")]
+pub struct PyBatchEnv {
+    inner: core::env::BatchEnv,
+    infos: Vec<core::env::StepInfo>,
+    /// The baselines, built on first use.
+    baselines: std::collections::HashMap<String, Box<dyn core::control::Controller>>,
+}
+
+#[pymethods]
+impl PyBatchEnv {
+    #[new]
+    #[pyo3(signature = (num_envs, config_json, *, params = None, gains_json = None, autoreset = "next_step"))]
+    fn new(
+        num_envs: usize,
+        config_json: &str,
+        params: Option<&PyParams>,
+        gains_json: Option<&str>,
+        autoreset: &str,
+    ) -> PyResult<Self> {
+        let cfg: core::env::EnvConfig =
+            serde_json::from_str(config_json).map_err(|e| PyValueError::new_err(format!("env config: {e}")))?;
+        let autoreset = match autoreset {
+            "disabled" => core::env::Autoreset::Disabled,
+            "next_step" => core::env::Autoreset::NextStep,
+            "same_step" => core::env::Autoreset::SameStep,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "autoreset = {other:?} is not one of \"disabled\", \"next_step\", \"same_step\""
+                )))
+            }
+        };
+        let inner = core::env::BatchEnv::new(
+            params_or_default(params),
+            flight_config_of(gains_json)?,
+            cfg,
+            num_envs,
+            autoreset,
+        )
+        .map_err(to_py)?;
+        Ok(PyBatchEnv { infos: vec![core::env::StepInfo::default(); num_envs], inner, baselines: Default::default() })
+    }
+
+    /// Number of sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Length of an action.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.action_dim()
+    }
+
+    /// Length of an observation.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        core::env::OBS_DIM
+    }
+
+    /// The hover stiffness k_op that log10(k_rot) observations are relative to (N*m/rad).
+    #[getter]
+    fn k_op(&self) -> f64 {
+        self.inner.k_op()
+    }
+
+    /// The settings, as JSON.
+    fn config_json(&self) -> String {
+        serde_json::to_string(self.inner.config()).unwrap_or_default()
+    }
+
+    /// Episode length of sub-environment `i` (s).
+    fn duration(&self, i: usize) -> PyResult<f64> {
+        self.check_index(i)?;
+        Ok(self.inner.duration(i))
+    }
+
+    /// The vehicle state of sub-environment `i`, as JSON (it resumes bit for bit).
+    fn state_json(&self, i: usize) -> PyResult<String> {
+        self.check_index(i)?;
+        Ok(serde_json::to_string(self.inner.state(i)).unwrap_or_default())
+    }
+
+    /// Resets every sub-environment (seeds: one int or None each) into `obs` (n x obs_dim).
+    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, mut obs: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+        let obs = obs.as_slice_mut()?;
+        py.allow_threads(|| self.inner.reset(&seeds, obs)).map_err(to_py)
+    }
+
+    /// Resets sub-environment `i` into `obs` (obs_dim values).
+    #[pyo3(signature = (i, seed, obs))]
+    fn reset_one(&mut self, i: usize, seed: Option<u64>, mut obs: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
+        self.check_index(i)?;
+        let obs = obs.as_slice_mut()?;
+        if obs.len() != core::env::OBS_DIM {
+            return Err(PyValueError::new_err(format!("obs must hold {} values", core::env::OBS_DIM)));
+        }
+        self.inner.reset_one(i, seed, obs);
+        Ok(())
+    }
+
+    /// Steps every sub-environment, with the GIL released, writing observations, rewards,
+    /// flags, infos (n x len(INFO_FIELDS)) and SAME_STEP final observations in place.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (actions, obs, reward, terminated, truncated, info, final_obs, threads = 0))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut reward: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut info: PyReadwriteArray2<'_, f64>,
+        mut final_obs: PyReadwriteArray2<'_, f32>,
+        threads: usize,
+    ) -> PyResult<()> {
+        let actions = actions.as_slice()?;
+        let info_out = info.as_slice_mut()?;
+        if info_out.len() != self.inner.len() * INFO_FIELDS.len() {
+            return Err(PyValueError::new_err(format!("info must be {} x {}", self.inner.len(), INFO_FIELDS.len())));
+        }
+        let out = core::env::StepOut {
+            obs: obs.as_slice_mut()?,
+            reward: reward.as_slice_mut()?,
+            terminated: terminated.as_slice_mut()?,
+            truncated: truncated.as_slice_mut()?,
+            info: &mut self.infos,
+            final_obs: final_obs.as_slice_mut()?,
+        };
+        let inner = &mut self.inner;
+        py.allow_threads(|| inner.step(actions, out, threads)).map_err(to_py)?;
+        for (row, i) in info_out.chunks_mut(INFO_FIELDS.len()).zip(&self.infos) {
+            row.copy_from_slice(&info_row(i));
+        }
+        Ok(())
+    }
+
+    /// The actions (n x action_dim) that the baseline `controller` ("mim" or "scfm") takes on
+    /// `obs`: the hand-tuned controllers, acting through the same environment.
+    fn baseline_actions(
+        &mut self,
+        controller: &str,
+        obs: PyReadonlyArray2<'_, f32>,
+        mut actions: PyReadwriteArray2<'_, f32>,
+    ) -> PyResult<()> {
+        if !self.baselines.contains_key(controller) {
+            let e = &self.inner;
+            let c = core::control::baseline_trimmed(controller, e.params(), e.flight(), e.k_op()).map_err(to_py)?;
+            self.baselines.insert(controller.to_owned(), c);
+        }
+        let c = &self.baselines[controller];
+        let (obs, actions) = (obs.as_slice()?, actions.as_slice_mut()?);
+        if obs.len() % core::env::OBS_DIM != 0
+            || actions.len() != obs.len() / core::env::OBS_DIM * self.inner.action_dim()
+        {
+            return Err(PyValueError::new_err("obs and actions must have matching rows"));
+        }
+        self.inner.baseline_actions(c.as_ref(), obs, actions);
+        Ok(())
+    }
+}
+
+impl PyBatchEnv {
+    fn check_index(&self, i: usize) -> PyResult<()> {
+        if i < self.inner.len() {
+            Ok(())
+        } else {
+            Err(PyValueError::new_err(format!("i = {i} is outside the allowed range [0, {})", self.inner.len())))
+        }
+    }
+}
+
+/// The default environment settings, as JSON.
+#[pyfunction]
+fn default_env_config_json() -> String {
+    serde_json::to_string(&core::env::EnvConfig::default()).unwrap_or_default()
+}
+
 /// Solves the hover trim k_op (MODEL.md §5).
 #[pyfunction]
 #[pyo3(signature = (params = None))]
@@ -477,6 +690,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_flight_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_flight_config_json, m)?)?;
     m.add("MANEUVERS", core::maneuver::MANEUVERS.to_vec())?;
+    m.add_class::<PyBatchEnv>()?;
+    m.add_function(wrap_pyfunction!(default_env_config_json, m)?)?;
+    m.add("INFO_FIELDS", INFO_FIELDS.to_vec())?;
+    m.add("OBS_DIM", core::env::OBS_DIM)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,36 @@
+"""The hand-tuned baselines as policies: MIM and SCFM acting through the environment.
+
+``BaselinePolicy("mim", env).predict(obs)`` returns the actions the Rust controller of
+MODEL.md §6 takes on raw (unnormalised) observations of ``env`` (a ``FlapMavEnv``,
+``FlapMavVectorEnv`` or ``flapmav_env.sb3.FlapMavVecEnv``), with the SB3 ``predict``
+signature, so that learned and hand-tuned controllers are scored by the same code. MIM
+needs ``actuation="impedance"`` (the default), SCFM ``actuation="scfm"``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+ACTUATION = {"mim": "impedance", "scfm": "scfm"}
+
+
+class BaselinePolicy:
+    """A baseline controller with SB3's ``predict`` interface."""
+
+    def __init__(self, controller: str, env: Any):
+        if controller not in ACTUATION:
+            raise ValueError(f"controller = {controller!r} is not one of {', '.join(ACTUATION)}")
+        self.controller = controller
+        self.env = env
+
+    def predict(
+        self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
+        obs = np.asarray(observation, dtype=np.float32)
+        if hasattr(self.env, "baseline_actions"):
+            actions = self.env.baseline_actions(self.controller, obs)
+        else:
+            actions = self.env.unwrapped.baseline_action(self.controller, obs)
+        return (actions[0] if obs.ndim == 1 and actions.ndim == 2 else actions), None

@@ -1,0 +1,199 @@
+"""Train PPO (stable-baselines3) on a flapmav task.
+
+    python training/train_ppo.py --config training/configs/hover.toml --seed 0 --out training/runs/hover
+
+- The config file (one per task in training/configs/) names the environment, the number of
+  steps and environments, and the keyword arguments of the environment, of PPO and of
+  VecNormalize. ``--timesteps``, ``--num-envs`` and ``--set key=value`` override it.
+- Everything is seeded by ``--seed``: the environments (sub-environment i gets seed + i),
+  PPO, torch.
+- Checkpoints (``checkpoints/model_<steps>_steps.zip``) are written every
+  ``checkpoint_every`` steps, each with its VecNormalize statistics beside it
+  (``model_vecnormalize_<steps>_steps.pkl``). After an interruption, ``--resume`` continues from
+  the newest checkpoint with the step counter, the optimizer and the normalisation intact.
+- Logs: ``progress.csv`` and tensorboard event files in the output folder, and a progress bar.
+- At the end: ``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json`` (seed, steps,
+  wall time, hardware, versions, the resolved config).
+
+Requires the ``train`` extra: ``pip install -e .[train]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import flapmav_env  # noqa: F401  (registers the environments)
+from flapmav_env.sb3 import FlapMavVecEnv
+
+DEFAULTS: dict[str, Any] = {
+    "total_timesteps": 1_000_000,
+    "num_envs": 16,
+    "checkpoint_every": 100_000,
+    "env": {},
+    "ppo": {},
+    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
+}
+
+
+def load_config(path: Path, overrides: list[str]) -> dict[str, Any]:
+    """The config file over the defaults, then ``section.key=value`` overrides (TOML values)."""
+    cfg: dict[str, Any] = json.loads(json.dumps(DEFAULTS))
+    for key, value in tomllib.loads(path.read_text()).items():
+        if isinstance(value, dict):
+            cfg.setdefault(key, {}).update(value)
+        else:
+            cfg[key] = value
+    for item in overrides:
+        if "=" not in item:
+            raise SystemExit(f"--set {item!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
+        key, raw = item.split("=", 1)
+        value = tomllib.loads(f"v = {raw}")["v"]
+        *sections, leaf = key.split(".")
+        node = cfg
+        for s in sections:
+            node = node.setdefault(s, {})
+        node[leaf] = value
+    if "env_id" not in cfg:
+        raise SystemExit(f"{path}: the config must name env_id (e.g. env_id = \"FlapMAV-Hover-v0\")")
+    return cfg
+
+
+def make_env(cfg: dict[str, Any], seed: int, stats: Path | None = None):
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    venv = VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"]))
+    venv.seed(seed)
+    if stats is not None:
+        return VecNormalize.load(str(stats), venv)
+    return VecNormalize(venv, **cfg["normalize"])
+
+
+def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
+    """The newest checkpoint and its VecNormalize statistics, if any."""
+    found = []
+    for model in (out / "checkpoints").glob("model_*_steps.zip"):
+        steps = int(re.search(r"model_(\d+)_steps", model.name).group(1))  # type: ignore[union-attr]
+        stats = model.with_name(f"model_vecnormalize_{steps}_steps.pkl")
+        if stats.exists():
+            found.append((steps, model, stats))
+    if not found:
+        return None
+    _, model, stats = max(found)
+    return model, stats
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "flapmav": flapmav_env.__version__,
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+    }
+
+
+def hardware() -> str:
+    try:
+        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name"))
+    except (OSError, StopIteration):
+        model = platform.processor() or "unknown CPU"
+    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}"
+
+
+def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: bool = True) -> dict[str, Any]:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)  # the environments use the other core
+    set_random_seed(seed)
+    start = latest_checkpoint(out) if resume else None
+    if start is None:
+        env = make_env(cfg, seed)
+        model = PPO("MlpPolicy", env, seed=seed, verbose=0, **cfg["ppo"])
+        done = 0
+    else:
+        model_path, stats_path = start
+        env = make_env(cfg, seed, stats_path)
+        model = PPO.load(str(model_path), env=env, seed=seed)
+        done = model.num_timesteps
+        print(f"resuming from {model_path} at {done} steps")
+    model.set_logger(configure(str(out), ["csv", "tensorboard"]))
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=cfg["total_timesteps"], initial=done, unit="step", desc=cfg["env_id"], disable=not progress)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.model.num_timesteps - self.bar.n)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    every = max(1, cfg["checkpoint_every"] // cfg["num_envs"])
+    checkpoints = CheckpointCallback(every, str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
+    remaining = max(0, cfg["total_timesteps"] - done)
+    t0 = time.time()
+    previous = json.loads((out / "train_meta.json").read_text()) if (resume and (out / "train_meta.json").exists()) else {}
+    model.learn(remaining, callback=CallbackList([checkpoints, Progress()]), reset_num_timesteps=start is None)
+    wall = time.time() - t0 + previous.get("wall_time_s", 0.0) if start is not None else time.time() - t0
+    model.save(str(out / "model.zip"))
+    env.save(str(out / "vecnormalize.pkl"))
+    meta = {
+        "env_id": cfg["env_id"],
+        "seed": seed,
+        "timesteps": int(model.num_timesteps),
+        "wall_time_s": wall,
+        "hardware": hardware(),
+        "versions": versions(),
+        "config": cfg,
+    }
+    (out / "train_meta.json").write_text(json.dumps(meta, indent=2))
+    env.close()
+    return meta
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--config", type=Path, required=True, help="training/configs/<task>.toml")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, required=True, help="output folder (logs, checkpoints, model)")
+    parser.add_argument("--timesteps", type=int, help="override total_timesteps")
+    parser.add_argument("--num-envs", type=int, help="override num_envs")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256")
+    parser.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    cfg = load_config(args.config, args.set)
+    if args.timesteps is not None:
+        cfg["total_timesteps"] = args.timesteps
+    if args.num_envs is not None:
+        cfg["num_envs"] = args.num_envs
+    meta = train(cfg, args.seed, args.out, args.resume, progress=not args.quiet)
+    print(f"trained {meta['timesteps']} steps in {meta['wall_time_s']:.0f} s; wrote {args.out}/model.zip")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
