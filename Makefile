@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 OUT    ?= results
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build demo results test test-rust test-python lint clean
+.PHONY: help venv build build-train demo results policies evaluation test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -25,6 +25,9 @@ venv: $(VENV)/.ready  ## Create the virtual environment
 build: venv  ## Build the extension and install the package (with test extras) into .venv
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test
 
+build-train: venv  ## The same, with the train extra (torch, stable-baselines3: several GB)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train
+
 demo: build  ## Set up, print the hover trim, write the force sweep and fly the benchmark into $(OUT)/
 	$(VENV)/bin/flapmav trim
 	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
@@ -35,7 +38,23 @@ results: build  ## Regenerate the committed results that the README shows, and i
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
 	$(PY) training/update_readme.py
 
-test: build test-rust test-python  ## Set up, then run cargo test and pytest
+SEED ?= 0
+policies: build-train  ## Train the published PPO policies (hover, takeoff-descent) into training/policies/
+	for task in hover takeoff_descent; do \
+	  $(PY) training/train_ppo.py --config training/configs/$$task.toml --seed $(SEED) --out training/runs/$$task --quiet && \
+	  mkdir -p training/policies/$$task && \
+	  cp training/runs/$$task/model.zip training/runs/$$task/vecnormalize.pkl training/runs/$$task/train_meta.json \
+	     training/runs/$$task/progress.csv training/policies/$$task/ ; \
+	done
+
+evaluation: build-train  ## Score the committed policies and the baselines; refresh the README
+	$(VENV)/bin/flapmav evaluate --policy training/policies/hover --policy training/policies/takeoff_descent \
+	  --seeds 0 1 2 3 4 --out training/results/evaluation --quiet
+	$(PY) training/plot_learning.py training/policies/hover training/policies/takeoff_descent \
+	  --out training/results/evaluation/learning_curves.png
+	$(PY) training/update_readme.py
+
+test: build-train test-rust test-python  ## Set up (train extra included), then run cargo test and pytest
 
 test-rust:
 	cargo test --release

@@ -7,11 +7,15 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "INFO_FIELDS",
     "MANEUVERS",
+    "OBS_DIM",
+    "BatchEnv",
     "Params",
     "StrokeAverages",
     "Trim",
     "__version__",
+    "default_env_config_json",
     "default_flight_config_json",
     "fly",
     "load_flight_config_json",
@@ -22,6 +26,8 @@ __all__ = [
 ]
 __version__: str
 MANEUVERS: list[str]
+INFO_FIELDS: list[str]
+OBS_DIM: int
 
 @final
 class Params:
@@ -138,3 +144,42 @@ def fly(
     gains_json: str | None = None,
     record: bool = True,
 ) -> tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...
+def default_env_config_json() -> str: ...
+@final
+class BatchEnv:
+    """N vehicles as RL environments, stepped together in Rust."""
+
+    def __new__(
+        cls,
+        num_envs: int,
+        config_json: str,
+        *,
+        params: Params | None = None,
+        gains_json: str | None = None,
+        autoreset: str = "next_step",
+    ) -> BatchEnv: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def k_op(self) -> float: ...
+    def config_json(self) -> str: ...
+    def duration(self, i: int) -> float: ...
+    def state_json(self, i: int) -> str: ...
+    def reset(self, seeds: list[int | None], obs: npt.NDArray[np.float32]) -> None: ...
+    def reset_one(self, i: int, seed: int | None, obs: npt.NDArray[np.float32]) -> None: ...
+    def step(
+        self,
+        actions: npt.NDArray[np.float32],
+        obs: npt.NDArray[np.float32],
+        reward: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        truncated: npt.NDArray[np.bool_],
+        info: npt.NDArray[np.float64],
+        final_obs: npt.NDArray[np.float32],
+        threads: int = 0,
+    ) -> None: ...
+    def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...

@@ -1,0 +1,185 @@
+"""The Gymnasium environments: API conformance, single = vector, seeding, autoreset, baselines."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import flapmav_env as fm
+from flapmav_env.envs import TASKS, FlapMavVectorEnv, default_env_config
+from flapmav_env.policies import BaselinePolicy
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_check_env_passes(task):
+    env = gym.make(f"FlapMAV-{task}-v0")
+    with pytest.warns(UserWarning, match="infinity"):  # the observation space is unbounded
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_scfm_actuation_passes_check_env():
+    env = gym.make("FlapMAV-Square-v0", actuation="scfm")
+    assert env.action_space.shape == (4,)
+    with pytest.warns(UserWarning, match="infinity"):
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_make_vec_is_native_and_steps_256_like_256_single_envs():
+    n, steps = 256, 30
+    kwargs = dict(duration=0.4, gust_force=2e-3, disturbance_torque=1e-6)  # 10-step episodes
+    vec = gym.make_vec("FlapMAV-RandomWaypoints-v0", num_envs=n, **kwargs)
+    assert isinstance(vec, FlapMavVectorEnv)
+    singles = [gym.make("FlapMAV-RandomWaypoints-v0", **kwargs) for _ in range(n)]
+    rng = np.random.default_rng(7)
+    obs_v, _ = vec.reset(seed=100)
+    obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
+    np.testing.assert_array_equal(obs_v, obs_s)
+    needs_reset = np.zeros(n, dtype=bool)
+    episodes_ended = 0
+    for _ in range(steps):
+        actions = rng.uniform(-0.3, 0.3, size=(n, 5)).astype(np.float32)
+        obs_v, rew_v, term_v, trunc_v, info_v = vec.step(actions)
+        for i, env in enumerate(singles):
+            if needs_reset[i]:  # NEXT_STEP: this step resets the episode that ended
+                o, _ = env.reset()
+                r, te, tr = 0.0, False, False
+                assert not info_v.get("_reward_position", np.zeros(n, bool))[i]
+            else:
+                o, r, te, tr, info = env.step(actions[i])
+                assert info_v["reward_position"][i] == info["reward_position"]
+                if te or tr:
+                    assert info_v["episode_energy_J"][i] == info["episode_energy_J"]
+            np.testing.assert_array_equal(obs_v[i], o)
+            assert (rew_v[i], term_v[i], trunc_v[i]) == (r, te, tr)
+            needs_reset[i] = te or tr
+            episodes_ended += bool(te or tr)
+    assert episodes_ended >= 2 * n  # the autoreset path was exercised
+
+
+def test_same_step_autoreset_reports_final_obs_and_info():
+    n = 4
+    same = FlapMavVectorEnv("Hover", n, autoreset_mode="SameStep", duration=0.2)
+    single = [fm.FlapMavEnv("Hover", duration=0.2) for _ in range(n)]
+    obs, _ = same.reset(seed=3)
+    for i, e in enumerate(single):
+        e.reset(seed=3 + i)
+    a = np.zeros((n, 5), dtype=np.float32)
+    for k in range(5):
+        obs, r, te, tr, info = same.step(a)
+        ref = [e.step(a[i]) for i, e in enumerate(single)]
+    assert tr.all() and "final_obs" in info and info["_final_obs"].all()
+    for i in range(n):
+        np.testing.assert_array_equal(info["final_obs"][i], ref[i][0])
+        assert info["final_info"]["episode_energy_J"][i] == ref[i][4]["episode_energy_J"]
+    # The returned observation is already the next episode's first.
+    assert not np.array_equal(obs[0], ref[0][0])
+
+
+def test_reset_is_reproducible_per_seed_and_varies_without_one():
+    env = fm.FlapMavEnv("Hover")
+    a, _ = env.reset(seed=11)
+    b, _ = env.reset(seed=11)
+    c, _ = env.reset(seed=12)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    d, _ = env.reset()  # continues the seeded stream
+    assert not np.array_equal(d, c)
+
+
+def test_thread_count_never_changes_the_numbers():
+    def run(threads):
+        v = FlapMavVectorEnv("RandomWaypoints", 9, threads=threads, gust_force=1e-3)
+        v.reset(seed=5)
+        out = []
+        for k in range(8):
+            o, r, *_ = v.step(np.full((9, 5), 0.1 * np.sin(k), dtype=np.float32))
+            out.append((o, r))
+        return out
+
+    for (o1, r1), (o2, r2) in zip(run(1), run(2)):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+
+
+def test_reward_terms_add_up_and_energy_is_the_benchmark_energy():
+    env = fm.FlapMavEnv("Hover")
+    obs, _ = env.reset(seed=0)
+    policy = BaselinePolicy("mim", env)
+    total = 0.0
+    while True:
+        obs, r, te, tr, info = env.step(policy.predict(obs)[0])
+        terms = sum(info[k] for k in ("reward_alive", "reward_position", "reward_velocity", "reward_energy"))
+        assert r == pytest.approx(terms, rel=1e-12)
+        total += info["energy_J"]
+        if te or tr:
+            break
+    assert not te and info["episode_energy_J"] == pytest.approx(total, rel=1e-9)
+    # Hovering costs about what flapmav fly measures (the same energy model).
+    assert info["episode_energy_J"] == pytest.approx(fm.flight.fly("mim", "hover").summary["energy"], rel=0.01)
+
+
+@pytest.mark.parametrize("controller, actuation", [("mim", "impedance"), ("scfm", "scfm")])
+def test_baselines_fly_the_square_through_the_env(controller, actuation):
+    env = FlapMavVectorEnv("Square", 3, actuation=actuation)
+    policy = BaselinePolicy(controller, env)
+    obs, _ = env.reset(seed=0)
+    worst, ended = 0.0, np.zeros(3, dtype=bool)
+    for _ in range(300):  # 10 s; SCFM cycles vary in length
+        obs, r, te, tr, info = env.step(policy.predict(obs)[0])
+        assert not te.any()
+        worst = max(worst, info.get("tracking_error_m", np.zeros(3)).max())
+        ended |= tr
+        if ended.all():
+            break
+    assert ended.all() and worst < 0.05
+
+
+def test_disturbances_push_the_vehicle():
+    def drift(**kw):
+        env = fm.FlapMavEnv("Hover", init_position_m=0.0, init_velocity_mps=0.0, init_pitch=0.0, **kw)
+        obs, _ = env.reset(seed=1)
+        policy = BaselinePolicy("mim", env)
+        for _ in range(10):
+            obs, *_ = env.step(policy.predict(obs)[0])
+        return np.abs(obs[:3]).max()
+
+    assert drift(disturbance_force=5e-3) > 3 * drift()
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(cycles_per_step=0), "cycles_per_step = 0.0 is outside the allowed range whole numbers >= 1"),
+    (dict(w_energy=-1.0), "w_energy = -1.0 is outside"),
+    (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
+    (dict(actuation="pwm"), "unknown variant `pwm`"),
+    (dict(wind=1.0), "unknown environment argument(s) ['wind']"),
+])
+def test_bad_env_arguments_are_named(kwargs, needle):
+    with pytest.raises(ValueError) as e:
+        fm.FlapMavEnv("Hover", **kwargs)
+    assert needle in str(e.value)
+
+
+def test_bad_actions_and_misuse_are_errors_not_clipping():
+    env = fm.FlapMavEnv("Hover")
+    with pytest.raises(ValueError, match="reset"):
+        env.step(np.zeros(5, dtype=np.float32))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action\[0\]\.2 = 1\.5 is outside the allowed range \[-1, 1\]"):
+        env.step(np.array([0, 0, 1.5, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0, np.nan, 0, 0, 0], dtype=np.float32))
+
+
+def test_losing_control_terminates_the_episode():
+    env = fm.FlapMavEnv("Hover", max_error_m=0.05)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, r, te, tr, info = env.step(np.ones(5, dtype=np.float32))  # stiff springs: it falls
+        if te:
+            break
+    assert te and not tr and info["lost_control"] and info["reward_alive"] == 0.0
+
+
+def test_env_defaults_come_from_rust():
+    d = default_env_config()
+    assert d["cycles_per_step"] == 1 and d["task"] == "Hover" and len(d["preview_s"]) == 3
