@@ -151,6 +151,18 @@ def cmd_bench(args: argparse.Namespace) -> None:
     print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")
 
 
+def cmd_bench_throughput(args: argparse.Namespace) -> None:
+    from .throughput import BATCHES, run
+
+    out = Path(args.out)
+    batches = tuple(b for b in BATCHES if b <= args.max_batch)
+    if not batches:
+        raise CliError(f"--max-batch = {args.max_batch} is below the smallest batch, 1")
+    run(out, batches=batches, budget=args.budget, progress=not args.quiet)
+    print((out / "throughput.md").read_text(), end="")
+    print(f"wrote {out}/throughput.csv and .md")
+
+
 def cmd_evaluate(args: argparse.Namespace) -> None:
     from .evaluate import evaluate
 
@@ -217,6 +229,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")
     b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    tp = sub.add_parser(
+        "bench-throughput",
+        help="Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
+        description="Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
+    )
+    tp.set_defaults(func=cmd_bench_throughput)
+    tp.add_argument("--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)")
+    tp.add_argument("--budget", type=_finite, default=1.0, metavar="S", help="seconds per measurement (default 1)")
+    tp.add_argument("--max-batch", type=int, default=4096, metavar="N", help="largest batch (default 4096)")
+    tp.add_argument("--quiet", action="store_true", help="no progress bar")
 
     ev = sub.add_parser(
         "evaluate",

@@ -35,10 +35,14 @@ outside [-1, 1], or not finite, is an error (no silent clipping).
 
 Reward per step, every term reported in ``info`` under its name::
 
-    reward = w_alive                                  (reward_alive; 0 when control is lost)
-           - w_position * |p - p_ref|                 (reward_position)
-           - w_velocity * |v - v_ref|                 (reward_velocity)
-           - w_energy * E_step / (P_hover * dt)       (reward_energy)
+    reward = w_alive                                                  (reward_alive; 0 when control is lost)
+           - w_position * (1 - exp(-|p - p_ref| / position_scale_m))  (reward_position)
+           - w_velocity * (1 - exp(-|v - v_ref| / velocity_scale_mps)) (reward_velocity)
+           - w_energy * E_step / (P_hover * dt)                       (reward_energy)
+
+Defaults: w_alive 2, w_position 1, position_scale_m 0.25, w_velocity 0.2,
+velocity_scale_mps 1, w_energy 0.5. The tracking penalties are bounded, so a step under
+control is always worth more than none and an agent never gains by ending an episode early.
 
 E_step (``energy_J``) is the energy of the step from the energy model of MODEL.md §4, the
 same as the benchmark tables'; P_hover is the hover power of both wings at k_op, so the
@@ -51,7 +55,8 @@ reference. It **truncates** at the end of the maneuver (or ``duration``).
 
 Keyword arguments (all optional; defaults come from the Rust core,
 :func:`default_env_config`): ``cycles_per_step`` (1), ``actuation``, ``duration`` (s), the
-reward weights ``w_alive``, ``w_position`` (1/m), ``w_velocity`` (s/m), ``w_energy``, the
+reward weights ``w_alive``, ``w_position``, ``position_scale_m``, ``w_velocity``,
+``velocity_scale_mps``, ``w_energy``, the
 initial-state bounds ``init_position_m``, ``init_velocity_mps``, ``init_pitch`` (rad), ``init_lateral``,
 the disturbances ``disturbance_force`` (N, steady, per episode), ``gust_force`` (N, per
 step), ``disturbance_torque`` (N*m, steady), ``preview_s`` and ``max_error_m``; plus

@@ -62,8 +62,10 @@ def baseline_agent(controller: str) -> Agent:
 
 def learned_agent(folder: Path) -> Agent:
     """A PPO policy saved by training/train_ppo.py (needs the ``train`` extra)."""
+    import torch
     from stable_baselines3 import PPO
 
+    torch.set_num_threads(1)  # the same arithmetic on every machine and run
     meta = json.loads((folder / "train_meta.json").read_text())
     with (folder / "vecnormalize.pkl").open("rb") as fh:
         norm = pickle.load(fh)

@@ -124,3 +124,16 @@ def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path):
     assert {row["agent"] for row in rows} == {"PPO (Hover)", "MIM", "SCFM"}
     assert len(rows) == 18 and all(row["seeds"] == "2" for row in rows)
     assert "nan" not in (tmp_path / "eval" / "evaluation.csv").read_text().lower()
+
+
+def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committed_policies(tmp_path):
+    policies = ROOT / "training" / "policies"
+    published = ROOT / "training" / "results" / "evaluation" / "evaluation.md"
+    r = subprocess.run(
+        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(policies / "hover"),
+         "--policy", str(policies / "takeoff_descent"), "--seeds", "0", "1", "2", "3", "4",
+         "--out", str(tmp_path), "--quiet"],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "evaluation.md").read_text() == published.read_text()

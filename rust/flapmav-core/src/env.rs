@@ -22,10 +22,16 @@
 //! | 19 | filtered stroke bias beta_phi | rad |
 //! | 20-28 | reference preview: p_ref(t + tau_j) - p_ref(t) for the three `preview_s` | m |
 //!
-//! Reward per step: `w_alive - w_position |p - p_ref| - w_velocity |v - v_ref| -
-//! w_energy E_step / (P_hover * dt)`, with E_step the energy of the step from the energy
-//! model of §4 (the benchmark tables' cost) and P_hover the hover power of both wings at
-//! k_op, so the energy term is about w_energy while hovering. Each term is reported.
+//! Reward per step, each term reported:
+//!
+//! `w_alive - w_position (1 - exp(-|p - p_ref| / position_scale_m))
+//! - w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)) - w_energy E_step / (P_hover dt)`
+//!
+//! with E_step the energy of the step from the energy model of §4 (the benchmark tables'
+//! cost) and P_hover the hover power of both wings at k_op, so the energy term is about
+//! w_energy while hovering. The tracking penalties are bounded, and the defaults keep a step
+//! under control worth more than nothing (2 - 1 - 0.2 - 0.5 x 1.2 > 0): an agent never gains
+//! by ending an episode early.
 //!
 //! Episodes terminate when control is lost (tilt, flight box, a non-finite state, or a
 //! tracking error over `max_error_m`) and truncate at the end of the maneuver.
@@ -140,12 +146,16 @@ pub struct EnvConfig {
     pub cycles_per_step: u32,
     /// Episode length (s); `None`: the maneuver's own.
     pub duration: Option<f64>,
-    /// Reward for each step under control (default 1).
+    /// Reward for each step under control (default 2).
     pub w_alive: f64,
-    /// Reward weight of the position error, per m (default 10).
+    /// Largest penalty of the position error (default 1).
     pub w_position: f64,
-    /// Reward weight of the velocity error, per m/s (default 1).
+    /// Position error at which its penalty reaches 63 % of w_position (m; default 0.25).
+    pub position_scale_m: f64,
+    /// Largest penalty of the velocity error (default 0.2).
     pub w_velocity: f64,
+    /// Velocity error at which its penalty reaches 63 % of w_velocity (m/s; default 1).
+    pub velocity_scale_mps: f64,
     /// Reward weight of the energy, per unit of hover energy of the step (default 0.5).
     pub w_energy: f64,
     /// Initial position offset, uniform in +-this along X and Z (m; default 0.02).
@@ -177,9 +187,11 @@ impl Default for EnvConfig {
             actuation: Actuation::Impedance,
             cycles_per_step: 1,
             duration: None,
-            w_alive: 1.0,
-            w_position: 10.0,
-            w_velocity: 1.0,
+            w_alive: 2.0,
+            w_position: 1.0,
+            position_scale_m: 0.25,
+            w_velocity: 0.2,
+            velocity_scale_mps: 1.0,
             w_energy: 0.5,
             init_position_m: 0.02,
             init_velocity_mps: 0.05,
@@ -203,8 +215,8 @@ impl EnvConfig {
         }
         for (name, v, unit) in [
             ("w_alive", self.w_alive, "1"),
-            ("w_position", self.w_position, "1/m"),
-            ("w_velocity", self.w_velocity, "s/m"),
+            ("w_position", self.w_position, "1"),
+            ("w_velocity", self.w_velocity, "1"),
             ("w_energy", self.w_energy, "1"),
             ("init_position_m", self.init_position_m, "m"),
             ("init_velocity_mps", self.init_velocity_mps, "m/s"),
@@ -219,6 +231,8 @@ impl EnvConfig {
         for t in self.preview_s {
             check_field("preview_s", t, Range::NonNegative, "s")?;
         }
+        check_field("position_scale_m", self.position_scale_m, Range::Positive, "m")?;
+        check_field("velocity_scale_mps", self.velocity_scale_mps, Range::Positive, "m/s")?;
         check_field("max_error_m", self.max_error_m, Range::Positive, "m")
     }
 }
@@ -228,9 +242,9 @@ impl EnvConfig {
 pub struct StepInfo {
     /// w_alive, or 0 on the step that loses control.
     pub reward_alive: f64,
-    /// -w_position |p - p_ref|.
+    /// -w_position (1 - exp(-|p - p_ref| / position_scale_m)).
     pub reward_position: f64,
-    /// -w_velocity |v - v_ref|.
+    /// -w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)).
     pub reward_velocity: f64,
     /// -w_energy E_step / (P_hover dt).
     pub reward_energy: f64,
@@ -608,8 +622,8 @@ impl StepContext<'_> {
         slot.sum_sq_error += error * error;
         *info = StepInfo {
             reward_alive: if lost { 0.0 } else { cfg.w_alive },
-            reward_position: -cfg.w_position * error,
-            reward_velocity: -cfg.w_velocity * error_rate,
+            reward_position: -cfg.w_position * -(-error / cfg.position_scale_m).exp_m1(),
+            reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
             reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (env.p_hover * dt) } else { 0.0 },
             energy,
             tracking_error: error,
@@ -847,8 +861,8 @@ mod tests {
             total += b.reward[0];
         }
         assert!(b.info[0].tracking_error < 0.03, "{:?}", b.info[0]);
-        // Alive 1, energy about -0.5, tracking a little: about 0.35 a step.
-        assert!(total > 5.0, "{total}");
+        // Alive 2, energy about -0.5, tracking a little: about 1.4 a step.
+        assert!(total > 30.0, "{total}");
     }
 
     #[test]

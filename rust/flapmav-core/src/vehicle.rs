@@ -182,6 +182,32 @@ impl VehicleState {
         self.attitude.to_rotation_matrix().matrix()[(2, 2)].clamp(-1.0, 1.0).acos()
     }
 
+    /// The integrated part of the state as one flat array (the layout of the RK4 state:
+    /// position, velocity, quaternion w x y z, rates, right wing psi dpsi log10_krot psi0,
+    /// left wing, bias, E_stroke, E_impedance).
+    pub fn to_array(&self) -> [f64; STATE_LEN] {
+        pack(self)
+    }
+
+    /// A state from [`VehicleState::to_array`]'s layout, at `time`, with no cycle history
+    /// (zero mean velocity and rates).
+    pub fn from_array(y: &[f64; STATE_LEN], time: f64) -> Self {
+        let mut s = VehicleState {
+            time,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            rates: Vector3::zeros(),
+            wings: [WingState::default(); 2],
+            bias: 0.0,
+            energy: Energy::default(),
+            mean_velocity: Vector3::zeros(),
+            mean_rates: Vector3::zeros(),
+        };
+        unpack_into(y, &mut s);
+        s
+    }
+
     /// Whether every number in the state is finite.
     pub fn is_finite(&self) -> bool {
         pack(self).iter().all(|x| x.is_finite())
@@ -200,6 +226,8 @@ const BIAS: usize = 21;
 const E_STROKE: usize = 22;
 const E_IMP: usize = 23;
 const N: usize = 24;
+/// Length of [`VehicleState::to_array`].
+pub const STATE_LEN: usize = N;
 
 fn vec3(y: &[f64; N], i: usize) -> Vector3<f64> {
     Vector3::new(y[i], y[i + 1], y[i + 2])
@@ -466,6 +494,43 @@ pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist
     state.time += period;
     state.mean_velocity = (state.position - position) / period;
     state.mean_rates = (attitude.inverse() * state.attitude).scaled_axis() / period;
+    Ok(())
+}
+
+/// Steps every state by `cycles` stroke cycles of the one command `cmd`, over `threads`
+/// threads (0: all cores). Each vehicle is independent, so the result does not depend on
+/// the thread count.
+pub fn step_batch(
+    p: &Params,
+    states: &mut [VehicleState],
+    cmd: &CycleCommand,
+    cycles: u32,
+    threads: usize,
+) -> Result<(), Error> {
+    p.validate()?;
+    cmd.validate()?;
+    let threads = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
+        t => t,
+    }
+    .clamp(1, states.len().max(1));
+    let chunk = states.len().div_ceil(threads).max(1);
+    let dist = Disturbance::default();
+    let run = |part: &mut [VehicleState]| -> Result<(), Error> {
+        for s in part {
+            for _ in 0..cycles {
+                step_cycle(p, s, cmd, &dist)?;
+            }
+        }
+        Ok(())
+    };
+    if threads == 1 {
+        return run(states);
+    }
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = states.chunks_mut(chunk).map(|part| scope.spawn(move || run(part))).collect();
+        handles.into_iter().map(|h| h.join().expect("a stepping thread panicked")).collect::<Result<Vec<()>, Error>>()
+    })?;
     Ok(())
 }
 

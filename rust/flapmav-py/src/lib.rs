@@ -663,6 +663,56 @@ impl PyBatchEnv {
     }
 }
 
+/// The hovering start state of MODEL.md §7 as a flat array (see `VehicleState::to_array`).
+#[pyfunction]
+#[pyo3(signature = (params = None))]
+fn hover_state<'py>(py: Python<'py>, params: Option<&PyParams>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = params_or_default(params);
+    let s = py.allow_threads(|| core::VehicleState::hovering(&p, core::trim(&p)?.k_op)).map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &s.to_array()))
+}
+
+/// Steps every row of `states` (n x 24, in place) by `cycles` stroke cycles of one fixed
+/// command, with the GIL released, over `threads` threads (0: all cores). Returns the wall
+/// time of the stepping alone (s), for throughput benchmarks.
+#[pyfunction]
+#[pyo3(signature = (states, *, krot, psi0, omega, split, bias, cycles, threads = 0, params = None))]
+#[allow(clippy::too_many_arguments)]
+fn step_vehicles(
+    py: Python<'_>,
+    mut states: PyReadwriteArray2<'_, f64>,
+    krot: f64,
+    psi0: f64,
+    omega: f64,
+    split: f64,
+    bias: f64,
+    cycles: u32,
+    threads: usize,
+    params: Option<&PyParams>,
+) -> PyResult<f64> {
+    let p = params_or_default(params);
+    let flat = states.as_slice_mut()?;
+    let n = core::vehicle::STATE_LEN;
+    if flat.len() % n != 0 {
+        return Err(PyValueError::new_err(format!("states must have {n} columns")));
+    }
+    let mut vehicles: Vec<core::VehicleState> = flat
+        .chunks(n)
+        .map(|row| core::VehicleState::from_array(row.try_into().expect("rows have STATE_LEN values"), 0.0))
+        .collect();
+    let cmd = core::CycleCommand::symmetric(krot, psi0, omega, split, bias);
+    let elapsed = py
+        .allow_threads(|| {
+            let t0 = std::time::Instant::now();
+            core::vehicle::step_batch(&p, &mut vehicles, &cmd, cycles, threads).map(|()| t0.elapsed().as_secs_f64())
+        })
+        .map_err(to_py)?;
+    for (row, v) in flat.chunks_mut(n).zip(&vehicles) {
+        row.copy_from_slice(&v.to_array());
+    }
+    Ok(elapsed)
+}
+
 /// The default environment settings, as JSON.
 #[pyfunction]
 fn default_env_config_json() -> String {
@@ -692,6 +742,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("MANEUVERS", core::maneuver::MANEUVERS.to_vec())?;
     m.add_class::<PyBatchEnv>()?;
     m.add_function(wrap_pyfunction!(default_env_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(hover_state, m)?)?;
+    m.add_function(wrap_pyfunction!(step_vehicles, m)?)?;
     m.add("INFO_FIELDS", INFO_FIELDS.to_vec())?;
     m.add("OBS_DIM", core::env::OBS_DIM)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -1,0 +1,71 @@
+"""The throughput benchmark's NumPy reference and its CSV (correctness only, no timing)."""
+
+import csv
+import math
+import subprocess
+import sys
+
+import numpy as np
+
+import flapmav_env as fm
+from flapmav_env import _core
+from flapmav_env.numpy_ref import NumpyVehicles
+from flapmav_env.throughput import COLUMNS
+
+
+def perturbed_states(n, seed=0):
+    rng = np.random.default_rng(seed)
+    s = np.tile(_core.hover_state(), (n, 1))
+    s[:, 0:3] += rng.normal(0, 0.01, (n, 3))
+    s[:, 3:6] += rng.normal(0, 0.05, (n, 3))
+    s[:, 10:13] += rng.normal(0, 0.2, (n, 3))
+    s[:, [13, 17]] += rng.normal(0, 0.05, (n, 2))
+    return s
+
+
+def test_the_numpy_reference_is_the_rust_model():
+    p = fm.Params()
+    k = fm.trim().k_op
+    cmd = dict(krot=0.8 * k, psi0=0.1, omega=p.stroke_omega * 1.05, split=0.45, bias=0.05)
+    states = perturbed_states(5)
+    rust = states.copy()
+    _core.step_vehicles(rust, cycles=2, threads=1, **cmd)
+    ref = NumpyVehicles(p, states, cmd["krot"], cmd["psi0"], cmd["omega"], cmd["split"], cmd["bias"])
+    ref.step_cycle()
+    ref.step_cycle()
+    np.testing.assert_allclose(ref.y, rust, rtol=1e-9, atol=1e-12)
+
+
+def test_batch_stepping_is_identical_on_any_thread_count_and_batch_size():
+    k = fm.trim().k_op
+    cmd = dict(krot=k, psi0=-0.05, omega=fm.Params().stroke_omega, split=0.5, bias=0.0)
+    states = perturbed_states(7, seed=1)
+    runs = []
+    for threads in (1, 2, 3):
+        s = states.copy()
+        _core.step_vehicles(s, cycles=2, threads=threads, **cmd)
+        runs.append(s)
+    one_by_one = states.copy()
+    for i in range(7):
+        row = one_by_one[i : i + 1].copy()
+        _core.step_vehicles(row, cycles=2, threads=1, **cmd)
+        one_by_one[i] = row[0]
+    for r in runs:
+        np.testing.assert_array_equal(r, runs[0])
+    np.testing.assert_array_equal(one_by_one, runs[0])
+
+
+def test_bench_throughput_writes_its_csv(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), "--budget", "0.01", "--max-batch", "16", "--quiet"],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    with (tmp_path / "throughput.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert set(COLUMNS) <= set(rows[0])
+    assert {row["implementation"] for row in rows} == {"rust-core", "python-vec", "numpy"}
+    for row in rows:
+        assert float(row["cycles_per_s"]) > 0 and math.isfinite(float(row["lift_rel_error"]))
+    default = [row for row in rows if row["substeps"] == "160"]
+    assert all(float(row["lift_rel_error"]) < 1e-4 for row in default)
