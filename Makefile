@@ -9,7 +9,7 @@ PIP    := $(PY) -m pip
 OUT    ?= results
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train demo results policies evaluation test test-rust test-python lint clean
+.PHONY: help venv build build-train demo results throughput policies evaluation test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -36,6 +36,10 @@ demo: build  ## Set up, print the hover trim, write the force sweep and fly the 
 results: build  ## Regenerate the committed results that the README shows, and its tables
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
+	$(PY) training/update_readme.py
+
+throughput: build  ## Measure throughput (a few minutes) into training/results/throughput; refresh the README
+	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --quiet
 	$(PY) training/update_readme.py
 
 SEED ?= 0

@@ -95,9 +95,9 @@ def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, co
     if unknown:
         raise ValueError(f"unknown environment argument(s) {sorted(unknown)}; the arguments are {sorted(defaults)}")
     full = {**defaults, **config, "task": task}
-    from .flight import _gains_json
+    from .flight import gains_json
 
-    return _core.BatchEnv(num_envs, json.dumps(full), params=params, gains_json=_gains_json(gains), autoreset=autoreset)
+    return _core.BatchEnv(num_envs, json.dumps(full), params=params, gains_json=gains_json(gains), autoreset=autoreset)
 
 
 def _info_dict(row: np.ndarray, ended: bool) -> dict[str, Any]:

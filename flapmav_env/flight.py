@@ -71,7 +71,8 @@ CSV_COLUMNS: tuple[tuple[str, str, float], ...] = (
 )
 
 
-def _gains_json(gains: str | Path | dict[str, Any] | None) -> str | None:
+def gains_json(gains: str | Path | dict[str, Any] | None) -> str | None:
+    """A flight config (a TOML file, a dict, or None for the default) as the core's JSON."""
     if gains is None:
         return None
     if isinstance(gains, dict):
@@ -149,6 +150,6 @@ def fly(
     ``controller`` ("mim" or "scfm"). ``duration`` (s) defaults to the maneuver's;
     ``gains`` is a flight config file, a dict like :func:`default_flight_config`, or None."""
     summary, history = _core.fly(
-        controller, str(maneuver), duration=duration, params=params, gains_json=_gains_json(gains)
+        controller, str(maneuver), duration=duration, params=params, gains_json=gains_json(gains)
     )
     return Flight(controller, Path(maneuver).stem if str(maneuver).endswith((".toml", ".csv")) else maneuver, summary, history)

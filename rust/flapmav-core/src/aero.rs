@@ -30,6 +30,17 @@ pub fn tangential_coefficient(alpha: f64) -> f64 {
     }
 }
 
+/// [`tangential_coefficient`] from cos(alpha), alpha in [0, pi]: alpha <= pi/4 is
+/// cos(alpha) >= cos(pi/4), and cos(2 alpha) = 2 cos^2(alpha) - 1.
+pub fn tangential_coefficient_of_cos(cos_a: f64) -> f64 {
+    if cos_a >= std::f64::consts::FRAC_1_SQRT_2 {
+        let c2 = 2.0 * cos_a * cos_a - 1.0;
+        0.4 * c2 * c2
+    } else {
+        0.0
+    }
+}
+
 /// The aerodynamic force on one wing at one instant (§2.3), all in N.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BladeForces {
@@ -47,14 +58,35 @@ pub struct BladeForces {
 /// The forces of §2.3 for pitch `psi`, pitch rate `dpsi`, stroke rate `dphi` and
 /// s = sign(phi_dot).
 pub fn blade_forces(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> BladeForces {
-    let alpha = angle_of_attack(psi, s);
-    let (sin_a, cos_a) = alpha.sin_cos();
-    let r4 = p.wing_span.powi(4);
-    let q = p.rho * p.s1 * r4 * dphi * dphi;
+    let (sin_psi, cos_psi) = psi.sin_cos();
+    blade_forces_trig(p, psi, sin_psi, cos_psi, dpsi, dphi, s)
+}
+
+/// [`blade_forces`] given sin(psi) and cos(psi) already: with alpha = pi/2 + s psi,
+/// sin(alpha) = cos(psi) and cos(alpha) = -s sin(psi), so no further trigonometry is needed.
+pub fn blade_forces_trig(
+    p: &Params,
+    psi: f64,
+    sin_psi: f64,
+    cos_psi: f64,
+    dpsi: f64,
+    dphi: f64,
+    s: f64,
+) -> BladeForces {
+    let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
     // F_N,rot = c_rot rho S2 R^4 alpha_dot |phi_dot|, with alpha_dot = s psi_dot.
-    let normal = q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * dphi.abs();
-    let tangential = q * tangential_coefficient(alpha);
-    BladeForces { alpha, normal, lift: normal * cos_a - tangential * sin_a, drag: normal * sin_a + tangential * cos_a }
+    let (normal, lift, drag) = normal_lift_drag(p, sin_a, cos_a, dphi * dphi, s * dpsi * dphi.abs());
+    BladeForces { alpha: angle_of_attack(psi, s), normal, lift, drag }
+}
+
+/// F_N, F_Z and F_D (§2.3) from the angle of attack (as its sine and cosine), the squared
+/// flapping rate (rad^2/s^2) and alpha_dot |phi_dot| (rad^2/s^2).
+fn normal_lift_drag(p: &Params, sin_a: f64, cos_a: f64, rate2: f64, rot: f64) -> (f64, f64, f64) {
+    let r4 = p.wing_span * p.wing_span * p.wing_span * p.wing_span;
+    let q = p.rho * p.s1 * r4 * rate2;
+    let normal = q * 3.4 * sin_a + p.c_rot * p.rho * p.s2 * r4 * rot;
+    let tangential = q * tangential_coefficient_of_cos(cos_a);
+    (normal, normal * cos_a - tangential * sin_a, normal * sin_a + tangential * cos_a)
 }
 
 /// The force of one wing in its stroke plane, in the wing's own (right-wing) axes: the
@@ -86,7 +118,13 @@ impl PlaneForce {
 
 /// Hover airflow (§2.3, §3.4): F = F_Z e_z - s F_D e_t.
 pub fn hover_force(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> PlaneForce {
-    let f = blade_forces(p, psi, dpsi, dphi, s);
+    let (sin_psi, cos_psi) = psi.sin_cos();
+    hover_force_trig(p, psi, sin_psi, cos_psi, dpsi, dphi, s)
+}
+
+/// [`hover_force`] given sin(psi) and cos(psi) already.
+pub fn hover_force_trig(p: &Params, psi: f64, sin_psi: f64, cos_psi: f64, dpsi: f64, dphi: f64, s: f64) -> PlaneForce {
+    let f = blade_forces_trig(p, psi, sin_psi, cos_psi, dpsi, dphi, s);
     PlaneForce { along_t: -s * f.drag, along_z: f.lift, normal: f.normal, s }
 }
 
@@ -97,24 +135,33 @@ pub fn hover_force(p: &Params, psi: f64, dpsi: f64, dphi: f64, s: f64) -> PlaneF
 /// opposes the motion and lift is normal to it. With u_z = 0 and u_t = phi_dot r_CoP this is
 /// [`hover_force`] to rounding. `s_stroke` is used for s when u_t = 0.
 pub fn relative_force(p: &Params, psi: f64, dpsi: f64, u_t: f64, u_z: f64, s_stroke: f64) -> PlaneForce {
+    let (sin_psi, cos_psi) = psi.sin_cos();
+    relative_force_trig(p, sin_psi, cos_psi, dpsi, u_t, u_z, s_stroke)
+}
+
+/// [`relative_force`] given sin(psi) and cos(psi) already.
+pub fn relative_force_trig(
+    p: &Params,
+    sin_psi: f64,
+    cos_psi: f64,
+    dpsi: f64,
+    u_t: f64,
+    u_z: f64,
+    s_stroke: f64,
+) -> PlaneForce {
     let speed = u_t.hypot(u_z);
     let s = if u_t == 0.0 { s_stroke } else { u_t.signum() };
     if speed == 0.0 {
         return PlaneForce { s, ..PlaneForce::default() };
     }
     let (d_t, d_z) = (u_t / speed, u_z / speed);
-    let (sin_psi, cos_psi) = psi.sin_cos();
     // alpha is the angle between the motion and the chord from trailing to leading edge,
-    // -e_chord = (-sin psi, cos psi); with d = (s, 0) it is pi/2 + s psi (§2.2).
-    let alpha = (-d_t * sin_psi + d_z * cos_psi).clamp(-1.0, 1.0).acos();
-    let (sin_a, cos_a) = alpha.sin_cos();
+    // -e_chord = (-sin psi, cos psi); with d = (s, 0) it is pi/2 + s psi (§2.2). alpha is
+    // in [0, pi], so sin(alpha) >= 0.
+    let cos_a = (-d_t * sin_psi + d_z * cos_psi).clamp(-1.0, 1.0);
+    let sin_a = (1.0 - cos_a * cos_a).sqrt();
     let rate = speed / p.r_cop();
-    let r4 = p.wing_span.powi(4);
-    let q = p.rho * p.s1 * r4 * rate * rate;
-    let normal = q * normal_coefficient(alpha) + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * rate;
-    let tangential = q * tangential_coefficient(alpha);
-    let lift = normal * cos_a - tangential * sin_a;
-    let drag = normal * sin_a + tangential * cos_a;
+    let (normal, lift, drag) = normal_lift_drag(p, sin_a, cos_a, rate * rate, s * dpsi * rate);
     // Drag along -d; lift along l = s (-d_z, d_t), which is +e_z for d = (s, 0).
     PlaneForce { along_t: -drag * d_t - lift * s * d_z, along_z: -drag * d_z + lift * s * d_t, normal, s }
 }
@@ -130,6 +177,11 @@ mod tests {
         assert!(tangential_coefficient(FRAC_PI_4).abs() < 1e-15);
         assert_eq!(tangential_coefficient(1.0), 0.0);
         assert_eq!(tangential_coefficient(-0.1), 0.0);
+        for i in 0..=400 {
+            let alpha = std::f64::consts::PI * f64::from(i) / 400.0;
+            let (a, b) = (tangential_coefficient(alpha), tangential_coefficient_of_cos(alpha.cos()));
+            assert!((a - b).abs() < 1e-12, "{alpha}: {a} {b}");
+        }
     }
 
     #[test]

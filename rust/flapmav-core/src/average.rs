@@ -14,7 +14,7 @@ use crate::error::{check_field, Error};
 use crate::integrate::rk4_step;
 use crate::params::{Params, Range};
 use crate::stroke::{CycleGrid, Stroke};
-use crate::wing::{wing_rates, ImpedanceCommand, WingState};
+use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
 /// What one wing does over a stroke cycle: its impedance command and its stroke.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -127,6 +127,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
     let mut y = [0.0; N];
     (y[PSI], y[DPSI], y[LOGK], y[PSI0]) = (w0.psi, w0.dpsi, w0.log10_krot, w0.psi0);
     let mut pitch = (f64::INFINITY, f64::NEG_INFINITY);
+    let target = FilterTarget::from(&cmd.impedance);
     for cycle in 0..=p.warmup_cycles {
         let measuring = cycle == p.warmup_cycles;
         y[LIFT..].fill(0.0);
@@ -137,7 +138,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
                     let kin = cmd.stroke.kinematics(half, tau);
                     let w = unpack(y);
                     let force = aero::hover_force(p, w.psi, w.dpsi, kin.dphi, s);
-                    let r = wing_rates(p, &kin, &w, &cmd.impedance, &force);
+                    let r = wing_rates(p, &kin, &w, &target, &force);
                     let mut dy = [0.0; N];
                     (dy[PSI], dy[DPSI], dy[LOGK], dy[PSI0]) = (r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0);
                     dy[LIFT] = force.along_z;

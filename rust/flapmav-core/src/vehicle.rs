@@ -33,7 +33,7 @@ use crate::average::{periodic_wing_state, WingCommand};
 use crate::error::{check_field, Error};
 use crate::params::{Airflow, Params, Range};
 use crate::stroke::{Half, Stroke, StrokeKinematics};
-use crate::wing::{wing_rates, ImpedanceCommand, WingState};
+use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
 /// Index of the right wing in per-wing arrays.
 pub const RIGHT: usize = 0;
@@ -271,7 +271,7 @@ fn mirror(v: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// Where one wing is within the current substep segment.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq)]
 struct WingPhase {
     stroke: Stroke,
     half: Half,
@@ -285,28 +285,10 @@ struct Context<'a> {
     cmd: &'a CycleCommand,
     dist: &'a Disturbance,
     phases: [WingPhase; 2],
+    /// The impedance filters' targets, from `cmd`.
+    targets: [FilterTarget; 2],
     /// 2 pi f_c of the 10 Hz filters (rad/s).
     omega_c: f64,
-}
-
-/// The geometry and load of one wing in its own (right-wing) axes (§3.2).
-struct WingLoad {
-    /// Centre of pressure p (m).
-    cop: Vector3<f64>,
-    /// Aerodynamic force F (N).
-    force: Vector3<f64>,
-}
-
-/// §3.2: the centre of pressure p and the stroke direction e_t of the right wing at stroke
-/// angle phi and pitch psi.
-fn cop_and_stroke_direction(p: &Params, phi: f64, psi: f64) -> (Vector3<f64>, Vector3<f64>) {
-    let (sin_phi, cos_phi) = phi.sin_cos();
-    let (sin_psi, cos_psi) = psi.sin_cos();
-    let e_span = Vector3::new(sin_phi, -cos_phi, 0.0);
-    let e_t = Vector3::new(cos_phi, sin_phi, 0.0);
-    let e_chord = e_t * sin_psi - Vector3::z() * cos_psi;
-    let root = Vector3::new(p.u0, 0.0, p.h0 + p.z_cop());
-    (root + e_span * p.r_cop() + e_chord * p.z_cop(), e_t)
 }
 
 /// Derivative of the flat state at time `t` from the start of the cycle, without the
@@ -325,30 +307,42 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
     let mut dy = [0.0; N];
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
-    for side in [RIGHT, LEFT] {
+    // The stroke of a wing, and the sine and cosine of its angle; computed once when both
+    // wings are in the same phase (equal splits), as they are under the baselines.
+    let stroke_of = |side: usize| {
         let ph = &ctx.phases[side];
         let k = ph.stroke.kinematics(ph.half, t - ph.half_start);
         let kin = StrokeKinematics { phi: y[BIAS] + k.phi, dphi: dbias + k.dphi, ddphi: ddbias + k.ddphi };
+        (kin, kin.phi.sin_cos())
+    };
+    let right = stroke_of(RIGHT);
+    let left = if ctx.phases[LEFT] == ctx.phases[RIGHT] { right } else { stroke_of(LEFT) };
+    for (side, (kin, (sin_phi, cos_phi))) in [(RIGHT, right), (LEFT, left)] {
         let i = WING[side];
         let w = WingState { psi: y[i], dpsi: y[i + 1], log10_krot: y[i + 2], psi0: y[i + 3] };
-        // Body motion seen from this wing's own (right-wing) axes.
-        let (v_w, omega_w) = if side == RIGHT { (v, omega) } else { (mirror(&v), -mirror(&omega)) };
-        let (cop, e_t) = cop_and_stroke_direction(p, kin.phi, w.psi);
-        let s = ph.half.sign();
+        let (sin_psi, cos_psi) = w.psi.sin_cos();
+        // §3.2, in this wing's own (right-wing) axes.
+        let e_t = Vector3::new(cos_phi, sin_phi, 0.0);
+        let e_span = Vector3::new(sin_phi, -cos_phi, 0.0);
+        let e_chord = e_t * sin_psi - Vector3::z() * cos_psi;
+        let cop = Vector3::new(p.u0, 0.0, p.h0 + p.z_cop()) + e_span * p.r_cop() + e_chord * p.z_cop();
+        let s = ctx.phases[side].half.sign();
         let plane: PlaneForce = match p.airflow {
-            Airflow::Hover => aero::hover_force(p, w.psi, w.dpsi, kin.dphi, s),
+            Airflow::Hover => aero::hover_force_trig(p, w.psi, sin_psi, cos_psi, w.dpsi, kin.dphi, s),
             Airflow::Relative => {
+                // Body motion seen from this wing's own axes.
+                let (v_w, omega_w) = if side == RIGHT { (v, omega) } else { (mirror(&v), -mirror(&omega)) };
                 let u_body = v_w + omega_w.cross(&cop);
                 let u_t = u_body.dot(&e_t) + kin.dphi * p.r_cop();
-                aero::relative_force(p, w.psi, w.dpsi, u_t, u_body.z, s)
+                aero::relative_force_trig(p, sin_psi, cos_psi, w.dpsi, u_t, u_body.z, s)
             }
         };
-        let r = wing_rates(p, &kin, &w, &ctx.cmd.impedance[side], &plane);
+        let r = wing_rates(p, &kin, &w, &ctx.targets[side], &plane);
         dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
         dy[E_STROKE] += r.stroke_power;
         dy[E_IMP] += r.impedance_power;
-        let load = WingLoad { cop, force: e_t * plane.along_t + Vector3::z() * plane.along_z };
-        let (cop, f) = if side == RIGHT { (load.cop, load.force) } else { (mirror(&load.cop), mirror(&load.force)) };
+        let f = e_t * plane.along_t + Vector3::z() * plane.along_z;
+        let (cop, f) = if side == RIGHT { (cop, f) } else { (mirror(&cop), mirror(&f)) };
         force += f;
         torque += cop.cross(&f);
     }
@@ -478,7 +472,8 @@ pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist
                 half_start: if back { 0.0 } else { reversals[i] },
             }
         });
-        let ctx = Context { p, cmd, dist, phases, omega_c: 2.0 * PI * p.impedance_filter_hz };
+        let targets = cmd.impedance.each_ref().map(FilterTarget::from);
+        let ctx = Context { p, cmd, dist, phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
         let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
         let h = (t1 - t0) / f64::from(n);
         let mut etd = [Etd::new(0.0, h); N];
@@ -618,7 +613,9 @@ mod tests {
         let dist = Disturbance::default();
         let eval = |airflow| {
             let p = Params { airflow, ..p.clone() };
-            let ctx = Context { p: &p, cmd: &cmd, dist: &dist, phases, omega_c: 2.0 * PI * p.impedance_filter_hz };
+            let targets = cmd.impedance.each_ref().map(FilterTarget::from);
+            let ctx =
+                Context { p: &p, cmd: &cmd, dist: &dist, phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
             rates(&ctx, 0.004, &y)
         };
         let (hover, relative) = (eval(Airflow::Hover), eval(Airflow::Relative));

@@ -36,6 +36,22 @@ pub struct ImpedanceCommand {
     pub psi0: f64,
 }
 
+/// What the impedance filter drives toward: the command in the filter's coordinates.
+/// Computed once per command, not at every evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterTarget {
+    /// log10 of the commanded k_rot.
+    pub log10_krot: f64,
+    /// Commanded psi0 (rad).
+    pub psi0: f64,
+}
+
+impl From<&ImpedanceCommand> for FilterTarget {
+    fn from(c: &ImpedanceCommand) -> Self {
+        FilterTarget { log10_krot: c.krot.log10(), psi0: c.psi0 }
+    }
+}
+
 impl WingState {
     /// A wing at rest at the spring's equilibrium, with the filter settled on `cmd`.
     pub fn settled(cmd: &ImpedanceCommand) -> Self {
@@ -44,7 +60,7 @@ impl WingState {
 
     /// The joint's current stiffness k_rot = 10^log10_krot (N*m/rad).
     pub fn krot(&self) -> f64 {
-        10f64.powf(self.log10_krot)
+        (self.log10_krot * LN_10).exp()
     }
 }
 
@@ -65,7 +81,7 @@ pub fn wing_rates(
     p: &Params,
     kin: &StrokeKinematics,
     w: &WingState,
-    cmd: &ImpedanceCommand,
+    target: &FilterTarget,
     force: &PlaneForce,
 ) -> WingRates {
     let krot = w.krot();
@@ -74,8 +90,8 @@ pub fn wing_rates(
     let ddpsi = (-p.b_psi * w.dpsi - krot * deflection - force.s * p.z_cop() * force.normal) / p.j_psi;
     // §2.4: first-order low-pass on log10(k_rot) and psi0.
     let omega_c = 2.0 * PI * p.impedance_filter_hz;
-    let d_log10_krot = omega_c * (cmd.krot.log10() - w.log10_krot);
-    let dpsi0 = omega_c * (cmd.psi0 - w.psi0);
+    let d_log10_krot = omega_c * (target.log10_krot - w.log10_krot);
+    let dpsi0 = omega_c * (target.psi0 - w.psi0);
     let dkrot = krot * LN_10 * d_log10_krot;
     WingRates {
         d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
@@ -95,7 +111,7 @@ mod tests {
         let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.2 };
         let w = WingState::settled(&cmd);
         let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
-        let r = wing_rates(&p, &still, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
+        let r = wing_rates(&p, &still, &w, &(&cmd).into(), &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
         assert_eq!(r.d, WingState::default());
         assert_eq!(r.impedance_power, 0.0);
     }
@@ -106,7 +122,7 @@ mod tests {
         let w = WingState::settled(&ImpedanceCommand { krot: 1e-3, psi0: 0.0 });
         let cmd = ImpedanceCommand { krot: 1e-2, psi0: 0.1 };
         let still = StrokeKinematics { phi: 0.0, dphi: 0.0, ddphi: 0.0 };
-        let r = wing_rates(&p, &still, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
+        let r = wing_rates(&p, &still, &w, &(&cmd).into(), &aero::hover_force(&p, w.psi, w.dpsi, still.dphi, 1.0));
         let omega_c = 2.0 * PI * 10.0;
         assert!((r.d.log10_krot - omega_c).abs() < 1e-12);
         assert!((r.d.psi0 - 0.1 * omega_c).abs() < 1e-12);
@@ -119,6 +135,9 @@ mod tests {
         let cmd = ImpedanceCommand { krot: 5e-3, psi0: 0.0 };
         let w = WingState::settled(&cmd);
         let fore = StrokeKinematics { phi: 0.0, dphi: 150.0, ddphi: 0.0 };
-        assert!(wing_rates(&p, &fore, &w, &cmd, &aero::hover_force(&p, w.psi, w.dpsi, fore.dphi, 1.0)).d.dpsi < 0.0);
+        assert!(
+            wing_rates(&p, &fore, &w, &(&cmd).into(), &aero::hover_force(&p, w.psi, w.dpsi, fore.dphi, 1.0)).d.dpsi
+                < 0.0
+        );
     }
 }
