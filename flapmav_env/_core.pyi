@@ -18,8 +18,10 @@ __all__ = [
     "default_env_config_json",
     "default_flight_config_json",
     "fly",
+    "hover_state",
     "load_flight_config_json",
     "maneuver_reference",
+    "step_vehicles",
     "stroke_average",
     "stroke_average_batch",
     "trim",
@@ -183,3 +185,16 @@ class BatchEnv:
         threads: int = 0,
     ) -> None: ...
     def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...
+def hover_state(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+def step_vehicles(
+    states: npt.NDArray[np.float64],
+    *,
+    krot: float,
+    psi0: float,
+    omega: float,
+    split: float,
+    bias: float,
+    cycles: int,
+    threads: int = 0,
+    params: Params | None = None,
+) -> float: ...
