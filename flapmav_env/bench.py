@@ -10,7 +10,6 @@ Writes into the output folder:
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -19,6 +18,7 @@ from typing import Any
 
 from . import _core
 from .flight import CONTROLLERS, MANEUVERS, Flight, fly
+from .tables import write_csv
 
 COLUMNS = (
     "maneuver",
@@ -77,11 +77,7 @@ def run_bench(
     for flight in flights:
         flight.plot(out_dir / "plots" / f"{flight.maneuver}_{flight.controller}.png")
     rows = table_rows(flights)
-    with (out_dir / "energy_per_maneuver.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else ("" if v is None else v)) for k, v in r.items()})
+    write_csv(out_dir / "energy_per_maneuver.csv", rows, COLUMNS)
     (out_dir / "energy_per_maneuver.md").write_text(markdown_table(rows))
     plot_energy_bars(rows, out_dir / "energy_per_maneuver.png")
     return rows

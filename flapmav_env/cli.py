@@ -185,10 +185,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flapmav {_core.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def add(name: str, func: Callable[[argparse.Namespace], None], help_: str) -> argparse.ArgumentParser:
+    def add(name: str, func: Callable[[argparse.Namespace], None], help_: str, config: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
         p.set_defaults(func=func)
-        p.add_argument("--config", type=Path, metavar="FILE", help="TOML or JSON file of parameter overrides")
+        if config:
+            p.add_argument("--config", type=Path, metavar="FILE", help="TOML or JSON file of parameter overrides")
         return p
 
     f = add("forces", cmd_forces, "Stroke-averaged forces and power of one wing (the right one), body fixed.")
@@ -230,23 +231,23 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    tp = sub.add_parser(
+    tp = add(
         "bench-throughput",
-        help="Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
-        description="Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
+        cmd_bench_throughput,
+        "Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
+        config=False,
     )
-    tp.set_defaults(func=cmd_bench_throughput)
     tp.add_argument("--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)")
     tp.add_argument("--budget", type=_finite, default=1.0, metavar="S", help="seconds per measurement (default 1)")
     tp.add_argument("--max-batch", type=int, default=4096, metavar="N", help="largest batch (default 4096)")
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    ev = sub.add_parser(
+    ev = add(
         "evaluate",
-        help="Score saved PPO policies and both baselines on every maneuver, over seeds.",
-        description="Score saved PPO policies and both baselines on every maneuver, over seeds (needs the train extra for policies).",
+        cmd_evaluate,
+        "Score saved PPO policies (needs the train extra) and both baselines on every maneuver, over seeds.",
+        config=False,
     )
-    ev.set_defaults(func=cmd_evaluate)
     ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR", help="a folder written by training/train_ppo.py (repeatable)")
     ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], metavar="S", help="episode seeds (default 0 1 2 3 4)")
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")

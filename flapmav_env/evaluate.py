@@ -14,7 +14,6 @@ scoring learned policies needs the ``train`` extra.
 
 from __future__ import annotations
 
-import csv
 import json
 import pickle
 from collections.abc import Callable, Sequence
@@ -26,6 +25,7 @@ import numpy as np
 
 from .envs import FlapMavVectorEnv
 from .policies import ACTUATION, BaselinePolicy
+from .tables import write_csv
 
 MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward")
 COLUMNS = (
@@ -144,11 +144,7 @@ def evaluate(
     rows = [score(a, t, seeds) for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress)]
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        with (out / "evaluation.csv").open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=COLUMNS)
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+        write_csv(out / "evaluation.csv", rows, COLUMNS)
         (out / "evaluation.md").write_text(markdown_table(rows))
     return rows
 

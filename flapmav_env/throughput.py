@@ -22,7 +22,6 @@ thrust_rel_error, cpu, versions.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import platform
@@ -34,6 +33,7 @@ import numpy as np
 
 from . import _core
 from .numpy_ref import NumpyVehicles
+from .tables import write_csv
 
 BATCHES = (1, 16, 256, 1024, 4096)
 SUBSTEPS = (80, 100, 120, 160, 200)
@@ -159,11 +159,7 @@ def run(out: Path, *, batches: tuple[int, ...] = BATCHES, budget: float = 1.0, p
             }
         )
     out.mkdir(parents=True, exist_ok=True)
-    with (out / "throughput.csv").open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+    write_csv(out / "throughput.csv", rows, COLUMNS)
     (out / "throughput.md").write_text(markdown_table(rows))
     return rows
 

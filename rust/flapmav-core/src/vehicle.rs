@@ -163,11 +163,6 @@ impl VehicleState {
         Ok(start)
     }
 
-    /// Velocity of the centre of mass in world axes (m/s).
-    pub fn world_velocity(&self) -> Vector3<f64> {
-        self.attitude * self.velocity
-    }
-
     /// Roll, pitch and yaw (rad): intrinsic X-Y'-Z'' Tait-Bryan angles (§3.1), so that the
     /// attitude is Rx(roll) Ry(pitch) Rz(yaw). Positive pitch turns the nose down (about +y,
     /// which points left).

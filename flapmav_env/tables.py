@@ -1,0 +1,29 @@
+"""Writing result tables: one CSV writer for every command that writes one."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+
+def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> Path:
+    """Writes ``rows`` under the header ``columns``: floats with 6 significant digits, None as
+    an empty cell. A non-finite number is refused: no NaN reaches a result table."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            cells = {}
+            for k in columns:
+                v = r[k]
+                if isinstance(v, float):
+                    if not math.isfinite(v):
+                        raise ValueError(f"{path.name}: {k} = {v} is not finite (row {r})")
+                    v = f"{v:.6g}"
+                cells[k] = "" if v is None else v
+            w.writerow(cells)
+    return path
