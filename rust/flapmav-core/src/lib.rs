@@ -13,9 +13,9 @@
 //!   when the trailing edge swings toward the direction of positive phi_dot (§2.2).
 //!
 //! The modules, from the wing up: [`params`] (the one config), [`stroke`], [`aero`],
-//! [`wing`], [`energy`], [`average`] and [`trim`] (one wing, body fixed); [`vehicle`] (the
+//! [`wing`], [`energy`], [`average`] and [`mod@trim`] (one wing, body fixed); [`vehicle`] (the
 //! 6-DoF body with both wings), [`control`] (the MIM and SCFM baselines), [`maneuver`]
-//! (references) and [`flight`]; [`env`] (N vehicles as RL environments).
+//! (references) and [`flight`]; [`mod@env`] (N vehicles as RL environments).
 //!
 //! This crate knows nothing of Python; `flapmav-py` wraps it.
 //!
