@@ -84,7 +84,7 @@ def rust_core(batch: int, threads: int, substeps: int, budget: float) -> float:
     """Vehicle stroke cycles per second of the Rust core."""
     params = _core.Params(substeps_per_cycle=substeps)
     k_op = _core.trim().k_op
-    kw = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params)
+    kw: dict[str, Any] = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params)
     states = _states(batch)
     elapsed = _core.step_vehicles(states, cycles=1, **kw)  # warm up, and size the run
     cycles = max(1, min(200, int(budget / max(elapsed, 1e-6))))
@@ -99,7 +99,8 @@ def python_vec(batch: int, budget: float) -> float:
     env = gym.make_vec("FlapMAV-Hover-v0", num_envs=batch, max_error_m=1e6)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-0.2, 0.2, size=(64, batch, env.single_action_space.shape[0])).astype(np.float32)
+    dim = int(np.prod(env.single_action_space.shape or (1,)))
+    actions = rng.uniform(-0.2, 0.2, size=(64, batch, dim)).astype(np.float32)
     env.step(actions[0])
     steps, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < budget or steps < 2:
