@@ -197,4 +197,5 @@ def step_vehicles(
     cycles: int,
     threads: int = 0,
     params: Params | None = None,
+    plain: bool = False,
 ) -> float: ...

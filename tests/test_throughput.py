@@ -36,23 +36,23 @@ def test_the_numpy_reference_is_the_rust_model():
     np.testing.assert_allclose(ref.y, rust, rtol=1e-9, atol=1e-12)
 
 
-def test_batch_stepping_is_identical_on_any_thread_count_and_batch_size():
+def test_the_fast_path_equals_the_plain_path_on_any_thread_count_and_batch_size():
     k = fm.trim().k_op
     cmd = dict(krot=k, psi0=-0.05, omega=fm.Params().stroke_omega, split=0.5, bias=0.0)
-    states = perturbed_states(7, seed=1)
-    runs = []
-    for threads in (1, 2, 3):
-        s = states.copy()
-        _core.step_vehicles(s, cycles=2, threads=threads, **cmd)
-        runs.append(s)
-    one_by_one = states.copy()
-    for i in range(7):
-        row = one_by_one[i : i + 1].copy()
-        _core.step_vehicles(row, cycles=2, threads=1, **cmd)
-        one_by_one[i] = row[0]
-    for r in runs:
-        np.testing.assert_array_equal(r, runs[0])
-    np.testing.assert_array_equal(one_by_one, runs[0])
+    states = perturbed_states(19, seed=1)
+
+    def run(s, threads, plain=False):
+        s = s.copy()
+        _core.step_vehicles(s, cycles=2, threads=threads, plain=plain, **cmd)
+        return s
+
+    fast = run(states, 1)
+    for threads in (2, 3):  # bit for bit on any thread count
+        np.testing.assert_array_equal(run(states, threads), fast)
+    # Against the plain path, and vehicle by vehicle (batch size 1): within 1e-12.
+    np.testing.assert_allclose(run(states, 2, plain=True), fast, rtol=1e-12, atol=1e-15)
+    one_by_one = np.vstack([run(states[i : i + 1], 1) for i in range(19)])
+    np.testing.assert_allclose(one_by_one, fast, rtol=1e-12, atol=1e-15)
 
 
 def test_bench_throughput_writes_its_csv(tmp_path):

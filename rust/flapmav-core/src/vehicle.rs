@@ -35,6 +35,8 @@ use crate::params::{Airflow, Params, Range};
 use crate::stroke::{Half, Stroke, StrokeKinematics};
 use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
+mod lanes;
+
 /// Index of the right wing in per-wing arrays.
 pub const RIGHT: usize = 0;
 /// Index of the left wing in per-wing arrays.
@@ -479,23 +481,43 @@ pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist
             etd_rk4_step(&ctx, &mut y, t0 + f64::from(j) * h, h, &etd);
         }
     }
-    let (position, attitude) = (state.position, state.attitude);
-    unpack_into(&y, state);
-    state.time += period;
-    state.mean_velocity = (state.position - position) / period;
-    state.mean_rates = (attitude.inverse() * state.attitude).scaled_axis() / period;
+    finish_cycle(state, &y, period);
     Ok(())
 }
 
-/// Steps every state by `cycles` stroke cycles of the one command `cmd`, over `threads`
-/// threads (0: all cores). Each vehicle is independent, so the result does not depend on
-/// the thread count.
+/// Ends a cycle of `period`: `state` takes the integrated `y`, its time advances, and the
+/// cycle's mean velocity and rates are recorded.
+fn finish_cycle(state: &mut VehicleState, y: &[f64; N], period: f64) {
+    let (position, attitude) = (state.position, state.attitude);
+    unpack_into(y, state);
+    state.time += period;
+    state.mean_velocity = (state.position - position) / period;
+    state.mean_rates = (attitude.inverse() * state.attitude).scaled_axis() / period;
+}
+
+/// Which implementation [`step_batch`] uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stepper {
+    /// Eight vehicles at a time, vectorised, where the case allows it (hover airflow, equal
+    /// splits); the plain path otherwise.
+    Lanes,
+    /// [`step_cycle`], one vehicle after another: the reference for the lane path.
+    Plain,
+}
+
+/// Steps every state by `cycles` stroke cycles of the one command `cmd`, with no
+/// disturbance, over `threads` threads (0: all cores). Each vehicle is independent and
+/// threads take whole lane groups, so the result does not depend on the thread count. The
+/// batch's last group takes the plain path when it holds fewer than
+/// `MIN_GROUP` (3) vehicles, so a vehicle's numbers can differ between batch sizes by
+/// the rounding between the two paths (within 1e-12 relative, tested).
 pub fn step_batch(
     p: &Params,
     states: &mut [VehicleState],
     cmd: &CycleCommand,
     cycles: u32,
     threads: usize,
+    stepper: Stepper,
 ) -> Result<(), Error> {
     p.validate()?;
     cmd.validate()?;
@@ -504,12 +526,24 @@ pub fn step_batch(
         t => t,
     }
     .clamp(1, states.len().max(1));
-    let chunk = states.len().div_ceil(threads).max(1);
+    let lanes = stepper == Stepper::Lanes && lanes::applies(p, cmd);
+    // Threads take whole lane groups, so that no vehicle's arithmetic depends on the cut.
+    let groups = states.len().div_ceil(lanes::LANES);
+    let chunk = if lanes { groups.div_ceil(threads) * lanes::LANES } else { states.len().div_ceil(threads) }.max(1);
     let dist = Disturbance::default();
     let run = |part: &mut [VehicleState]| -> Result<(), Error> {
-        for s in part {
-            for _ in 0..cycles {
-                step_cycle(p, s, cmd, &dist)?;
+        for group in part.chunks_mut(if lanes { lanes::LANES } else { part.len().max(1) }) {
+            // A group of one or two vehicles costs less one at a time.
+            if lanes && group.len() >= lanes::MIN_GROUP {
+                for _ in 0..cycles {
+                    lanes::step_group(p, group, cmd);
+                }
+            } else {
+                for s in group {
+                    for _ in 0..cycles {
+                        step_cycle(p, s, cmd, &dist)?;
+                    }
+                }
             }
         }
         Ok(())

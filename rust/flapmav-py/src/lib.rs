@@ -673,10 +673,11 @@ fn hover_state<'py>(py: Python<'py>, params: Option<&PyParams>) -> PyResult<Boun
 }
 
 /// Steps every row of `states` (n x 24, in place) by `cycles` stroke cycles of one fixed
-/// command, with the GIL released, over `threads` threads (0: all cores). Returns the wall
-/// time of the stepping alone (s), for throughput benchmarks.
+/// command, with the GIL released, over `threads` threads (0: all cores), by the lane
+/// stepper (with `plain`, by the plain one). Returns the wall time of the stepping alone
+/// (s), for throughput benchmarks.
 #[pyfunction]
-#[pyo3(signature = (states, *, krot, psi0, omega, split, bias, cycles, threads = 0, params = None))]
+#[pyo3(signature = (states, *, krot, psi0, omega, split, bias, cycles, threads = 0, params = None, plain = false))]
 #[allow(clippy::too_many_arguments)]
 fn step_vehicles(
     py: Python<'_>,
@@ -689,8 +690,10 @@ fn step_vehicles(
     cycles: u32,
     threads: usize,
     params: Option<&PyParams>,
+    plain: bool,
 ) -> PyResult<f64> {
     let p = params_or_default(params);
+    let stepper = if plain { core::vehicle::Stepper::Plain } else { core::vehicle::Stepper::Lanes };
     let flat = states.as_slice_mut()?;
     let n = core::vehicle::STATE_LEN;
     if flat.len() % n != 0 {
@@ -704,7 +707,8 @@ fn step_vehicles(
     let elapsed = py
         .allow_threads(|| {
             let t0 = std::time::Instant::now();
-            core::vehicle::step_batch(&p, &mut vehicles, &cmd, cycles, threads).map(|()| t0.elapsed().as_secs_f64())
+            core::vehicle::step_batch(&p, &mut vehicles, &cmd, cycles, threads, stepper)
+                .map(|()| t0.elapsed().as_secs_f64())
         })
         .map_err(to_py)?;
     for (row, v) in flat.chunks_mut(n).zip(&vehicles) {
