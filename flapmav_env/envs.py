@@ -79,6 +79,7 @@ TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Rand
 INFO_FIELDS: tuple[str, ...] = tuple(_core.INFO_FIELDS)
 _EPISODE_FIELDS = ("episode_energy_J", "episode_steps", "episode_rms_error_m")
 _STEP_FIELDS = tuple(f for f in INFO_FIELDS if f not in _EPISODE_FIELDS)
+_INFO_INDEX = {name: i for i, name in enumerate(INFO_FIELDS)}
 
 
 def default_env_config() -> dict[str, Any]:
@@ -237,16 +238,21 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     @staticmethod
     def _add_columns(infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray) -> None:
-        if mask.any():
-            for i, name in enumerate(INFO_FIELDS):
-                if name in _STEP_FIELDS:
-                    column = info[:, i].astype(bool) if name == "lost_control" else info[:, i].copy()
-                    infos[name], infos[f"_{name}"] = np.where(mask, column, np.zeros_like(column)), mask.copy()
-        if episode_mask.any():
-            for name in _EPISODE_FIELDS:
-                column = info[:, INFO_FIELDS.index(name)]
-                column = column.astype(np.int64) if name == "episode_steps" else column.copy()
-                infos[name], infos[f"_{name}"] = np.where(episode_mask, column, np.zeros_like(column)), episode_mask.copy()
+        # One copy of the whole table per mask; each key gets a row of it. The masks
+        # ("_name") are one read-only array shared by the keys they belong to.
+        for fields, which in ((_STEP_FIELDS, mask), (_EPISODE_FIELDS, episode_mask)):
+            if not which.any():
+                continue
+            columns = info.T.copy() if which.all() else np.where(which, info.T, 0.0)
+            shared_mask = which.copy()
+            shared_mask.flags.writeable = False
+            for name in fields:
+                column = columns[_INFO_INDEX[name]]
+                if name == "lost_control":
+                    column = column.astype(bool)
+                elif name == "episode_steps":
+                    column = column.astype(np.int64)
+                infos[name], infos[f"_{name}"] = column, shared_mask
 
     def _out(self, obs: np.ndarray) -> np.ndarray:
         return obs.copy() if self.copy else obs

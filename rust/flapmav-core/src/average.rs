@@ -94,11 +94,7 @@ pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) ->
     for c in cmds {
         c.validate()?;
     }
-    let threads = match threads {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-        n => n,
-    }
-    .min(cmds.len().max(1));
+    let threads = crate::thread_count(threads).min(cmds.len().max(1));
     let chunk = cmds.len().div_ceil(threads).max(1);
     let mut out = vec![None; cmds.len()];
     std::thread::scope(|scope| {

@@ -504,11 +504,7 @@ impl BatchEnv {
                 })?)
             });
         }
-        let threads = match threads {
-            0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
-            t => t,
-        }
-        .clamp(1, n);
+        let threads = crate::thread_count(threads).clamp(1, n);
         let chunk = n.div_ceil(threads);
         let mut results: Vec<Option<Result<(), Error>>> = vec![None; n.div_ceil(chunk)];
         let mut slots = std::mem::take(&mut self.slots);

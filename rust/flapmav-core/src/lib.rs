@@ -50,3 +50,13 @@ pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
 pub use trim::{trim, Trim};
 pub use vehicle::{step_cycle, CycleCommand, Disturbance, Energy, VehicleState};
 pub use wing::{ImpedanceCommand, WingState};
+
+/// The number of threads to use for a request of `requested` (0: all cores). The core
+/// count is read once: asking the system costs file reads (cgroup limits) on every call.
+pub(crate) fn thread_count(requested: usize) -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    match requested {
+        0 => *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get())),
+        t => t,
+    }
+}

@@ -442,10 +442,30 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
 
 /// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
 ///
+/// Takes the fast path ([`lanes`], one lane) where it applies (hover airflow, equal splits)
+/// and [`step_cycle_plain`] otherwise; the two agree within 1e-12 relative (tested). The
+/// command is validated; `p` is assumed valid.
+pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
+    cmd.validate()?;
+    if lanes::applies(p, cmd) {
+        lanes::step_group::<1>(p, std::slice::from_mut(state), std::slice::from_ref(cmd), std::slice::from_ref(dist));
+        return Ok(());
+    }
+    step_cycle_plain(p, state, cmd, dist)
+}
+
+/// [`step_cycle`] by the reference implementation, for every case: nalgebra and libm, one
+/// vehicle at a time.
+///
 /// The cycle is cut at both wings' reversals (0, delta_r T, delta_l T, T) and each piece
 /// into substeps in proportion to its length, `p.substeps_per_cycle` in all (at least one
 /// per piece). The command is validated; `p` is assumed valid.
-pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
+pub fn step_cycle_plain(
+    p: &Params,
+    state: &mut VehicleState,
+    cmd: &CycleCommand,
+    dist: &Disturbance,
+) -> Result<(), Error> {
     cmd.validate()?;
     let strokes =
         [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
@@ -495,22 +515,64 @@ fn finish_cycle(state: &mut VehicleState, y: &[f64; N], period: f64) {
     state.mean_rates = (attitude.inverse() * state.attitude).scaled_axis() / period;
 }
 
+/// Steps each of `states` by one cycle of its own command and disturbance, on this thread.
+///
+/// Runs of up to [`lanes::LANES`] neighbours that share the stroke timing go through the
+/// lane path together (a run of fewer than [`lanes::MIN_GROUP`] one vehicle at a time);
+/// the rest one at a time through [`step_cycle`]. A vehicle's numbers do not depend on its
+/// neighbours. All commands are validated before any vehicle moves.
+pub fn step_each(
+    p: &Params,
+    states: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) -> Result<(), Error> {
+    if cmds.len() != states.len() || dists.len() != states.len() {
+        return Err(Error::Invalid(format!(
+            "step_each needs one command and one disturbance per vehicle: {} states, {} commands, {} disturbances",
+            states.len(),
+            cmds.len(),
+            dists.len()
+        )));
+    }
+    cmds.iter().try_for_each(CycleCommand::validate)?;
+    let mut i = 0;
+    while i < states.len() {
+        let cmd = &cmds[i];
+        if !lanes::applies(p, cmd) {
+            step_cycle_plain(p, &mut states[i], cmd, &dists[i])?;
+            i += 1;
+            continue;
+        }
+        let run =
+            cmds[i..].iter().take(lanes::LANES).take_while(|c| lanes::applies(p, c) && lanes::share_stroke(cmd, c));
+        let end = i + run.count();
+        if end - i >= lanes::MIN_GROUP {
+            lanes::step_group::<{ lanes::LANES }>(p, &mut states[i..end], &cmds[i..end], &dists[i..end]);
+        } else {
+            for j in i..end {
+                lanes::step_group::<1>(p, &mut states[j..=j], &cmds[j..=j], &dists[j..=j]);
+            }
+        }
+        i = end;
+    }
+    Ok(())
+}
+
 /// Which implementation [`step_batch`] uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stepper {
-    /// Eight vehicles at a time, vectorised, where the case allows it (hover airflow, equal
-    /// splits); the plain path otherwise.
+    /// [`step_each`]: the lane path where the case allows it (hover airflow, equal splits),
+    /// eight vehicles at a time.
     Lanes,
-    /// [`step_cycle`], one vehicle after another: the reference for the lane path.
+    /// [`step_cycle_plain`], one vehicle after another: the reference for the lane path.
     Plain,
 }
 
 /// Steps every state by `cycles` stroke cycles of the one command `cmd`, with no
-/// disturbance, over `threads` threads (0: all cores). Each vehicle is independent and
-/// threads take whole lane groups, so the result does not depend on the thread count. The
-/// batch's last group takes the plain path when it holds fewer than
-/// `MIN_GROUP` (3) vehicles, so a vehicle's numbers can differ between batch sizes by
-/// the rounding between the two paths (within 1e-12 relative, tested).
+/// disturbance, over `threads` threads (0: all cores). Each vehicle is independent, and on
+/// the lane path its arithmetic does not depend on its group, so the result is the same
+/// bits for any thread count and batch size (tested).
 pub fn step_batch(
     p: &Params,
     states: &mut [VehicleState],
@@ -521,28 +583,17 @@ pub fn step_batch(
 ) -> Result<(), Error> {
     p.validate()?;
     cmd.validate()?;
-    let threads = match threads {
-        0 => std::thread::available_parallelism().map_or(1, |t| t.get()),
-        t => t,
-    }
-    .clamp(1, states.len().max(1));
-    let lanes = stepper == Stepper::Lanes && lanes::applies(p, cmd);
-    // Threads take whole lane groups, so that no vehicle's arithmetic depends on the cut.
-    let groups = states.len().div_ceil(lanes::LANES);
-    let chunk = if lanes { groups.div_ceil(threads) * lanes::LANES } else { states.len().div_ceil(threads) }.max(1);
-    let dist = Disturbance::default();
+    let threads = crate::thread_count(threads).clamp(1, states.len().max(1));
+    // Threads take whole lane groups.
+    let chunk = (states.len().div_ceil(lanes::LANES).div_ceil(threads) * lanes::LANES).max(1);
+    let (cmds, dists) = ([*cmd; lanes::LANES], [Disturbance::default(); lanes::LANES]);
     let run = |part: &mut [VehicleState]| -> Result<(), Error> {
-        for group in part.chunks_mut(if lanes { lanes::LANES } else { part.len().max(1) }) {
-            // A group of one or two vehicles costs less one at a time.
-            if lanes && group.len() >= lanes::MIN_GROUP {
-                for _ in 0..cycles {
-                    lanes::step_group(p, group, cmd);
-                }
-            } else {
-                for s in group {
-                    for _ in 0..cycles {
-                        step_cycle(p, s, cmd, &dist)?;
-                    }
+        for group in part.chunks_mut(lanes::LANES) {
+            let n = group.len();
+            for _ in 0..cycles {
+                match stepper {
+                    Stepper::Lanes => step_each(p, group, &cmds[..n], &dists[..n])?,
+                    Stepper::Plain => group.iter_mut().try_for_each(|s| step_cycle_plain(p, s, cmd, &dists[0]))?,
                 }
             }
         }

@@ -1,22 +1,25 @@
-//! The vehicle step of [`super::step_cycle`], eight vehicles at a time.
+//! The fast vehicle step: [`super::step_cycle_plain`]'s arithmetic for `L` vehicles at a
+//! time (eight in a batch, one alone).
 //!
 //! Same equations, same integrator, same cuts of the cycle, in structure-of-arrays form:
-//! every quantity is an array over [`LANES`] vehicles and every operation a branch-free
-//! loop over them, with polynomial sine, cosine and exp kernels (fdlibm's, with Cody-Waite
-//! range reduction) in place of libm calls, so that the compiler vectorises the whole
-//! derivative. The stroke kinematics, which depend only on time, are evaluated once per
-//! stage for all lanes. On x86-64 CPUs with AVX-512 the group step is compiled a second
-//! time for them and chosen at run time; elsewhere the portable build runs.
+//! every quantity is an array over the lanes and every operation a branch-free loop over
+//! them, with polynomial sine, cosine and exp kernels (fdlibm's, with Cody-Waite range
+//! reduction) in place of libm calls, so that the compiler vectorises the whole derivative.
+//! The stroke kinematics, which depend only on time, are evaluated once per stage for all
+//! lanes. On x86-64 CPUs with AVX-512 the step is compiled a second time for them and
+//! chosen at run time; elsewhere the portable build runs.
 //!
-//! It covers the common case: hover airflow, no disturbance, one command shared by the
-//! whole batch, equal splits on both wings. A test holds it to the plain path within 1e-12.
+//! Each lane has its own command (impedance and bias) and disturbance; the lanes of a group
+//! share the stroke timing (omega and split). It covers hover airflow with equal splits on
+//! both wings; everything else takes the plain path. Tests hold it to the plain path within
+//! 1e-12, and a vehicle to the same bits whatever its group.
 
 // The kernel constants are fdlibm's, digit for digit.
 #![allow(clippy::excessive_precision)]
 
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
-use super::{CycleCommand, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
+use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
 use crate::params::{Airflow, Params};
 use crate::stroke::{Half, Stroke};
 use crate::wing::FilterTarget;
@@ -25,8 +28,8 @@ use crate::wing::FilterTarget;
 pub const LANES: usize = 8;
 /// The smallest group worth a lane step: below it, vehicles go one at a time.
 pub const MIN_GROUP: usize = 3;
-type Lanes = [f64; LANES];
-type State = [Lanes; N];
+/// The state of `L` vehicles: component by component, lane by lane.
+type State<const L: usize> = [[f64; L]; N];
 
 // fdlibm's kernel polynomials for sin and cos on [-pi/4, pi/4], and pi/2 in two parts.
 const S: [f64; 6] = [
@@ -48,14 +51,35 @@ const C: [f64; 6] = [
 const PIO2_1: f64 = 1.570_796_326_734_125_61;
 const PIO2_1T: f64 = 6.077_100_506_506_192_25e-11;
 
+/// a * b + c: fused (one rounding) in the builds for CPUs with FMA, two roundings in the
+/// portable build, where a software fma would be slow.
+#[inline(always)]
+fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// The polynomial c[0] + x c[1] + x^2 c[2] + ..., by Horner's rule.
+#[inline(always)]
+fn horner<const FMA: bool, const K: usize>(x: f64, c: &[f64; K]) -> f64 {
+    let mut acc = c[K - 1];
+    for i in (0..K - 1).rev() {
+        acc = madd::<FMA>(acc, x, c[i]);
+    }
+    acc
+}
+
 /// sin and cos, branch-free (accurate for |x| well below 1e6).
 #[inline(always)]
-fn sin_cos(x: f64) -> (f64, f64) {
+fn sin_cos<const FMA: bool>(x: f64) -> (f64, f64) {
     let k = (x * FRAC_2_PI).round();
-    let r = (x - k * PIO2_1) - k * PIO2_1T;
+    let r = madd::<FMA>(-k, PIO2_1T, madd::<FMA>(-k, PIO2_1, x));
     let z = r * r;
-    let sr = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
-    let w = z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
+    let sr = madd::<FMA>(r * z, horner::<FMA, 6>(z, &S), r);
+    let w = z * z * horner::<FMA, 6>(z, &C);
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
     let cr = one_minus + (((1.0 - one_minus) - hz) + w);
@@ -69,7 +93,7 @@ fn sin_cos(x: f64) -> (f64, f64) {
 
 /// e^x for x in about [-700, 700]: 2^k e^r, |r| <= ln2 / 2, degree-13 Taylor polynomial.
 #[inline(always)]
-fn exp(x: f64) -> f64 {
+fn exp<const FMA: bool>(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238_16e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_70e-10;
     const INV_FACT: [f64; 14] = [
@@ -89,11 +113,8 @@ fn exp(x: f64) -> f64 {
         1.0 / 6_227_020_800.0,
     ];
     let k = (x * std::f64::consts::LOG2_E).round();
-    let r = (x - k * LN2_HI) - k * LN2_LO;
-    let f = &INV_FACT;
-    let hi = f[8] + r * (f[9] + r * (f[10] + r * (f[11] + r * (f[12] + r * f[13]))));
-    let p = f[0] + r * (f[1] + r * (f[2] + r * (f[3] + r * (f[4] + r * (f[5] + r * (f[6] + r * (f[7] + r * hi)))))));
-    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+    let r = madd::<FMA>(-k, LN2_LO, madd::<FMA>(-k, LN2_HI, x));
+    horner::<FMA, 14>(r, &INV_FACT) * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
 /// The lane-independent part of one stage: the stroke kinematics at its time.
@@ -104,24 +125,116 @@ struct Stage {
     ddphi: f64,
 }
 
-/// The constants of one half-stroke's evaluations.
+/// The constants of one half-stroke's evaluations, shared by all lanes: the parameters
+/// that the equations use, with the divisions turned into products once.
 struct Ctx {
-    p: Params,
-    bias_cmd: f64,
-    targets: [FilterTarget; 2],
-    omega_c: f64,
     /// s of the half-stroke (both wings share it).
     s: f64,
+    omega_c: f64,
+    /// rho S1 R^4 (kg*m): F_N,t = this C_N phi_dot^2.
+    q_t: f64,
+    /// c_rot rho S2 R^4 (kg*m): F_N,rot = this alpha_dot |phi_dot|.
+    q_rot: f64,
+    r_cop: f64,
+    z_cop: f64,
+    u0: f64,
+    h0: f64,
+    b_psi: f64,
+    inv_j_psi: f64,
+    j_phi: f64,
+    b_phi: f64,
+    inv_8_a2r6: f64,
+    mg: f64,
+    b_v: f64,
+    inv_m: f64,
+    j: [f64; 3],
+    inv_j: [f64; 3],
 }
 
-/// One lane of [`super::rates`]; written out so that the loop over lanes vectorises.
+impl Ctx {
+    fn new(p: &Params, half: Half) -> Self {
+        let r4 = p.wing_span * p.wing_span * p.wing_span * p.wing_span;
+        Ctx {
+            s: half.sign(),
+            omega_c: 2.0 * PI * p.impedance_filter_hz,
+            q_t: p.rho * p.s1 * r4,
+            q_rot: p.c_rot * p.rho * p.s2 * r4,
+            r_cop: p.r_cop(),
+            z_cop: p.z_cop(),
+            u0: p.u0,
+            h0: p.h0,
+            b_psi: p.b_psi,
+            inv_j_psi: 1.0 / p.j_psi,
+            j_phi: p.j_phi,
+            b_phi: p.b_phi,
+            inv_8_a2r6: 1.0 / (8.0 * p.a2r6),
+            mg: p.m_body * p.g,
+            b_v: p.b_v,
+            inv_m: 1.0 / p.m_body,
+            j: [p.j_roll, p.j_pitch, p.j_yaw],
+            inv_j: [1.0 / p.j_roll, 1.0 / p.j_pitch, 1.0 / p.j_yaw],
+        }
+    }
+}
+
+/// What each lane brings of its own besides its state: its command and its disturbance.
+struct Inputs<const L: usize> {
+    /// Commanded stroke bias (rad).
+    bias: [f64; L],
+    /// The impedance filters' targets, `[RIGHT, LEFT]`: log10 k_rot and psi0 (rad).
+    log10_krot: [[f64; L]; 2],
+    psi0: [[f64; L]; 2],
+    /// External force, world axes (N), and torque, body axes (N*m).
+    force: [[f64; L]; 3],
+    torque: [[f64; L]; 3],
+}
+
+impl<const L: usize> Inputs<L> {
+    /// Lanes past the end of `cmds` repeat its last entry, so that they compute finite numbers.
+    fn new(cmds: &[CycleCommand], dists: &[Disturbance]) -> Self {
+        let mut u = Inputs {
+            bias: [0.0; L],
+            log10_krot: [[0.0; L]; 2],
+            psi0: [[0.0; L]; 2],
+            force: [[0.0; L]; 3],
+            torque: [[0.0; L]; 3],
+        };
+        for l in 0..L {
+            let (cmd, dist) = (&cmds[l.min(cmds.len() - 1)], &dists[l.min(dists.len() - 1)]);
+            u.bias[l] = cmd.bias;
+            for side in 0..2 {
+                let target = FilterTarget::from(&cmd.impedance[side]);
+                u.log10_krot[side][l] = target.log10_krot;
+                u.psi0[side][l] = target.psi0;
+            }
+            for k in 0..3 {
+                u.force[k][l] = dist.force[k];
+                u.torque[k][l] = dist.torque[k];
+            }
+        }
+        u
+    }
+}
+
+/// [`super::rates`] for all lanes: one branch-free loop over them, written out so that it
+/// vectorises.
 #[inline(always)]
-fn rates_lane(c: &Ctx, st: Stage, y: &State, dy: &mut State, l: usize) {
-    let p = &c.p;
-    let r4 = p.wing_span * p.wing_span * p.wing_span * p.wing_span;
-    let q_t = p.rho * p.s1 * r4;
-    let q_rot = p.c_rot * p.rho * p.s2 * r4;
-    let s = c.s;
+fn rates<const L: usize, const FMA: bool>(c: &Ctx, u: &Inputs<L>, st: Stage, y: &State<L>, dy: &mut State<L>) {
+    for l in 0..L {
+        rates_lane::<L, FMA>(c, u, st, y, dy, l);
+    }
+}
+
+/// One lane of [`rates`].
+#[inline(always)]
+fn rates_lane<const L: usize, const FMA: bool>(
+    c: &Ctx,
+    u: &Inputs<L>,
+    st: Stage,
+    y: &State<L>,
+    dy: &mut State<L>,
+    l: usize,
+) {
     let (qw, qx, qy, qz) = (y[QUAT][l], y[QUAT + 1][l], y[QUAT + 2][l], y[QUAT + 3][l]);
     let inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz).sqrt();
     let (w, x, yy, z) = (qw * inv, qx * inv, qy * inv, qz * inv);
@@ -136,34 +249,35 @@ fn rates_lane(c: &Ctx, st: Stage, y: &State, dy: &mut State, l: usize) {
     let r22 = 1.0 - 2.0 * (x * x + yy * yy);
     let (vx, vy, vz) = (y[VEL][l], y[VEL + 1][l], y[VEL + 2][l]);
     let (ox, oy, oz) = (y[OMEGA][l], y[OMEGA + 1][l], y[OMEGA + 2][l]);
-    let dbias = c.omega_c * (c.bias_cmd - y[BIAS][l]);
+    // The stroke-bias filter (§2.1, §6), shared by both wings.
+    let dbias = c.omega_c * (u.bias[l] - y[BIAS][l]);
     let ddbias = -c.omega_c * dbias;
-    let phi = y[BIAS][l] + st.phi;
     let dphi = dbias + st.dphi;
-    let ddphi = ddbias + st.ddphi;
-    let (sin_phi, cos_phi) = sin_cos(phi);
-    let q = q_t * dphi * dphi;
-    let rot = q_rot * s * dphi.abs();
-    // Both wings, written out (no inner loop, so that the loop over lanes vectorises).
-    let geo = WingGeometry { sin_phi, cos_phi, dphi, ddphi, q, rot };
-    let r = wing_lane(c, &geo, y, dy, l, 0, 1.0);
-    let lw = wing_lane(c, &geo, y, dy, l, 1, -1.0);
+    let (sin_phi, cos_phi) = sin_cos::<FMA>(y[BIAS][l] + st.phi);
+    let geo = WingGeometry { sin_phi, cos_phi, dphi, ddphi: ddbias + st.ddphi, q: c.q_t * dphi * dphi };
+    // Both wings, written out (no inner loop, so that the loop over lanes vectorises); their
+    // transcendentals side by side, so that even one vehicle's pair shares vector instructions.
+    let trig = WING.map(|i| sin_cos::<FMA>(y[i][l]));
+    let krot = WING.map(|i| exp::<FMA>(y[i + 2][l] * LN_10));
+    let r = wing_lane::<L, FMA>(c, u, &geo, y, dy, l, 0, trig[0], krot[0]);
+    let lw = wing_lane::<L, FMA>(c, u, &geo, y, dy, l, 1, trig[1], krot[1]);
     let (fx, fy, fz) = (r.f[0] + lw.f[0], r.f[1] + lw.f[1], r.f[2] + lw.f[2]);
     let (tx, ty, tz) = (r.t[0] + lw.t[0], r.t[1] + lw.t[1], r.t[2] + lw.t[2]);
-    let (p_stroke, p_imp) = (r.p_stroke + lw.p_stroke, r.p_imp + lw.p_imp);
-    dy[E_STROKE][l] = p_stroke;
-    dy[E_IMP][l] = p_imp;
-    // §3.3.
-    let mg = p.m_body * p.g;
-    let drag = p.b_v * (vx * vx + vy * vy + vz * vz).sqrt();
-    let m = p.m_body;
-    dy[VEL][l] = (fx - mg * r20 - drag * vx) / m - (oy * vz - oz * vy);
-    dy[VEL + 1][l] = (fy - mg * r21 - drag * vy) / m - (oz * vx - ox * vz);
-    dy[VEL + 2][l] = (fz - mg * r22 - drag * vz) / m - (ox * vy - oy * vx);
-    let (jx, jy, jz) = (p.j_roll, p.j_pitch, p.j_yaw);
-    dy[OMEGA][l] = (tx - (oy * jz * oz - oz * jy * oy)) / jx;
-    dy[OMEGA + 1][l] = (ty - (oz * jx * ox - ox * jz * oz)) / jy;
-    dy[OMEGA + 2][l] = (tz - (ox * jy * oy - oy * jx * ox)) / jz;
+    dy[E_STROKE][l] = r.p_stroke + lw.p_stroke;
+    dy[E_IMP][l] = r.p_imp + lw.p_imp;
+    // §3.3, with gravity and the external force turned into body axes by R^T.
+    let (ex, ey, ez) = (u.force[0][l], u.force[1][l], u.force[2][l]);
+    let ex_b = r00 * ex + r10 * ey + r20 * ez;
+    let ey_b = r01 * ex + r11 * ey + r21 * ez;
+    let ez_b = r02 * ex + r12 * ey + r22 * ez;
+    let drag = c.b_v * (vx * vx + vy * vy + vz * vz).sqrt();
+    dy[VEL][l] = (fx - c.mg * r20 - drag * vx + ex_b) * c.inv_m - (oy * vz - oz * vy);
+    dy[VEL + 1][l] = (fy - c.mg * r21 - drag * vy + ey_b) * c.inv_m - (oz * vx - ox * vz);
+    dy[VEL + 2][l] = (fz - c.mg * r22 - drag * vz + ez_b) * c.inv_m - (ox * vy - oy * vx);
+    let ([jx, jy, jz], [ix, iy, iz]) = (c.j, c.inv_j);
+    dy[OMEGA][l] = (tx + u.torque[0][l] - (oy * jz * oz - oz * jy * oy)) * ix;
+    dy[OMEGA + 1][l] = (ty + u.torque[1][l] - (oz * jx * ox - ox * jz * oz)) * iy;
+    dy[OMEGA + 2][l] = (tz + u.torque[2][l] - (ox * jy * oy - oy * jx * ox)) * iz;
     dy[POS][l] = r00 * vx + r01 * vy + r02 * vz;
     dy[POS + 1][l] = r10 * vx + r11 * vy + r12 * vz;
     dy[POS + 2][l] = r20 * vx + r21 * vy + r22 * vz;
@@ -182,8 +296,6 @@ struct WingGeometry {
     ddphi: f64,
     /// rho S1 R^4 phi_dot^2 (N).
     q: f64,
-    /// c_rot rho S2 R^4 s |phi_dot| (N*s/rad).
-    rot: f64,
 }
 
 /// What one wing adds to its lane: force and torque about the centre of mass (body axes)
@@ -195,152 +307,209 @@ struct WingOut {
     p_imp: f64,
 }
 
-/// One wing of one lane (`mirror` = 1 for the right wing, -1 for the left).
+/// One wing of one lane (`side` [`super::RIGHT`] or [`super::LEFT`]), given sin and cos of
+/// its pitch and its stiffness.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn wing_lane(c: &Ctx, g: &WingGeometry, y: &State, dy: &mut State, l: usize, side: usize, mirror: f64) -> WingOut {
-    let p = &c.p;
-    let (r_cop, z_cop) = (p.r_cop_per_span * p.wing_span, p.z_cop_per_span * p.wing_span);
+fn wing_lane<const L: usize, const FMA: bool>(
+    c: &Ctx,
+    u: &Inputs<L>,
+    g: &WingGeometry,
+    y: &State<L>,
+    dy: &mut State<L>,
+    l: usize,
+    side: usize,
+    (sin_psi, cos_psi): (f64, f64),
+    krot: f64,
+) -> WingOut {
+    let mirror = if side == super::RIGHT { 1.0 } else { -1.0 };
     let s = c.s;
     let i = WING[side];
     let (psi, dpsi, logk, psi0) = (y[i][l], y[i + 1][l], y[i + 2][l], y[i + 3][l]);
-    let (sin_psi, cos_psi) = sin_cos(psi);
-    // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi).
+    // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi);
+    // F_N = rho S1 R^4 C_N phi_dot^2 + c_rot rho S2 R^4 alpha_dot |phi_dot|, alpha_dot = s psi_dot.
     let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
-    let normal = g.q * 3.4 * sin_a + g.rot * dpsi;
+    let normal = g.q * 3.4 * sin_a + c.q_rot * s * g.dphi.abs() * dpsi;
     let c2 = 2.0 * cos_a * cos_a - 1.0;
     let tangential = if cos_a >= FRAC_1_SQRT_2 { g.q * 0.4 * c2 * c2 } else { 0.0 };
     let lift = normal * cos_a - tangential * sin_a;
     let along_t = -s * (normal * sin_a + tangential * cos_a);
     // §2.4 and the 10 Hz filters.
-    let krot = exp(logk * LN_10);
     let defl = psi - psi0;
-    let dlogk = c.omega_c * (c.targets[side].log10_krot - logk);
-    let dpsi0 = c.omega_c * (c.targets[side].psi0 - psi0);
+    let dlogk = c.omega_c * (u.log10_krot[side][l] - logk);
+    let dpsi0 = c.omega_c * (u.psi0[side][l] - psi0);
     let dk = krot * LN_10 * dlogk;
     dy[i][l] = dpsi;
-    dy[i + 1][l] = (-p.b_psi * dpsi - krot * defl - s * z_cop * normal) / p.j_psi;
+    dy[i + 1][l] = (-c.b_psi * dpsi - krot * defl - s * c.z_cop * normal) * c.inv_j_psi;
     dy[i + 2][l] = dlogk;
     dy[i + 3][l] = dpsi0;
     // §3.2: centre of pressure and force in right-wing axes, the left one mirrored in y.
     let (sin_phi, cos_phi) = (g.sin_phi, g.cos_phi);
-    let cx = p.u0 + r_cop * sin_phi + z_cop * sin_psi * cos_phi;
-    let cy = mirror * (-r_cop * cos_phi + z_cop * sin_psi * sin_phi);
-    let cz = p.h0 + z_cop - z_cop * cos_psi;
+    let cx = c.u0 + c.r_cop * sin_phi + c.z_cop * sin_psi * cos_phi;
+    let cy = mirror * (-c.r_cop * cos_phi + c.z_cop * sin_psi * sin_phi);
+    let cz = c.h0 + c.z_cop - c.z_cop * cos_psi;
     let (wx, wy, wz) = (along_t * cos_phi, mirror * along_t * sin_phi, lift);
     WingOut {
         f: [wx, wy, wz],
         t: [cy * wz - cz * wy, cz * wx - cx * wz, cx * wy - cy * wx],
         // §4.
-        p_stroke: ((-r_cop * along_t + p.j_phi * g.ddphi + p.b_phi * g.dphi) * g.dphi).abs(),
-        p_imp: (krot * krot * dk / (8.0 * p.a2r6) + 0.5 * dk * defl * defl - krot * defl * dpsi0).abs(),
+        p_stroke: ((-c.r_cop * along_t + c.j_phi * g.ddphi + c.b_phi * g.dphi) * g.dphi).abs(),
+        p_imp: (krot * krot * dk * c.inv_8_a2r6 + 0.5 * dk * defl * defl - krot * defl * dpsi0).abs(),
     }
 }
 
-/// Whether the lane path covers this step.
+/// Whether the lane path covers a vehicle under `cmd`: hover airflow and equal splits.
 pub(super) fn applies(p: &Params, cmd: &CycleCommand) -> bool {
     p.airflow == Airflow::Hover && cmd.split[0] == cmd.split[1]
 }
 
-/// One stroke cycle of `cmd` for up to [`LANES`] vehicles, as [`super::step_cycle`] does it
-/// for each; the caller has checked [`applies`] and the command.
-pub(super) fn step_group(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
+/// Whether vehicles under `a` and `b` can share a lane group: the same stroke timing.
+pub(super) fn share_stroke(a: &CycleCommand, b: &CycleCommand) -> bool {
+    a.omega == b.omega && a.split == b.split
+}
+
+/// One stroke cycle for up to `L` vehicles, each under its own command and disturbance, as
+/// [`super::step_cycle_plain`] does it for each. The caller has validated the commands and
+/// checked that the lane path [`applies`] to them and that they [`share_stroke`].
+///
+/// A lane's arithmetic does not depend on `L` or on the other lanes (no libm, and no
+/// operation that the compiler may fuse or reorder), so a vehicle gets the same bits in a
+/// group of eight as alone. It does depend on the build that the CPU selects: the AVX-512
+/// and the AVX2 builds fuse multiply-adds (one rounding) and agree with each other bit for
+/// bit; the portable build does not, and agrees with them to rounding.
+pub(super) fn step_group<const L: usize>(
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
-        // SAFETY: the CPU has the features that `step_group_avx512` was compiled for.
-        #[allow(unsafe_code)]
-        unsafe {
-            return step_group_avx512(p, group, cmd);
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
+            // SAFETY: the CPU has the features that `step_group_avx512` was compiled for.
+            #[allow(unsafe_code)]
+            unsafe {
+                return step_group_avx512::<L>(p, group, cmds, dists);
+            }
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has the features that `step_group_avx2` was compiled for.
+            #[allow(unsafe_code)]
+            unsafe {
+                return step_group_avx2::<L>(p, group, cmds, dists);
+            }
         }
     }
-    step_group_portable(p, group, cmd)
+    step_group_portable::<L>(p, group, cmds, dists)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-fn step_group_avx512(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
-    step_group_impl(p, group, cmd)
+fn step_group_avx512<const L: usize>(
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    step_group_impl::<L, true>(p, group, cmds, dists)
 }
 
-fn step_group_portable(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
-    step_group_impl(p, group, cmd)
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_group_avx2<const L: usize>(
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    step_group_impl::<L, true>(p, group, cmds, dists)
+}
+
+/// The build for any CPU. (On CPUs without FMA, `mul_add` would be a slow library call, so
+/// this build keeps multiplications and additions apart.)
+fn step_group_portable<const L: usize>(
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    step_group_impl::<L, false>(p, group, cmds, dists)
 }
 
 #[inline(always)]
-fn step_group_impl(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
-    let mut y: State = [[0.0; LANES]; N];
-    for l in 0..LANES {
+fn step_group_impl<const L: usize, const FMA: bool>(
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    debug_assert!(!group.is_empty() && group.len() <= L && cmds.len() == group.len() && dists.len() == group.len());
+    let mut y: State<L> = [[0.0; L]; N];
+    for l in 0..L {
         // Unused lanes repeat the last vehicle, so they compute finite numbers.
         let row = super::pack(&group[l.min(group.len() - 1)]);
         for k in 0..N {
             y[k][l] = row[k];
         }
     }
+    let inputs = Inputs::<L>::new(cmds, dists);
+    let cmd = &cmds[0];
     let stroke = Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[0], bias: 0.0 };
     let period = stroke.period();
     let reversal = stroke.half_duration(Half::Back);
     let lambda = [p.b_omega / p.j_roll, p.b_omega / p.j_pitch, p.b_omega / p.j_yaw];
-    let targets = cmd.impedance.each_ref().map(FilterTarget::from);
     let substeps = f64::from(p.substeps_per_cycle);
-    let (mut nu, mut na, mut nb, mut nc) = ([[0.0; LANES]; N], [[0.0; LANES]; N], [[0.0; LANES]; N], [[0.0; LANES]; N]);
-    let (mut a, mut b, mut c) = ([[0.0; LANES]; N], [[0.0; LANES]; N], [[0.0; LANES]; N]);
+    let (mut nu, mut na, mut nb, mut nc) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
+    let (mut a, mut b, mut c) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
     for (half, t0, t1) in [(Half::Back, 0.0, reversal), (Half::Fore, reversal, period)] {
         if t1 <= t0 {
             continue;
         }
-        let ctx = Ctx {
-            p: p.clone(),
-            bias_cmd: cmd.bias,
-            targets,
-            omega_c: 2.0 * PI * p.impedance_filter_hz,
-            s: half.sign(),
-        };
+        let ctx = Ctx::new(p, half);
         let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
         let h = (t1 - t0) / f64::from(n);
         let mut etd = [Etd::new(0.0, h); N];
         for k in 0..3 {
             etd[OMEGA + k] = Etd::new(lambda[k], h);
         }
+        // Stroke::kinematics, with the kernel's sine and cosine.
+        let omega_h = PI / (t1 - t0);
+        let (a0, theta0) = (stroke.amplitude, if half == Half::Back { 0.0 } else { PI });
         let stage = |t: f64| {
-            let k = stroke.kinematics(half, t - t0);
-            Stage { phi: k.phi, dphi: k.dphi, ddphi: k.ddphi }
+            let (sin, cos) = sin_cos::<FMA>(omega_h * (t - t0) + theta0);
+            Stage { phi: a0 * cos, dphi: -a0 * omega_h * sin, ddphi: -a0 * omega_h * omega_h * cos }
         };
+        let mut s0 = stage(t0);
         for j in 0..n {
             let t = t0 + f64::from(j) * h;
-            let (s0, s1, s2) = (stage(t), stage(t + 0.5 * h), stage(t + h));
-            for l in 0..LANES {
-                rates_lane(&ctx, s0, &y, &mut nu, l);
-            }
+            // The end of one substep is the start of the next: its kinematics are reused.
+            let (s1, s2) = (stage(t + 0.5 * h), stage(t + h));
+            rates::<L, FMA>(&ctx, &inputs, s0, &y, &mut nu);
             for i in 0..N {
-                for l in 0..LANES {
+                for l in 0..L {
                     a[i][l] = etd[i].e_half * y[i][l] + etd[i].q * nu[i][l];
                 }
             }
-            for l in 0..LANES {
-                rates_lane(&ctx, s1, &a, &mut na, l);
-            }
+            rates::<L, FMA>(&ctx, &inputs, s1, &a, &mut na);
             for i in 0..N {
-                for l in 0..LANES {
+                for l in 0..L {
                     b[i][l] = etd[i].e_half * y[i][l] + etd[i].q * na[i][l];
                 }
             }
-            for l in 0..LANES {
-                rates_lane(&ctx, s1, &b, &mut nb, l);
-            }
+            rates::<L, FMA>(&ctx, &inputs, s1, &b, &mut nb);
             for i in 0..N {
-                for l in 0..LANES {
+                for l in 0..L {
                     c[i][l] = etd[i].e_half * a[i][l] + etd[i].q * (2.0 * nb[i][l] - nu[i][l]);
                 }
             }
-            for l in 0..LANES {
-                rates_lane(&ctx, s2, &c, &mut nc, l);
-            }
+            rates::<L, FMA>(&ctx, &inputs, s2, &c, &mut nc);
             for i in 0..N {
                 let k = &etd[i];
-                for l in 0..LANES {
+                for l in 0..L {
                     y[i][l] = k.e * y[i][l] + k.f1 * nu[i][l] + 2.0 * k.f2 * (na[i][l] + nb[i][l]) + k.f3 * nc[i][l];
                 }
             }
-            for l in 0..LANES {
+            for l in 0..L {
                 let norm = (y[QUAT][l] * y[QUAT][l]
                     + y[QUAT + 1][l] * y[QUAT + 1][l]
                     + y[QUAT + 2][l] * y[QUAT + 2][l]
@@ -350,6 +519,7 @@ fn step_group_impl(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
                     q[l] /= norm;
                 }
             }
+            s0 = s2;
         }
     }
     for (l, state) in group.iter_mut().enumerate() {
@@ -363,9 +533,11 @@ fn step_group_impl(p: &Params, group: &mut [VehicleState], cmd: &CycleCommand) {
 
 #[cfg(test)]
 mod tests {
+    use nalgebra::Vector3;
+
     use super::*;
     use crate::trim::trim;
-    use crate::vehicle::{step_batch, Stepper};
+    use crate::vehicle::{step_batch, step_cycle_plain, step_each, Stepper};
 
     fn batch(n: usize) -> (Params, f64, Vec<VehicleState>) {
         let p = Params::default();
@@ -386,28 +558,102 @@ mod tests {
         (p, k, states)
     }
 
+    fn assert_close(a: &VehicleState, b: &VehicleState, tol: f64) {
+        for (x, y) in a.to_array().iter().zip(b.to_array()) {
+            assert!((x - y).abs() <= tol * x.abs().max(1e-3), "{x} {y}");
+        }
+        assert_eq!(a.time, b.time);
+        assert!((a.mean_velocity - b.mean_velocity).norm() <= tol * a.mean_velocity.norm().max(1e-3));
+        assert!((a.mean_rates - b.mean_rates).norm() <= tol * a.mean_rates.norm().max(1e-3));
+    }
+
+    /// A command and a disturbance of its own for each vehicle, all with one stroke timing.
+    fn mixed(p: &Params, k: f64, n: usize, omega: f64, split: f64) -> (Vec<CycleCommand>, Vec<Disturbance>) {
+        (0..n)
+            .map(|i| {
+                let f = i as f64;
+                let mut cmd =
+                    CycleCommand::symmetric(k * (0.8 + 0.03 * f), 0.1 - 0.02 * f, omega, split, 0.05 - 0.01 * f);
+                cmd.impedance[1].psi0 += 0.01 * f;
+                let dist = Disturbance {
+                    force: Vector3::new(1e-4 * f, -2e-4 * f, 3e-4) * p.weight(),
+                    torque: Vector3::new(1e-7, 2e-7 * f, -1e-7 * f),
+                };
+                (cmd, dist)
+            })
+            .unzip()
+    }
+
     #[test]
     fn the_lane_path_equals_the_plain_path_to_1e_12() {
         let (p, k, states) = batch(11); // a full group and a partial one
-        for cmd in [
-            CycleCommand::symmetric(0.8 * k, 0.1, p.stroke_omega * 1.03, 0.45, 0.05),
-            CycleCommand::symmetric(k, -0.2, p.stroke_omega, 0.5, -0.1),
-        ] {
+        for (omega, split) in [(p.stroke_omega * 1.03, 0.45), (p.stroke_omega, 0.5)] {
+            let (cmds, dists) = mixed(&p, k, states.len(), omega, split);
             let (mut plain, mut fast) = (states.clone(), states.clone());
-            step_batch(&p, &mut plain, &cmd, 5, 1, Stepper::Plain).unwrap();
-            step_batch(&p, &mut fast, &cmd, 5, 2, Stepper::Lanes).unwrap();
-            for (a, b) in plain.iter().zip(&fast) {
-                for (x, y) in a.to_array().iter().zip(b.to_array()) {
-                    assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3), "{x} {y}");
+            for _ in 0..5 {
+                for ((s, c), d) in plain.iter_mut().zip(&cmds).zip(&dists) {
+                    step_cycle_plain(&p, s, c, d).unwrap();
                 }
-                assert_eq!(a.time, b.time);
-                assert!((a.mean_velocity - b.mean_velocity).norm() <= 1e-12 * a.mean_velocity.norm().max(1e-3));
+                step_each(&p, &mut fast, &cmds, &dists).unwrap();
+            }
+            for (a, b) in plain.iter().zip(&fast) {
+                assert_close(a, b, 1e-12);
             }
         }
     }
 
     #[test]
-    fn the_lane_path_does_not_depend_on_the_batch_size_or_threads() {
+    fn a_vehicle_gets_the_same_bits_alone_as_in_a_group() {
+        let (p, k, states) = batch(8);
+        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega, 0.5);
+        let mut group = states.clone();
+        step_group::<LANES>(&p, &mut group, &cmds, &dists);
+        for i in 0..8 {
+            let mut alone = states[i].clone();
+            step_group::<1>(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]);
+            assert_eq!(alone, group[i]);
+        }
+        // A partial group too: its unused lanes do not leak into the used ones.
+        let mut part = states[..5].to_vec();
+        step_group::<LANES>(&p, &mut part, &cmds[..5], &dists[..5]);
+        assert_eq!(part, group[..5].to_vec());
+    }
+
+    #[test]
+    fn the_portable_build_agrees_with_the_one_this_cpu_runs() {
+        let (p, k, states) = batch(8);
+        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega * 0.97, 0.55);
+        let (mut native, mut portable) = (states.clone(), states);
+        for _ in 0..5 {
+            step_group::<LANES>(&p, &mut native, &cmds, &dists);
+            step_group_portable::<LANES>(&p, &mut portable, &cmds, &dists);
+        }
+        for (a, b) in native.iter().zip(&portable) {
+            assert_close(a, b, 1e-12);
+        }
+    }
+
+    #[test]
+    fn step_each_groups_only_vehicles_that_share_the_stroke() {
+        let (p, k, states) = batch(12);
+        let (mut cmds, dists) = mixed(&p, k, 12, p.stroke_omega, 0.5);
+        cmds[4].omega *= 1.05; // breaks the run: 0-3, 4, 5-11
+        cmds[9].split = [0.45, 0.5]; // unequal splits: the plain path
+        let mut each = states.clone();
+        step_each(&p, &mut each, &cmds, &dists).unwrap();
+        for i in 0..12 {
+            let mut alone = states[i].clone();
+            if i == 9 {
+                step_cycle_plain(&p, &mut alone, &cmds[i], &dists[i]).unwrap();
+            } else {
+                step_group::<1>(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]);
+            }
+            assert_eq!(alone, each[i], "vehicle {i}");
+        }
+    }
+
+    #[test]
+    fn step_batch_does_not_depend_on_the_batch_size_or_threads() {
         let (p, k, states) = batch(19);
         let cmd = CycleCommand::symmetric(k, 0.0, p.stroke_omega, 0.5, 0.0);
         let run = |states: &[VehicleState], threads| {
@@ -418,24 +664,29 @@ mod tests {
         let one = run(&states, 1);
         assert_eq!(run(&states, 2), one);
         assert_eq!(run(&states, 3), one);
-        // In a batch of another size whose groups all take the lane path: bit for bit.
-        assert_eq!(run(&states[5..], 2), one[5..].to_vec());
-        // Alone it takes the plain path: the same to rounding.
-        let alone = run(&states[13..14], 1);
-        for (x, y) in alone[0].to_array().iter().zip(one[13].to_array()) {
-            assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3));
+        for start in [1, 5, 13, 17, 18] {
+            assert_eq!(run(&states[start..], 2), one[start..].to_vec(), "from {start}");
+        }
+        let mut plain = states.clone();
+        step_batch(&p, &mut plain, &cmd, 2, 2, Stepper::Plain).unwrap();
+        for (a, b) in plain.iter().zip(&one) {
+            assert_close(a, b, 1e-12);
         }
     }
 
     #[test]
     fn the_kernels_match_libm() {
-        for i in -2000..=2000 {
-            let x = f64::from(i) * 0.00731 + 1e-3;
-            let (s, c) = sin_cos(x);
-            assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON, "sin {x}");
-            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
-            let e = x * 0.5;
-            assert!((exp(e) / e.exp() - 1.0).abs() <= 4.0 * f64::EPSILON, "exp {e}");
+        fn check<const FMA: bool>() {
+            for i in -2000..=2000 {
+                let x = f64::from(i) * 0.00731 + 1e-3;
+                let (s, c) = sin_cos::<FMA>(x);
+                assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON, "sin {x}");
+                assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+                let e = x * 0.5;
+                assert!((exp::<FMA>(e) / e.exp() - 1.0).abs() <= 4.0 * f64::EPSILON, "exp {e}");
+            }
         }
+        check::<true>();
+        check::<false>();
     }
 }
