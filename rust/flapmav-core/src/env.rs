@@ -49,7 +49,7 @@ use crate::error::{check_field, Error};
 use crate::maneuver::{Maneuver, Reference, Waypoint};
 use crate::params::{Params, Range};
 use crate::trim::trim;
-use crate::vehicle::{step_cycle, CycleCommand, Disturbance, VehicleState};
+use crate::vehicle::{step_each, CycleCommand, Disturbance, VehicleState};
 use crate::wing::ImpedanceCommand;
 
 /// Length of an observation.
@@ -524,22 +524,11 @@ impl BatchEnv {
             std::thread::scope(|scope| {
                 for ((((((((sl, cm), ob), fo), rw), te), tr), inf), res) in jobs {
                     let mut work = move || {
-                        *res = Some((|| {
-                            for j in 0..sl.len() {
-                                let row = j * OBS_DIM..(j + 1) * OBS_DIM;
-                                ctx.step_slot(
-                                    &mut sl[j],
-                                    cm[j],
-                                    &mut ob[row.clone()],
-                                    &mut fo[row],
-                                    &mut rw[j],
-                                    &mut te[j],
-                                    &mut tr[j],
-                                    &mut inf[j],
-                                )?;
-                            }
-                            Ok(())
-                        })());
+                        *res = Some(ctx.step_chunk(
+                            sl,
+                            cm,
+                            StepOut { obs: ob, final_obs: fo, reward: rw, terminated: te, truncated: tr, info: inf },
+                        ));
                     };
                     if threads == 1 {
                         work();
@@ -560,90 +549,100 @@ struct StepContext<'a> {
 }
 
 impl StepContext<'_> {
-    #[allow(clippy::too_many_arguments)]
-    fn step_slot(
-        &self,
-        slot: &mut Slot,
-        command: Option<CycleCommand>,
-        obs: &mut [f32],
-        final_obs: &mut [f32],
-        reward: &mut f64,
-        terminated: &mut bool,
-        truncated: &mut bool,
-        info: &mut StepInfo,
-    ) -> Result<(), Error> {
+    /// Steps one thread's share of the batch (`commands[j]` is None for a slot that only
+    /// resets, under NEXT_STEP). The vehicles move together, cycle by cycle, through
+    /// [`step_each`], which takes neighbours with the same stroke timing in lane groups (a
+    /// vehicle's numbers do not depend on its neighbours); then each slot scores its step.
+    fn step_chunk(&self, slots: &mut [Slot], commands: &[Option<CycleCommand>], out: StepOut<'_>) -> Result<(), Error> {
         let env = self.env;
         let cfg = &env.cfg;
-        final_obs.fill(0.0);
-        let Some(command) = command else {
-            // NEXT_STEP: this step only resets the episode that ended on the last one.
-            reset_slot(cfg, &env.start, slot);
-            observe(cfg, env.k_op, slot, obs);
-            (*reward, *terminated, *truncated) = (0.0, false, false);
-            *info = StepInfo { time: slot.state.time, ..StepInfo::default() };
-            return Ok(());
-        };
-        let before = slot.state.clone();
-        let mut lost = false;
+        let n = slots.len();
+        let before: Vec<(f64, f64)> = slots.iter().map(|s| (s.state.time, s.state.energy.total())).collect();
+        let mut lost = vec![false; n];
+        let (mut active, mut next, mut cmds, mut dists) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..cfg.cycles_per_step {
-            let gust = normal3(&mut slot.rng, cfg.gust_force);
-            let dist = Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque };
-            let mut next = slot.state.clone();
-            step_cycle(&env.params, &mut next, &command, &dist)?;
-            let r = slot.maneuver.reference(next.time);
-            let error = (next.position - r.position).norm();
-            let limits = &env.flight.limits;
-            let out_of_box =
-                (0..3).any(|k| next.position[k] < limits.box_min[k] || next.position[k] > limits.box_max[k]);
-            if !next.is_finite()
-                || next.tilt() > limits.max_tilt
-                || out_of_box
-                || error.is_nan()
-                || error > cfg.max_error_m
-            {
-                lost = true;
+            (active.clear(), next.clear(), cmds.clear(), dists.clear());
+            for (j, slot) in slots.iter_mut().enumerate() {
+                let Some(command) = commands[j].filter(|_| !lost[j]) else { continue };
+                let gust = normal3(&mut slot.rng, cfg.gust_force);
+                dists.push(Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque });
+                cmds.push(command);
+                next.push(slot.state.clone());
+                active.push(j);
+            }
+            if active.is_empty() {
+                break;
+            }
+            step_each(&env.params, &mut next, &cmds, &dists)?;
+            for (&j, next) in active.iter().zip(next.drain(..)) {
+                let slot = &mut slots[j];
+                let r = slot.maneuver.reference(next.time);
+                let error = (next.position - r.position).norm();
+                let limits = &env.flight.limits;
+                let out_of_box =
+                    (0..3).any(|k| next.position[k] < limits.box_min[k] || next.position[k] > limits.box_max[k]);
+                lost[j] = !next.is_finite()
+                    || next.tilt() > limits.max_tilt
+                    || out_of_box
+                    || error.is_nan()
+                    || error > cfg.max_error_m;
+                // A non-finite state is not kept: the episode ends on the last finite one.
                 if next.is_finite() {
                     slot.state = next;
                 }
-                break;
             }
-            slot.state = next;
         }
-        let dt = slot.state.time - before.time;
-        let r = slot.maneuver.reference(slot.state.time);
-        let error = (slot.state.position - r.position).norm().min(cfg.max_error_m);
-        let error_rate = (slot.state.mean_velocity - r.velocity).norm().min(100.0);
-        let energy = slot.state.energy.total() - before.energy.total();
-        slot.steps += 1;
-        slot.sum_sq_error += error * error;
-        *info = StepInfo {
-            reward_alive: if lost { 0.0 } else { cfg.w_alive },
-            reward_position: -cfg.w_position * -(-error / cfg.position_scale_m).exp_m1(),
-            reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
-            reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (env.p_hover * dt) } else { 0.0 },
-            energy,
-            tracking_error: error,
-            time: slot.state.time,
-            lost_control: lost,
-            episode_energy: 0.0,
-            episode_steps: slot.steps,
-            episode_rms_error: 0.0,
-        };
-        *reward = info.reward_alive + info.reward_position + info.reward_velocity + info.reward_energy;
-        *terminated = lost;
-        let duration = cfg.duration.unwrap_or(slot.maneuver.duration);
-        let slack = 1e-6 * 2.0 * PI / env.params.stroke_omega;
-        *truncated = !lost && slot.state.time >= duration - slack;
-        observe(cfg, env.k_op, slot, obs);
-        if *terminated || *truncated {
-            info.episode_energy = slot.state.energy.total();
-            info.episode_rms_error = (slot.sum_sq_error / slot.steps as f64).sqrt();
-            match env.autoreset {
-                Autoreset::Disabled | Autoreset::NextStep => slot.done = true,
-                Autoreset::SameStep => {
-                    final_obs.copy_from_slice(obs);
-                    reset_slot(cfg, &env.start, slot);
-                    observe(cfg, env.k_op, slot, obs);
+        for (j, slot) in slots.iter_mut().enumerate() {
+            let row = j * OBS_DIM..(j + 1) * OBS_DIM;
+            let (obs, final_obs) = (&mut out.obs[row.clone()], &mut out.final_obs[row]);
+            let (reward, terminated, truncated, info) =
+                (&mut out.reward[j], &mut out.terminated[j], &mut out.truncated[j], &mut out.info[j]);
+            final_obs.fill(0.0);
+            if commands[j].is_none() {
+                // NEXT_STEP: this step only resets the episode that ended on the last one.
+                reset_slot(cfg, &env.start, slot);
+                observe(cfg, env.k_op, slot, obs);
+                (*reward, *terminated, *truncated) = (0.0, false, false);
+                *info = StepInfo { time: slot.state.time, ..StepInfo::default() };
+                continue;
+            }
+            let lost = lost[j];
+            let dt = slot.state.time - before[j].0;
+            let r = slot.maneuver.reference(slot.state.time);
+            let error = (slot.state.position - r.position).norm().min(cfg.max_error_m);
+            let error_rate = (slot.state.mean_velocity - r.velocity).norm().min(100.0);
+            let energy = slot.state.energy.total() - before[j].1;
+            slot.steps += 1;
+            slot.sum_sq_error += error * error;
+            *info = StepInfo {
+                reward_alive: if lost { 0.0 } else { cfg.w_alive },
+                reward_position: -cfg.w_position * -(-error / cfg.position_scale_m).exp_m1(),
+                reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
+                reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (env.p_hover * dt) } else { 0.0 },
+                energy,
+                tracking_error: error,
+                time: slot.state.time,
+                lost_control: lost,
+                episode_energy: 0.0,
+                episode_steps: slot.steps,
+                episode_rms_error: 0.0,
+            };
+            *reward = info.reward_alive + info.reward_position + info.reward_velocity + info.reward_energy;
+            *terminated = lost;
+            let duration = cfg.duration.unwrap_or(slot.maneuver.duration);
+            let slack = 1e-6 * 2.0 * PI / env.params.stroke_omega;
+            *truncated = !lost && slot.state.time >= duration - slack;
+            observe(cfg, env.k_op, slot, obs);
+            if *terminated || *truncated {
+                info.episode_energy = slot.state.energy.total();
+                info.episode_rms_error = (slot.sum_sq_error / slot.steps as f64).sqrt();
+                match env.autoreset {
+                    Autoreset::Disabled | Autoreset::NextStep => slot.done = true,
+                    Autoreset::SameStep => {
+                        final_obs.copy_from_slice(obs);
+                        reset_slot(cfg, &env.start, slot);
+                        observe(cfg, env.k_op, slot, obs);
+                    }
                 }
             }
         }
