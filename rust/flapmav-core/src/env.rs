@@ -561,7 +561,9 @@ impl StepContext<'_> {
         let mut lost = vec![false; n];
         let (mut active, mut next, mut cmds, mut dists) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..cfg.cycles_per_step {
-            (active.clear(), next.clear(), cmds.clear(), dists.clear());
+            active.clear();
+            cmds.clear();
+            dists.clear();
             for (j, slot) in slots.iter_mut().enumerate() {
                 let Some(command) = commands[j].filter(|_| !lost[j]) else { continue };
                 let gust = normal3(&mut slot.rng, cfg.gust_force);
