@@ -7,9 +7,12 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "EXP_PER_SUBSTEP",
+    "FLOP_PER_SUBSTEP",
     "INFO_FIELDS",
     "MANEUVERS",
     "OBS_DIM",
+    "SIN_COS_PER_SUBSTEP",
     "BatchEnv",
     "Params",
     "StrokeAverages",
@@ -19,8 +22,10 @@ __all__ = [
     "default_flight_config_json",
     "fly",
     "hover_state",
+    "instruction_set",
     "load_flight_config_json",
     "maneuver_reference",
+    "peak_gflops",
     "step_vehicles",
     "stroke_average",
     "stroke_average_batch",
@@ -30,6 +35,9 @@ __version__: str
 MANEUVERS: list[str]
 INFO_FIELDS: list[str]
 OBS_DIM: int
+FLOP_PER_SUBSTEP: int
+SIN_COS_PER_SUBSTEP: int
+EXP_PER_SUBSTEP: int
 
 @final
 class Params:
@@ -186,6 +194,8 @@ class BatchEnv:
     ) -> None: ...
     def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...
 def hover_state(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+def peak_gflops(threads: int = 0, seconds: float = 1.0) -> float: ...
+def instruction_set() -> str: ...
 def step_vehicles(
     states: npt.NDArray[np.float64],
     *,

@@ -158,9 +158,13 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
     batches = tuple(b for b in BATCHES if b <= args.max_batch)
     if not batches:
         raise CliError(f"--max-batch = {args.max_batch} is below the smallest batch, 1")
-    run(out, batches=batches, budget=args.budget, progress=not args.quiet)
+    if args.repeats < 1:
+        raise CliError(f"--repeats = {args.repeats} is outside the allowed range [1, inf)")
+    if args.budget <= 0:
+        raise CliError(f"--budget = {args.budget} is outside the allowed range (0, inf) s")
+    run(out, batches=batches, budget=args.budget, repeats=args.repeats, progress=not args.quiet)
     print((out / "throughput.md").read_text(), end="")
-    print(f"wrote {out}/throughput.csv and .md")
+    print(f"wrote {out}/throughput.csv, .md and .png")
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
@@ -238,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
         config=False,
     )
     tp.add_argument("--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)")
-    tp.add_argument("--budget", type=_finite, default=1.0, metavar="S", help="seconds per measurement (default 1)")
+    tp.add_argument("--budget", type=_finite, default=2.0, metavar="S", help="seconds per case, all rounds together (default 2; about a minute in all)")
+    tp.add_argument("--repeats", type=int, default=5, metavar="N", help="rounds, each measuring every case once; a case's best round counts (default 5)")
     tp.add_argument("--max-batch", type=int, default=4096, metavar="N", help="largest batch (default 4096)")
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -1,23 +1,34 @@
-"""``flapmav bench-throughput``: how many stroke cycles per second, and how accurate.
+"""``flapmav bench-throughput``: how many stroke cycles per second, how accurate, and how
+close to the machine's limit.
 
 Measures, on this machine, in one run, and writes ``throughput.csv`` (one row per
-measurement) and ``throughput.md`` into the output folder:
+measurement), ``throughput.md`` and ``throughput.png`` into the output folder:
 
 - ``rust-core``: the full vehicle (two wings and the body), fixed hover commands, hover
   airflow, stepped in Rust (:func:`flapmav_env._core.step_vehicles`, timed inside Rust), for
-  batch sizes 1 to 4096, on 1 thread and on all cores; and at batch 1024 for several
-  substep settings.
+  batch sizes 1 to 4096, on 1 thread and on all cores; and at batch 1024 on all cores for
+  every substep setting.
 - ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v0", num_envs=B).step`` with random
-  actions: what the binding, the observation and the numpy copies cost on top.
+  actions: what the binding, the observation, the reward and the numpy copies cost on top.
 - ``numpy``: the same model in NumPy, vectorised over the batch
-  (:mod:`flapmav_env.numpy_ref`), same substeps, same machine.
-- the accuracy of each substep setting: the stroke-averaged lift and thrust of one wing
-  (k_op, psi0 = -10 deg) against a converged integration (4000 substeps; the tests hold the
-  integrator to scipy's DOP853 at rtol 1e-11). A speed is always reported with its error.
+  (:mod:`flapmav_env.numpy_ref`), on the same machine: at the default substeps for every
+  batch, and at batch 1024 for every substep setting, so that each Rust row at batch 1024
+  has its NumPy row at the same batch and substeps.
+- the accuracy of each substep setting: the stroke-averaged lift, thrust and stroke power
+  of one wing (k_op, psi0 = -10 deg) against a converged integration (4000 substeps; the
+  tests hold the integrator to scipy's DOP853 at rtol 1e-11). A speed is always reported
+  with its error.
+- the machine's ceiling: :func:`flapmav_env._core.peak_gflops`, a kernel of fused
+  multiply-adds in the widest build the CPU runs, on 1 thread and on all cores.
+
+Each rate is the best of ``repeats`` rounds (the time of a round is ``budget / repeats``),
+and the rounds take turns across all cases: on a shared virtual machine a neighbour's
+burst slows a round, never speeds it up.
 
 Columns: implementation, threads, batch, substeps, cycles_per_s (vehicle stroke cycles per
 second), sim_s_per_s (simulated seconds per wall second), lift_rel_error,
-thrust_rel_error, cpu, versions.
+thrust_rel_error, stroke_power_rel_error, build (the kernels' instruction set), cpu,
+versions.
 """
 
 from __future__ import annotations
@@ -26,6 +37,7 @@ import math
 import os
 import platform
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +49,15 @@ from .tables import write_csv
 
 BATCHES = (1, 16, 256, 1024, 4096)
 SUBSTEPS = (80, 100, 120, 160, 200)
+#: The batch of the throughput targets (issue 5), and the NumPy comparison at every substep setting.
+TARGET_BATCH = 1024
+#: The targets: cycles per second at TARGET_BATCH on all cores, with the stroke-averaged
+#: error under ERROR_CEILING; the ratio to NumPy there; microseconds per cycle at batch 1
+#: through Python.
+TARGET_CYCLES_PER_S = 1e5
+ERROR_CEILING = 1e-4
+TARGET_NUMPY_RATIO = 30.0
+TARGET_PYTHON_US = 100.0
 COLUMNS = (
     "implementation",
     "threads",
@@ -46,6 +67,8 @@ COLUMNS = (
     "sim_s_per_s",
     "lift_rel_error",
     "thrust_rel_error",
+    "stroke_power_rel_error",
+    "build",
     "cpu",
     "versions",
 )
@@ -67,33 +90,44 @@ def versions() -> str:
     return f"flapmav {_core.__version__}; numpy {np.__version__}; gymnasium {gymnasium.__version__}; python {platform.python_version()}"
 
 
-def accuracy(substeps: int) -> tuple[float, float]:
-    """Relative errors of stroke-averaged lift and thrust at ``substeps`` per cycle."""
+def accuracy(substeps: int) -> tuple[float, float, float]:
+    """Relative errors of stroke-averaged lift, thrust and stroke power at ``substeps`` per cycle."""
     k_op = _core.trim().k_op
     psi0 = math.radians(-10)
     ref = _core.stroke_average(k_op, psi0, params=_core.Params(substeps_per_cycle=4000))
     got = _core.stroke_average(k_op, psi0, params=_core.Params(substeps_per_cycle=substeps))
-    return abs(got.lift_N / ref.lift_N - 1), abs(got.thrust_N / ref.thrust_N - 1)
+    return (
+        abs(got.lift_N / ref.lift_N - 1),
+        abs(got.thrust_N / ref.thrust_N - 1),
+        abs(got.stroke_power_W / ref.stroke_power_W - 1),
+    )
 
 
 def _states(batch: int) -> np.ndarray:
     return np.tile(_core.hover_state(), (batch, 1))
 
 
-def rust_core(batch: int, threads: int, substeps: int, budget: float) -> float:
-    """Vehicle stroke cycles per second of the Rust core."""
+Meter = Callable[[float], float]
+"""Measures a rate (vehicle stroke cycles per second) over about the given seconds."""
+
+
+def rust_core(batch: int, threads: int, substeps: int) -> Meter:
+    """The Rust core's rate (timed inside Rust)."""
     params = _core.Params(substeps_per_cycle=substeps)
     k_op = _core.trim().k_op
     kw: dict[str, Any] = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params)
     states = _states(batch)
-    elapsed = _core.step_vehicles(states, cycles=1, **kw)  # warm up, and size the run
-    cycles = max(1, min(200, int(budget / max(elapsed, 1e-6))))
-    elapsed = _core.step_vehicles(states, cycles=cycles, **kw)
-    return batch * cycles / elapsed
+    first = _core.step_vehicles(states, cycles=1, **kw)  # warm up, and size a round
+
+    def measure(seconds: float) -> float:
+        cycles = max(1, min(1000, int(seconds / max(first, 1e-6))))
+        return batch * cycles / _core.step_vehicles(states, cycles=cycles, **kw)
+
+    return measure
 
 
-def python_vec(batch: int, budget: float) -> float:
-    """Vehicle stroke cycles per second through gymnasium.make_vec(...).step."""
+def python_vec(batch: int) -> Meter:
+    """The rate through gymnasium.make_vec(...).step with random actions."""
     import gymnasium as gym
 
     env = gym.make_vec("FlapMAV-Hover-v0", num_envs=batch, max_error_m=1e6)
@@ -102,89 +136,244 @@ def python_vec(batch: int, budget: float) -> float:
     dim = int(np.prod(env.single_action_space.shape or (1,)))
     actions = rng.uniform(-0.2, 0.2, size=(64, batch, dim)).astype(np.float32)
     env.step(actions[0])
-    steps, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < budget or steps < 2:
-        env.step(actions[steps % 64])
-        steps += 1
-    return batch * steps / (time.perf_counter() - t0)
+
+    def measure(seconds: float) -> float:
+        steps, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds or steps < 2:
+            env.step(actions[steps % 64])
+            steps += 1
+        return batch * steps / (time.perf_counter() - t0)
+
+    return measure
 
 
-def numpy_vec(batch: int, budget: float) -> float:
-    """Vehicle stroke cycles per second of the NumPy reference."""
-    params = _core.Params()
+def numpy_vec(batch: int, substeps: int) -> Meter:
+    """The NumPy reference's rate."""
+    params = _core.Params(substeps_per_cycle=substeps)
     k_op = _core.trim().k_op
     ref = NumpyVehicles(params, _states(batch), k_op, 0.0, params.stroke_omega, 0.5, 0.0)
-    cycles, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < budget or cycles < 1:
-        ref.step_cycle()
-        cycles += 1
-    return batch * cycles / (time.perf_counter() - t0)
+
+    def measure(seconds: float) -> float:
+        cycles, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds or cycles < 1:
+            ref.step_cycle()
+            cycles += 1
+        return batch * cycles / (time.perf_counter() - t0)
+
+    return measure
 
 
-def run(out: Path, *, batches: tuple[int, ...] = BATCHES, budget: float = 1.0, progress: bool = True) -> list[dict[str, Any]]:
-    """Runs every measurement and writes throughput.csv and throughput.md into ``out``."""
+def run(
+    out: Path,
+    *,
+    batches: tuple[int, ...] = BATCHES,
+    budget: float = 2.0,
+    repeats: int = 5,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Runs every measurement and writes throughput.csv, .md and .png into ``out``.
+
+    The measurements take turns: each of ``repeats`` rounds measures every case once for
+    ``budget / repeats`` seconds, and a case's rate is its best round. A slow spell of a
+    shared machine then costs one round of many cases, not every round of one.
+    """
     from tqdm import tqdm
 
+    if not (math.isfinite(budget) and budget > 0):
+        raise ValueError(f"budget = {budget} is outside the allowed range (0, inf) s")
+    if repeats < 1:
+        raise ValueError(f"repeats = {repeats} is outside the allowed range [1, inf)")
     cores = os.cpu_count() or 1
     default = _core.Params().substeps_per_cycle
     period = 2 * math.pi / _core.Params().stroke_omega
     err = {n: accuracy(n) for n in {*SUBSTEPS, default}}
+    others = [n for n in sorted({*SUBSTEPS, default}) if n != default] if TARGET_BATCH in batches else []
     jobs: list[tuple[str, int, int, int]] = []
     for threads in sorted({1, cores}):
         jobs += [("rust-core", threads, b, default) for b in batches]
-    jobs += [("rust-core", cores, 1024, n) for n in SUBSTEPS if n != default and 1024 in batches]
-    jobs += [("python-vec", cores, b, default) for b in batches if b <= 1024]
-    jobs += [("numpy", 1, b, default) for b in batches if b <= 1024]
+    jobs += [("rust-core", cores, TARGET_BATCH, n) for n in others]
+    jobs += [("python-vec", cores, b, default) for b in batches if b <= TARGET_BATCH]
+    jobs += [("numpy", 1, b, default) for b in batches if b <= TARGET_BATCH]
+    jobs += [("numpy", 1, TARGET_BATCH, n) for n in others]
+    meters: dict[tuple[str, int, int, int], Meter] = {}
+    best = dict.fromkeys(jobs, 0.0)
+    peak = dict.fromkeys(sorted({1, cores}), 0.0)
+    with tqdm(total=repeats * (len(jobs) + len(peak)), desc="throughput", unit="run", disable=not progress) as bar:
+        for _ in range(repeats):
+            for job in jobs:
+                impl, threads, batch, substeps = job
+                if job not in meters:
+                    if impl == "rust-core":
+                        meters[job] = rust_core(batch, threads, substeps)
+                    elif impl == "python-vec":
+                        meters[job] = python_vec(batch)
+                    else:
+                        meters[job] = numpy_vec(batch, substeps)
+                best[job] = max(best[job], meters[job](budget / repeats))
+                bar.update()
+            for threads in peak:
+                peak[threads] = max(peak[threads], _core.peak_gflops(threads, seconds=budget / repeats))
+                bar.update()
     rows = []
-    cpu, vers = cpu_name(), versions()
-    for impl, threads, batch, substeps in tqdm(jobs, desc="throughput", unit="run", disable=not progress):
-        if impl == "rust-core":
-            rate = rust_core(batch, threads, substeps, budget)
-        elif impl == "python-vec":
-            rate = python_vec(batch, budget)
-        else:
-            rate = numpy_vec(batch, budget)
-        lift_err, thrust_err = err[substeps]
+    cpu, vers, build = cpu_name(), versions(), _core.instruction_set()
+    for job in jobs:
+        impl, threads, batch, substeps = job
+        lift_err, thrust_err, power_err = err[substeps]
         rows.append(
             {
                 "implementation": impl,
                 "threads": threads,
                 "batch": batch,
                 "substeps": substeps,
-                "cycles_per_s": rate,
-                "sim_s_per_s": rate * period,
+                "cycles_per_s": best[job],
+                "sim_s_per_s": best[job] * period,
                 "lift_rel_error": lift_err,
                 "thrust_rel_error": thrust_err,
+                "stroke_power_rel_error": power_err,
+                "build": build,
                 "cpu": cpu,
                 "versions": vers,
             }
         )
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "throughput.csv", rows, COLUMNS)
-    (out / "throughput.md").write_text(markdown_table(rows))
+    (out / "throughput.md").write_text(markdown(rows, peak, default))
+    plot(rows, default, out / "throughput.png")
     return rows
 
 
-def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """The measurements, and the Rust core against NumPy at equal batch and substeps."""
+def _pick(rows: list[dict[str, Any]], impl: str, **match: int) -> list[dict[str, Any]]:
+    return [r for r in rows if r["implementation"] == impl and all(r[k] == v for k, v in match.items())]
+
+
+def markdown(rows: list[dict[str, Any]], peak: dict[int, float], default: int) -> str:
+    """The measurements, the ratios to NumPy, the targets and the ceiling, as Markdown."""
+    cores = max(r["threads"] for r in rows)
     lines = [
-        f"Machine: {rows[0]['cpu']}; {rows[0]['versions']}.",
+        f"Machine: {rows[0]['cpu']}, kernels built for {rows[0]['build']}; {rows[0]['versions']}. "
+        "Each rate is the best of its rounds.",
         "",
-        "| implementation | threads | batch | substeps | cycles/s | simulated s per s | µs per cycle | lift error | thrust error |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| implementation | threads | batch | substeps | cycles/s | simulated s per s | µs per cycle | lift error | thrust error | stroke power error |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['implementation']} | {r['threads']} | {r['batch']} | {r['substeps']} | {r['cycles_per_s']:,.0f} "
-            f"| {r['sim_s_per_s']:,.1f} | {1e6 / r['cycles_per_s']:,.1f} | {r['lift_rel_error']:.1e} | {r['thrust_rel_error']:.1e} |"
+            f"| {r['sim_s_per_s']:,.1f} | {1e6 / r['cycles_per_s']:,.1f} | {r['lift_rel_error']:.1e} "
+            f"| {r['thrust_rel_error']:.1e} | {r['stroke_power_rel_error']:.1e} |"
         )
-    numpy = {r["batch"]: r["cycles_per_s"] for r in rows if r["implementation"] == "numpy"}
-    cores = max(r["threads"] for r in rows)
-    fast = {r["batch"]: r["cycles_per_s"] for r in rows if r["implementation"] == "rust-core" and r["threads"] == cores and r["substeps"] == rows[0]["substeps"]}
-    one = {r["batch"]: r["cycles_per_s"] for r in rows if r["implementation"] == "rust-core" and r["threads"] == 1}
-    common = sorted(set(numpy) & set(fast) & set(one))
-    if common:
-        lines += ["", f"| batch | Rust, 1 thread / NumPy | Rust, {cores} threads / NumPy |", "|---:|---:|---:|"]
-        for b in common:
-            lines.append(f"| {b} | {one[b] / numpy[b]:.1f}x | {fast[b] / numpy[b]:.1f}x |")
+    # Rust against NumPy at equal batch and substeps.
+    numpy = {(r["batch"], r["substeps"]): r["cycles_per_s"] for r in _pick(rows, "numpy")}
+    pairs = []
+    for (batch, substeps), rate in sorted(numpy.items()):
+        one = _pick(rows, "rust-core", threads=1, batch=batch, substeps=substeps)
+        many = _pick(rows, "rust-core", threads=cores, batch=batch, substeps=substeps)
+        pairs.append(
+            f"| {batch} | {substeps} | "
+            + (f"{one[0]['cycles_per_s'] / rate:,.1f}x" if one else "-")
+            + " | "
+            + (f"{many[0]['cycles_per_s'] / rate:,.1f}x" if many else "-")
+            + " |"
+        )
+    if pairs:
+        lines += ["", f"| batch | substeps | Rust, 1 thread / NumPy | Rust, {cores} threads / NumPy |", "|---:|---:|---:|---:|", *pairs]
+    lines += ["", *targets(rows, cores), "", *ceiling(rows, peak, cores, default)]
     return "\n".join(lines) + "\n"
+
+
+def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
+    """The three throughput targets of issue 5, checked against the rows."""
+    out = ["| target | measured | met |", "|---|---|---|"]
+    at_batch = [
+        r for r in _pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH) if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
+    ]
+    if at_batch:
+        best = max(at_batch, key=lambda r: r["cycles_per_s"])
+        err = max(best["lift_rel_error"], best["thrust_rel_error"])
+        out.append(
+            f"| ≥ {TARGET_CYCLES_PER_S:,.0f} cycles/s at batch {TARGET_BATCH} on {cores} cores, stroke-averaged error < {ERROR_CEILING:.0e} "
+            f"| {best['cycles_per_s']:,.0f} at {best['substeps']} substeps (error {err:.1e}) | {_yes(best['cycles_per_s'] >= TARGET_CYCLES_PER_S)} |"
+        )
+        ratio = _pick(rows, "numpy", batch=TARGET_BATCH, substeps=best["substeps"])
+        if ratio:
+            x = best["cycles_per_s"] / ratio[0]["cycles_per_s"]
+            out.append(
+                f"| ≥ {TARGET_NUMPY_RATIO:.0f}x NumPy at the same batch and substeps "
+                f"| {x:,.1f}x at batch {TARGET_BATCH}, {best['substeps']} substeps | {_yes(x >= TARGET_NUMPY_RATIO)} |"
+            )
+    single = _pick(rows, "python-vec", batch=1)
+    if single:
+        us = 1e6 / single[0]["cycles_per_s"]
+        out.append(
+            f"| < {TARGET_PYTHON_US:.0f} µs per cycle at batch 1 through Python "
+            f"| {us:,.1f} µs at {single[0]['substeps']} substeps | {_yes(us < TARGET_PYTHON_US)} |"
+        )
+    return out
+
+
+def _yes(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def ceiling(rows: list[dict[str, Any]], peak: dict[int, float], cores: int, default: int) -> list[str]:
+    """What the stepper achieves against the CPU's measured FMA peak."""
+    flop = _core.FLOP_PER_SUBSTEP
+    out = [
+        f"Cost per vehicle and substep (hand count of the lane kernel): {flop:,} floating-point operations, "
+        f"{_core.SIN_COS_PER_SUBSTEP} sine-cosine pairs and {_core.EXP_PER_SUBSTEP} exponentials. "
+        f"Measured FMA peak: {peak[1]:,.1f} GFLOP/s on 1 thread, {peak[cores]:,.1f} GFLOP/s on {cores}.",
+        "",
+        "| threads | batch | substeps | cycles/s | GFLOP/s | of the FMA peak | cycles/s at the peak |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in _pick(rows, "rust-core"):
+        if r["batch"] not in (1, TARGET_BATCH) and r["substeps"] == default:
+            continue
+        gflops = r["cycles_per_s"] * r["substeps"] * flop / 1e9
+        top = peak[r["threads"]] * 1e9 / (r["substeps"] * flop)
+        out.append(
+            f"| {r['threads']} | {r['batch']} | {r['substeps']} | {r['cycles_per_s']:,.0f} | {gflops:,.1f} "
+            f"| {gflops / peak[r['threads']]:.0%} | {top:,.0f} |"
+        )
+    return out
+
+
+def plot(rows: list[dict[str, Any]], default: int, path: Path) -> Path:
+    """Cycles per second against batch size (default substeps), and against substeps at
+    TARGET_BATCH with the error of each setting."""
+    from .plots import _pyplot
+
+    plt = _pyplot()
+    cores = max(r["threads"] for r in rows)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    series = [
+        ("rust-core", 1, "Rust core, 1 thread"),
+        ("rust-core", cores, f"Rust core, {cores} threads"),
+        ("python-vec", cores, "gymnasium make_vec(...).step"),
+        ("numpy", 1, "NumPy, vectorised"),
+    ]
+    for impl, threads, label in series:
+        pts = sorted((r["batch"], r["cycles_per_s"]) for r in _pick(rows, impl, threads=threads, substeps=default))
+        if pts:
+            left.plot(*zip(*pts), "o-", label=label)
+    left.set(xscale="log", yscale="log", xlabel="batch (vehicles)", ylabel="stroke cycles per second", title=f"{default} substeps per cycle")
+    left.axhline(TARGET_CYCLES_PER_S, color="k", ls=":", lw=1, label=f"{TARGET_CYCLES_PER_S:,.0f} cycles/s")
+    left.legend(fontsize=8)
+    left.grid(True, which="both", alpha=0.3)
+    for impl, label in (("rust-core", f"Rust core, {cores} threads"), ("numpy", "NumPy")):
+        pts = sorted((r["substeps"], r["cycles_per_s"]) for r in _pick(rows, impl, batch=TARGET_BATCH) if impl == "numpy" or r["threads"] == cores)
+        if pts:
+            right.plot(*zip(*pts), "o-", label=label)
+    right.set(yscale="log", xlabel="substeps per cycle", ylabel="stroke cycles per second", title=f"batch {TARGET_BATCH}")
+    right.grid(True, which="both", alpha=0.3)
+    err = sorted({(r["substeps"], max(r["lift_rel_error"], r["thrust_rel_error"]), r["stroke_power_rel_error"]) for r in rows})
+    twin = right.twinx()
+    twin.plot([e[0] for e in err], [e[1] for e in err], "k--", lw=1, label="lift/thrust error")
+    twin.plot([e[0] for e in err], [e[2] for e in err], "k:", lw=1, label="stroke power error")
+    twin.set(yscale="log", ylabel="relative error")
+    lines = right.get_legend_handles_labels()
+    more = twin.get_legend_handles_labels()
+    right.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

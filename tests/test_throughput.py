@@ -49,15 +49,15 @@ def test_the_fast_path_equals_the_plain_path_on_any_thread_count_and_batch_size(
     fast = run(states, 1)
     for threads in (2, 3):  # bit for bit on any thread count
         np.testing.assert_array_equal(run(states, threads), fast)
-    # Against the plain path, and vehicle by vehicle (batch size 1): within 1e-12.
-    np.testing.assert_allclose(run(states, 2, plain=True), fast, rtol=1e-12, atol=1e-15)
+    # Vehicle by vehicle (batch size 1): bit for bit. Against the plain path: within 1e-12.
     one_by_one = np.vstack([run(states[i : i + 1], 1) for i in range(19)])
-    np.testing.assert_allclose(one_by_one, fast, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(one_by_one, fast)
+    np.testing.assert_allclose(run(states, 2, plain=True), fast, rtol=1e-12, atol=1e-15)
 
 
 def test_bench_throughput_writes_its_csv(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), "--budget", "0.01", "--max-batch", "16", "--quiet"],
+        [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), "--budget", "0.01", "--repeats", "2", "--max-batch", "16", "--quiet"],
         capture_output=True, text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
@@ -69,3 +69,6 @@ def test_bench_throughput_writes_its_csv(tmp_path):
         assert float(row["cycles_per_s"]) > 0 and math.isfinite(float(row["lift_rel_error"]))
     default = [row for row in rows if row["substeps"] == "160"]
     assert all(float(row["lift_rel_error"]) < 1e-4 for row in default)
+    assert (tmp_path / "throughput.png").stat().st_size > 0
+    md = (tmp_path / "throughput.md").read_text()
+    assert "at batch 1 through Python" in md and "FMA peak" in md

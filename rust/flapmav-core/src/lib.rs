@@ -15,7 +15,8 @@
 //! The modules, from the wing up: [`params`] (the one config), [`stroke`], [`aero`],
 //! [`wing`], [`energy`], [`average`] and [`mod@trim`] (one wing, body fixed); [`vehicle`] (the
 //! 6-DoF body with both wings), [`control`] (the MIM and SCFM baselines), [`maneuver`]
-//! (references) and [`flight`]; [`mod@env`] (N vehicles as RL environments).
+//! (references) and [`flight`]; [`mod@env`] (N vehicles as RL environments); [`machine`]
+//! (the CPU's measured ceiling, for the throughput benchmark).
 //!
 //! This crate knows nothing of Python; `flapmav-py` wraps it.
 //!
@@ -36,6 +37,7 @@ pub mod env;
 pub mod error;
 pub mod flight;
 pub mod integrate;
+pub mod machine;
 pub mod maneuver;
 pub mod params;
 pub mod stroke;

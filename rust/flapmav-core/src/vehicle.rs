@@ -36,6 +36,7 @@ use crate::stroke::{Half, Stroke, StrokeKinematics};
 use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
 mod lanes;
+pub use lanes::{EXP_PER_SUBSTEP, FLOP_PER_SUBSTEP, SIN_COS_PER_SUBSTEP};
 
 /// Index of the right wing in per-wing arrays.
 pub const RIGHT: usize = 0;

@@ -717,6 +717,22 @@ fn step_vehicles(
     Ok(elapsed)
 }
 
+/// The measured peak double-precision rate of this CPU (GFLOP/s) on `threads` threads (0:
+/// all cores), from a kernel of fused multiply-adds run for about `seconds` (see
+/// `flapmav_core::machine`).
+#[pyfunction]
+#[pyo3(signature = (threads = 0, seconds = 1.0))]
+fn peak_gflops(py: Python<'_>, threads: usize, seconds: f64) -> PyResult<f64> {
+    core::error::check_field("seconds", seconds, core::Range::Positive, "s").map_err(to_py)?;
+    Ok(py.allow_threads(|| core::machine::peak_gflops(threads, seconds)))
+}
+
+/// The build of the vectorised kernels that this CPU runs: "avx512", "avx2" or "portable".
+#[pyfunction]
+fn instruction_set() -> &'static str {
+    core::machine::Build::detect().name()
+}
+
 /// The default environment settings, as JSON.
 #[pyfunction]
 fn default_env_config_json() -> String {
@@ -748,6 +764,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_env_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(hover_state, m)?)?;
     m.add_function(wrap_pyfunction!(step_vehicles, m)?)?;
+    m.add_function(wrap_pyfunction!(peak_gflops, m)?)?;
+    m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
+    m.add("FLOP_PER_SUBSTEP", core::vehicle::FLOP_PER_SUBSTEP)?;
+    m.add("SIN_COS_PER_SUBSTEP", core::vehicle::SIN_COS_PER_SUBSTEP)?;
+    m.add("EXP_PER_SUBSTEP", core::vehicle::EXP_PER_SUBSTEP)?;
     m.add("INFO_FIELDS", INFO_FIELDS.to_vec())?;
     m.add("OBS_DIM", core::env::OBS_DIM)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -20,6 +20,7 @@
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
 use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
+use crate::machine::Build;
 use crate::params::{Airflow, Params};
 use crate::stroke::{Half, Stroke};
 use crate::wing::FilterTarget;
@@ -28,6 +29,25 @@ use crate::wing::FilterTarget;
 pub const LANES: usize = 8;
 /// The smallest group worth a lane step: below it, vehicles go one at a time.
 pub const MIN_GROUP: usize = 3;
+/// Floating-point operations per vehicle and substep of the lane kernel, counted by hand
+/// from the code below (a fused multiply-add counts two; abs, round, floor, comparisons and
+/// selections count none):
+///
+/// - one evaluation of the derivative, 524: attitude (quaternion norm and rotation matrix)
+///   52, stroke and bias filter 7, sin_cos(phi) 42, two sin_cos(psi) 84, two exp 66 (k_rot),
+///   the two wings' forces, pitch, filters, torques and powers 2 x 75, the sums 8, the body
+///   (drag, gravity, disturbance, Euler, kinematics) 115;
+/// - four evaluations, the ETDRK4 combinations of the 24 state components (20 each) and the
+///   quaternion normalisation (12): 4 x 524 + 480 + 12 = 2588.
+///
+/// The stroke kinematics (two sine-cosine pairs and some 16 operations per substep) are
+/// shared by the lanes of a group and not counted.
+pub const FLOP_PER_SUBSTEP: u32 = 2588;
+/// Sine-cosine pairs per vehicle and substep: three per evaluation (phi and both psi).
+pub const SIN_COS_PER_SUBSTEP: u32 = 12;
+/// Exponentials per vehicle and substep: two per evaluation (both wings' k_rot).
+pub const EXP_PER_SUBSTEP: u32 = 8;
+
 /// The state of `L` vehicles: component by component, lane by lane.
 type State<const L: usize> = [[f64; L]; N];
 
@@ -383,24 +403,17 @@ pub(super) fn step_group<const L: usize>(
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
-            // SAFETY: the CPU has the features that `step_group_avx512` was compiled for.
-            #[allow(unsafe_code)]
-            unsafe {
-                return step_group_avx512::<L>(p, group, cmds, dists);
-            }
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU has the features that `step_group_avx2` was compiled for.
-            #[allow(unsafe_code)]
-            unsafe {
-                return step_group_avx2::<L>(p, group, cmds, dists);
-            }
-        }
+    match Build::detect() {
+        // SAFETY: `detect` found the features that `step_group_avx512` was compiled for.
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        Build::Avx512 => unsafe { step_group_avx512::<L>(p, group, cmds, dists) },
+        // SAFETY: `detect` found the features that `step_group_avx2` was compiled for.
+        #[cfg(target_arch = "x86_64")]
+        #[allow(unsafe_code)]
+        Build::Avx2 => unsafe { step_group_avx2::<L>(p, group, cmds, dists) },
+        _ => step_group_portable::<L>(p, group, cmds, dists),
     }
-    step_group_portable::<L>(p, group, cmds, dists)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -631,6 +644,24 @@ mod tests {
         for (a, b) in native.iter().zip(&portable) {
             assert_close(a, b, 1e-12);
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_and_avx512_builds_agree_bit_for_bit() {
+        if Build::detect() != Build::Avx512 {
+            return; // this CPU can run only one of them
+        }
+        let (p, k, states) = batch(8);
+        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega, 0.5);
+        let (mut wide, mut narrow) = (states.clone(), states);
+        // SAFETY: the CPU has AVX-512 (checked above), and with it AVX2 and FMA.
+        #[allow(unsafe_code)]
+        unsafe {
+            step_group_avx512::<LANES>(&p, &mut wide, &cmds, &dists);
+            step_group_avx2::<LANES>(&p, &mut narrow, &cmds, &dists);
+        }
+        assert_eq!(wide, narrow);
     }
 
     #[test]
