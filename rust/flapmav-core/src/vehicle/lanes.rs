@@ -33,16 +33,16 @@ pub const MIN_GROUP: usize = 3;
 /// from the code below (a fused multiply-add counts two; abs, round, floor, comparisons and
 /// selections count none):
 ///
-/// - one evaluation of the derivative, 524: attitude (quaternion norm and rotation matrix)
+/// - one evaluation of the derivative, 515: attitude (quaternion norm and rotation matrix)
 ///   52, stroke and bias filter 7, sin_cos(phi) 42, two sin_cos(psi) 84, two exp 66 (k_rot),
 ///   the two wings' forces, pitch, filters, torques and powers 2 x 75, the sums 8, the body
-///   (drag, gravity, disturbance, Euler, kinematics) 115;
+///   (drag, gravity, disturbance, Euler, kinematics) 106;
 /// - four evaluations, the ETDRK4 combinations of the 24 state components (20 each) and the
-///   quaternion normalisation (12): 4 x 524 + 480 + 12 = 2588.
+///   quaternion normalisation (12): 4 x 515 + 480 + 12 = 2552.
 ///
 /// The stroke kinematics (two sine-cosine pairs and some 16 operations per substep) are
 /// shared by the lanes of a group and not counted.
-pub const FLOP_PER_SUBSTEP: u32 = 2588;
+pub const FLOP_PER_SUBSTEP: u32 = 2552;
 /// Sine-cosine pairs per vehicle and substep: three per evaluation (phi and both psi).
 pub const SIN_COS_PER_SUBSTEP: u32 = 12;
 /// Exponentials per vehicle and substep: two per evaluation (both wings' k_rot).
@@ -255,18 +255,19 @@ fn rates_lane<const L: usize, const FMA: bool>(
     dy: &mut State<L>,
     l: usize,
 ) {
+    let fma = madd::<FMA>;
     let (qw, qx, qy, qz) = (y[QUAT][l], y[QUAT + 1][l], y[QUAT + 2][l], y[QUAT + 3][l]);
-    let inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz).sqrt();
+    let inv = 1.0 / fma(qw, qw, fma(qx, qx, fma(qy, qy, qz * qz))).sqrt();
     let (w, x, yy, z) = (qw * inv, qx * inv, qy * inv, qz * inv);
-    let r00 = 1.0 - 2.0 * (yy * yy + z * z);
-    let r01 = 2.0 * (x * yy - w * z);
-    let r02 = 2.0 * (x * z + w * yy);
-    let r10 = 2.0 * (x * yy + w * z);
-    let r11 = 1.0 - 2.0 * (x * x + z * z);
-    let r12 = 2.0 * (yy * z - w * x);
-    let r20 = 2.0 * (x * z - w * yy);
-    let r21 = 2.0 * (yy * z + w * x);
-    let r22 = 1.0 - 2.0 * (x * x + yy * yy);
+    let r00 = 1.0 - 2.0 * fma(yy, yy, z * z);
+    let r01 = 2.0 * fma(x, yy, -(w * z));
+    let r02 = 2.0 * fma(x, z, w * yy);
+    let r10 = 2.0 * fma(x, yy, w * z);
+    let r11 = 1.0 - 2.0 * fma(x, x, z * z);
+    let r12 = 2.0 * fma(yy, z, -(w * x));
+    let r20 = 2.0 * fma(x, z, -(w * yy));
+    let r21 = 2.0 * fma(yy, z, w * x);
+    let r22 = 1.0 - 2.0 * fma(x, x, yy * yy);
     let (vx, vy, vz) = (y[VEL][l], y[VEL + 1][l], y[VEL + 2][l]);
     let (ox, oy, oz) = (y[OMEGA][l], y[OMEGA + 1][l], y[OMEGA + 2][l]);
     // The stroke-bias filter (§2.1, §6), shared by both wings.
@@ -287,24 +288,26 @@ fn rates_lane<const L: usize, const FMA: bool>(
     dy[E_IMP][l] = r.p_imp + lw.p_imp;
     // §3.3, with gravity and the external force turned into body axes by R^T.
     let (ex, ey, ez) = (u.force[0][l], u.force[1][l], u.force[2][l]);
-    let ex_b = r00 * ex + r10 * ey + r20 * ez;
-    let ey_b = r01 * ex + r11 * ey + r21 * ez;
-    let ez_b = r02 * ex + r12 * ey + r22 * ez;
-    let drag = c.b_v * (vx * vx + vy * vy + vz * vz).sqrt();
-    dy[VEL][l] = (fx - c.mg * r20 - drag * vx + ex_b) * c.inv_m - (oy * vz - oz * vy);
-    dy[VEL + 1][l] = (fy - c.mg * r21 - drag * vy + ey_b) * c.inv_m - (oz * vx - ox * vz);
-    dy[VEL + 2][l] = (fz - c.mg * r22 - drag * vz + ez_b) * c.inv_m - (ox * vy - oy * vx);
+    let ex_b = fma(r00, ex, fma(r10, ey, r20 * ez));
+    let ey_b = fma(r01, ex, fma(r11, ey, r21 * ez));
+    let ez_b = fma(r02, ex, fma(r12, ey, r22 * ez));
+    let drag = c.b_v * fma(vx, vx, fma(vy, vy, vz * vz)).sqrt();
+    let force = |f: f64, r: f64, v: f64, e: f64| fma(-c.mg, r, fma(-drag, v, f + e));
+    dy[VEL][l] = fma(force(fx, r20, vx, ex_b), c.inv_m, -fma(oy, vz, -(oz * vy)));
+    dy[VEL + 1][l] = fma(force(fy, r21, vy, ey_b), c.inv_m, -fma(oz, vx, -(ox * vz)));
+    dy[VEL + 2][l] = fma(force(fz, r22, vz, ez_b), c.inv_m, -fma(ox, vy, -(oy * vx)));
     let ([jx, jy, jz], [ix, iy, iz]) = (c.j, c.inv_j);
-    dy[OMEGA][l] = (tx + u.torque[0][l] - (oy * jz * oz - oz * jy * oy)) * ix;
-    dy[OMEGA + 1][l] = (ty + u.torque[1][l] - (oz * jx * ox - ox * jz * oz)) * iy;
-    dy[OMEGA + 2][l] = (tz + u.torque[2][l] - (ox * jy * oy - oy * jx * ox)) * iz;
-    dy[POS][l] = r00 * vx + r01 * vy + r02 * vz;
-    dy[POS + 1][l] = r10 * vx + r11 * vy + r12 * vz;
-    dy[POS + 2][l] = r20 * vx + r21 * vy + r22 * vz;
-    dy[QUAT][l] = 0.5 * (-qx * ox - qy * oy - qz * oz);
-    dy[QUAT + 1][l] = 0.5 * (qw * ox + qy * oz - qz * oy);
-    dy[QUAT + 2][l] = 0.5 * (qw * oy - qx * oz + qz * ox);
-    dy[QUAT + 3][l] = 0.5 * (qw * oz + qx * oy - qy * ox);
+    // J Omega_dot = torque - Omega x (J Omega).
+    dy[OMEGA][l] = (tx + u.torque[0][l] - (jz - jy) * (oy * oz)) * ix;
+    dy[OMEGA + 1][l] = (ty + u.torque[1][l] - (jx - jz) * (oz * ox)) * iy;
+    dy[OMEGA + 2][l] = (tz + u.torque[2][l] - (jy - jx) * (ox * oy)) * iz;
+    dy[POS][l] = fma(r00, vx, fma(r01, vy, r02 * vz));
+    dy[POS + 1][l] = fma(r10, vx, fma(r11, vy, r12 * vz));
+    dy[POS + 2][l] = fma(r20, vx, fma(r21, vy, r22 * vz));
+    dy[QUAT][l] = 0.5 * -fma(qx, ox, fma(qy, oy, qz * oz));
+    dy[QUAT + 1][l] = 0.5 * fma(qw, ox, fma(qy, oz, -(qz * oy)));
+    dy[QUAT + 2][l] = 0.5 * fma(qw, oy, fma(qz, ox, -(qx * oz)));
+    dy[QUAT + 3][l] = 0.5 * fma(qw, oz, fma(qx, oy, -(qy * ox)));
     dy[BIAS][l] = dbias;
 }
 
@@ -348,33 +351,35 @@ fn wing_lane<const L: usize, const FMA: bool>(
     let (psi, dpsi, logk, psi0) = (y[i][l], y[i + 1][l], y[i + 2][l], y[i + 3][l]);
     // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi);
     // F_N = rho S1 R^4 C_N phi_dot^2 + c_rot rho S2 R^4 alpha_dot |phi_dot|, alpha_dot = s psi_dot.
+    let fma = madd::<FMA>;
     let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
-    let normal = g.q * 3.4 * sin_a + c.q_rot * s * g.dphi.abs() * dpsi;
-    let c2 = 2.0 * cos_a * cos_a - 1.0;
+    let normal = fma(g.q * 3.4, sin_a, c.q_rot * s * g.dphi.abs() * dpsi);
+    let c2 = fma(2.0 * cos_a, cos_a, -1.0);
     let tangential = if cos_a >= FRAC_1_SQRT_2 { g.q * 0.4 * c2 * c2 } else { 0.0 };
-    let lift = normal * cos_a - tangential * sin_a;
-    let along_t = -s * (normal * sin_a + tangential * cos_a);
+    let lift = fma(normal, cos_a, -(tangential * sin_a));
+    let along_t = -s * fma(normal, sin_a, tangential * cos_a);
     // §2.4 and the 10 Hz filters.
     let defl = psi - psi0;
     let dlogk = c.omega_c * (u.log10_krot[side][l] - logk);
     let dpsi0 = c.omega_c * (u.psi0[side][l] - psi0);
     let dk = krot * LN_10 * dlogk;
     dy[i][l] = dpsi;
-    dy[i + 1][l] = (-c.b_psi * dpsi - krot * defl - s * c.z_cop * normal) * c.inv_j_psi;
+    dy[i + 1][l] = fma(-c.b_psi, dpsi, fma(-krot, defl, -(s * c.z_cop * normal))) * c.inv_j_psi;
     dy[i + 2][l] = dlogk;
     dy[i + 3][l] = dpsi0;
     // §3.2: centre of pressure and force in right-wing axes, the left one mirrored in y.
     let (sin_phi, cos_phi) = (g.sin_phi, g.cos_phi);
-    let cx = c.u0 + c.r_cop * sin_phi + c.z_cop * sin_psi * cos_phi;
-    let cy = mirror * (-c.r_cop * cos_phi + c.z_cop * sin_psi * sin_phi);
-    let cz = c.h0 + c.z_cop - c.z_cop * cos_psi;
+    let z_sin_psi = c.z_cop * sin_psi;
+    let cx = fma(c.r_cop, sin_phi, fma(z_sin_psi, cos_phi, c.u0));
+    let cy = mirror * fma(-c.r_cop, cos_phi, z_sin_psi * sin_phi);
+    let cz = fma(-c.z_cop, cos_psi, c.h0 + c.z_cop);
     let (wx, wy, wz) = (along_t * cos_phi, mirror * along_t * sin_phi, lift);
     WingOut {
         f: [wx, wy, wz],
-        t: [cy * wz - cz * wy, cz * wx - cx * wz, cx * wy - cy * wx],
+        t: [fma(cy, wz, -(cz * wy)), fma(cz, wx, -(cx * wz)), fma(cx, wy, -(cy * wx))],
         // §4.
-        p_stroke: ((-c.r_cop * along_t + c.j_phi * g.ddphi + c.b_phi * g.dphi) * g.dphi).abs(),
-        p_imp: (krot * krot * dk * c.inv_8_a2r6 + 0.5 * dk * defl * defl - krot * defl * dpsi0).abs(),
+        p_stroke: (fma(-c.r_cop, along_t, fma(c.j_phi, g.ddphi, c.b_phi * g.dphi)) * g.dphi).abs(),
+        p_imp: fma(krot * krot * dk, c.inv_8_a2r6, fma(0.5 * dk * defl, defl, -(krot * defl * dpsi0))).abs(),
     }
 }
 
