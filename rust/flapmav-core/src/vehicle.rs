@@ -17,6 +17,10 @@
 //!   ~ 6 (it missed the yaw rate by 25 % against a ten times finer step); ETDRK4 is exact for
 //!   constant forcing and keeps fourth order. The accuracy of the choice is tested against a
 //!   ten times finer step under an asymmetric disturbance.
+//! - Two implementations of one cycle: [`step_cycle_plain`], the reference (nalgebra, libm,
+//!   every case), and the lane kernel of `vehicle/lanes.rs` (structure of arrays, polynomial kernels,
+//!   vectorised over vehicles), which [`step_cycle`], [`step_each`] and [`step_batch`] take
+//!   where it applies (hover airflow, equal splits). Tests hold the two within 1e-12.
 //! - Stroke bias (§2.1, §6): the commanded bias passes through the same 10 Hz low-pass as
 //!   the impedance, as a continuous state, so phi stays continuous when the bias changes.
 //!   Both wings share it. The sign s of each wing is that of its half-stroke; a moving bias
@@ -443,7 +447,7 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
 
 /// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
 ///
-/// Takes the fast path ([`lanes`], one lane) where it applies (hover airflow, equal splits)
+/// Takes the fast path (the lane kernel, one lane) where it applies (hover airflow, equal splits)
 /// and [`step_cycle_plain`] otherwise; the two agree within 1e-12 relative (tested). The
 /// command is validated; `p` is assumed valid.
 pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
@@ -518,8 +522,8 @@ fn finish_cycle(state: &mut VehicleState, y: &[f64; N], period: f64) {
 
 /// Steps each of `states` by one cycle of its own command and disturbance, on this thread.
 ///
-/// Runs of up to [`lanes::LANES`] neighbours that share the stroke timing go through the
-/// lane path together (a run of fewer than [`lanes::MIN_GROUP`] one vehicle at a time);
+/// Runs of up to eight neighbours that share the stroke timing go through the
+/// lane path together (a run of fewer than three one vehicle at a time);
 /// the rest one at a time through [`step_cycle`]. A vehicle's numbers do not depend on its
 /// neighbours. All commands are validated before any vehicle moves.
 pub fn step_each(
