@@ -1,9 +1,11 @@
-"""Writing result tables: one CSV writer for every command that writes one."""
+"""Writing result tables: one CSV writer for every command that writes one, and the name of
+the machine a table was measured on."""
 
 from __future__ import annotations
 
 import csv
 import math
+import platform
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -27,3 +29,14 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]
                 cells[k] = "" if v is None else v
             w.writerow(cells)
     return path
+
+
+def cpu_model() -> str:
+    """The CPU's model name (from /proc/cpuinfo where there is one)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"

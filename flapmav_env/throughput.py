@@ -45,7 +45,7 @@ import numpy as np
 
 from . import _core
 from .numpy_ref import NumpyVehicles
-from .tables import write_csv
+from .tables import cpu_model, write_csv
 
 BATCHES = (1, 16, 256, 1024, 4096)
 SUBSTEPS = (80, 100, 120, 160, 200)
@@ -75,13 +75,7 @@ COLUMNS = (
 
 
 def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
-    except OSError:
-        pass
-    return f"{platform.processor() or 'unknown'} ({os.cpu_count()} cores)"
+    return f"{cpu_model()} ({os.cpu_count()} cores)"
 
 
 def versions() -> str:

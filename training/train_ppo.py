@@ -35,6 +35,7 @@ import numpy as np
 
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env.sb3 import FlapMavVecEnv
+from flapmav_env.tables import cpu_model
 
 DEFAULTS: dict[str, Any] = {
     "total_timesteps": 1_000_000,
@@ -109,11 +110,7 @@ def versions() -> dict[str, str]:
 
 
 def hardware() -> str:
-    try:
-        model = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name"))
-    except (OSError, StopIteration):
-        model = platform.processor() or "unknown CPU"
-    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}"
+    return f"{cpu_model()}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}"
 
 
 def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: bool = True) -> dict[str, Any]:

@@ -81,6 +81,13 @@ impl Stroke {
     /// [0, half_duration]. Taking the half explicitly keeps the sign s unambiguous at the
     /// reversals, where phi_dot = 0.
     pub fn kinematics(&self, half: Half, tau: f64) -> StrokeKinematics {
+        self.kinematics_with(half, tau, f64::sin_cos)
+    }
+
+    /// [`Stroke::kinematics`] with the sine and cosine taken by `sin_cos` (the vehicle's
+    /// lane kernel passes its own, vectorisable one).
+    #[inline(always)]
+    pub fn kinematics_with(&self, half: Half, tau: f64, sin_cos: impl Fn(f64) -> (f64, f64)) -> StrokeKinematics {
         // Each half is a half cosine of frequency omega_h = pi / duration (§2.1):
         // omega/(2 delta) for the backstroke, omega/(2 (1 - delta)) for the forestroke.
         let omega_h = PI / self.half_duration(half);
@@ -89,7 +96,7 @@ impl Stroke {
                 Half::Back => 0.0,
                 Half::Fore => PI,
             };
-        let (sin, cos) = theta.sin_cos();
+        let (sin, cos) = sin_cos(theta);
         StrokeKinematics {
             phi: self.bias + self.amplitude * cos,
             dphi: -self.amplitude * omega_h * sin,

@@ -451,12 +451,7 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
 /// and [`step_cycle_plain`] otherwise; the two agree within 1e-12 relative (tested). The
 /// command is validated; `p` is assumed valid.
 pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
-    cmd.validate()?;
-    if lanes::applies(p, cmd) {
-        lanes::step_group::<1>(p, std::slice::from_mut(state), std::slice::from_ref(cmd), std::slice::from_ref(dist));
-        return Ok(());
-    }
-    step_cycle_plain(p, state, cmd, dist)
+    step_each(p, std::slice::from_mut(state), std::slice::from_ref(cmd), std::slice::from_ref(dist))
 }
 
 /// [`step_cycle`] by the reference implementation, for every case: nalgebra and libm, one
@@ -524,7 +519,7 @@ fn finish_cycle(state: &mut VehicleState, y: &[f64; N], period: f64) {
 ///
 /// Runs of up to eight neighbours that share the stroke timing go through the
 /// lane path together (a run of fewer than three one vehicle at a time);
-/// the rest one at a time through [`step_cycle`]. A vehicle's numbers do not depend on its
+/// the rest one at a time through [`step_cycle_plain`]. A vehicle's numbers do not depend on its
 /// neighbours. All commands are validated before any vehicle moves.
 pub fn step_each(
     p: &Params,

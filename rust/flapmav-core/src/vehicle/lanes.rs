@@ -22,7 +22,7 @@ use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
 use crate::machine::Build;
 use crate::params::{Airflow, Params};
-use crate::stroke::{Half, Stroke};
+use crate::stroke::{Half, Stroke, StrokeKinematics};
 use crate::wing::FilterTarget;
 
 /// Vehicles per lane group.
@@ -137,14 +137,6 @@ fn exp<const FMA: bool>(x: f64) -> f64 {
     horner::<FMA, 14>(r, &INV_FACT) * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
-/// The lane-independent part of one stage: the stroke kinematics at its time.
-#[derive(Clone, Copy)]
-struct Stage {
-    phi: f64,
-    dphi: f64,
-    ddphi: f64,
-}
-
 /// The constants of one half-stroke's evaluations, shared by all lanes: the parameters
 /// that the equations use, with the divisions turned into products once.
 struct Ctx {
@@ -239,7 +231,13 @@ impl<const L: usize> Inputs<L> {
 /// [`super::rates`] for all lanes: one branch-free loop over them, written out so that it
 /// vectorises.
 #[inline(always)]
-fn rates<const L: usize, const FMA: bool>(c: &Ctx, u: &Inputs<L>, st: Stage, y: &State<L>, dy: &mut State<L>) {
+fn rates<const L: usize, const FMA: bool>(
+    c: &Ctx,
+    u: &Inputs<L>,
+    st: StrokeKinematics,
+    y: &State<L>,
+    dy: &mut State<L>,
+) {
     for l in 0..L {
         rates_lane::<L, FMA>(c, u, st, y, dy, l);
     }
@@ -250,7 +248,7 @@ fn rates<const L: usize, const FMA: bool>(c: &Ctx, u: &Inputs<L>, st: Stage, y: 
 fn rates_lane<const L: usize, const FMA: bool>(
     c: &Ctx,
     u: &Inputs<L>,
-    st: Stage,
+    st: StrokeKinematics,
     y: &State<L>,
     dy: &mut State<L>,
     l: usize,
@@ -490,13 +488,8 @@ fn step_group_impl<const L: usize, const FMA: bool>(
         for k in 0..3 {
             etd[OMEGA + k] = Etd::new(lambda[k], h);
         }
-        // Stroke::kinematics, with the kernel's sine and cosine.
-        let omega_h = PI / (t1 - t0);
-        let (a0, theta0) = (stroke.amplitude, if half == Half::Back { 0.0 } else { PI });
-        let stage = |t: f64| {
-            let (sin, cos) = sin_cos::<FMA>(omega_h * (t - t0) + theta0);
-            Stage { phi: a0 * cos, dphi: -a0 * omega_h * sin, ddphi: -a0 * omega_h * omega_h * cos }
-        };
+        // The lane-independent part of each stage: the stroke kinematics at its time.
+        let stage = |t: f64| stroke.kinematics_with(half, t - t0, sin_cos::<FMA>);
         let mut s0 = stage(t0);
         for j in 0..n {
             let t = t0 + f64::from(j) * h;
