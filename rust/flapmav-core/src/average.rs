@@ -10,9 +10,11 @@ use std::f64::consts::FRAC_PI_2;
 use serde::{Deserialize, Serialize};
 
 use crate::aero;
-use crate::error::{check_field, Error};
+use crate::error::{check_field, Error, Range};
+use crate::fields::Table;
 use crate::integrate::rk4_step;
-use crate::params::{Params, Range};
+use crate::parallel::map_parts;
+use crate::params::Params;
 use crate::stroke::{CycleGrid, Stroke};
 use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
@@ -35,19 +37,21 @@ impl WingCommand {
     }
 }
 
-/// Stroke-averaged forces and powers of the right wing, in body axes (§2.3, §4).
+/// Stroke-averaged forces and powers of the right wing, in body axes (§2.3, §4). Reported
+/// quantities carry their unit in their names (see the crate docs).
+#[allow(non_snake_case)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StrokeAverages {
     /// Mean lift F_Z (N), along body z.
-    pub lift: f64,
+    pub lift_N: f64,
     /// Mean forward thrust F_X (N), along body x.
-    pub thrust: f64,
+    pub thrust_N: f64,
     /// Mean outward force F_Y (N), away from the body's mid-plane.
-    pub lateral: f64,
+    pub lateral_N: f64,
     /// Mean stroke power P_phi (W).
-    pub stroke_power: f64,
+    pub stroke_power_W: f64,
     /// Mean impedance-actuator power |P_IM| (W); zero for a held command.
-    pub impedance_power: f64,
+    pub impedance_power_W: f64,
     /// Smallest pitch angle over the cycle, sampled at the substeps (rad).
     pub pitch_min: f64,
     /// Largest pitch angle over the cycle, sampled at the substeps (rad).
@@ -79,7 +83,7 @@ pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, E
 
 /// Refuses a result that is not finite (a diverged integration), so that no NaN reaches a table.
 fn finite(a: StrokeAverages, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
-    let values = [a.lift, a.thrust, a.lateral, a.stroke_power, a.impedance_power, a.pitch_min, a.pitch_max];
+    let values = [a.lift_N, a.thrust_N, a.lateral_N, a.stroke_power_W, a.impedance_power_W, a.pitch_min, a.pitch_max];
     if values.iter().all(|v| v.is_finite()) {
         Ok(a)
     } else {
@@ -94,19 +98,13 @@ pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) ->
     for c in cmds {
         c.validate()?;
     }
-    let threads = crate::thread_count(threads).min(cmds.len().max(1));
-    let chunk = cmds.len().div_ceil(threads).max(1);
     let mut out = vec![None; cmds.len()];
-    std::thread::scope(|scope| {
-        for (ins, outs) in cmds.chunks(chunk).zip(out.chunks_mut(chunk)) {
-            scope.spawn(move || {
-                for (c, o) in ins.iter().zip(outs) {
-                    *o = Some(stroke_average_unchecked(p, c).0);
-                }
-            });
+    map_parts((&mut out[..], cmds), threads, 1, |(outs, ins): (&mut [Option<StrokeAverages>], &[WingCommand])| {
+        for (o, c) in outs.iter_mut().zip(ins) {
+            *o = Some(stroke_average_unchecked(p, c).0);
         }
     });
-    Ok(out.into_iter().map(|o| o.expect("every chunk was computed")).collect())
+    Ok(out.into_iter().map(|o| o.expect("every part was computed")).collect())
 }
 
 /// The wing's state at the start of a cycle once the motion is periodic: where a vehicle
@@ -152,11 +150,11 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
     }
     let period = cmd.stroke.period();
     let averages = StrokeAverages {
-        lift: y[LIFT] / period,
-        thrust: y[THRUST] / period,
-        lateral: y[LATERAL] / period,
-        stroke_power: y[P_STROKE] / period,
-        impedance_power: y[P_IMP] / period,
+        lift_N: y[LIFT] / period,
+        thrust_N: y[THRUST] / period,
+        lateral_N: y[LATERAL] / period,
+        stroke_power_W: y[P_STROKE] / period,
+        impedance_power_W: y[P_IMP] / period,
         pitch_min: pitch.0,
         pitch_max: pitch.1,
     };
@@ -168,7 +166,7 @@ mod tests {
     use super::*;
 
     fn cmd(krot: f64, psi0: f64) -> WingCommand {
-        WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke: Params::default().nominal_stroke() }
+        WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke: Stroke::nominal(&Params::default()) }
     }
 
     #[test]
@@ -176,9 +174,9 @@ mod tests {
         let p = Params::default();
         let plus = stroke_average(&p, &cmd(5e-3, 0.1)).unwrap();
         let minus = stroke_average(&p, &cmd(5e-3, -0.1)).unwrap();
-        assert!(minus.thrust > 0.0, "psi0 < 0 gives forward thrust (§5)");
-        assert!((plus.thrust + minus.thrust).abs() < 1e-9 * minus.thrust);
-        assert!((plus.lift - minus.lift).abs() < 1e-9 * plus.lift);
+        assert!(minus.thrust_N > 0.0, "psi0 < 0 gives forward thrust (§5)");
+        assert!((plus.thrust_N + minus.thrust_N).abs() < 1e-9 * minus.thrust_N);
+        assert!((plus.lift_N - minus.lift_N).abs() < 1e-9 * plus.lift_N);
     }
 
     #[test]

@@ -123,6 +123,23 @@ impl FlightConfig {
         Self::from_toml_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
     }
 
+    /// This config with whole sections replaced: `sections` maps a section's name (`pitch`,
+    /// `mim`, `scfm`, `limits`) to a JSON object of all its fields. The result is checked.
+    pub fn with_sections(
+        &self,
+        sections: impl IntoIterator<Item = (String, serde_json::Value)>,
+    ) -> Result<Self, Error> {
+        let mut map = match serde_json::to_value(self) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => unreachable!("a flight config serialises to an object"),
+        };
+        map.extend(sections);
+        let c: FlightConfig =
+            serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| Error::Config(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
     /// Checks that every number is finite and every limit pair is ordered.
     pub fn validate(&self) -> Result<(), Error> {
         let s = &self.scfm;
@@ -304,6 +321,9 @@ impl Controller for Scfm {
     }
 }
 
+/// The names of the baseline controllers.
+pub const BASELINES: [&str; 2] = ["mim", "scfm"];
+
 /// A baseline controller by name: "mim" or "scfm".
 pub fn baseline(name: &str, p: &Params, gains: &FlightConfig) -> Result<Box<dyn Controller>, Error> {
     baseline_trimmed(name, p, gains, trim(p)?.k_op)
@@ -314,7 +334,10 @@ pub fn baseline_trimmed(name: &str, p: &Params, gains: &FlightConfig, k_op: f64)
     match name {
         "mim" => Ok(Box::new(Mim::trimmed(p, gains, k_op))),
         "scfm" => Ok(Box::new(Scfm::trimmed(p, gains, k_op))),
-        other => Err(Error::Invalid(format!("controller {other:?} is not one of \"mim\", \"scfm\""))),
+        other => Err(Error::Invalid(format!(
+            "controller {other:?} is not one of {}",
+            BASELINES.map(|b| format!("{b:?}")).join(", ")
+        ))),
     }
 }
 

@@ -1,8 +1,8 @@
-//! The one error type of the core. Bad input is reported, never panicked on.
+//! The validation vocabulary of the core: the one error type, the allowed range of a
+//! value, and the check of one value against its range. A leaf module: it uses no other
+//! module of the crate. Bad input is reported, never panicked on.
 
 use std::fmt;
-
-use crate::params::Range;
 
 /// Why a request was refused.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,6 +25,19 @@ pub enum Error {
     Config(String),
     /// A computation that has no answer for these inputs (e.g. no hover trim).
     NoSolution(String),
+}
+
+impl Error {
+    /// The same error about a value that the caller knows by a longer name (e.g. the field
+    /// `1` of `action[3]`): an out-of-range error's name becomes `prefix` + name.
+    pub fn within(self, prefix: &str) -> Self {
+        match self {
+            Error::OutOfRange { name, value, range, unit } => {
+                Error::OutOfRange { name: format!("{prefix}{name}"), value, range, unit }
+            }
+            e => e,
+        }
+    }
 }
 
 impl fmt::Display for Error {
@@ -55,5 +68,65 @@ pub fn check_field(name: &str, value: f64, range: Range, unit: &'static str) -> 
         Ok(())
     } else {
         Err(Error::OutOfRange { name: name.to_owned(), value, range, unit })
+    }
+}
+
+/// The allowed range of a parameter, checked by [`check_field`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Range {
+    /// Finite and strictly positive.
+    Positive,
+    /// Finite and zero or positive.
+    NonNegative,
+    /// Finite and strictly between the two bounds.
+    Open(f64, f64),
+    /// Finite and between the two bounds, both included.
+    Closed(f64, f64),
+    /// A whole number, at least this.
+    AtLeast(u32),
+    /// One of the named choices (serde checks it when parsing).
+    OneOf(&'static str),
+}
+
+impl Range {
+    /// Whether `x` lies in the range (NaN and infinities never do).
+    pub fn contains(&self, x: f64) -> bool {
+        x.is_finite()
+            && match *self {
+                Range::Positive => x > 0.0,
+                Range::NonNegative => x >= 0.0,
+                Range::Open(lo, hi) => lo < x && x < hi,
+                Range::Closed(lo, hi) => lo <= x && x <= hi,
+                Range::AtLeast(n) => x >= f64::from(n),
+                Range::OneOf(_) => true,
+            }
+    }
+}
+
+impl Range {
+    /// The same range with its bounds in degrees (for messages about angles).
+    pub fn to_degrees(self) -> Range {
+        match self {
+            Range::Open(lo, hi) => Range::Open(round_deg(lo), round_deg(hi)),
+            Range::Closed(lo, hi) => Range::Closed(round_deg(lo), round_deg(hi)),
+            r => r,
+        }
+    }
+}
+
+fn round_deg(rad: f64) -> f64 {
+    (rad.to_degrees() * 1e9).round() / 1e9
+}
+
+impl fmt::Display for Range {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Range::Positive => write!(f, "(0, inf)"),
+            Range::NonNegative => write!(f, "[0, inf)"),
+            Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
+            Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
+            Range::AtLeast(n) => write!(f, "whole numbers >= {n}"),
+            Range::OneOf(choices) => write!(f, "one of {choices}"),
+        }
     }
 }

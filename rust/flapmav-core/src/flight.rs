@@ -5,14 +5,18 @@
 //! A flight that tumbles, leaves the flight box or produces a non-finite state has lost
 //! control: it ends there, `lost_control` says why, and its summary covers only the finite
 //! part, so no NaN reaches a table.
+//!
+//! A recorded flight's history has the columns of [`LOG_COLUMNS`].
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::control::{Controller, FlightLimits};
-use crate::error::Error;
+use crate::control::{baseline, Controller, FlightConfig, FlightLimits};
+use crate::error::{check_field, Error, Range};
+use crate::fields::Table;
 use crate::maneuver::Maneuver;
 use crate::params::Params;
+use crate::trim::trim;
 use crate::vehicle::{step_cycle, CycleCommand, Disturbance, VehicleState};
 
 /// The vehicle at the start of one cycle, and the command it got for that cycle.
@@ -26,34 +30,31 @@ pub struct Sample {
     pub command: CycleCommand,
 }
 
-/// Why a flight ended early.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LostControl {
-    /// When (s).
-    pub time: f64,
-    /// What happened, in words.
-    pub reason: String,
-}
-
-/// The figures of one flight (§7).
+/// The figures of one flight (§7). The names carry their units, as every reported quantity
+/// does (crate docs).
+#[allow(non_snake_case)]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Energy spent, E_IM = E_stroke + impedance term (§4) (J).
-    pub energy: f64,
+    pub energy_J: f64,
     /// The stroke part of it, E_stroke (J).
-    pub energy_stroke: f64,
+    pub energy_stroke_J: f64,
     /// energy / duration (W).
-    pub mean_power: f64,
+    pub mean_power_W: f64,
     /// Time flown (s).
-    pub duration: f64,
+    pub duration_s: f64,
     /// RMS distance to the reference over the cycle starts (m).
-    pub rms_error: f64,
+    pub rms_error_m: f64,
     /// Largest distance to the reference at a cycle start (m).
-    pub max_error: f64,
+    pub max_error_m: f64,
     /// Speed at the end (m/s), averaged over the last cycle.
-    pub final_speed: f64,
-    /// Set when the flight lost control.
-    pub lost_control: Option<LostControl>,
+    pub final_speed_mps: f64,
+    /// Whether the flight lost control (and ended there).
+    pub lost_control: bool,
+    /// What happened, in words, when it did.
+    pub lost_control_reason: Option<String>,
+    /// When it did (s).
+    pub lost_control_time_s: Option<f64>,
 }
 
 /// A whole flight: its samples (if recorded), its last state and its summary.
@@ -106,7 +107,7 @@ pub fn fly_from(
     let mut state = start;
     let mut samples = Vec::new();
     let (mut sum_sq, mut max_err, mut n) = (0.0, 0.0f64, 0usize);
-    let mut lost = None;
+    let mut lost: Option<(String, f64)> = None;
     // Half a step of slack so that rounding in the accumulated time does not add a cycle.
     let slack = 0.5 * 2.0 * std::f64::consts::PI / p.stroke_omega * 1e-6;
     loop {
@@ -125,7 +126,7 @@ pub fn fly_from(
         let mut next = state.clone();
         step_cycle(p, &mut next, &command, disturbance)?;
         if let Some(reason) = check(limits, &next) {
-            lost = Some(LostControl { time: next.time, reason });
+            lost = Some((reason, next.time));
             if next.is_finite() {
                 state = next;
             }
@@ -136,23 +137,99 @@ pub fn fly_from(
     let duration = state.time - t0;
     let energy = state.energy.total() - e0.total();
     let summary = Summary {
-        energy,
-        energy_stroke: state.energy.stroke - e0.stroke,
-        mean_power: if duration > 0.0 { energy / duration } else { 0.0 },
-        duration,
-        rms_error: (sum_sq / n as f64).sqrt(),
-        max_error: max_err,
-        final_speed: state.mean_velocity.norm(),
-        lost_control: lost,
+        energy_J: energy,
+        energy_stroke_J: state.energy.stroke - e0.stroke,
+        mean_power_W: if duration > 0.0 { energy / duration } else { 0.0 },
+        duration_s: duration,
+        rms_error_m: (sum_sq / n as f64).sqrt(),
+        max_error_m: max_err,
+        final_speed_mps: state.mean_velocity.norm(),
+        lost_control: lost.is_some(),
+        lost_control_time_s: lost.as_ref().map(|l| l.1),
+        lost_control_reason: lost.map(|l| l.0),
     };
     Ok(FlightLog { samples, last: state, summary })
+}
+
+/// One column of a flight's history: its name, unit, meaning, and its value in a sample.
+#[derive(Clone, Copy)]
+pub struct LogColumn {
+    /// Its name (with its unit, as every reported quantity).
+    pub name: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// Its meaning.
+    pub doc: &'static str,
+    /// Its value in one sample.
+    pub get: fn(&Sample) -> f64,
+}
+
+const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(&Sample) -> f64) -> LogColumn {
+    LogColumn { name, unit, doc, get }
+}
+
+/// The columns of a flight's history: one value per recorded sample (a stroke cycle's
+/// start, with the command given for that cycle).
+pub const LOG_COLUMNS: [LogColumn; 32] = [
+    col("t_s", "s", "time", |s| s.state.time),
+    col("x_m", "m", "position of the centre of mass, world X", |s| s.state.position.x),
+    col("y_m", "m", "world Y", |s| s.state.position.y),
+    col("z_m", "m", "world Z", |s| s.state.position.z),
+    col("x_ref_m", "m", "the reference position, X", |s| s.reference.x),
+    col("y_ref_m", "m", "the reference position, Y", |s| s.reference.y),
+    col("z_ref_m", "m", "the reference position, Z", |s| s.reference.z),
+    col("vx_mps", "m/s", "mean velocity over the last cycle, world X", |s| s.state.mean_velocity.x),
+    col("vy_mps", "m/s", "mean velocity, world Y", |s| s.state.mean_velocity.y),
+    col("vz_mps", "m/s", "mean velocity, world Z", |s| s.state.mean_velocity.z),
+    col("roll", "rad", "attitude, intrinsic X-Y'-Z''", |s| s.state.roll_pitch_yaw()[0]),
+    col("pitch", "rad", "positive nose down", |s| s.state.roll_pitch_yaw()[1]),
+    col("yaw", "rad", "yaw", |s| s.state.roll_pitch_yaw()[2]),
+    col("rate_x", "rad/s", "body angular velocity at the sample, x", |s| s.state.rates.x),
+    col("rate_y", "rad/s", "body angular velocity, y", |s| s.state.rates.y),
+    col("rate_z", "rad/s", "body angular velocity, z", |s| s.state.rates.z),
+    col("cmd_omega", "rad/s", "stroke angular frequency command", |s| s.command.omega),
+    col("cmd_bias", "rad", "stroke bias command", |s| s.command.bias),
+    col("cmd_krot_r", "N*m/rad", "stiffness command, right wing", |s| s.command.impedance[0].krot),
+    col("cmd_krot_l", "N*m/rad", "stiffness command, left wing", |s| s.command.impedance[1].krot),
+    col("cmd_psi0_r", "rad", "spring equilibrium command, right wing", |s| s.command.impedance[0].psi0),
+    col("cmd_psi0_l", "rad", "spring equilibrium command, left wing", |s| s.command.impedance[1].psi0),
+    col("cmd_split_r", "1", "split-cycle fraction, right wing", |s| s.command.split[0]),
+    col("cmd_split_l", "1", "split-cycle fraction, left wing", |s| s.command.split[1]),
+    col("krot_r", "N*m/rad", "filtered stiffness, right wing", |s| s.state.wings[0].krot()),
+    col("krot_l", "N*m/rad", "filtered stiffness, left wing", |s| s.state.wings[1].krot()),
+    col("psi0_r", "rad", "filtered spring equilibrium, right wing", |s| s.state.wings[0].psi0),
+    col("psi0_l", "rad", "filtered spring equilibrium, left wing", |s| s.state.wings[1].psi0),
+    col("bias", "rad", "filtered stroke bias", |s| s.state.bias),
+    col("energy_J", "J", "cumulative energy E_IM (§4)", |s| s.state.energy.total()),
+    col("energy_stroke_J", "J", "its stroke part", |s| s.state.energy.stroke),
+    col("energy_impedance_J", "J", "its impedance part", |s| s.state.energy.impedance),
+];
+
+/// Flies the built-in maneuver or waypoint file `maneuver` (see [`Maneuver::named`]) with
+/// the baseline `controller` ("mim" or "scfm") from the periodic hover start, for
+/// `duration_s` (default: the maneuver's own). Returns the maneuver (for its name) and the log.
+pub fn fly_baseline(
+    p: &Params,
+    flight: &FlightConfig,
+    controller: &str,
+    maneuver: &str,
+    duration_s: Option<f64>,
+    record: bool,
+) -> Result<(Maneuver, FlightLog), Error> {
+    p.validate()?;
+    flight.validate()?;
+    let m = Maneuver::named(maneuver)?;
+    let until = duration_s.unwrap_or(m.duration);
+    check_field("duration_s", until, Range::Positive, "s")?;
+    let c = baseline(controller, p, flight)?;
+    let start = VehicleState::hovering(p, trim(p)?.k_op)?;
+    let log = fly_from(p, c.as_ref(), &m, &flight.limits, start, until, &Disturbance::default(), record)?;
+    Ok((m, log))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::{baseline, FlightConfig};
-    use crate::trim::trim;
 
     fn start(p: &Params) -> VehicleState {
         VehicleState::hovering(p, trim(p).unwrap().k_op).unwrap()
@@ -167,9 +244,9 @@ mod tests {
             let c = baseline(name, &p, &cfg).unwrap();
             let log =
                 fly_from(&p, c.as_ref(), &m, &cfg.limits, start(&p), 4.0, &Disturbance::default(), false).unwrap();
-            assert!(log.summary.lost_control.is_none(), "{name}");
-            assert!(log.summary.max_error < 5e-3, "{name}: {:?}", log.summary);
-            assert!(log.summary.energy > 0.0);
+            assert!(!log.summary.lost_control, "{name}");
+            assert!(log.summary.max_error_m < 5e-3, "{name}: {:?}", log.summary);
+            assert!(log.summary.energy_J > 0.0);
         }
     }
 
@@ -187,9 +264,9 @@ mod tests {
             let resumed: VehicleState = serde_json::from_str(&saved).unwrap();
             let second = fly_from(&p, c.as_ref(), &m, &cfg.limits, resumed, 3.0, &d, false).unwrap();
             assert_eq!(second.last, whole.last, "{name}");
-            assert!(first.summary.energy > 0.0 && second.summary.energy > 0.0);
-            let sum = first.summary.energy + second.summary.energy;
-            assert!((sum - whole.summary.energy).abs() <= 1e-12 * whole.summary.energy, "{name}");
+            assert!(first.summary.energy_J > 0.0 && second.summary.energy_J > 0.0);
+            let sum = first.summary.energy_J + second.summary.energy_J;
+            assert!((sum - whole.summary.energy_J).abs() <= 1e-12 * whole.summary.energy_J, "{name}");
         }
     }
 
@@ -201,9 +278,9 @@ mod tests {
         let c = baseline("mim", &p, &cfg).unwrap();
         let m = Maneuver::builtin("forward").unwrap();
         let log = fly_from(&p, c.as_ref(), &m, &cfg.limits, start(&p), 15.0, &Disturbance::default(), true).unwrap();
-        let lost = log.summary.lost_control.expect("left the box");
-        assert!(lost.reason.contains("flight box"), "{lost:?}");
-        assert!(log.summary.duration < 15.0 && log.summary.energy.is_finite());
+        let reason = log.summary.lost_control_reason.expect("left the box");
+        assert!(log.summary.lost_control && reason.contains("flight box"), "{reason}");
+        assert!(log.summary.duration_s < 15.0 && log.summary.energy_J.is_finite());
     }
 
     #[test]
@@ -214,8 +291,8 @@ mod tests {
         let m = Maneuver::builtin("hover").unwrap();
         let kick = Disturbance { torque: Vector3::new(2e-3, 0.0, 0.0), ..Disturbance::default() };
         let log = fly_from(&p, c.as_ref(), &m, &cfg.limits, start(&p), 2.0, &kick, false).unwrap();
-        let lost = log.summary.lost_control.expect("tumbled");
-        assert!(lost.reason.contains("tumbled"), "{lost:?}");
-        assert!(log.summary.rms_error.is_finite());
+        let reason = log.summary.lost_control_reason.expect("tumbled");
+        assert!(reason.contains("tumbled"), "{reason}");
+        assert!(log.summary.rms_error_m.is_finite());
     }
 }

@@ -12,21 +12,32 @@
 //! - Stroke angle phi, positive toward the front; pitch psi from the vertical, positive
 //!   when the trailing edge swings toward the direction of positive phi_dot (§2.2).
 //!
-//! The modules, from the wing up: [`params`] (the one config), [`stroke`], [`aero`],
+//! - Names: every quantity the crate reports (stroke averages, trims, step infos, flight
+//!   summaries, history columns, state and observation spans) and every setting of an
+//!   environment carries its SI unit as a suffix (`lift_N`, `energy_J`, `time_s`,
+//!   `position_scale_m`, `velocity_error_mps`); angles (rad), angular rates (rad/s),
+//!   stiffnesses (N*m/rad) and pure numbers carry none. The model's parameter table
+//!   ([`Params`]) keeps the thesis's symbols (`rho`, `m_body`, `j_psi`), with their units in
+//!   the table. A unit that is not SI is always named (`impedance_filter_hz`). Python uses the
+//!   same names: nothing is renamed at the boundary.
+//!
+//! The modules, from the wing up: [`error`] (the validation vocabulary, a leaf) and
+//! [`fields`] (field tables and layouts); [`params`] (the one config), [`stroke`], [`aero`],
 //! [`wing`], [`energy`], [`average`] and [`mod@trim`] (one wing, body fixed); [`vehicle`] (the
-//! 6-DoF body with both wings), [`control`] (the MIM and SCFM baselines), [`maneuver`]
-//! (references) and [`flight`]; [`mod@env`] (N vehicles as RL environments); [`machine`]
-//! (the CPU's measured ceiling, for the throughput benchmark).
+//! 6-DoF body with both wings, and its lane kernel, built for the instruction set that
+//! [`simd`] detects), [`control`] (the MIM and SCFM baselines), [`maneuver`] (references)
+//! and [`flight`]; [`mod@env`] (N vehicles as RL environments); [`parallel`] (the one
+//! thread fan-out that every batch uses).
 //!
 //! This crate knows nothing of Python; `flapmav-py` wraps it.
 //!
 //! ```
-//! use flapmav_core::{stroke_average, trim, ImpedanceCommand, Params, WingCommand};
+//! use flapmav_core::{stroke_average, trim, ImpedanceCommand, Params, Stroke, WingCommand};
 //! let p = Params::default();
 //! let k_op = trim(&p).unwrap().k_op;
-//! let cmd = WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: p.nominal_stroke() };
+//! let cmd = WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: Stroke::nominal(&p) };
 //! let avg = stroke_average(&p, &cmd).unwrap();
-//! assert!((avg.lift / p.weight() - 0.5).abs() < 1e-6);
+//! assert!((avg.lift_N / p.weight() - 0.5).abs() < 1e-6);
 //! ```
 
 pub mod aero;
@@ -35,30 +46,23 @@ pub mod control;
 pub mod energy;
 pub mod env;
 pub mod error;
+pub mod fields;
 pub mod flight;
 pub mod integrate;
-pub mod machine;
 pub mod maneuver;
+pub mod parallel;
 pub mod params;
+pub mod simd;
 pub mod stroke;
 pub mod trim;
 pub mod vehicle;
 pub mod wing;
 
 pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingCommand};
-pub use error::Error;
-pub use params::{Airflow, FieldInfo, Params, Range, FIELDS};
+pub use error::{Error, Range};
+pub use fields::{FieldInfo, Setting, Span, Table};
+pub use params::{Airflow, Params, FIELDS};
 pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
 pub use trim::{trim, Trim};
 pub use vehicle::{step_cycle, CycleCommand, Disturbance, Energy, VehicleState};
 pub use wing::{ImpedanceCommand, WingState};
-
-/// The number of threads to use for a request of `requested` (0: all cores). The core
-/// count is read once: asking the system costs file reads (cgroup limits) on every call.
-pub(crate) fn thread_count(requested: usize) -> usize {
-    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    match requested {
-        0 => *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get())),
-        t => t,
-    }
-}

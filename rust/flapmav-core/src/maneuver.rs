@@ -174,6 +174,17 @@ fn moves(points: &[(f64, f64, f64)]) -> Vec<Segment> {
 }
 
 impl Maneuver {
+    /// A built-in maneuver by name (see [`MANEUVERS`]), or a waypoint file: a `.toml` or
+    /// `.csv` path (see [`Maneuver::from_path`]). Any other text is refused with the names
+    /// of the built-in maneuvers.
+    pub fn named(name_or_path: &str) -> Result<Self, Error> {
+        if !MANEUVERS.contains(&name_or_path) && (name_or_path.ends_with(".toml") || name_or_path.ends_with(".csv")) {
+            Self::from_path(Path::new(name_or_path))
+        } else {
+            Self::builtin(name_or_path)
+        }
+    }
+
     /// A built-in maneuver of §7 by name (see [`MANEUVERS`]).
     pub fn builtin(name: &str) -> Result<Self, Error> {
         let (duration, segments) = match name {

@@ -2,92 +2,19 @@
 //! numerics choices of §2).
 //!
 //! Every parameter is a field of [`Params`]. Its default, unit, meaning and allowed
-//! range are written once, in the `params!` table below, and everything else (the
-//! Python `Params` class, the CLI, the docs) reads them from here.
+//! range are written once, in the field table below, and everything else (the Python
+//! `Params` class, the CLI, the docs) reads them from here.
 //!
-//! Units are SI and angles are radians, as inside all of the code; a field whose unit
-//! is not SI radians says so in its name (`impedance_filter_hz`).
+//! Units are SI and angles are radians, as inside all of the code. The fields keep the
+//! model's own symbols (`rho`, `m_body`, `j_psi`), their units in the table; a field whose
+//! unit is not SI radians says so in its name (`impedance_filter_hz`).
 
 use std::f64::consts::PI;
-use std::fmt;
-use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check_field, Error};
-
-/// The allowed range of a parameter, checked by [`Params::validate`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Range {
-    /// Finite and strictly positive.
-    Positive,
-    /// Finite and zero or positive.
-    NonNegative,
-    /// Finite and strictly between the two bounds.
-    Open(f64, f64),
-    /// Finite and between the two bounds, both included.
-    Closed(f64, f64),
-    /// A whole number, at least this.
-    AtLeast(u32),
-    /// One of the named choices (serde checks it when parsing).
-    OneOf(&'static str),
-}
-
-impl Range {
-    /// Whether `x` lies in the range (NaN and infinities never do).
-    pub fn contains(&self, x: f64) -> bool {
-        x.is_finite()
-            && match *self {
-                Range::Positive => x > 0.0,
-                Range::NonNegative => x >= 0.0,
-                Range::Open(lo, hi) => lo < x && x < hi,
-                Range::Closed(lo, hi) => lo <= x && x <= hi,
-                Range::AtLeast(n) => x >= f64::from(n),
-                Range::OneOf(_) => true,
-            }
-    }
-}
-
-impl Range {
-    /// The same range with its bounds in degrees (for messages about angles).
-    pub fn to_degrees(self) -> Range {
-        match self {
-            Range::Open(lo, hi) => Range::Open(round_deg(lo), round_deg(hi)),
-            Range::Closed(lo, hi) => Range::Closed(round_deg(lo), round_deg(hi)),
-            r => r,
-        }
-    }
-}
-
-fn round_deg(rad: f64) -> f64 {
-    (rad.to_degrees() * 1e9).round() / 1e9
-}
-
-impl fmt::Display for Range {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match *self {
-            Range::Positive => write!(f, "(0, inf)"),
-            Range::NonNegative => write!(f, "[0, inf)"),
-            Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
-            Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
-            Range::AtLeast(n) => write!(f, "whole numbers >= {n}"),
-            Range::OneOf(choices) => write!(f, "one of {choices}"),
-        }
-    }
-}
-
-/// What is known about one field of [`Params`]: the single source of its docs.
-#[derive(Clone, Copy, Debug)]
-pub struct FieldInfo {
-    /// The field's name, as in config files and in Python.
-    pub name: &'static str,
-    /// Its unit ("1" for a pure number).
-    pub unit: &'static str,
-    /// Its meaning, with the MODEL.md section that defines it.
-    pub doc: &'static str,
-    /// Its allowed range.
-    pub range: Range,
-}
+use crate::error::{Error, Range};
+use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
 
 /// How the air meets the wings (MODEL.md §3.4).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -102,63 +29,14 @@ pub enum Airflow {
     Relative,
 }
 
-/// A parameter value that can be range-checked.
-trait AsChecked {
-    fn as_checked(&self) -> f64;
-}
-impl AsChecked for Airflow {
-    fn as_checked(&self) -> f64 {
-        0.0 // any variant serde accepts is valid
-    }
-}
-impl AsChecked for f64 {
-    fn as_checked(&self) -> f64 {
-        *self
-    }
-}
-impl AsChecked for u32 {
-    fn as_checked(&self) -> f64 {
-        f64::from(*self)
-    }
-}
+checked_by_serde!(Airflow);
 
-macro_rules! params {
-    ($( $(#[doc = $doc:literal])+ $name:ident : $ty:ty = $default:expr, $unit:literal, $range:expr; )*) => {
-        /// Every parameter of the model, with the defaults of MODEL.md §1.
-        ///
-        /// Load overrides with [`Params::from_path`] (TOML or JSON); unknown keys are
-        /// an error. Call [`Params::validate`] before use; the constructors do.
-        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-        #[serde(default, deny_unknown_fields)]
-        pub struct Params {
-            $(
-                $(#[doc = $doc])+
-                #[doc = concat!("\n\nUnit: ", $unit, ".")]
-                pub $name: $ty,
-            )*
-        }
-
-        impl Default for Params {
-            fn default() -> Self {
-                Self { $( $name: $default, )* }
-            }
-        }
-
-        /// The table of every field of [`Params`]: name, unit, doc and range.
-        pub const FIELDS: &[FieldInfo] = &[
-            $( FieldInfo { name: stringify!($name), unit: $unit, doc: concat!($($doc),+).trim_ascii(), range: $range }, )*
-        ];
-
-        impl Params {
-            /// Each field's value as a number, in the order of [`FIELDS`].
-            fn checked_values(&self) -> Vec<f64> {
-                vec![ $( AsChecked::as_checked(&self.$name), )* ]
-            }
-        }
-    };
-}
-
-params! {
+field_table! {
+    /// Every parameter of the model, with the defaults of MODEL.md §1.
+    ///
+    /// Load overrides with [`Table::from_path`] (TOML or JSON); unknown keys are
+    /// an error. Call [`Table::validate`] before use; the constructors do.
+    pub struct Params, table FIELDS;
     /// Air density (§1).
     rho: f64 = 1.28, "kg/m^3", Range::Positive;
     /// Gravitational acceleration (§1).
@@ -230,12 +108,12 @@ params! {
     warmup_cycles: u32 = 5, "1", Range::AtLeast(0);
 }
 
-impl Params {
-    /// Checks every field against its range, and the relations between fields.
-    pub fn validate(&self) -> Result<(), Error> {
-        for (info, value) in FIELDS.iter().zip(self.checked_values()) {
-            check_field(info.name, value, info.range, info.unit)?;
-        }
+impl Table for Params {
+    const FIELDS: &'static [FieldInfo] = FIELDS;
+    const NOUN: &'static str = "parameter";
+
+    fn validate(&self) -> Result<(), Error> {
+        self.check_fields()?;
         if self.krot_min >= self.krot_max {
             return Err(Error::Invalid(format!(
                 "krot_min = {} must be below krot_max = {}",
@@ -244,37 +122,9 @@ impl Params {
         }
         Ok(())
     }
+}
 
-    /// Parses a TOML document of overrides and validates the result.
-    pub fn from_toml_str(text: &str) -> Result<Self, Error> {
-        let p: Params = toml::from_str(text).map_err(|e| Error::Config(e.message().to_owned()))?;
-        p.validate()?;
-        Ok(p)
-    }
-
-    /// Parses a JSON object of overrides and validates the result.
-    pub fn from_json_str(text: &str) -> Result<Self, Error> {
-        let p: Params = serde_json::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
-        p.validate()?;
-        Ok(p)
-    }
-
-    /// Loads overrides from a `.toml` or `.json` file (chosen by the extension).
-    pub fn from_path(path: &Path) -> Result<Self, Error> {
-        let in_file = |m: String| Error::Config(format!("{}: {m}", path.display()));
-        let parse: fn(&str) -> Result<Self, Error> = match path.extension().and_then(|e| e.to_str()) {
-            Some("json") => Self::from_json_str,
-            Some("toml") => Self::from_toml_str,
-            other => return Err(in_file(format!("extension {other:?} is not one of \"toml\", \"json\""))),
-        };
-        let text =
-            std::fs::read_to_string(path).map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
-        parse(&text).map_err(|e| match e {
-            Error::Config(m) => in_file(m),
-            e => e,
-        })
-    }
-
+impl Params {
     /// The body weight m_body * g (N): the unit "bw" of forces in tables and plots.
     pub fn weight(&self) -> f64 {
         self.m_body * self.g
@@ -289,16 +139,6 @@ impl Params {
     pub fn z_cop(&self) -> f64 {
         self.z_cop_per_span * self.wing_span
     }
-
-    /// The nominal stroke of §1 with its bias.
-    pub fn nominal_stroke(&self) -> crate::stroke::Stroke {
-        crate::stroke::Stroke {
-            amplitude: self.stroke_amplitude,
-            omega: self.stroke_omega,
-            split: self.stroke_split,
-            bias: self.stroke_bias,
-        }
-    }
 }
 
 #[cfg(test)]
@@ -308,7 +148,6 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_every_field_is_documented() {
         Params::default().validate().unwrap();
-        assert_eq!(FIELDS.len(), Params::default().checked_values().len());
         for f in FIELDS {
             assert!(!f.doc.is_empty() && !f.unit.is_empty(), "{}", f.name);
         }

@@ -9,8 +9,8 @@
 
 use std::f64::consts::PI;
 
-use crate::error::{check_field, Error};
-use crate::params::Range;
+use crate::error::{check_field, Error, Range};
+use crate::params::Params;
 
 /// The stroke parameters of one cycle (§2.1).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -56,6 +56,11 @@ pub struct StrokeKinematics {
 }
 
 impl Stroke {
+    /// The nominal stroke of the vehicle `p` (§1), with its bias.
+    pub fn nominal(p: &Params) -> Self {
+        Stroke { amplitude: p.stroke_amplitude, omega: p.stroke_omega, split: p.stroke_split, bias: p.stroke_bias }
+    }
+
     /// Checks the stroke against its physical ranges. Names the offending field.
     pub fn validate(&self) -> Result<(), Error> {
         check_field("amplitude", self.amplitude, Range::Open(0.0, PI / 2.0), "rad")?;

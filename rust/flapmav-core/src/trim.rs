@@ -6,20 +6,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::average::{stroke_average_batch, WingCommand};
 use crate::error::Error;
+use crate::fields::Table;
 use crate::params::Params;
+use crate::stroke::Stroke;
 use crate::wing::ImpedanceCommand;
 
 /// The hover trim of one vehicle.
+#[allow(non_snake_case)]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Trim {
     /// k_op (N*m/rad): two wings lift one body weight, on the stiff side of the peak.
     pub k_op: f64,
     /// Lift of one wing at k_op (N); half the body weight, to the solver's tolerance.
-    pub lift: f64,
+    pub lift_N: f64,
     /// The stiffness of largest lift (N*m/rad).
     pub k_peak: f64,
     /// The largest lift of one wing (N).
-    pub peak_lift: f64,
+    pub peak_lift_N: f64,
 }
 
 /// Where the lift peak is searched for: log10(k_rot) from here ...
@@ -30,12 +33,12 @@ const LOG10_K_HI: f64 = 0.0;
 const SCAN_POINTS: usize = 41;
 
 fn lifts(p: &Params, log10_k: &[f64]) -> Result<Vec<f64>, Error> {
-    let stroke = p.nominal_stroke();
+    let stroke = Stroke::nominal(p);
     let cmds: Vec<_> = log10_k
         .iter()
         .map(|&x| WingCommand { impedance: ImpedanceCommand { krot: 10f64.powf(x), psi0: 0.0 }, stroke })
         .collect();
-    Ok(stroke_average_batch(p, &cmds, 1)?.iter().map(|a| a.lift).collect())
+    Ok(stroke_average_batch(p, &cmds, 1)?.iter().map(|a| a.lift_N).collect())
 }
 
 fn lift(p: &Params, log10_k: f64) -> Result<f64, Error> {
@@ -89,7 +92,7 @@ pub fn trim(p: &Params) -> Result<Trim, Error> {
         }
     }
     let x_op = 0.5 * (lo + hi);
-    Ok(Trim { k_op: 10f64.powf(x_op), lift: lift(p, x_op)?, k_peak: 10f64.powf(x_peak), peak_lift })
+    Ok(Trim { k_op: 10f64.powf(x_op), lift_N: lift(p, x_op)?, k_peak: 10f64.powf(x_peak), peak_lift_N: peak_lift })
 }
 
 #[cfg(test)]
@@ -100,7 +103,7 @@ mod tests {
     fn k_op_lifts_half_a_body_weight_on_the_stiff_side() {
         let p = Params::default();
         let t = trim(&p).unwrap();
-        assert!((t.lift / p.weight() - 0.5).abs() < 1e-9, "{t:?}");
+        assert!((t.lift_N / p.weight() - 0.5).abs() < 1e-9, "{t:?}");
         assert!(t.k_op > t.k_peak);
         assert!((1.4e-3..2.0e-3).contains(&t.k_peak), "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}");
     }

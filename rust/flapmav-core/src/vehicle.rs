@@ -34,8 +34,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::aero::{self, PlaneForce};
 use crate::average::{periodic_wing_state, WingCommand};
-use crate::error::{check_field, Error};
-use crate::params::{Airflow, Params, Range};
+use crate::error::{check_field, Error, Range};
+use crate::fields::Span;
+use crate::fields::Table;
+use crate::parallel::map_parts;
+use crate::params::{Airflow, Params};
 use crate::stroke::{Half, Stroke, StrokeKinematics};
 use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
@@ -143,7 +146,7 @@ impl VehicleState {
     pub fn hovering(p: &Params, krot: f64) -> Result<Self, Error> {
         let cmd = WingCommand {
             impedance: ImpedanceCommand { krot, psi0: 0.0 },
-            stroke: Stroke { bias: 0.0, ..p.nominal_stroke() },
+            stroke: Stroke { bias: 0.0, ..Stroke::nominal(p) },
         };
         let wing = periodic_wing_state(p, &cmd)?;
         let mut start = VehicleState {
@@ -218,18 +221,37 @@ impl VehicleState {
     }
 }
 
-// Layout of the flat RK4 state.
-const POS: usize = 0;
-const VEL: usize = 3;
-const QUAT: usize = 6; // w, x, y, z
-const OMEGA: usize = 10;
-const WING: [usize; 2] = [13, 17]; // psi, dpsi, log10_krot, psi0
-const BIAS: usize = 21;
-const E_STROKE: usize = 22;
-const E_IMP: usize = 23;
-const N: usize = 24;
+// Layout of the flat RK4 state (the spans of [`STATE_FIELDS`]).
+const POS: usize = STATE_FIELDS[0].start;
+const VEL: usize = STATE_FIELDS[1].start;
+const QUAT: usize = STATE_FIELDS[2].start; // w, x, y, z
+const OMEGA: usize = STATE_FIELDS[3].start;
+const WING: [usize; 2] = [STATE_FIELDS[4].start, STATE_FIELDS[5].start]; // psi, dpsi, log10_krot, psi0
+const BIAS: usize = STATE_FIELDS[6].start;
+const E_STROKE: usize = STATE_FIELDS[7].start;
+const E_IMP: usize = STATE_FIELDS[8].start;
+const N: usize = STATE_FIELDS[8].end();
 /// Length of [`VehicleState::to_array`].
 pub const STATE_LEN: usize = N;
+
+/// The layout of [`VehicleState::to_array`], the integrated state (§3.3).
+pub const STATE_FIELDS: [Span; 9] = [
+    Span { name: "position_m", start: 0, len: 3, unit: "m", doc: "position of the centre of mass, world axes" },
+    Span { name: "velocity_mps", start: 3, len: 3, unit: "m/s", doc: "velocity of the centre of mass, body axes" },
+    Span { name: "attitude", start: 6, len: 4, unit: "1", doc: "body-to-world rotation, unit quaternion w, x, y, z" },
+    Span { name: "rates", start: 10, len: 3, unit: "rad/s", doc: "angular velocity, body axes" },
+    Span {
+        name: "wing_r",
+        start: 13,
+        len: 4,
+        unit: "rad, rad/s, 1, rad",
+        doc: "right wing: pitch psi, its rate, filtered log10(k_rot / (N*m/rad)), filtered psi0",
+    },
+    Span { name: "wing_l", start: 17, len: 4, unit: "rad, rad/s, 1, rad", doc: "left wing, as wing_r" },
+    Span { name: "bias", start: 21, len: 1, unit: "rad", doc: "filtered stroke bias beta_phi" },
+    Span { name: "energy_stroke_J", start: 22, len: 1, unit: "J", doc: "stroke energy E_stroke so far (§4)" },
+    Span { name: "energy_impedance_J", start: 23, len: 1, unit: "J", doc: "impedance energy so far (§4)" },
+];
 
 fn vec3(y: &[f64; N], i: usize) -> Vector3<f64> {
     Vector3::new(y[i], y[i + 1], y[i + 2])
@@ -583,11 +605,9 @@ pub fn step_batch(
 ) -> Result<(), Error> {
     p.validate()?;
     cmd.validate()?;
-    let threads = crate::thread_count(threads).clamp(1, states.len().max(1));
-    // Threads take whole lane groups.
-    let chunk = (states.len().div_ceil(lanes::LANES).div_ceil(threads) * lanes::LANES).max(1);
     let (cmds, dists) = ([*cmd; lanes::LANES], [Disturbance::default(); lanes::LANES]);
-    let run = |part: &mut [VehicleState]| -> Result<(), Error> {
+    // Threads take whole lane groups.
+    let results = map_parts(states, threads, lanes::LANES, |part: &mut [VehicleState]| -> Result<(), Error> {
         for group in part.chunks_mut(lanes::LANES) {
             let n = group.len();
             for _ in 0..cycles {
@@ -598,15 +618,8 @@ pub fn step_batch(
             }
         }
         Ok(())
-    };
-    if threads == 1 {
-        return run(states);
-    }
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = states.chunks_mut(chunk).map(|part| scope.spawn(move || run(part))).collect();
-        handles.into_iter().map(|h| h.join().expect("a stepping thread panicked")).collect::<Result<Vec<()>, Error>>()
-    })?;
-    Ok(())
+    });
+    results.into_iter().collect()
 }
 
 #[cfg(test)]
@@ -616,6 +629,11 @@ mod tests {
 
     fn hover_cmd(p: &Params, k: f64) -> CycleCommand {
         CycleCommand::symmetric(k, 0.0, p.stroke_omega, 0.5, 0.0)
+    }
+
+    #[test]
+    fn the_state_layout_tiles_the_flat_state() {
+        assert!(crate::fields::tiles(&STATE_FIELDS, STATE_LEN));
     }
 
     #[test]

@@ -20,8 +20,8 @@
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
 use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
-use crate::machine::Build;
 use crate::params::{Airflow, Params};
+use crate::simd::Build;
 use crate::stroke::{Half, Stroke, StrokeKinematics};
 use crate::wing::FilterTarget;
 
@@ -548,99 +548,45 @@ mod tests {
 
     use super::*;
     use crate::trim::trim;
-    use crate::vehicle::{step_batch, step_cycle_plain, step_each, Stepper};
 
-    fn batch(n: usize) -> (Params, f64, Vec<VehicleState>) {
+    /// Eight vehicles off the hover orbit, each with a command and a disturbance of its own,
+    /// all with one stroke timing.
+    fn group(omega_ratio: f64, split: f64) -> (Params, Vec<VehicleState>, Vec<CycleCommand>, Vec<Disturbance>) {
         let p = Params::default();
         let k = trim(&p).unwrap().k_op;
         let start = VehicleState::hovering(&p, k).unwrap();
-        let states = (0..n)
-            .map(|i| {
-                let mut s = start.clone();
-                let f = i as f64;
-                s.position.x += 1e-3 * f;
-                s.velocity.z += 0.01 * f;
-                s.rates.y += 0.05 * f;
-                s.rates.x += 0.01 * f; // an asymmetric start: roll and yaw are excited
-                s.wings[0].psi += 0.01 * f;
-                s
-            })
-            .collect();
-        (p, k, states)
-    }
-
-    fn assert_close(a: &VehicleState, b: &VehicleState, tol: f64) {
-        for (x, y) in a.to_array().iter().zip(b.to_array()) {
-            assert!((x - y).abs() <= tol * x.abs().max(1e-3), "{x} {y}");
+        let mut states = vec![start; LANES];
+        let (mut cmds, mut dists) = (Vec::new(), Vec::new());
+        for (i, s) in states.iter_mut().enumerate() {
+            let f = i as f64;
+            (s.position.x, s.rates.x, s.wings[0].psi) = (1e-3 * f, 0.01 * f, s.wings[0].psi + 0.01 * f);
+            cmds.push(CycleCommand::symmetric(
+                k * (0.8 + 0.03 * f),
+                0.1 - 0.02 * f,
+                omega_ratio * p.stroke_omega,
+                split,
+                0.01 * f,
+            ));
+            dists.push(Disturbance {
+                force: Vector3::new(1e-4 * f, 0.0, 3e-4) * p.weight(),
+                torque: Vector3::new(1e-7, 0.0, -1e-7 * f),
+            });
         }
-        assert_eq!(a.time, b.time);
-        assert!((a.mean_velocity - b.mean_velocity).norm() <= tol * a.mean_velocity.norm().max(1e-3));
-        assert!((a.mean_rates - b.mean_rates).norm() <= tol * a.mean_rates.norm().max(1e-3));
-    }
-
-    /// A command and a disturbance of its own for each vehicle, all with one stroke timing.
-    fn mixed(p: &Params, k: f64, n: usize, omega: f64, split: f64) -> (Vec<CycleCommand>, Vec<Disturbance>) {
-        (0..n)
-            .map(|i| {
-                let f = i as f64;
-                let mut cmd =
-                    CycleCommand::symmetric(k * (0.8 + 0.03 * f), 0.1 - 0.02 * f, omega, split, 0.05 - 0.01 * f);
-                cmd.impedance[1].psi0 += 0.01 * f;
-                let dist = Disturbance {
-                    force: Vector3::new(1e-4 * f, -2e-4 * f, 3e-4) * p.weight(),
-                    torque: Vector3::new(1e-7, 2e-7 * f, -1e-7 * f),
-                };
-                (cmd, dist)
-            })
-            .unzip()
-    }
-
-    #[test]
-    fn the_lane_path_equals_the_plain_path_to_1e_12() {
-        let (p, k, states) = batch(11); // a full group and a partial one
-        for (omega, split) in [(p.stroke_omega * 1.03, 0.45), (p.stroke_omega, 0.5)] {
-            let (cmds, dists) = mixed(&p, k, states.len(), omega, split);
-            let (mut plain, mut fast) = (states.clone(), states.clone());
-            for _ in 0..5 {
-                for ((s, c), d) in plain.iter_mut().zip(&cmds).zip(&dists) {
-                    step_cycle_plain(&p, s, c, d).unwrap();
-                }
-                step_each(&p, &mut fast, &cmds, &dists).unwrap();
-            }
-            for (a, b) in plain.iter().zip(&fast) {
-                assert_close(a, b, 1e-12);
-            }
-        }
-    }
-
-    #[test]
-    fn a_vehicle_gets_the_same_bits_alone_as_in_a_group() {
-        let (p, k, states) = batch(8);
-        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega, 0.5);
-        let mut group = states.clone();
-        step_group::<LANES>(&p, &mut group, &cmds, &dists);
-        for i in 0..8 {
-            let mut alone = states[i].clone();
-            step_group::<1>(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]);
-            assert_eq!(alone, group[i]);
-        }
-        // A partial group too: its unused lanes do not leak into the used ones.
-        let mut part = states[..5].to_vec();
-        step_group::<LANES>(&p, &mut part, &cmds[..5], &dists[..5]);
-        assert_eq!(part, group[..5].to_vec());
+        (p, states, cmds, dists)
     }
 
     #[test]
     fn the_portable_build_agrees_with_the_one_this_cpu_runs() {
-        let (p, k, states) = batch(8);
-        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega * 0.97, 0.55);
+        let (p, states, cmds, dists) = group(0.97, 0.55);
         let (mut native, mut portable) = (states.clone(), states);
         for _ in 0..5 {
             step_group::<LANES>(&p, &mut native, &cmds, &dists);
             step_group_portable::<LANES>(&p, &mut portable, &cmds, &dists);
         }
         for (a, b) in native.iter().zip(&portable) {
-            assert_close(a, b, 1e-12);
+            for (x, y) in a.to_array().iter().zip(b.to_array()) {
+                assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3), "{x} {y}");
+            }
         }
     }
 
@@ -650,8 +596,7 @@ mod tests {
         if Build::detect() != Build::Avx512 {
             return; // this CPU can run only one of them
         }
-        let (p, k, states) = batch(8);
-        let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega, 0.5);
+        let (p, states, cmds, dists) = group(1.0, 0.5);
         let (mut wide, mut narrow) = (states.clone(), states);
         // SAFETY: the CPU has AVX-512 (checked above), and with it AVX2 and FMA.
         #[allow(unsafe_code)]
@@ -660,47 +605,6 @@ mod tests {
             step_group_avx2::<LANES>(&p, &mut narrow, &cmds, &dists);
         }
         assert_eq!(wide, narrow);
-    }
-
-    #[test]
-    fn step_each_groups_only_vehicles_that_share_the_stroke() {
-        let (p, k, states) = batch(12);
-        let (mut cmds, dists) = mixed(&p, k, 12, p.stroke_omega, 0.5);
-        cmds[4].omega *= 1.05; // breaks the run: 0-3, 4, 5-11
-        cmds[9].split = [0.45, 0.5]; // unequal splits: the plain path
-        let mut each = states.clone();
-        step_each(&p, &mut each, &cmds, &dists).unwrap();
-        for i in 0..12 {
-            let mut alone = states[i].clone();
-            if i == 9 {
-                step_cycle_plain(&p, &mut alone, &cmds[i], &dists[i]).unwrap();
-            } else {
-                step_group::<1>(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]);
-            }
-            assert_eq!(alone, each[i], "vehicle {i}");
-        }
-    }
-
-    #[test]
-    fn step_batch_does_not_depend_on_the_batch_size_or_threads() {
-        let (p, k, states) = batch(19);
-        let cmd = CycleCommand::symmetric(k, 0.0, p.stroke_omega, 0.5, 0.0);
-        let run = |states: &[VehicleState], threads| {
-            let mut s = states.to_vec();
-            step_batch(&p, &mut s, &cmd, 2, threads, Stepper::Lanes).unwrap();
-            s
-        };
-        let one = run(&states, 1);
-        assert_eq!(run(&states, 2), one);
-        assert_eq!(run(&states, 3), one);
-        for start in [1, 5, 13, 17, 18] {
-            assert_eq!(run(&states[start..], 2), one[start..].to_vec(), "from {start}");
-        }
-        let mut plain = states.clone();
-        step_batch(&p, &mut plain, &cmd, 2, 2, Stepper::Plain).unwrap();
-        for (a, b) in plain.iter().zip(&one) {
-            assert_close(a, b, 1e-12);
-        }
     }
 
     #[test]

@@ -1,5 +1,8 @@
-//! What this CPU can do, measured: the ceiling that the throughput benchmark holds the
-//! vehicle stepper against.
+//! # flapmav-bench
+//!
+//! The throughput benchmark's Rust side, kept out of the physics crate: the CPU's measured
+//! ceiling and the timing of the core's batch stepper. `flapmav bench-throughput` calls it
+//! through the Python bindings.
 //!
 //! [`peak_gflops`] runs independent chains of fused multiply-adds (twelve accumulators of
 //! eight doubles, more than the FMA latency times the FMA ports of current x86 cores) in
@@ -9,6 +12,11 @@
 
 use std::hint::black_box;
 use std::time::Instant;
+
+use flapmav_core::parallel::map_parts;
+use flapmav_core::simd::Build;
+use flapmav_core::vehicle::{step_batch, Stepper};
+use flapmav_core::{CycleCommand, Error, Params, VehicleState};
 
 const CHAINS: usize = 12;
 const WIDTH: usize = 8;
@@ -42,42 +50,6 @@ fn chains_avx2(passes: u64) -> f64 {
     chains_impl(passes, true)
 }
 
-/// The builds of the vectorised kernels (the lane stepper's and [`peak_gflops`]'s).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Build {
-    /// x86-64 with AVX-512 (F, DQ) and FMA: 8-wide vectors, fused multiply-adds.
-    Avx512,
-    /// x86-64 with AVX2 and FMA: 4-wide vectors, fused multiply-adds.
-    Avx2,
-    /// Any CPU: what the compiler makes of the baseline target, no fused multiply-adds.
-    Portable,
-}
-
-impl Build {
-    /// The build for this CPU (the features are detected once and cached by `std`).
-    pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") {
-                return Build::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Build::Avx2;
-            }
-        }
-        Build::Portable
-    }
-
-    /// "avx512", "avx2" or "portable".
-    pub fn name(self) -> &'static str {
-        match self {
-            Build::Avx512 => "avx512",
-            Build::Avx2 => "avx2",
-            Build::Portable => "portable",
-        }
-    }
-}
-
 /// The kernel in the build this CPU runs.
 fn chains(passes: u64) -> f64 {
     match Build::detect() {
@@ -97,7 +69,7 @@ fn chains(passes: u64) -> f64 {
 /// kernel at once for about `seconds`; each thread's rate is the best of five rounds, so that
 /// a neighbour's burst on a shared host does not lower it.
 pub fn peak_gflops(threads: usize, seconds: f64) -> f64 {
-    let threads = crate::thread_count(threads);
+    let threads = flapmav_core::parallel::thread_count(threads);
     // Size a round to about a fifth of the budget.
     let t0 = Instant::now();
     black_box(chains(black_box(10_000)));
@@ -112,11 +84,23 @@ pub fn peak_gflops(threads: usize, seconds: f64) -> f64 {
             })
             .fold(0.0, f64::max)
     };
-    let total: f64 = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..threads).map(|_| scope.spawn(one)).collect();
-        handles.into_iter().map(|h| h.join().expect("a probe thread panicked")).sum()
-    });
-    total / 1e9
+    let mut probes = vec![(); threads];
+    map_parts(&mut probes[..], threads, 1, |_| one()).iter().sum::<f64>() / 1e9
+}
+
+/// Steps every state by `cycles` stroke cycles of `cmd` (see
+/// [`flapmav_core::vehicle::step_batch`]) and returns the wall time of the stepping alone (s).
+pub fn time_step_batch(
+    p: &Params,
+    states: &mut [VehicleState],
+    cmd: &CycleCommand,
+    cycles: u32,
+    threads: usize,
+    stepper: Stepper,
+) -> Result<f64, Error> {
+    let t0 = Instant::now();
+    step_batch(p, states, cmd, cycles, threads, stepper)?;
+    Ok(t0.elapsed().as_secs_f64())
 }
 
 #[cfg(test)]
@@ -128,7 +112,6 @@ mod tests {
         // The FMA and the unfused kernel compute the same chains to rounding.
         let (fused, plain) = (chains(1000), chains_impl(1000, false));
         assert!((fused - plain).abs() <= 1e-12 * plain.abs(), "{fused} {plain}");
-        assert!(peak_gflops(1, 0.01) > 0.0);
-        assert!(["avx512", "avx2", "portable"].contains(&Build::detect().name()));
+        assert!(peak_gflops(1, 0.01) > 0.0 && peak_gflops(2, 0.01) > 0.0);
     }
 }

@@ -1,0 +1,215 @@
+//! The settings of an environment: one field table (meaning, unit, default and range of
+//! every setting, written once), and the choices the settings name.
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Range};
+use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
+
+/// What the agent commands (the action layouts are in [`super::spaces`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Actuation {
+    /// Both wings' log10 k_rot and psi0, and beta_phi: the stroke stays nominal.
+    Impedance,
+    /// omega, both wings' delta, and beta_phi; k_rot = k_op and psi0 = 0. omega is shared
+    /// by both wings so that they stay in phase (the vehicle steps whole common cycles).
+    Scfm,
+}
+
+/// Which reference the episodes fly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Task {
+    /// Hover at the origin.
+    Hover,
+    /// The 1 m square.
+    Square,
+    /// The line of slope 1.
+    Line,
+    /// The partial circle.
+    Circle,
+    /// Takeoff to 10 m and the zigzag descent.
+    TakeoffDescent,
+    /// Forward flight to 10 m/s.
+    Forward,
+    /// A new random smooth path every episode.
+    RandomWaypoints,
+}
+
+checked_by_serde!(Actuation, Task);
+
+impl Task {
+    /// Every task, in the order of the environment ids.
+    pub const ALL: [Task; 7] = [
+        Task::Hover,
+        Task::Square,
+        Task::Line,
+        Task::Circle,
+        Task::TakeoffDescent,
+        Task::Forward,
+        Task::RandomWaypoints,
+    ];
+
+    /// Its name, as in the environment ids (`FlapMAV-<name>-v0`) and in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Task::Hover => "Hover",
+            Task::Square => "Square",
+            Task::Line => "Line",
+            Task::Circle => "Circle",
+            Task::TakeoffDescent => "TakeoffDescent",
+            Task::Forward => "Forward",
+            Task::RandomWaypoints => "RandomWaypoints",
+        }
+    }
+
+    /// The built-in maneuver of a task, if it has one.
+    pub fn maneuver_name(self) -> Option<&'static str> {
+        Some(match self {
+            Task::Hover => "hover",
+            Task::Square => "square",
+            Task::Line => "line",
+            Task::Circle => "circle",
+            Task::TakeoffDescent => "takeoff-descent",
+            Task::Forward => "forward",
+            Task::RandomWaypoints => return None,
+        })
+    }
+}
+
+/// Which actuation each baseline controller flies through the environment.
+pub const BASELINE_ACTUATION: [(&str, Actuation); 2] = [("mim", Actuation::Impedance), ("scfm", Actuation::Scfm)];
+
+/// How a vector of environments resets finished episodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Autoreset {
+    /// Never (a single environment; stepping a finished episode is an error).
+    Disabled,
+    /// On the step after the one that ended the episode, which then returns the reset
+    /// observation with reward 0 and ignores the action (Gymnasium's default).
+    NextStep,
+    /// On the step that ends the episode: it returns the reset observation, and the final
+    /// one separately.
+    SameStep,
+}
+
+impl Autoreset {
+    /// Every mode with its name.
+    pub const ALL: [(&'static str, Autoreset); 3] =
+        [("disabled", Autoreset::Disabled), ("next_step", Autoreset::NextStep), ("same_step", Autoreset::SameStep)];
+
+    /// The mode of a name: "disabled", "next_step" or "same_step".
+    pub fn from_name(name: &str) -> Result<Self, Error> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|&(_, a)| a).ok_or_else(|| {
+            Error::Invalid(format!("autoreset = {name:?} is not one of \"disabled\", \"next_step\", \"same_step\""))
+        })
+    }
+}
+
+field_table! {
+    /// The settings of an environment (see [`super`] for the reward and the episode's end).
+    ///
+    /// Every field has a default. Names carry their unit, as every reported quantity does
+    /// (crate docs); angles are radians.
+    #[allow(non_snake_case)]
+    pub struct EnvConfig, table ENV_FIELDS;
+    /// The task: which reference the episodes fly.
+    task: Task = Task::Hover, "1",
+        Range::OneOf("\"Hover\", \"Square\", \"Line\", \"Circle\", \"TakeoffDescent\", \"Forward\", \"RandomWaypoints\"");
+    /// What the action commands: "impedance" (k_rot, psi0, beta_phi) or "scfm" (omega, delta, beta_phi).
+    actuation: Actuation = Actuation::Impedance, "1", Range::OneOf("\"impedance\", \"scfm\"");
+    /// Stroke cycles per step: one action is held this long.
+    cycles_per_step: u32 = 1, "1", Range::AtLeast(1);
+    /// Episode length; none: the maneuver's own.
+    duration_s: Option<f64> = None, "s", Range::Positive;
+    /// Reward for each step under control.
+    w_alive: f64 = 2.0, "1", Range::NonNegative;
+    /// Largest penalty of the position error.
+    w_position: f64 = 1.0, "1", Range::NonNegative;
+    /// Position error at which its penalty reaches 63 % of w_position.
+    position_scale_m: f64 = 0.25, "m", Range::Positive;
+    /// Largest penalty of the velocity error.
+    w_velocity: f64 = 0.2, "1", Range::NonNegative;
+    /// Velocity error at which its penalty reaches 63 % of w_velocity.
+    velocity_scale_mps: f64 = 1.0, "m/s", Range::Positive;
+    /// Reward weight of the energy, per unit of hover energy of the step.
+    w_energy: f64 = 0.5, "1", Range::NonNegative;
+    /// Initial position offset, uniform in +-this along X and Z.
+    init_position_m: f64 = 0.02, "m", Range::NonNegative;
+    /// Initial velocity offset, uniform in +-this along X and Z.
+    init_velocity_mps: f64 = 0.05, "m/s", Range::NonNegative;
+    /// Initial pitch offset, uniform in +-this (2 deg).
+    init_pitch: f64 = 2f64.to_radians(), "rad", Range::Closed(0.0, PI / 4.0);
+    /// Whether the initial offsets also act along Y. The baselines do not control the
+    /// lateral axis, so a lateral offset would drift uncorrected; off by default so that they
+    /// are scored on what they control.
+    init_lateral: bool = false, "1", Range::OneOf("true, false");
+    /// Standard deviation of a steady force on the body, drawn per episode and axis.
+    disturbance_force_N: f64 = 0.0, "N", Range::NonNegative;
+    /// Standard deviation of a gust force, drawn per step and axis.
+    gust_force_N: f64 = 0.0, "N", Range::NonNegative;
+    /// Standard deviation of a steady torque, drawn per episode and axis.
+    disturbance_torque_Nm: f64 = 0.0, "N*m", Range::NonNegative;
+    /// Look-ahead times of the reference preview.
+    preview_s: [f64; 3] = [0.2, 0.5, 1.0], "s", Range::NonNegative;
+    /// A tracking error beyond this loses control.
+    max_error_m: f64 = 2.0, "m", Range::Positive;
+}
+
+/// Settings renamed when the names took their units: (old name, new name). The old names
+/// still work in Python, with a deprecation warning.
+pub const DEPRECATED_NAMES: [(&str, &str); 4] = [
+    ("duration", "duration_s"),
+    ("disturbance_force", "disturbance_force_N"),
+    ("gust_force", "gust_force_N"),
+    ("disturbance_torque", "disturbance_torque_Nm"),
+];
+
+impl Table for EnvConfig {
+    const FIELDS: &'static [FieldInfo] = ENV_FIELDS;
+    const NOUN: &'static str = "environment argument";
+
+    fn validate(&self) -> Result<(), Error> {
+        self.check_fields()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_the_table_names_every_field_in_order() {
+        let c = EnvConfig::default();
+        c.validate().unwrap();
+        let keys: Vec<String> = c.to_map().keys().cloned().collect();
+        let mut names: Vec<&str> = ENV_FIELDS.iter().map(|f| f.name).collect();
+        names.sort();
+        assert_eq!(keys, names, "serde_json sorts the keys");
+        for (old, new) in DEPRECATED_NAMES {
+            assert!(names.contains(&new) && !names.contains(&old));
+        }
+    }
+
+    #[test]
+    fn bad_settings_are_named() {
+        let c = EnvConfig { init_pitch: 1.0, ..EnvConfig::default() };
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.starts_with("init_pitch = 1.0 rad") && e.contains("[0, 45] deg"), "{e}");
+        let c = EnvConfig { preview_s: [0.1, -0.2, 0.3], ..EnvConfig::default() };
+        assert!(c.validate().unwrap_err().to_string().starts_with("preview_s = -0.2 s"));
+        assert!(Autoreset::from_name("sometimes").unwrap_err().to_string().contains("next_step"));
+        for (name, mode) in Autoreset::ALL {
+            assert_eq!(Autoreset::from_name(name).unwrap(), mode);
+        }
+    }
+
+    #[test]
+    fn task_names_are_the_serde_names() {
+        for t in Task::ALL {
+            assert_eq!(serde_json::to_value(t).unwrap(), serde_json::Value::String(t.name().into()));
+        }
+    }
+}

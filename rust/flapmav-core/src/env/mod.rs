@@ -1,0 +1,43 @@
+//! Reinforcement-learning environments: N vehicles in one batch, stepped together.
+//!
+//! The batch is the one implementation behind both the single Gymnasium environment (N = 1)
+//! and the vectorised one, so the two step alike by construction. It is split as an env
+//! spec is:
+//!
+//! - [`config`]: the settings, one field table ([`ENV_FIELDS`]: meaning, unit, default and
+//!   range of each, written once), and the task, actuation and autoreset choices;
+//! - [`spaces`]: the observation and action layouts ([`OBS_FIELDS`], [`ActionField`]),
+//!   named spans that the observation writer, the baselines' reader and the action scaling
+//!   share;
+//! - [`reward`]: the reward terms ([`StepInfo`], [`INFO_FIELDS`]), termination and
+//!   truncation;
+//! - [`batch`]: the slots, their resets and the stepping, over the crate's one parallel
+//!   helper ([`crate::parallel`]).
+//!
+//! One step holds an action for `cycles_per_step` stroke cycles. Actions are normalised to
+//! [-1, 1] and mapped onto the control ranges (MODEL.md §2.4, §6); the impedance commands and
+//! the bias reach the wings through the vehicle's 10 Hz filters, inside the cycle.
+//!
+//! Reward per step, each term reported:
+//!
+//! `w_alive - w_position (1 - exp(-|p - p_ref| / position_scale_m))
+//! - w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)) - w_energy E_step / (P_hover dt)`
+//!
+//! with E_step the energy of the step from the energy model of §4 (the benchmark tables'
+//! cost) and P_hover the hover power of both wings at k_op, so the energy term is about
+//! w_energy while hovering. The tracking penalties are bounded, and the defaults keep a step
+//! under control worth more than nothing (2 - 1 - 0.2 - 0.5 x 1.2 > 0): an agent never gains
+//! by ending an episode early.
+//!
+//! Episodes terminate when control is lost (tilt, flight box, a non-finite state, or a
+//! tracking error over `max_error_m`) and truncate at the end of the maneuver.
+
+pub mod batch;
+pub mod config;
+pub mod reward;
+pub mod spaces;
+
+pub use batch::{BatchEnv, StepOut};
+pub use config::{Actuation, Autoreset, EnvConfig, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_FIELDS};
+pub use reward::{InfoField, Kind, StepInfo, INFO_FIELDS};
+pub use spaces::{ActionField, OBS_DIM, OBS_FIELDS};

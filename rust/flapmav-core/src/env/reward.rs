@@ -1,0 +1,175 @@
+//! The reward, each of its terms reported, and the episode's end: what terminates (control
+//! lost) and what truncates (the end of the maneuver).
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::FlightLimits;
+use crate::maneuver::Maneuver;
+use crate::vehicle::VehicleState;
+
+use super::config::EnvConfig;
+
+/// What one step reports besides observation and reward, per sub-environment. The names
+/// carry their units, as every reported quantity does (crate docs); [`INFO_FIELDS`] tables
+/// them in the order of [`StepInfo::values`].
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepInfo {
+    /// w_alive, or 0 on the step that loses control.
+    pub reward_alive: f64,
+    /// -w_position (1 - exp(-|p - p_ref| / position_scale_m)).
+    pub reward_position: f64,
+    /// -w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)).
+    pub reward_velocity: f64,
+    /// -w_energy E_step / (P_hover dt).
+    pub reward_energy: f64,
+    /// Energy of the step (J), §4.
+    pub energy_J: f64,
+    /// |p - p_ref| at the end of the step, at most max_error_m (m).
+    pub tracking_error_m: f64,
+    /// Flight time at the end of the step (s).
+    pub time_s: f64,
+    /// Whether the step lost control.
+    pub lost_control: bool,
+    /// Energy of the whole episode (J); set on the step that ends it, else 0.
+    pub episode_energy_J: f64,
+    /// Steps of the episode so far.
+    pub episode_steps: u64,
+    /// RMS tracking error of the episode (m); set on the step that ends it, else 0.
+    pub episode_rms_error_m: f64,
+}
+
+/// The type of an info value.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A real number.
+    Float,
+    /// A flag (0 or 1 in [`StepInfo::values`]).
+    Bool,
+    /// A count.
+    Int,
+}
+
+/// One entry of [`INFO_FIELDS`].
+#[derive(Clone, Copy, Debug)]
+pub struct InfoField {
+    /// The field of [`StepInfo`], and its key in Python's `info`.
+    pub name: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// Its type.
+    pub kind: Kind,
+    /// Whether it describes the whole episode (reported on the step that ends it).
+    pub episode: bool,
+    /// Its meaning.
+    pub doc: &'static str,
+}
+
+const fn field(name: &'static str, unit: &'static str, kind: Kind, episode: bool, doc: &'static str) -> InfoField {
+    InfoField { name, unit, kind, episode, doc }
+}
+
+/// The fields of [`StepInfo`], in the order of [`StepInfo::values`].
+pub const INFO_FIELDS: [InfoField; 11] = [
+    field("reward_alive", "1", Kind::Float, false, "w_alive, or 0 on the step that loses control"),
+    field("reward_position", "1", Kind::Float, false, "-w_position (1 - exp(-|p - p_ref| / position_scale_m))"),
+    field("reward_velocity", "1", Kind::Float, false, "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))"),
+    field("reward_energy", "1", Kind::Float, false, "-w_energy E_step / (P_hover dt)"),
+    field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)"),
+    field("tracking_error_m", "m", Kind::Float, false, "|p - p_ref| at the end of the step, at most max_error_m"),
+    field("time_s", "s", Kind::Float, false, "flight time at the end of the step"),
+    field("lost_control", "1", Kind::Bool, false, "whether the step lost control"),
+    field("episode_energy_J", "J", Kind::Float, true, "energy of the whole episode"),
+    field("episode_steps", "1", Kind::Int, true, "steps of the episode"),
+    field("episode_rms_error_m", "m", Kind::Float, true, "RMS tracking error of the episode"),
+];
+
+impl StepInfo {
+    /// Every value as a number, in the order of [`INFO_FIELDS`].
+    pub fn values(&self) -> [f64; INFO_FIELDS.len()] {
+        [
+            self.reward_alive,
+            self.reward_position,
+            self.reward_velocity,
+            self.reward_energy,
+            self.energy_J,
+            self.tracking_error_m,
+            self.time_s,
+            f64::from(u8::from(self.lost_control)),
+            self.episode_energy_J,
+            self.episode_steps as f64,
+            self.episode_rms_error_m,
+        ]
+    }
+
+    /// The reward: the sum of the four terms.
+    pub fn reward(&self) -> f64 {
+        self.reward_alive + self.reward_position + self.reward_velocity + self.reward_energy
+    }
+}
+
+/// Whether a vehicle that reached `state` flying `maneuver` has lost control: a non-finite
+/// state, a tilt past the limit, the flight box left, or a tracking error over `max_error_m`.
+pub(crate) fn lost_control(cfg: &EnvConfig, limits: &FlightLimits, state: &VehicleState, maneuver: &Maneuver) -> bool {
+    let error = (state.position - maneuver.reference(state.time).position).norm();
+    let out_of_box = (0..3).any(|k| state.position[k] < limits.box_min[k] || state.position[k] > limits.box_max[k]);
+    !state.is_finite() || state.tilt() > limits.max_tilt || out_of_box || error.is_nan() || error > cfg.max_error_m
+}
+
+/// The reward terms of a step that started at `before`, the state's clock (s) and cumulative
+/// energy (J) then, and ended in `state`; `p_hover` is the hover power of both wings (W).
+/// The episode fields are left at 0.
+pub(crate) fn score(
+    cfg: &EnvConfig,
+    p_hover: f64,
+    before: (f64, f64),
+    state: &VehicleState,
+    maneuver: &Maneuver,
+    lost: bool,
+) -> StepInfo {
+    let dt = state.time - before.0;
+    let r = maneuver.reference(state.time);
+    let error = (state.position - r.position).norm().min(cfg.max_error_m);
+    let error_rate = (state.mean_velocity - r.velocity).norm().min(100.0);
+    let energy = state.energy.total() - before.1;
+    StepInfo {
+        reward_alive: if lost { 0.0 } else { cfg.w_alive },
+        reward_position: -cfg.w_position * -(-error / cfg.position_scale_m).exp_m1(),
+        reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
+        reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (p_hover * dt) } else { 0.0 },
+        energy_J: energy,
+        tracking_error_m: error,
+        time_s: state.time,
+        lost_control: lost,
+        ..StepInfo::default()
+    }
+}
+
+/// Whether an episode under control ends at `state` with the end of its maneuver (or of
+/// `duration_s`): within a millionth of a cycle of `stroke_omega`, so that rounding in the
+/// accumulated time does not add a step.
+pub(crate) fn truncated(cfg: &EnvConfig, stroke_omega: f64, state: &VehicleState, maneuver: &Maneuver) -> bool {
+    let duration = cfg.duration_s.unwrap_or(maneuver.duration);
+    let slack = 1e-6 * 2.0 * PI / stroke_omega;
+    state.time >= duration - slack
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_info_table_names_the_fields_in_order() {
+        let keys: Vec<String> = match serde_json::to_value(StepInfo::default()).unwrap() {
+            serde_json::Value::Object(m) => m.keys().cloned().collect(),
+            _ => unreachable!(),
+        };
+        let mut names: Vec<String> = INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect();
+        names.sort();
+        assert_eq!(keys, names, "serde_json sorts the keys");
+        let info = StepInfo { episode_steps: 7, lost_control: true, ..StepInfo::default() };
+        assert_eq!((info.values()[7], info.values()[9]), (1.0, 7.0));
+    }
+}
