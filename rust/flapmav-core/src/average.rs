@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aero;
 use crate::error::{check_field, Error, Range};
-use crate::fields::Table;
+use crate::fields::{Column, Record, Table};
 use crate::integrate::rk4_step;
 use crate::parallel::map_parts;
 use crate::params::Params;
@@ -28,6 +28,19 @@ pub struct WingCommand {
 }
 
 impl WingCommand {
+    /// One command per pair (`krot[i]`, `psi0[i]`), all with `stroke`; the two slices must
+    /// have the same length.
+    pub fn grid(krot: &[f64], psi0: &[f64], stroke: Stroke) -> Result<Vec<Self>, Error> {
+        if krot.len() != psi0.len() {
+            return Err(Error::Invalid(format!("krot and psi0 differ in length: {} and {}", krot.len(), psi0.len())));
+        }
+        Ok(krot
+            .iter()
+            .zip(psi0)
+            .map(|(&krot, &psi0)| WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke })
+            .collect())
+    }
+
     /// Checks the command. k_rot and psi0 are checked against their physical ranges
     /// (k_rot > 0, |psi0| < 90 deg), not against the controllers' range of §2.4.
     pub fn validate(&self) -> Result<(), Error> {
@@ -58,6 +71,18 @@ pub struct StrokeAverages {
     pub pitch_max: f64,
 }
 
+impl Record for StrokeAverages {
+    const COLUMNS: &'static [Column<Self>] = &[
+        Column::new("lift_N", "N", "mean lift, along body z", |a| a.lift_N),
+        Column::new("thrust_N", "N", "mean forward thrust, along body x", |a| a.thrust_N),
+        Column::new("lateral_N", "N", "mean outward force, away from the body's mid-plane", |a| a.lateral_N),
+        Column::new("stroke_power_W", "W", "mean stroke power", |a| a.stroke_power_W),
+        Column::new("impedance_power_W", "W", "mean impedance-actuator power", |a| a.impedance_power_W),
+        Column::new("pitch_min", "rad", "smallest pitch angle over the cycle", |a| a.pitch_min),
+        Column::new("pitch_max", "rad", "largest pitch angle over the cycle", |a| a.pitch_max),
+    ];
+}
+
 // Layout of the RK4 state: the wing joint, then the integrated quantities.
 const PSI: usize = 0;
 const DPSI: usize = 1;
@@ -83,8 +108,7 @@ pub fn stroke_average(p: &Params, cmd: &WingCommand) -> Result<StrokeAverages, E
 
 /// Refuses a result that is not finite (a diverged integration), so that no NaN reaches a table.
 fn finite(a: StrokeAverages, cmd: &WingCommand) -> Result<StrokeAverages, Error> {
-    let values = [a.lift_N, a.thrust_N, a.lateral_N, a.stroke_power_W, a.impedance_power_W, a.pitch_min, a.pitch_max];
-    if values.iter().all(|v| v.is_finite()) {
+    if StrokeAverages::COLUMNS.iter().all(|c| (c.get)(&a).is_finite()) {
         Ok(a)
     } else {
         Err(Error::NoSolution(format!("the stroke average diverged for {cmd:?}; try more substeps_per_cycle")))

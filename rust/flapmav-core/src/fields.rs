@@ -249,3 +249,37 @@ pub fn tiles(spans: &[Span], len: usize) -> bool {
         && spans.first().map_or(len == 0, |s| s.start == 0)
         && spans.last().map_or(len == 0, |s| s.end() == len)
 }
+
+/// One named number of a record (a result type, a sample of a flight): the single source of
+/// its name (with its unit), unit and meaning, and of how it is read.
+pub struct Column<T> {
+    /// Its name.
+    pub name: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// Its meaning.
+    pub doc: &'static str,
+    /// Its value in a record.
+    pub get: fn(&T) -> f64,
+}
+
+impl<T> Column<T> {
+    /// A column.
+    pub const fn new(name: &'static str, unit: &'static str, doc: &'static str, get: fn(&T) -> f64) -> Self {
+        Column { name, unit, doc, get }
+    }
+}
+
+impl<T> Clone for Column<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for Column<T> {}
+
+/// A record type with a table of its columns.
+pub trait Record: Sized + 'static {
+    /// Its columns, in order.
+    const COLUMNS: &'static [Column<Self>];
+}

@@ -13,13 +13,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::{baseline, Controller, FlightConfig, FlightLimits};
 use crate::error::{check_field, Error, Range};
-use crate::fields::Table;
+use crate::fields::{Column, Record, Table};
 use crate::maneuver::Maneuver;
 use crate::params::Params;
-use crate::trim::trim;
 use crate::vehicle::{step_cycle, CycleCommand, Disturbance, VehicleState};
 
-/// The vehicle at the start of one cycle, and the command it got for that cycle.
+/// The vehicle at the start of one cycle, and the command it got for that cycle. Its
+/// columns ([`LOG_COLUMNS`]) are a flight's history.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// The state at the start of the cycle.
@@ -151,26 +151,13 @@ pub fn fly_from(
     Ok(FlightLog { samples, last: state, summary })
 }
 
-/// One column of a flight's history: its name, unit, meaning, and its value in a sample.
-#[derive(Clone, Copy)]
-pub struct LogColumn {
-    /// Its name (with its unit, as every reported quantity).
-    pub name: &'static str,
-    /// Its unit.
-    pub unit: &'static str,
-    /// Its meaning.
-    pub doc: &'static str,
-    /// Its value in one sample.
-    pub get: fn(&Sample) -> f64,
-}
-
-const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(&Sample) -> f64) -> LogColumn {
-    LogColumn { name, unit, doc, get }
+const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(&Sample) -> f64) -> Column<Sample> {
+    Column::new(name, unit, doc, get)
 }
 
 /// The columns of a flight's history: one value per recorded sample (a stroke cycle's
 /// start, with the command given for that cycle).
-pub const LOG_COLUMNS: [LogColumn; 32] = [
+pub const LOG_COLUMNS: [Column<Sample>; 32] = [
     col("t_s", "s", "time", |s| s.state.time),
     col("x_m", "m", "position of the centre of mass, world X", |s| s.state.position.x),
     col("y_m", "m", "world Y", |s| s.state.position.y),
@@ -205,6 +192,10 @@ pub const LOG_COLUMNS: [LogColumn; 32] = [
     col("energy_impedance_J", "J", "its impedance part", |s| s.state.energy.impedance),
 ];
 
+impl Record for Sample {
+    const COLUMNS: &'static [Column<Self>] = &LOG_COLUMNS;
+}
+
 /// Flies the built-in maneuver or waypoint file `maneuver` (see [`Maneuver::named`]) with
 /// the baseline `controller` ("mim" or "scfm") from the periodic hover start, for
 /// `duration_s` (default: the maneuver's own). Returns the maneuver (for its name) and the log.
@@ -222,7 +213,7 @@ pub fn fly_baseline(
     let until = duration_s.unwrap_or(m.duration);
     check_field("duration_s", until, Range::Positive, "s")?;
     let c = baseline(controller, p, flight)?;
-    let start = VehicleState::hovering(p, trim(p)?.k_op)?;
+    let start = VehicleState::hover_start(p)?;
     let log = fly_from(p, c.as_ref(), &m, &flight.limits, start, until, &Disturbance::default(), record)?;
     Ok((m, log))
 }
@@ -232,7 +223,7 @@ mod tests {
     use super::*;
 
     fn start(p: &Params) -> VehicleState {
-        VehicleState::hovering(p, trim(p).unwrap().k_op).unwrap()
+        VehicleState::hover_start(p).unwrap()
     }
 
     #[test]

@@ -60,7 +60,7 @@ pub mod wing;
 
 pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingCommand};
 pub use error::{Error, Range};
-pub use fields::{FieldInfo, Setting, Span, Table};
+pub use fields::{Column, FieldInfo, Record, Setting, Span, Table};
 pub use params::{Airflow, Params, FIELDS};
 pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
 pub use trim::{trim, Trim};

@@ -12,6 +12,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Error;
+use crate::fields::{Column, Record};
 
 /// Where the vehicle should be at one instant, in world axes.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -22,6 +23,17 @@ pub struct Reference {
     pub velocity: Vector3<f64>,
     /// Acceleration (m/s^2).
     pub acceleration: Vector3<f64>,
+}
+
+impl Record for Reference {
+    const COLUMNS: &'static [Column<Self>] = &[
+        Column::new("x_m", "m", "position, world X", |r| r.position.x),
+        Column::new("y_m", "m", "position, world Y", |r| r.position.y),
+        Column::new("z_m", "m", "position, world Z", |r| r.position.z),
+        Column::new("vx_mps", "m/s", "velocity, world X", |r| r.velocity.x),
+        Column::new("vy_mps", "m/s", "velocity, world Y", |r| r.velocity.y),
+        Column::new("vz_mps", "m/s", "velocity, world Z", |r| r.velocity.z),
+    ];
 }
 
 impl Reference {

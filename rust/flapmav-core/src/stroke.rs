@@ -61,6 +61,24 @@ impl Stroke {
         Stroke { amplitude: p.stroke_amplitude, omega: p.stroke_omega, split: p.stroke_split, bias: p.stroke_bias }
     }
 
+    /// The nominal stroke of `p` with some of its fields given: each `None` takes the
+    /// nominal value.
+    pub fn nominal_except(
+        p: &Params,
+        amplitude: Option<f64>,
+        omega: Option<f64>,
+        split: Option<f64>,
+        bias: Option<f64>,
+    ) -> Self {
+        let n = Stroke::nominal(p);
+        Stroke {
+            amplitude: amplitude.unwrap_or(n.amplitude),
+            omega: omega.unwrap_or(n.omega),
+            split: split.unwrap_or(n.split),
+            bias: bias.unwrap_or(n.bias),
+        }
+    }
+
     /// Checks the stroke against its physical ranges. Names the offending field.
     pub fn validate(&self) -> Result<(), Error> {
         check_field("amplitude", self.amplitude, Range::Open(0.0, PI / 2.0), "rad")?;

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::average::{stroke_average_batch, WingCommand};
 use crate::error::Error;
-use crate::fields::Table;
+use crate::fields::{Column, Record, Table};
 use crate::params::Params;
 use crate::stroke::Stroke;
 use crate::wing::ImpedanceCommand;
@@ -23,6 +23,15 @@ pub struct Trim {
     pub k_peak: f64,
     /// The largest lift of one wing (N).
     pub peak_lift_N: f64,
+}
+
+impl Record for Trim {
+    const COLUMNS: &'static [Column<Self>] = &[
+        Column::new("k_op", "N*m/rad", "two wings lift one body weight, on the stiff side of the peak", |t| t.k_op),
+        Column::new("lift_N", "N", "lift of one wing at k_op", |t| t.lift_N),
+        Column::new("k_peak", "N*m/rad", "the stiffness of largest lift", |t| t.k_peak),
+        Column::new("peak_lift_N", "N", "the largest lift of one wing", |t| t.peak_lift_N),
+    ];
 }
 
 /// Where the lift peak is searched for: log10(k_rot) from here ...

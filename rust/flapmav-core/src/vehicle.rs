@@ -173,6 +173,12 @@ impl VehicleState {
         Ok(start)
     }
 
+    /// [`VehicleState::hovering`] at the vehicle's own hover trim k_op (§5, §7): where every
+    /// flight starts.
+    pub fn hover_start(p: &Params) -> Result<Self, Error> {
+        Self::hovering(p, crate::trim::trim(p)?.k_op)
+    }
+
     /// Roll, pitch and yaw (rad): intrinsic X-Y'-Z'' Tait-Bryan angles (§3.1), so that the
     /// attitude is Rx(roll) Ry(pitch) Rz(yaw). Positive pitch turns the nose down (about +y,
     /// which points left).
@@ -211,6 +217,25 @@ impl VehicleState {
         };
         unpack_into(y, &mut s);
         s
+    }
+
+    /// Vehicles from the rows of `flat` (rows of [`STATE_LEN`] values, the layout of
+    /// [`VehicleState::to_array`]), at time 0 with no cycle history.
+    pub fn from_rows(flat: &[f64]) -> Result<Vec<Self>, Error> {
+        if flat.len() % STATE_LEN != 0 {
+            return Err(Error::Invalid(format!("states must have {STATE_LEN} columns, got {} values", flat.len())));
+        }
+        Ok(flat
+            .chunks(STATE_LEN)
+            .map(|row| Self::from_array(row.try_into().expect("rows of STATE_LEN"), 0.0))
+            .collect())
+    }
+
+    /// Writes `states` into the rows of `flat` (the inverse of [`VehicleState::from_rows`]).
+    pub fn to_rows(states: &[Self], flat: &mut [f64]) {
+        for (row, s) in flat.chunks_mut(STATE_LEN).zip(states) {
+            row.copy_from_slice(&s.to_array());
+        }
     }
 
     /// Whether every number in the state is finite.

@@ -1,25 +1,55 @@
-//! Conversions between Python objects and the core's serde values.
+//! Conversions between Python objects and the core's values: JSON-like values, field
+//! tables, records, spans. Generic over the core's types, so that no binding repeats a
+//! schema: every name, default and unit comes from the core's tables.
 
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use flapmav_core::{Column, FieldInfo, Record, Setting, Span, Table};
+use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::{Map, Number, Value};
 
-/// A Python scalar as a JSON value; `name` is used in the error message.
-pub fn to_json(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
-    if v.is_instance_of::<PyBool>() {
-        Ok(Value::Bool(v.extract()?))
-    } else if v.is_instance_of::<PyInt>() {
-        Ok(Value::Number(Number::from(v.extract::<i64>()?)))
-    } else if v.is_instance_of::<PyString>() {
-        Ok(Value::String(v.extract()?))
-    } else if let Ok(x) = v.extract::<f64>() {
-        Number::from_f64(x)
-            .map(Value::Number)
-            .ok_or_else(|| PyValueError::new_err(format!("{name} = {x:?} is not a finite number")))
-    } else {
-        Err(PyTypeError::new_err(format!("{name}: expected a number or a string, got {}", v.get_type().name()?)))
+use crate::errors::{no_attribute, not_finite, to_py as err, wrong_type};
+
+/// A Python value as an override of the config field `name`: a JSON value, or a non-finite
+/// number (which the core refuses with the field's range).
+pub fn to_setting(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Setting> {
+    if let Ok(x) = v.extract::<f64>() {
+        if !x.is_finite() && !v.is_instance_of::<PyBool>() {
+            return Ok(Setting::NotFinite(x));
+        }
     }
+    to_json(name, v).map(Setting::Json)
+}
+
+/// A Python value (None, bool, int, float, str, list, tuple, dict) as JSON; `name` is the
+/// value's name in an error message.
+pub fn to_json(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
+    Ok(if v.is_none() {
+        Value::Null
+    } else if v.is_instance_of::<PyBool>() {
+        Value::Bool(v.extract()?)
+    } else if v.is_instance_of::<PyInt>() {
+        Value::Number(Number::from(v.extract::<i64>()?))
+    } else if v.is_instance_of::<PyString>() {
+        Value::String(v.extract()?)
+    } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        Value::Array(v.try_iter()?.map(|x| to_json(name, &x?)).collect::<PyResult<_>>()?)
+    } else if let Ok(d) = v.downcast::<PyDict>() {
+        let mut m = Map::new();
+        for (k, x) in d.iter() {
+            let key: String = k.extract()?;
+            let value = to_json(&format!("{name}.{key}"), &x)?;
+            m.insert(key, value);
+        }
+        Value::Object(m)
+    } else if let Ok(x) = v.extract::<f64>() {
+        match Number::from_f64(x) {
+            Some(n) => Value::Number(n),
+            None => return Err(not_finite(name, x)),
+        }
+    } else {
+        return Err(wrong_type(name, &v.get_type().name()?.to_string()));
+    })
 }
 
 /// A JSON value as a Python object.
@@ -34,7 +64,7 @@ pub fn to_py(py: Python<'_>, v: &Value) -> PyResult<PyObject> {
         Value::Null => py.None(),
         Value::Array(a) => {
             let items = a.iter().map(|x| to_py(py, x)).collect::<PyResult<Vec<_>>>()?;
-            pyo3::types::PyList::new(py, items)?.into_any().unbind()
+            PyList::new(py, items)?.into_any().unbind()
         }
         Value::Object(m) => to_py_dict(py, m)?.into_any().unbind(),
     })
@@ -47,4 +77,114 @@ pub fn to_py_dict<'py>(py: Python<'py>, m: &Map<String, Value>) -> PyResult<Boun
         d.set_item(k, to_py(py, v)?)?;
     }
     Ok(d)
+}
+
+/// Anything serialisable as a Python object (through JSON).
+pub fn serde_to_py<T: serde::Serialize>(py: Python<'_>, value: &T) -> PyResult<PyObject> {
+    to_py(py, &serde_json::to_value(value).map_err(|e| err(flapmav_core::Error::Invalid(e.to_string())))?)
+}
+
+/// Keyword arguments as the core's overrides, in the order given.
+pub fn settings(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(String, Setting)>> {
+    kwargs.map_or(Ok(Vec::new()), |kw| {
+        kw.iter()
+            .map(|(k, v)| {
+                let key: String = k.extract()?;
+                let setting = to_setting(&key, &v)?;
+                Ok((key, setting))
+            })
+            .collect()
+    })
+}
+
+/// `base` with keyword overrides applied by the core, key by key.
+pub fn with_overrides<T: Table>(base: &T, kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<T> {
+    base.with_overrides(settings(kwargs)?).map_err(err)
+}
+
+/// A field table as a list of dicts: name, unit, doc, allowed range and default.
+pub fn fields<'py, T: Table>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let defaults = T::default().to_map();
+    T::FIELDS
+        .iter()
+        .map(|f: &FieldInfo| {
+            let d = PyDict::new(py);
+            d.set_item("name", f.name)?;
+            d.set_item("unit", f.unit)?;
+            d.set_item("doc", f.doc)?;
+            d.set_item("range", f.range.to_string())?;
+            d.set_item("default", to_py(py, &defaults[f.name])?)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// One field of a config, by name, for `__getattr__`.
+pub fn field<T: Table>(py: Python<'_>, class: &str, table: &T, name: &str) -> PyResult<PyObject> {
+    match table.to_map().get(name) {
+        Some(v) => to_py(py, v),
+        None => Err(no_attribute(class, name)),
+    }
+}
+
+/// `Class(field=value, ...)` with the fields that differ from the defaults.
+pub fn table_repr<T: Table>(class: &str, table: &T) -> String {
+    let defaults = T::default().to_map();
+    let changed: Vec<String> = table
+        .to_map()
+        .into_iter()
+        .filter(|(k, v)| defaults.get(k) != Some(v))
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
+    format!("{class}({})", changed.join(", "))
+}
+
+/// One column of a record, by name, for `__getattr__`.
+pub fn column<T: Record>(class: &str, record: &T, name: &str) -> PyResult<f64> {
+    T::COLUMNS.iter().find(|c| c.name == name).map(|c| (c.get)(record)).ok_or_else(|| no_attribute(class, name))
+}
+
+/// `Class(column=value, ...)` with every column.
+pub fn record_repr<T: Record>(class: &str, record: &T) -> String {
+    let items: Vec<String> = T::COLUMNS.iter().map(|c| format!("{}={:.6e}", c.name, (c.get)(record))).collect();
+    format!("{class}({})", items.join(", "))
+}
+
+/// Records as a dict of arrays, one per column.
+pub fn columns<'py, T>(py: Python<'py>, table: &[Column<T>], records: &[T]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for c in table {
+        d.set_item(c.name, PyArray1::from_iter(py, records.iter().map(c.get)))?;
+    }
+    Ok(d)
+}
+
+/// A column table's names, units and docs, as a list of dicts.
+pub fn column_table<'py, T>(py: Python<'py>, table: &[Column<T>]) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    table
+        .iter()
+        .map(|c| {
+            let d = PyDict::new(py);
+            d.set_item("name", c.name)?;
+            d.set_item("unit", c.unit)?;
+            d.set_item("doc", c.doc)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// A layout (named spans) as a list of dicts: name, start, len, unit, doc.
+pub fn spans<'py>(py: Python<'py>, layout: &[Span]) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    layout
+        .iter()
+        .map(|s| {
+            let d = PyDict::new(py);
+            d.set_item("name", s.name)?;
+            d.set_item("start", s.start)?;
+            d.set_item("len", s.len)?;
+            d.set_item("unit", s.unit)?;
+            d.set_item("doc", s.doc)?;
+            Ok(d)
+        })
+        .collect()
 }

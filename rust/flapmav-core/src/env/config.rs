@@ -40,6 +40,16 @@ pub enum Task {
 
 checked_by_serde!(Actuation, Task);
 
+impl Actuation {
+    /// Its name, as in configs: "impedance" or "scfm".
+    pub fn name(self) -> &'static str {
+        match self {
+            Actuation::Impedance => "impedance",
+            Actuation::Scfm => "scfm",
+        }
+    }
+}
+
 impl Task {
     /// Every task, in the order of the environment ids.
     pub const ALL: [Task; 7] = [
@@ -185,9 +195,8 @@ mod tests {
         let c = EnvConfig::default();
         c.validate().unwrap();
         let keys: Vec<String> = c.to_map().keys().cloned().collect();
-        let mut names: Vec<&str> = ENV_FIELDS.iter().map(|f| f.name).collect();
-        names.sort();
-        assert_eq!(keys, names, "serde_json sorts the keys");
+        let names: Vec<&str> = ENV_FIELDS.iter().map(|f| f.name).collect();
+        assert_eq!(keys, names);
         for (old, new) in DEPRECATED_NAMES {
             assert!(names.contains(&new) && !names.contains(&old));
         }
@@ -207,9 +216,12 @@ mod tests {
     }
 
     #[test]
-    fn task_names_are_the_serde_names() {
+    fn task_and_actuation_names_are_the_serde_names() {
         for t in Task::ALL {
             assert_eq!(serde_json::to_value(t).unwrap(), serde_json::Value::String(t.name().into()));
+        }
+        for (_, a) in BASELINE_ACTUATION {
+            assert_eq!(serde_json::to_value(a).unwrap(), serde_json::Value::String(a.name().into()));
         }
     }
 }

@@ -6,6 +6,7 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use crate::control::FlightLimits;
+use crate::error::Error;
 use crate::maneuver::Maneuver;
 use crate::vehicle::VehicleState;
 
@@ -65,43 +66,73 @@ pub struct InfoField {
     pub episode: bool,
     /// Its meaning.
     pub doc: &'static str,
+    /// Its value, as a number.
+    pub get: fn(&StepInfo) -> f64,
 }
 
-const fn field(name: &'static str, unit: &'static str, kind: Kind, episode: bool, doc: &'static str) -> InfoField {
-    InfoField { name, unit, kind, episode, doc }
+const fn field(
+    name: &'static str,
+    unit: &'static str,
+    kind: Kind,
+    episode: bool,
+    doc: &'static str,
+    get: fn(&StepInfo) -> f64,
+) -> InfoField {
+    InfoField { name, unit, kind, episode, doc, get }
 }
 
 /// The fields of [`StepInfo`], in the order of [`StepInfo::values`].
 pub const INFO_FIELDS: [InfoField; 11] = [
-    field("reward_alive", "1", Kind::Float, false, "w_alive, or 0 on the step that loses control"),
-    field("reward_position", "1", Kind::Float, false, "-w_position (1 - exp(-|p - p_ref| / position_scale_m))"),
-    field("reward_velocity", "1", Kind::Float, false, "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))"),
-    field("reward_energy", "1", Kind::Float, false, "-w_energy E_step / (P_hover dt)"),
-    field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)"),
-    field("tracking_error_m", "m", Kind::Float, false, "|p - p_ref| at the end of the step, at most max_error_m"),
-    field("time_s", "s", Kind::Float, false, "flight time at the end of the step"),
-    field("lost_control", "1", Kind::Bool, false, "whether the step lost control"),
-    field("episode_energy_J", "J", Kind::Float, true, "energy of the whole episode"),
-    field("episode_steps", "1", Kind::Int, true, "steps of the episode"),
-    field("episode_rms_error_m", "m", Kind::Float, true, "RMS tracking error of the episode"),
+    field("reward_alive", "1", Kind::Float, false, "w_alive, or 0 on the step that loses control", |i| i.reward_alive),
+    field("reward_position", "1", Kind::Float, false, "-w_position (1 - exp(-|p - p_ref| / position_scale_m))", |i| {
+        i.reward_position
+    }),
+    field(
+        "reward_velocity",
+        "1",
+        Kind::Float,
+        false,
+        "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))",
+        |i| i.reward_velocity,
+    ),
+    field("reward_energy", "1", Kind::Float, false, "-w_energy E_step / (P_hover dt)", |i| i.reward_energy),
+    field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)", |i| i.energy_J),
+    field(
+        "tracking_error_m",
+        "m",
+        Kind::Float,
+        false,
+        "|p - p_ref| at the end of the step, at most max_error_m",
+        |i| i.tracking_error_m,
+    ),
+    field("time_s", "s", Kind::Float, false, "flight time at the end of the step", |i| i.time_s),
+    field("lost_control", "1", Kind::Bool, false, "whether the step lost control", |i| {
+        f64::from(u8::from(i.lost_control))
+    }),
+    field("episode_energy_J", "J", Kind::Float, true, "energy of the whole episode", |i| i.episode_energy_J),
+    field("episode_steps", "1", Kind::Int, true, "steps of the episode", |i| i.episode_steps as f64),
+    field("episode_rms_error_m", "m", Kind::Float, true, "RMS tracking error of the episode", |i| {
+        i.episode_rms_error_m
+    }),
 ];
 
 impl StepInfo {
     /// Every value as a number, in the order of [`INFO_FIELDS`].
     pub fn values(&self) -> [f64; INFO_FIELDS.len()] {
-        [
-            self.reward_alive,
-            self.reward_position,
-            self.reward_velocity,
-            self.reward_energy,
-            self.energy_J,
-            self.tracking_error_m,
-            self.time_s,
-            f64::from(u8::from(self.lost_control)),
-            self.episode_energy_J,
-            self.episode_steps as f64,
-            self.episode_rms_error_m,
-        ]
+        INFO_FIELDS.map(|f| (f.get)(self))
+    }
+
+    /// Writes `infos` as rows of [`StepInfo::values`] into `out` (`infos.len()` rows of
+    /// `INFO_FIELDS.len()` values).
+    pub fn write_rows(infos: &[StepInfo], out: &mut [f64]) -> Result<(), Error> {
+        let width = INFO_FIELDS.len();
+        if out.len() != infos.len() * width {
+            return Err(Error::Invalid(format!("info must be {} x {width}, got {} values", infos.len(), out.len())));
+        }
+        for (row, info) in out.chunks_mut(width).zip(infos) {
+            row.copy_from_slice(&info.values());
+        }
+        Ok(())
     }
 
     /// The reward: the sum of the four terms.
@@ -166,9 +197,7 @@ mod tests {
             serde_json::Value::Object(m) => m.keys().cloned().collect(),
             _ => unreachable!(),
         };
-        let mut names: Vec<String> = INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect();
-        names.sort();
-        assert_eq!(keys, names, "serde_json sorts the keys");
+        assert_eq!(keys, INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect::<Vec<_>>());
         let info = StepInfo { episode_steps: 7, lost_control: true, ..StepInfo::default() };
         assert_eq!((info.values()[7], info.values()[9]), (1.0, 7.0));
     }

@@ -1,13 +1,15 @@
 //! The core loop alone, without Python: vehicle stroke cycles per second of the lane path
 //! and the plain path on one thread, for a few batch sizes, as CSV on stdout.
 //!
-//! `cargo bench -p flapmav-core --bench core_loop [-- SECONDS]` (default 1 s per case).
+//! `cargo bench -p flapmav-bench --bench core_loop [-- SECONDS]` (default 1 s per case).
 //! Each case is the best of three rounds. The user-facing benchmark, with threads, the
 //! Python layer, NumPy and the accuracy, is `flapmav bench-throughput`; this one is for
 //! working on the kernel (and a target for `perf record`).
 
 use std::time::Instant;
 
+use flapmav_bench::time_step_batch;
+use flapmav_core::simd::Build;
 use flapmav_core::vehicle::{step_batch, Stepper};
 use flapmav_core::{trim, CycleCommand, Params, VehicleState};
 
@@ -26,14 +28,11 @@ fn main() -> Result<(), flapmav_core::Error> {
             step_batch(&p, &mut states, &cmd, 1, 1, stepper)?;
             let cycles = ((seconds / 3.0 / t0.elapsed().as_secs_f64()) as u32).clamp(1, 100_000);
             let best = (0..3)
-                .map(|_| {
-                    let t = Instant::now();
-                    step_batch(&p, &mut states, &cmd, cycles, 1, stepper).map(|()| t.elapsed().as_secs_f64())
-                })
+                .map(|_| time_step_batch(&p, &mut states, &cmd, cycles, 1, stepper))
                 .collect::<Result<Vec<_>, _>>()?
                 .into_iter()
                 .fold(f64::INFINITY, f64::min);
-            let build = flapmav_core::machine::Build::detect().name();
+            let build = Build::detect().name();
             println!(
                 "{name},{batch},{},{build},{:.0}",
                 p.substeps_per_cycle,

@@ -1,0 +1,253 @@
+//! The RL batch: N vehicles as environments, its settings and its spaces.
+
+use std::collections::HashMap;
+
+use flapmav_core::control::Controller;
+use flapmav_core::env::{
+    Autoreset, BatchEnv, EnvConfig, Kind, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, INFO_FIELDS,
+    OBS_DIM, OBS_FIELDS,
+};
+use flapmav_core::Table;
+use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::conv;
+use crate::errors::to_py;
+use crate::flight::{or_default_flight, PyFlightConfig};
+use crate::params::{or_default, PyParams};
+
+/// The settings of an environment, with the core's field table (`EnvConfig.fields()`).
+///
+/// `EnvConfig(**overrides)` starts from the defaults; an unknown key, a wrong type or a
+/// value out of range is refused by name.
+#[pyclass(frozen, module = "flapmav_env._core", name = "EnvConfig")]
+#[derive(Clone)]
+pub struct PyEnvConfig(pub EnvConfig);
+
+#[pymethods]
+impl PyEnvConfig {
+    #[new]
+    #[pyo3(signature = (**overrides))]
+    fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        conv::with_overrides(&EnvConfig::default(), overrides).map(PyEnvConfig)
+    }
+
+    /// A copy with some fields changed.
+    #[pyo3(signature = (**overrides))]
+    fn replace(&self, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        conv::with_overrides(&self.0, overrides).map(PyEnvConfig)
+    }
+
+    /// Every field as a dict of plain Python values.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        conv::to_py_dict(py, &self.0.to_map())
+    }
+
+    /// The table of fields: name, unit, doc, allowed range and default.
+    #[staticmethod]
+    fn fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+        conv::fields::<EnvConfig>(py)
+    }
+
+    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {
+        conv::field(py, "EnvConfig", &self.0, name)
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.0 == other.0
+    }
+
+    fn __repr__(&self) -> String {
+        conv::table_repr("EnvConfig", &self.0)
+    }
+}
+
+/// N vehicles as reinforcement-learning environments, stepped together in Rust (see
+/// `flapmav_env.envs` for the Gymnasium classes built on it). Every method writes into
+/// numpy arrays that the caller preallocated.
+#[pyclass(module = "flapmav_env._core", name = "BatchEnv")]
+pub struct PyBatchEnv {
+    inner: BatchEnv,
+    infos: Vec<StepInfo>,
+    /// The baselines, built on first use.
+    baselines: HashMap<String, Box<dyn Controller>>,
+}
+
+#[pymethods]
+impl PyBatchEnv {
+    #[new]
+    #[pyo3(signature = (num_envs, config, *, params = None, flight = None, autoreset = "next_step"))]
+    fn new(
+        num_envs: usize,
+        config: &PyEnvConfig,
+        params: Option<&PyParams>,
+        flight: Option<&PyFlightConfig>,
+        autoreset: &str,
+    ) -> PyResult<Self> {
+        let autoreset = Autoreset::from_name(autoreset).map_err(to_py)?;
+        let inner = BatchEnv::new(or_default(params), or_default_flight(flight), config.0.clone(), num_envs, autoreset)
+            .map_err(to_py)?;
+        Ok(PyBatchEnv { infos: vec![StepInfo::default(); num_envs], inner, baselines: HashMap::new() })
+    }
+
+    /// Number of sub-environments.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Length of an action.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.action_dim()
+    }
+
+    /// Length of an observation.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        OBS_DIM
+    }
+
+    /// The hover stiffness k_op that log10(k_rot) observations are relative to (N*m/rad).
+    #[getter]
+    fn k_op(&self) -> f64 {
+        self.inner.k_op()
+    }
+
+    /// The settings.
+    #[getter]
+    fn config(&self) -> PyEnvConfig {
+        PyEnvConfig(self.inner.config().clone())
+    }
+
+    /// The action layout: per value its name, unit, doc, and the commanded `low` and `high`
+    /// that -1 and +1 map onto.
+    fn action_fields<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let (p, f) = (self.inner.params(), self.inner.flight());
+        self.inner
+            .config()
+            .actuation
+            .fields()
+            .iter()
+            .map(|a| {
+                let (low, high) = a.bounds(p, f);
+                let d = PyDict::new(py);
+                d.set_item("name", a.name())?;
+                d.set_item("unit", a.unit())?;
+                d.set_item("doc", a.doc())?;
+                d.set_item("low", low)?;
+                d.set_item("high", high)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// Episode length of sub-environment `i` (s).
+    fn duration(&self, i: usize) -> PyResult<f64> {
+        self.inner.duration(i).map_err(to_py)
+    }
+
+    /// The vehicle state of sub-environment `i`, as JSON (it resumes bit for bit).
+    fn state_json(&self, i: usize) -> PyResult<String> {
+        self.inner.state(i).map(|s| serde_json::to_string(s).unwrap_or_default()).map_err(to_py)
+    }
+
+    /// Resets every sub-environment (seeds: one int or None each) into `obs` (n x obs_dim).
+    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, mut obs: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+        let obs = obs.as_slice_mut()?;
+        py.allow_threads(|| self.inner.reset(&seeds, obs)).map_err(to_py)
+    }
+
+    /// Resets sub-environment `i` into `obs` (obs_dim values).
+    #[pyo3(signature = (i, seed, obs))]
+    fn reset_one(&mut self, i: usize, seed: Option<u64>, mut obs: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
+        self.inner.reset_one(i, seed, obs.as_slice_mut()?).map_err(to_py)
+    }
+
+    /// Steps every sub-environment, with the GIL released, writing observations, rewards,
+    /// flags, infos (n x len(INFO_FIELDS)) and SAME_STEP final observations in place.
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (actions, obs, reward, terminated, truncated, info, final_obs, threads = 0))]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f32>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut reward: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut info: PyReadwriteArray2<'_, f64>,
+        mut final_obs: PyReadwriteArray2<'_, f32>,
+        threads: usize,
+    ) -> PyResult<()> {
+        let actions = actions.as_slice()?;
+        let info_out = info.as_slice_mut()?;
+        let out = StepOut {
+            obs: obs.as_slice_mut()?,
+            reward: reward.as_slice_mut()?,
+            terminated: terminated.as_slice_mut()?,
+            truncated: truncated.as_slice_mut()?,
+            info: &mut self.infos,
+            final_obs: final_obs.as_slice_mut()?,
+        };
+        let inner = &mut self.inner;
+        py.allow_threads(|| inner.step(actions, out, threads)).map_err(to_py)?;
+        StepInfo::write_rows(&self.infos, info_out).map_err(to_py)
+    }
+
+    /// The actions (n x action_dim) that the baseline `controller` (one of `CONTROLLERS`) takes
+    /// on `obs`: the hand-tuned controllers, acting through the same environment.
+    fn baseline_actions(
+        &mut self,
+        controller: &str,
+        obs: PyReadonlyArray2<'_, f32>,
+        mut actions: PyReadwriteArray2<'_, f32>,
+    ) -> PyResult<()> {
+        if !self.baselines.contains_key(controller) {
+            let c = self.inner.baseline(controller).map_err(to_py)?;
+            self.baselines.insert(controller.to_owned(), c);
+        }
+        let c = &self.baselines[controller];
+        self.inner.baseline_actions(c.as_ref(), obs.as_slice()?, actions.as_slice_mut()?).map_err(to_py)
+    }
+}
+
+/// The info table: per field its name, unit, kind ("float", "bool" or "int"), whether it
+/// describes the episode, and its doc.
+fn info_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    INFO_FIELDS
+        .iter()
+        .map(|f| {
+            let d = PyDict::new(py);
+            d.set_item("name", f.name)?;
+            d.set_item("unit", f.unit)?;
+            d.set_item(
+                "kind",
+                match f.kind {
+                    Kind::Float => "float",
+                    Kind::Bool => "bool",
+                    Kind::Int => "int",
+                },
+            )?;
+            d.set_item("episode", f.episode)?;
+            d.set_item("doc", f.doc)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// Registers this domain's classes and constants.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<PyEnvConfig>()?;
+    m.add_class::<PyBatchEnv>()?;
+    m.add("TASKS", Task::ALL.map(Task::name).to_vec())?;
+    m.add("OBS_DIM", OBS_DIM)?;
+    m.add("OBS_FIELDS", conv::spans(py, &OBS_FIELDS)?)?;
+    m.add("INFO_FIELDS", info_fields(py)?)?;
+    m.add("AUTORESET_MODES", Autoreset::ALL.map(|(name, _)| name).to_vec())?;
+    m.add("BASELINE_ACTUATION", BASELINE_ACTUATION.map(|(c, a)| (c, a.name())).to_vec())?;
+    m.add("DEPRECATED_ENV_NAMES", DEPRECATED_NAMES.to_vec())?;
+    Ok(())
+}

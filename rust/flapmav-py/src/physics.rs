@@ -1,0 +1,132 @@
+//! One wing with the body fixed (stroke averages, the hover trim) and the vehicle's state.
+
+use flapmav_core::vehicle::STATE_FIELDS;
+use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::conv;
+use crate::errors::to_py;
+use crate::params::{or_default, PyParams};
+
+/// Stroke-averaged forces (N, right wing, body axes) and powers (W) over one periodic cycle.
+/// The fields are read as attributes (`lift_N`, `thrust_N`, ...; see `COLUMNS`).
+#[pyclass(frozen, module = "flapmav_env._core", name = "StrokeAverages")]
+pub struct PyStrokeAverages(StrokeAverages);
+
+#[pymethods]
+impl PyStrokeAverages {
+    /// The fields: name, unit and doc.
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn COLUMNS(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+        conv::column_table(py, StrokeAverages::COLUMNS)
+    }
+
+    fn __getattr__(&self, name: &str) -> PyResult<f64> {
+        conv::column("StrokeAverages", &self.0, name)
+    }
+
+    fn __repr__(&self) -> String {
+        conv::record_repr("StrokeAverages", &self.0)
+    }
+}
+
+/// The hover trim: k_op and the lift peak (MODEL.md §5). The fields are read as attributes
+/// (`k_op`, `lift_N`, `k_peak`, `peak_lift_N`; see `COLUMNS`).
+#[pyclass(frozen, module = "flapmav_env._core", name = "Trim")]
+pub struct PyTrim(Trim);
+
+#[pymethods]
+impl PyTrim {
+    /// The fields: name, unit and doc.
+    #[classattr]
+    #[allow(non_snake_case)]
+    fn COLUMNS(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+        conv::column_table(py, Trim::COLUMNS)
+    }
+
+    fn __getattr__(&self, name: &str) -> PyResult<f64> {
+        conv::column("Trim", &self.0, name)
+    }
+
+    fn __repr__(&self) -> String {
+        conv::record_repr("Trim", &self.0)
+    }
+}
+
+/// Stroke averages of one wing, body fixed (MODEL.md §5). Angles in rad, k_rot in N*m/rad;
+/// a stroke field left as None takes its nominal value from `params`.
+#[pyfunction]
+#[pyo3(signature = (krot, psi0 = 0.0, *, bias = None, amplitude = None, omega = None, split = None, params = None))]
+#[allow(clippy::too_many_arguments)]
+fn stroke_average(
+    py: Python<'_>,
+    krot: f64,
+    psi0: f64,
+    bias: Option<f64>,
+    amplitude: Option<f64>,
+    omega: Option<f64>,
+    split: Option<f64>,
+    params: Option<&PyParams>,
+) -> PyResult<PyStrokeAverages> {
+    let p = or_default(params);
+    let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
+    let cmd = WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke };
+    py.allow_threads(|| flapmav_core::stroke_average(&p, &cmd)).map(PyStrokeAverages).map_err(to_py)
+}
+
+/// Stroke averages for arrays of k_rot and psi0 (same length), in parallel over `threads`
+/// threads (0: all cores) with the GIL released: a dict of arrays, one per field of
+/// `StrokeAverages`.
+#[pyfunction]
+#[pyo3(signature = (krot, psi0, *, bias = None, amplitude = None, omega = None, split = None, params = None, threads = 0))]
+#[allow(clippy::too_many_arguments)]
+fn stroke_average_batch<'py>(
+    py: Python<'py>,
+    krot: PyReadonlyArray1<'py, f64>,
+    psi0: PyReadonlyArray1<'py, f64>,
+    bias: Option<f64>,
+    amplitude: Option<f64>,
+    omega: Option<f64>,
+    split: Option<f64>,
+    params: Option<&PyParams>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = or_default(params);
+    let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
+    let cmds = WingCommand::grid(krot.as_slice()?, psi0.as_slice()?, stroke).map_err(to_py)?;
+    let out = py.allow_threads(|| flapmav_core::stroke_average_batch(&p, &cmds, threads)).map_err(to_py)?;
+    conv::columns(py, StrokeAverages::COLUMNS, &out)
+}
+
+/// Solves the hover trim k_op (MODEL.md §5).
+#[pyfunction]
+#[pyo3(signature = (params = None))]
+fn trim(py: Python<'_>, params: Option<&PyParams>) -> PyResult<PyTrim> {
+    let p = or_default(params);
+    py.allow_threads(|| flapmav_core::trim(&p)).map(PyTrim).map_err(to_py)
+}
+
+/// The hovering start state of MODEL.md §7 as a flat array (the layout of `STATE_FIELDS`).
+#[pyfunction]
+#[pyo3(signature = (params = None))]
+fn hover_state<'py>(py: Python<'py>, params: Option<&PyParams>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let p = or_default(params);
+    let s = py.allow_threads(|| VehicleState::hover_start(&p)).map_err(to_py)?;
+    Ok(PyArray1::from_slice(py, &s.to_array()))
+}
+
+/// Registers this domain's classes and functions.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyParams>()?;
+    m.add_class::<PyStrokeAverages>()?;
+    m.add_class::<PyTrim>()?;
+    m.add_function(wrap_pyfunction!(stroke_average, m)?)?;
+    m.add_function(wrap_pyfunction!(stroke_average_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(trim, m)?)?;
+    m.add_function(wrap_pyfunction!(hover_state, m)?)?;
+    m.add("STATE_FIELDS", conv::spans(m.py(), &STATE_FIELDS)?)?;
+    Ok(())
+}
