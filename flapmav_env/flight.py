@@ -1,4 +1,6 @@
-"""Flights of the baseline controllers (MODEL.md §6, §7): run, save as CSV, plot.
+"""Flights of the baseline controllers (MODEL.md §6, §7): fly, summarise, save as CSV, and
+the benchmark of every maneuver with both controllers as table rows (data only; the
+pictures are in :mod:`flapmav_env.plots.flight` and :mod:`flapmav_env.plots.bench`).
 
 ``fly`` returns a :class:`Flight`: its ``summary`` (the figures of §7) and its
 ``history``, one row per stroke cycle, sampled at the start of the cycle together with
@@ -18,6 +20,9 @@ cmd_psi0_r, _l     spring equilibrium command per wing (rad); ``psi0_r``, ``psi0
 cmd_split_r, _l    split-cycle fraction per wing
 energy             cumulative energy E_IM (J); ``energy_stroke``, ``energy_impedance``
 =================  ===========================================================
+
+``fly_all`` flies every maneuver with both controllers (``flapmav bench``);
+``table_rows`` and ``markdown_table`` make its tables (columns ``TABLE_COLUMNS``).
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -130,13 +137,6 @@ class Flight:
                 w.writerow([f"{v:.9g}" for v in row])
         return path
 
-    def plot(self, path: str | Path) -> Path:
-        """The thesis's panels: X and Z against their references, the thrust command (psi0 or
-        delta), the lift command (k_rot or omega), body pitch, beta_phi and energy."""
-        from .plots import plot_flight
-
-        return plot_flight(self, Path(path))
-
 
 def fly(
     controller: str,
@@ -153,3 +153,67 @@ def fly(
         controller, str(maneuver), duration=duration, params=params, gains_json=gains_json(gains)
     )
     return Flight(controller, Path(maneuver).stem if str(maneuver).endswith((".toml", ".csv")) else maneuver, summary, history)
+
+
+# The columns of the benchmark table (``energy_per_maneuver.csv``), one row per flight.
+TABLE_COLUMNS = (
+    "maneuver",
+    "controller",
+    "energy_J",
+    "mean_power_W",
+    "duration_s",
+    "rms_error_m",
+    "max_error_m",
+    "lost_control",
+    "lost_control_reason",
+)
+
+
+def fly_all(
+    *,
+    params: _core.Params | None = None,
+    gains: str | Path | None = None,
+    maneuvers: tuple[str, ...] = MANEUVERS,
+    progress: bool = True,
+    workers: int | None = None,
+) -> list[Flight]:
+    """Flies every maneuver with both controllers, in parallel threads (the flights release
+    the GIL), in the order maneuver by maneuver, MIM then SCFM."""
+    from tqdm import tqdm
+
+    jobs = [(m, c) for m in maneuvers for c in CONTROLLERS]
+    workers = workers or min(len(jobs), os.cpu_count() or 1)
+    with ThreadPoolExecutor(workers) as pool, tqdm(total=len(jobs), desc="bench", unit="flight", disable=not progress) as bar:
+        futures = [pool.submit(fly, c, m, params=params, gains=gains) for m, c in jobs]
+        flights = []
+        for f in futures:
+            flights.append(f.result())
+            bar.update()
+    return flights
+
+
+def table_rows(flights: list[Flight]) -> list[dict[str, Any]]:
+    """One table row per flight."""
+    return [{k: f.report()[k] for k in TABLE_COLUMNS} for f in flights]
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """The benchmark as Markdown: the per-run table, then MIM against SCFM side by side."""
+    lines = [
+        "| maneuver | controller | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lost = f"yes: {r['lost_control_reason']}" if r["lost_control"] else "no"
+        lines.append(
+            f"| {r['maneuver']} | {r['controller'].upper()} | {r['energy_J']:.3f} | {r['mean_power_W']:.3f} "
+            f"| {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {lost} |"
+        )
+    lines += ["", "| maneuver | E MIM (J) | E SCFM (J) | MIM saves |", "|---|---:|---:|---:|"]
+    for m in dict.fromkeys(r["maneuver"] for r in rows):
+        by = {r["controller"]: r for r in rows if r["maneuver"] == m}
+        if {"mim", "scfm"} <= set(by):
+            e_mim, e_scfm = by["mim"]["energy_J"], by["scfm"]["energy_J"]
+            saving = f"{(1 - e_mim / e_scfm) * 100:+.1f} %" if e_scfm > 0 and math.isfinite(e_mim) else "n/a"
+            lines.append(f"| {m} | {e_mim:.3f} | {e_scfm:.3f} | {saving} |")
+    return "\n".join(lines) + "\n"

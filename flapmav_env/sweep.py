@@ -1,11 +1,13 @@
-"""The force sweep of one wing over log10(k_rot) x psi0 (body fixed, nominal stroke).
+"""The force sweep of one wing over log10(k_rot) x psi0 (body fixed, nominal stroke), as data.
 
-``run_sweep`` writes into a folder:
+- :func:`compute_grid`: the stroke averages on a :class:`SweepGrid`;
+- :func:`cross_sections`: the two cross-sections through hover (psi0 = 0 against k_rot,
+  and k_rot = k_op against psi0), each computed on its own fine line through the trim;
+- :func:`write_sweep_csv`: ``sweep.csv``, one row per grid point, forces in body weights
+  (bw) and power in W.
 
-- ``sweep.csv``: one row per grid point, forces in body weights (bw) and power in W;
-- ``sweep_heatmaps.png``: lift, thrust and lateral force over the grid, k_op marked;
-- ``sweep_sections.png``: the two cross-sections through hover (psi0 = 0 against k_rot,
-  and k_rot = k_op against psi0), each computed on its own fine line through the trim.
+``flapmav sweep`` (:mod:`flapmav_env.cli.sweep`) writes them and draws the heatmaps and
+the sections (:mod:`flapmav_env.plots.sweep`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 
 from . import _core
 
+# The three forces of the sweep: (key of the stroke averages, label).
 FORCES = (("lift_N", "lift"), ("thrust_N", "thrust (forward +)"), ("lateral_N", "lateral (outward +)"))
 
 
@@ -70,22 +73,37 @@ def compute_grid(params: _core.Params, grid: SweepGrid, progress: bool = True) -
     return {key: np.vstack(values) for key, values in rows.items()}
 
 
-def run_sweep(params: _core.Params, grid: SweepGrid, out_dir: Path, progress: bool = True) -> list[Path]:
-    """Computes the sweep and writes the CSV and the plots into ``out_dir``; returns the files."""
-    import matplotlib
+@dataclass(frozen=True)
+class Sections:
+    """The two cross-sections through hover: stroke averages (as from
+    ``stroke_average_batch``) along psi0 = 0 against log10(k_rot), and along k_rot = k_op
+    against psi0."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    k_op: float
+    log10_krot: np.ndarray
+    along_krot: dict[str, np.ndarray]
+    psi0_deg: np.ndarray
+    along_psi0: dict[str, np.ndarray]
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    weight = params.weight_N
+
+def cross_sections(params: _core.Params, grid: SweepGrid) -> Sections:
+    """The cross-sections go exactly through hover, on lines of their own: 201 points in
+    log10(k_rot) and 161 in psi0, over the span of ``grid``."""
     k_op = _core.trim(params).k_op
-    data = compute_grid(params, grid, progress)
+    fine_x = np.linspace(grid.log10_krot_min, grid.log10_krot_max, 201)
+    along_k = _averages(params, 10.0**fine_x, np.zeros_like(fine_x))
+    fine_psi0 = np.linspace(-grid.psi0_max_deg, grid.psi0_max_deg, 161)
+    along_psi0 = _averages(params, np.full_like(fine_psi0, k_op), np.radians(fine_psi0))
+    return Sections(k_op, fine_x, along_k, fine_psi0, along_psi0)
+
+
+def write_sweep_csv(path: Path, grid: SweepGrid, data: dict[str, np.ndarray], weight: float) -> Path:
+    """``sweep.csv``: one row per grid point of ``data`` (from :func:`compute_grid`), forces
+    divided by ``weight`` (N; body weights in the file)."""
     x = grid.log10_krot()
     psi0_deg = grid.psi0_deg()
-
-    csv_path = out_dir / "sweep.csv"
-    with csv_path.open("w", newline="") as fh:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["krot", "log10_krot", "psi0_deg", "lift_bw", "thrust_bw", "lateral_bw", "stroke_power_W"])
         for i, p0 in enumerate(psi0_deg):
@@ -99,48 +117,4 @@ def run_sweep(params: _core.Params, grid: SweepGrid, out_dir: Path, progress: bo
                         f"{data['stroke_power_W'][i, j]:.8f}",
                     ]
                 )
-
-    heat_path = out_dir / "sweep_heatmaps.png"
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
-    for ax, (key, label) in zip(axes, FORCES):
-        z = data[key] / weight
-        lim = np.abs(z).max() if key != "lift_N" else None
-        mesh = ax.pcolormesh(
-            x,
-            psi0_deg,
-            z,
-            shading="nearest",
-            cmap="viridis" if lim is None else "RdBu_r",
-            vmin=None if lim is None else -lim,
-            vmax=lim,
-        )
-        if key == "lift_N":
-            ax.contour(x, psi0_deg, z, levels=[0.5], colors="w", linewidths=1.2)
-        ax.plot([math.log10(k_op)], [0.0], "k*", ms=10, label=f"hover: k_op = {k_op:.3e}")
-        ax.set(xlabel="log10(k_rot / (N m/rad))", ylabel="psi0 (deg)", title=f"{label} of one wing (bw)")
-        fig.colorbar(mesh, ax=ax)
-    axes[0].legend(loc="upper right", fontsize=8)
-    fig.savefig(heat_path, dpi=120)
-    plt.close(fig)
-
-    # The cross-sections go exactly through hover, on lines of their own.
-    sections_path = out_dir / "sweep_sections.png"
-    fine_x = np.linspace(grid.log10_krot_min, grid.log10_krot_max, 201)
-    along_k = _averages(params, 10.0**fine_x, np.zeros_like(fine_x))
-    fine_psi0 = np.linspace(-grid.psi0_max_deg, grid.psi0_max_deg, 161)
-    along_psi0 = _averages(params, np.full_like(fine_psi0, k_op), np.radians(fine_psi0))
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
-    for key, label in FORCES:
-        ax1.plot(fine_x, along_k[key] / weight, label=label)
-        ax2.plot(fine_psi0, along_psi0[key] / weight, label=label)
-    ax1.axvline(math.log10(k_op), color="k", ls=":", label="k_op")
-    ax1.axhline(0.5, color="grey", lw=0.8)
-    ax1.set(xlabel="log10(k_rot / (N m/rad))", ylabel="force of one wing (bw)", title="psi0 = 0")
-    ax2.axvline(0.0, color="k", ls=":")
-    ax2.set(xlabel="psi0 (deg)", ylabel="force of one wing (bw)", title=f"k_rot = k_op = {k_op:.3e} N m/rad")
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.savefig(sections_path, dpi=120)
-    plt.close(fig)
-    return [csv_path, heat_path, sections_path]
+    return path

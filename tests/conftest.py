@@ -1,5 +1,47 @@
+import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 # tests/reference.py is imported as a plain module by the parity tests.
 sys.path.insert(0, str(Path(__file__).parent))
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def perturbed_states():
+    """``perturbed_states(n, seed=0)``: n hover states of the vehicle, perturbed at random."""
+    from flapmav_env import _core
+
+    def make(n, seed=0):
+        rng = np.random.default_rng(seed)
+        s = np.tile(_core.hover_state(), (n, 1))
+        s[:, 0:3] += rng.normal(0, 0.01, (n, 3))
+        s[:, 3:6] += rng.normal(0, 0.05, (n, 3))
+        s[:, 10:13] += rng.normal(0, 0.2, (n, 3))
+        s[:, [13, 17]] += rng.normal(0, 0.05, (n, 2))
+        return s
+
+    return make
+
+
+@pytest.fixture
+def run_train():
+    """``run_train(out, timesteps, *extra)``: a short PPO run of training/train_ppo.py on Hover."""
+
+    def run(out, timesteps, *extra):
+        cmd = [
+            sys.executable, str(ROOT / "training" / "train_ppo.py"),
+            "--config", str(ROOT / "training" / "configs" / "hover.toml"),
+            "--out", str(out), "--timesteps", str(timesteps), "--num-envs", "4", "--seed", "3", "--quiet",
+            "--set", "ppo.n_steps=128", "--set", "ppo.batch_size=256", "--set", "ppo.n_epochs=2",
+            "--set", "checkpoint_every=1024", *extra,
+        ]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-3000:]
+        return r
+
+    return run

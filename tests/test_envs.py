@@ -1,4 +1,5 @@
-"""The Gymnasium environments: API conformance, single = vector, seeding, autoreset, baselines."""
+"""The Gymnasium environments (flapmav_env.envs): API conformance, single = vector, seeding,
+autoreset, rewards, disturbances, errors."""
 
 import gymnasium as gym
 import numpy as np
@@ -118,22 +119,6 @@ def test_reward_terms_add_up_and_energy_is_the_benchmark_energy():
     assert info["episode_energy_J"] == pytest.approx(fm.flight.fly("mim", "hover").summary["energy"], rel=0.01)
 
 
-@pytest.mark.parametrize("controller, actuation", [("mim", "impedance"), ("scfm", "scfm")])
-def test_baselines_fly_the_square_through_the_env(controller, actuation):
-    env = FlapMavVectorEnv("Square", 3, actuation=actuation)
-    policy = BaselinePolicy(controller, env)
-    obs, _ = env.reset(seed=0)
-    worst, ended = 0.0, np.zeros(3, dtype=bool)
-    for _ in range(300):  # 10 s; SCFM cycles vary in length
-        obs, r, te, tr, info = env.step(policy.predict(obs)[0])
-        assert not te.any()
-        worst = max(worst, info.get("tracking_error_m", np.zeros(3)).max())
-        ended |= tr
-        if ended.all():
-            break
-    assert ended.all() and worst < 0.05
-
-
 def test_disturbances_push_the_vehicle():
     def drift(**kw):
         env = fm.FlapMavEnv("Hover", init_position_m=0.0, init_velocity_mps=0.0, init_pitch=0.0, **kw)
@@ -183,3 +168,11 @@ def test_losing_control_terminates_the_episode():
 def test_env_defaults_come_from_rust():
     d = default_env_config()
     assert d["cycles_per_step"] == 1 and d["task"] == "Hover" and len(d["preview_s"]) == 3
+
+
+def test_every_task_is_registered_at_the_classes():
+    for task in TASKS:
+        spec = gym.spec(f"FlapMAV-{task}-v0")
+        assert spec.entry_point == "flapmav_env.envs:FlapMavEnv" and spec.kwargs == {"task": task}
+        assert spec.vector_entry_point == "flapmav_env.envs:FlapMavVectorEnv"
+    assert isinstance(gym.make("FlapMAV-Line-v0").unwrapped, fm.FlapMavEnv)

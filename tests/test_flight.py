@@ -1,25 +1,24 @@
-"""Flights of the baseline controllers, through the Python API and the CLI."""
+"""Flights of the baseline controllers through the Python API (flapmav_env.flight): fly,
+the flight's summary and history, fly_all and the benchmark table."""
 
 import csv
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import flapmav_env as fm
-from flapmav_env.bench import markdown_table, run_bench
-from flapmav_env.flight import CSV_COLUMNS, default_flight_config, fly
-
-
-def cli(*args, check=True):
-    r = subprocess.run([sys.executable, "-m", "flapmav_env", *args], capture_output=True, text=True)
-    if check:
-        assert r.returncode == 0, r.stderr
-    return r
+from flapmav_env.flight import (
+    CSV_COLUMNS,
+    TABLE_COLUMNS,
+    Flight,
+    default_flight_config,
+    fly,
+    fly_all,
+    markdown_table,
+    table_rows,
+)
 
 
 @pytest.mark.parametrize("controller", ["mim", "scfm"])
@@ -78,71 +77,29 @@ def test_tight_limits_make_lost_control_data_not_a_crash():
     assert all(math.isfinite(r[k]) for k in ("energy_J", "rms_error_m", "max_error_m", "final_speed_mps"))
 
 
-def test_fly_cli_json_csv_and_plot(tmp_path):
-    out = cli("fly", "--controller", "mim", "--maneuver", "line", "--json", "--csv", str(tmp_path / "l.csv"), "--plot", str(tmp_path / "l.png"))
-    r = json.loads(out.stdout)
-    for key in ("energy_J", "mean_power_W", "duration_s", "rms_error_m", "max_error_m", "final_speed_mps", "lost_control"):
-        assert key in r
-    assert r["lost_control"] is False and r["energy_J"] > 0 and r["duration_s"] == pytest.approx(7.0)
-    with (tmp_path / "l.csv").open() as fh:
-        rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == [c[0] for c in CSV_COLUMNS]
-    assert len(rows) == 175  # 7 s at 25 cycles per second
-    assert float(rows[-1]["energy_J"]) < r["energy_J"]
-    assert (tmp_path / "l.png").read_bytes()[:4] == b"\x89PNG"
-
-
-@pytest.mark.parametrize("suffix, text", [
-    (".toml", "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n[[waypoint]]\nt = 3\nx = 0\nz = 0.2\n"),
-    (".csv", "t,x,z\n1.5,0.3,0.4\n3,0,0.2\n"),
-])
-def test_waypoint_files(tmp_path, suffix, text):
-    path = tmp_path / f"hop{suffix}"
-    path.write_text(text)
-    r = json.loads(cli("fly", "--controller", "scfm", "--maneuver", str(path), "--json").stdout)
-    assert r["maneuver"] == "hop" and r["duration_s"] == pytest.approx(4.0, abs=0.05)
-    assert not r["lost_control"] and r["max_error_m"] < 0.1
-
-
-@pytest.mark.parametrize("args, needle", [
-    (["--controller", "pid", "--maneuver", "hover"], "invalid choice: 'pid'"),
-    (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
-    (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration = -1.0 s is outside"),
-    (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
-])
-def test_fly_bad_input_is_one_line_and_exit_2(args, needle):
-    r = cli("fly", *args, check=False)
-    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
-
-
-def test_bench_writes_tables_and_plots_without_nan(tmp_path):
-    rows = run_bench(tmp_path, maneuvers=("hover", "line"), progress=False)
-    assert len(rows) == 4
-    text = (tmp_path / "energy_per_maneuver.csv").read_text()
-    assert "nan" not in text.lower()
-    md = (tmp_path / "energy_per_maneuver.md").read_text()
-    assert md == markdown_table(rows) and "| line | MIM |" in md
-    for m in ("hover", "line"):
-        for c in ("mim", "scfm"):
-            assert (tmp_path / "plots" / f"{m}_{c}.png").exists()
-    assert (tmp_path / "energy_per_maneuver.png").exists()
-
-
-def test_the_committed_gains_are_what_the_design_script_writes():
-    pytest.importorskip("control")
-    script = Path(__file__).resolve().parents[1] / "training" / "design_gains.py"
-    r = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-
-
-def test_the_readme_tables_are_the_generated_ones():
-    script = Path(__file__).resolve().parents[1] / "training" / "update_readme.py"
-    r = subprocess.run([sys.executable, str(script), "--check"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
-
-
 def test_the_committed_benchmark_table_is_what_the_code_computes():
-    from flapmav_env.bench import fly_all, table_rows
-
     committed = Path(__file__).resolve().parents[1] / "training" / "results" / "baselines" / "energy_per_maneuver.md"
     assert markdown_table(table_rows(fly_all(progress=False))) == committed.read_text()
+
+
+def test_write_csv_holds_the_history_in_the_units_of_its_header(tmp_path):
+    f = fly("mim", "hover", duration=1.0)
+    path = f.write_csv(tmp_path / "sub" / "hover.csv")
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == [c[0] for c in CSV_COLUMNS]
+    assert len(rows) == len(f.history["t"]) == 25
+    assert float(rows[-1]["pitch_deg"]) == pytest.approx(math.degrees(f.history["pitch"][-1]), rel=1e-8, abs=1e-12)
+
+
+def test_fly_all_flies_maneuver_by_maneuver_mim_then_scfm():
+    flights = fly_all(maneuvers=("hover", "line"), progress=False, workers=2)
+    assert [(f.maneuver, f.controller) for f in flights] == [("hover", "mim"), ("hover", "scfm"), ("line", "mim"), ("line", "scfm")]
+    rows = table_rows(flights)
+    assert all(tuple(r) == TABLE_COLUMNS for r in rows)
+    assert rows[2]["energy_J"] == flights[2].report()["energy_J"] and rows[2]["lost_control"] is False
+
+
+def test_a_flight_is_data_and_draws_nothing():
+    # Pictures are flapmav_env.plots.flight.plot_flight(flight, path), never a method of the data.
+    assert not hasattr(Flight, "plot")

@@ -1,4 +1,4 @@
-"""Plots of flights and benchmark tables (matplotlib, written to PNG files)."""
+"""The picture of one flight: the thesis's panels (MODEL.md §7)."""
 
 from __future__ import annotations
 
@@ -6,24 +6,18 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
+from . import pyplot
 
 if TYPE_CHECKING:
-    from .flight import Flight
+    from ..flight import Flight
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def plot_flight(flight: Flight, path: Path) -> Path:
-    """The thesis's panels for one flight."""
-    plt = _pyplot()
+def plot_flight(flight: Flight, path: str | Path) -> Path:
+    """The thesis's panels of one flight: X and Z against their references, the thrust
+    command (psi0 or delta), the lift command (k_rot or omega), body pitch, beta_phi and
+    energy."""
+    path = Path(path)
+    plt = pyplot()
     h = flight.history
     t = h["t"]
     deg = 180.0 / math.pi
@@ -74,27 +68,5 @@ def plot_flight(flight: Flight, path: Path) -> Path:
     fig.suptitle(title)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def plot_energy_bars(rows: list[dict], path: Path) -> Path:
-    """Energy per maneuver, one bar per controller."""
-    plt = _pyplot()
-    maneuvers = list(dict.fromkeys(r["maneuver"] for r in rows))
-    controllers = list(dict.fromkeys(r["controller"] for r in rows))
-    x = np.arange(len(maneuvers))
-    width = 0.8 / len(controllers)
-    fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
-    for i, c in enumerate(controllers):
-        energy = [next(r["energy_J"] for r in rows if r["maneuver"] == m and r["controller"] == c) for m in maneuvers]
-        ax.bar(x + (i - (len(controllers) - 1) / 2) * width, energy, width, label=c.upper())
-    ax.set_xticks(x, maneuvers)
-    ax.set_ylabel("energy (J)")
-    ax.set_title("Energy per maneuver")
-    ax.legend()
-    ax.grid(axis="y", alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path

@@ -1,4 +1,4 @@
-"""The config: defaults come from Rust, overrides are checked, files load."""
+"""The Params class of the extension (flapmav_env._core): defaults come from Rust, overrides are checked, files load."""
 
 import json
 import math

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from . import _core
+from .. import _core
 
 # Layout of the state: position (3), body velocity (3), quaternion w, x, y, z (4),
 # body rates (3), right wing psi, dpsi, log10 k, psi0 (4), left wing (4), bias, E_stroke, E_imp.

@@ -1,28 +1,38 @@
 """The ``flapmav`` command line (also ``python -m flapmav_env``).
 
-Subcommands:
+Subcommands, one module each beside this one (this module builds the parser and runs them):
 
-- ``flapmav forces``: stroke averages of one wing (the right one), body fixed.
-- ``flapmav trim``: the hover stiffness k_op.
-- ``flapmav sweep``: lift, thrust and lateral force over log10(k_rot) x psi0, as CSV and plots.
-- ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot.
-- ``flapmav bench``: every maneuver with both controllers: energy tables and plots.
+- ``flapmav forces``: stroke averages of one wing (the right one), body fixed (:mod:`.model`).
+- ``flapmav trim``: the hover stiffness k_op (:mod:`.model`).
+- ``flapmav sweep``: lift, thrust and lateral force over log10(k_rot) x psi0, as CSV and plots (:mod:`.sweep`).
+- ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot (:mod:`.flights`).
+- ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
+- ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
+- ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
-ends the command with exit status 2 and one line on stderr.
+ends the command with exit status 2 and one line on stderr. The commands are the only
+modules that draw pictures (:mod:`flapmav_env.plots`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
-from . import _core
+from .. import _core
+from ..flight import CONTROLLERS, MANEUVERS
+from .common import CliError
+from .evaluate import cmd_evaluate
+from .flights import cmd_bench, cmd_fly
+from .model import cmd_forces, cmd_trim
+from .sweep import cmd_sweep
+from .throughput import cmd_bench_throughput
+
+__all__ = ["CliError", "build_parser", "main"]
 
 # Which flag sets which core parameter, so that an error about a parameter can name the
 # flag the user typed.
@@ -37,143 +47,11 @@ _FLAG_OF = {
 }
 
 
-class CliError(Exception):
-    """A user error: reported as one line on stderr, exit status 2."""
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line on stderr (and ``-h`` still shows usage)."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _load_params(path: Path | None) -> _core.Params:
-    return _core.Params() if path is None else _core.Params.from_file(path)
-
-
-def _rad(deg: float | None) -> float | None:
-    return None if deg is None else math.radians(deg)
-
-
-def _print(obj: dict[str, Any], as_json: bool) -> None:
-    if as_json:
-        print(json.dumps(obj))
-        return
-    width = max(map(len, obj))
-    for key, value in obj.items():
-        text = f"{value:.6g}" if isinstance(value, float) else str(value)
-        print(f"{key:<{width}}  {text}")
-
-
-def cmd_forces(args: argparse.Namespace) -> None:
-    params = _load_params(args.config)
-    krot = args.krot if args.krot is not None else _core.trim(params).k_op
-    omega = None if args.frequency_hz is None else 2 * math.pi * args.frequency_hz
-    avg = _core.stroke_average(
-        krot,
-        _rad(args.psi0_deg) or 0.0,
-        bias=_rad(args.bias_deg),
-        amplitude=_rad(args.amplitude_deg),
-        omega=omega,
-        split=args.split,
-        params=params,
-    )
-    weight = params.weight_N
-    _print(
-        {
-            "krot": krot,
-            "psi0_deg": args.psi0_deg or 0.0,
-            "lift_N": avg.lift_N,
-            "thrust_N": avg.thrust_N,
-            "lateral_N": avg.lateral_N,
-            "lift_bw": avg.lift_N / weight,
-            "thrust_bw": avg.thrust_N / weight,
-            "lateral_bw": avg.lateral_N / weight,
-            "stroke_power_W": avg.stroke_power_W,
-            "impedance_power_W": avg.impedance_power_W,
-            "pitch_min_deg": math.degrees(avg.pitch_min),
-            "pitch_max_deg": math.degrees(avg.pitch_max),
-        },
-        args.json,
-    )
-
-
-def cmd_trim(args: argparse.Namespace) -> None:
-    params = _load_params(args.config)
-    t = _core.trim(params)
-    weight = params.weight_N
-    _print(
-        {
-            "k_op": t.k_op,
-            "lift_N": t.lift_N,
-            "lift_bw": t.lift_N / weight,
-            "k_peak": t.k_peak,
-            "peak_lift_N": t.peak_lift_N,
-            "peak_lift_bw": t.peak_lift_N / weight,
-        },
-        args.json,
-    )
-
-
-def cmd_sweep(args: argparse.Namespace) -> None:
-    from .sweep import SweepGrid, run_sweep
-
-    grid = SweepGrid(
-        log10_krot_min=args.log10_krot_min,
-        log10_krot_max=args.log10_krot_max,
-        n_krot=args.n_krot,
-        psi0_max_deg=args.psi0_max_deg,
-        n_psi0=args.n_psi0,
-    )
-    files = run_sweep(_load_params(args.config), grid, Path(args.out), progress=not args.quiet)
-    for f in files:
-        print(f)
-
-
-def cmd_fly(args: argparse.Namespace) -> None:
-    from .flight import fly
-
-    flight = fly(args.controller, args.maneuver, duration=args.duration, params=_load_params(args.config), gains=args.gains)
-    if args.csv:
-        flight.write_csv(args.csv)
-    if args.plot:
-        flight.plot(args.plot)
-    _print(flight.report(), args.json)
-
-
-def cmd_bench(args: argparse.Namespace) -> None:
-    from .bench import run_bench
-
-    out = Path(args.out)
-    run_bench(out, params=_load_params(args.config), gains=args.gains, progress=not args.quiet)
-    print((out / "energy_per_maneuver.md").read_text(), end="")
-    print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")
-
-
-def cmd_bench_throughput(args: argparse.Namespace) -> None:
-    from .throughput import BATCHES, run
-
-    out = Path(args.out)
-    batches = tuple(b for b in BATCHES if b <= args.max_batch)
-    if not batches:
-        raise CliError(f"--max-batch = {args.max_batch} is below the smallest batch, 1")
-    if args.repeats < 1:
-        raise CliError(f"--repeats = {args.repeats} is outside the allowed range [1, inf)")
-    if args.budget <= 0:
-        raise CliError(f"--budget = {args.budget} is outside the allowed range (0, inf) s")
-    run(out, batches=batches, budget=args.budget, repeats=args.repeats, progress=not args.quiet)
-    print((out / "throughput.md").read_text(), end="")
-    print(f"wrote {out}/throughput.csv, .md and .png")
-
-
-def cmd_evaluate(args: argparse.Namespace) -> None:
-    from .evaluate import evaluate
-
-    out = Path(args.out)
-    evaluate(args.policy, args.seeds, out, progress=not args.quiet)
-    print((out / "evaluation.md").read_text(), end="")
-    print(f"wrote {out}/evaluation.csv and .md")
 
 
 def _finite(text: str) -> float:
@@ -216,8 +94,6 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--psi0-max-deg", type=_finite, default=40.0, metavar="D", help="psi0 spans +-D (default 40)")
     s.add_argument("--n-psi0", type=int, default=41, metavar="N", help="grid points in psi0 (default 41)")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-
-    from .flight import CONTROLLERS, MANEUVERS
 
     fl = add("fly", cmd_fly, "Fly one maneuver with a baseline controller.")
     fl.add_argument("--controller", required=True, choices=CONTROLLERS)
@@ -278,6 +154,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

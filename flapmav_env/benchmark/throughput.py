@@ -1,8 +1,9 @@
-"""``flapmav bench-throughput``: how many stroke cycles per second, how accurate, and how
-close to the machine's limit.
+"""The throughput benchmark's measurement (``flapmav bench-throughput``): how many stroke
+cycles per second, how accurate, and how close to the machine's limit.
 
-Measures, on this machine, in one run, and writes ``throughput.csv`` (one row per
-measurement), ``throughput.md`` and ``throughput.png`` into the output folder:
+:func:`run` measures, on this machine, in one run, and writes ``throughput.csv`` (one row
+per measurement) and ``throughput.md`` into the output folder (the command draws
+``throughput.png`` from the rows, :mod:`flapmav_env.plots.throughput`):
 
 - ``rust-core``: the full vehicle (two wings and the body), fixed hover commands, hover
   airflow, stepped in Rust (:func:`flapmav_env._core.step_vehicles`, timed inside Rust), for
@@ -11,9 +12,9 @@ measurement), ``throughput.md`` and ``throughput.png`` into the output folder:
 - ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v0", num_envs=B).step`` with random
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
 - ``numpy``: the same model in NumPy, vectorised over the batch
-  (:mod:`flapmav_env.numpy_ref`), on the same machine: at the default substeps for every
-  batch, and at batch 1024 for every substep setting, so that each Rust row at batch 1024
-  has its NumPy row at the same batch and substeps.
+  (:mod:`flapmav_env.benchmark.numpy_ref`), on the same machine: at the default substeps
+  for every batch, and at batch 1024 for every substep setting, so that each Rust row at
+  batch 1024 has its NumPy row at the same batch and substeps.
 - the accuracy of each substep setting: the stroke-averaged lift, thrust and stroke power
   of one wing (k_op, psi0 = -10 deg) against a converged integration (4000 substeps; the
   tests hold the integrator to scipy's DOP853 at rtol 1e-11). A speed is always reported
@@ -43,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from .. import _core
+from ..tables import cpu_model, write_csv
 from .numpy_ref import NumpyVehicles
-from .tables import cpu_model, write_csv
 
 BATCHES = (1, 16, 256, 1024, 4096)
 SUBSTEPS = (80, 100, 120, 160, 200)
@@ -82,6 +83,11 @@ def versions() -> str:
     import gymnasium
 
     return f"flapmav {_core.__version__}; numpy {np.__version__}; gymnasium {gymnasium.__version__}; python {platform.python_version()}"
+
+
+def default_substeps() -> int:
+    """The core's default substeps per cycle: the setting of most rows."""
+    return _core.Params().substeps_per_cycle
 
 
 def accuracy(substeps: int) -> tuple[float, float, float]:
@@ -165,7 +171,7 @@ def run(
     repeats: int = 5,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
-    """Runs every measurement and writes throughput.csv, .md and .png into ``out``.
+    """Runs every measurement, writes throughput.csv and .md into ``out`` and returns the rows.
 
     The measurements take turns: each of ``repeats`` rounds measures every case once for
     ``budget / repeats`` seconds, and a case's rate is its best round. A slow spell of a
@@ -178,7 +184,7 @@ def run(
     if repeats < 1:
         raise ValueError(f"repeats = {repeats} is outside the allowed range [1, inf)")
     cores = os.cpu_count() or 1
-    default = _core.Params().substeps_per_cycle
+    default = default_substeps()
     period = 2 * math.pi / _core.Params().stroke_omega
     err = {n: accuracy(n) for n in {*SUBSTEPS, default}}
     others = [n for n in sorted({*SUBSTEPS, default}) if n != default] if TARGET_BATCH in batches else []
@@ -232,11 +238,11 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "throughput.csv", rows, COLUMNS)
     (out / "throughput.md").write_text(markdown(rows, peak, default))
-    plot(rows, default, out / "throughput.png")
     return rows
 
 
-def _pick(rows: list[dict[str, Any]], impl: str, **match: int) -> list[dict[str, Any]]:
+def pick(rows: list[dict[str, Any]], impl: str, **match: int) -> list[dict[str, Any]]:
+    """The rows of implementation ``impl`` whose columns equal ``match``."""
     return [r for r in rows if r["implementation"] == impl and all(r[k] == v for k, v in match.items())]
 
 
@@ -257,11 +263,11 @@ def markdown(rows: list[dict[str, Any]], peak: dict[int, float], default: int) -
             f"| {r['thrust_rel_error']:.1e} | {r['stroke_power_rel_error']:.1e} |"
         )
     # Rust against NumPy at equal batch and substeps.
-    numpy = {(r["batch"], r["substeps"]): r["cycles_per_s"] for r in _pick(rows, "numpy")}
+    numpy = {(r["batch"], r["substeps"]): r["cycles_per_s"] for r in pick(rows, "numpy")}
     pairs = []
     for (batch, substeps), rate in sorted(numpy.items()):
-        one = _pick(rows, "rust-core", threads=1, batch=batch, substeps=substeps)
-        many = _pick(rows, "rust-core", threads=cores, batch=batch, substeps=substeps)
+        one = pick(rows, "rust-core", threads=1, batch=batch, substeps=substeps)
+        many = pick(rows, "rust-core", threads=cores, batch=batch, substeps=substeps)
         pairs.append(
             f"| {batch} | {substeps} | "
             + (f"{one[0]['cycles_per_s'] / rate:,.1f}x" if one else "-")
@@ -279,7 +285,7 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
     """The three throughput targets of issue 5, checked against the rows."""
     out = ["| target | measured | met |", "|---|---|---|"]
     at_batch = [
-        r for r in _pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH) if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
+        r for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH) if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
     ]
     if at_batch:
         best = max(at_batch, key=lambda r: r["cycles_per_s"])
@@ -288,14 +294,14 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
             f"| ≥ {TARGET_CYCLES_PER_S:,.0f} cycles/s at batch {TARGET_BATCH} on {cores} cores, stroke-averaged error < {ERROR_CEILING:.0e} "
             f"| {best['cycles_per_s']:,.0f} at {best['substeps']} substeps (error {err:.1e}) | {_yes(best['cycles_per_s'] >= TARGET_CYCLES_PER_S)} |"
         )
-        ratio = _pick(rows, "numpy", batch=TARGET_BATCH, substeps=best["substeps"])
+        ratio = pick(rows, "numpy", batch=TARGET_BATCH, substeps=best["substeps"])
         if ratio:
             x = best["cycles_per_s"] / ratio[0]["cycles_per_s"]
             out.append(
                 f"| ≥ {TARGET_NUMPY_RATIO:.0f}x NumPy at the same batch and substeps "
                 f"| {x:,.1f}x at batch {TARGET_BATCH}, {best['substeps']} substeps | {_yes(x >= TARGET_NUMPY_RATIO)} |"
             )
-    single = _pick(rows, "python-vec", batch=1)
+    single = pick(rows, "python-vec", batch=1)
     if single:
         us = 1e6 / single[0]["cycles_per_s"]
         out.append(
@@ -320,7 +326,7 @@ def ceiling(rows: list[dict[str, Any]], peak: dict[int, float], cores: int, defa
         "| threads | batch | substeps | cycles/s | GFLOP/s | of the FMA peak | cycles/s at the peak |",
         "|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for r in _pick(rows, "rust-core"):
+    for r in pick(rows, "rust-core"):
         if r["batch"] not in (1, TARGET_BATCH) and r["substeps"] == default:
             continue
         gflops = r["cycles_per_s"] * r["substeps"] * flop / 1e9
@@ -330,44 +336,3 @@ def ceiling(rows: list[dict[str, Any]], peak: dict[int, float], cores: int, defa
             f"| {gflops / peak[r['threads']]:.0%} | {top:,.0f} |"
         )
     return out
-
-
-def plot(rows: list[dict[str, Any]], default: int, path: Path) -> Path:
-    """Cycles per second against batch size (default substeps), and against substeps at
-    TARGET_BATCH with the error of each setting."""
-    from .plots import _pyplot
-
-    plt = _pyplot()
-    cores = max(r["threads"] for r in rows)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
-    series = [
-        ("rust-core", 1, "Rust core, 1 thread"),
-        ("rust-core", cores, f"Rust core, {cores} threads"),
-        ("python-vec", cores, "gymnasium make_vec(...).step"),
-        ("numpy", 1, "NumPy, vectorised"),
-    ]
-    for impl, threads, label in series:
-        pts = sorted((r["batch"], r["cycles_per_s"]) for r in _pick(rows, impl, threads=threads, substeps=default))
-        if pts:
-            left.plot(*zip(*pts), "o-", label=label)
-    left.set(xscale="log", yscale="log", xlabel="batch (vehicles)", ylabel="stroke cycles per second", title=f"{default} substeps per cycle")
-    left.axhline(TARGET_CYCLES_PER_S, color="k", ls=":", lw=1, label=f"{TARGET_CYCLES_PER_S:,.0f} cycles/s")
-    left.legend(fontsize=8)
-    left.grid(True, which="both", alpha=0.3)
-    for impl, label in (("rust-core", f"Rust core, {cores} threads"), ("numpy", "NumPy")):
-        pts = sorted((r["substeps"], r["cycles_per_s"]) for r in _pick(rows, impl, batch=TARGET_BATCH) if impl == "numpy" or r["threads"] == cores)
-        if pts:
-            right.plot(*zip(*pts), "o-", label=label)
-    right.set(yscale="log", xlabel="substeps per cycle", ylabel="stroke cycles per second", title=f"batch {TARGET_BATCH}")
-    right.grid(True, which="both", alpha=0.3)
-    err = sorted({(r["substeps"], max(r["lift_rel_error"], r["thrust_rel_error"]), r["stroke_power_rel_error"]) for r in rows})
-    twin = right.twinx()
-    twin.plot([e[0] for e in err], [e[1] for e in err], "k--", lw=1, label="lift/thrust error")
-    twin.plot([e[0] for e in err], [e[2] for e in err], "k:", lw=1, label="stroke power error")
-    twin.set(yscale="log", ylabel="relative error")
-    lines = right.get_legend_handles_labels()
-    more = twin.get_legend_handles_labels()
-    right.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -1,0 +1,61 @@
+"""``flapmav fly`` and ``flapmav bench``: flights of the baseline controllers (MODEL.md §6,
+§7), flown by :mod:`flapmav_env.flight` and drawn by :mod:`flapmav_env.plots.flight` and
+:mod:`flapmav_env.plots.bench`.
+
+``flapmav bench`` flies every maneuver of MODEL.md §7 with both baselines and writes into
+the output folder:
+
+- ``energy_per_maneuver.csv`` and ``energy_per_maneuver.md``: per maneuver and controller,
+  energy, mean power, RMS and maximum tracking error, and lost control;
+- ``energy_per_maneuver.png``: the energies side by side;
+- ``plots/<maneuver>_<controller>.png``: the thesis's panels for each run.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .. import _core
+from ..flight import MANEUVERS, TABLE_COLUMNS, fly, fly_all, markdown_table, table_rows
+from ..plots.bench import plot_energy_bars
+from ..plots.flight import plot_flight
+from ..tables import write_csv
+from .common import load_params, print_result
+
+
+def cmd_fly(args: argparse.Namespace) -> None:
+    flight = fly(args.controller, args.maneuver, duration=args.duration, params=load_params(args.config), gains=args.gains)
+    if args.csv:
+        flight.write_csv(args.csv)
+    if args.plot:
+        plot_flight(flight, args.plot)
+    print_result(flight.report(), args.json)
+
+
+def run_bench(
+    out_dir: Path,
+    *,
+    params: _core.Params | None = None,
+    gains: str | Path | None = None,
+    maneuvers: tuple[str, ...] = MANEUVERS,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
+    """Flies the benchmark and writes its tables and plots into ``out_dir``; returns the rows."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    flights = fly_all(params=params, gains=gains, maneuvers=maneuvers, progress=progress)
+    for flight in flights:
+        plot_flight(flight, out_dir / "plots" / f"{flight.maneuver}_{flight.controller}.png")
+    rows = table_rows(flights)
+    write_csv(out_dir / "energy_per_maneuver.csv", rows, TABLE_COLUMNS)
+    (out_dir / "energy_per_maneuver.md").write_text(markdown_table(rows))
+    plot_energy_bars(rows, out_dir / "energy_per_maneuver.png")
+    return rows
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    out = Path(args.out)
+    run_bench(out, params=load_params(args.config), gains=args.gains, progress=not args.quiet)
+    print((out / "energy_per_maneuver.md").read_text(), end="")
+    print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")

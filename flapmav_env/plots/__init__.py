@@ -1,0 +1,22 @@
+"""Pictures: every matplotlib figure of flapmav, written to PNG files.
+
+One module per subject: :mod:`.flight` (a flight's panels), :mod:`.bench` (energy per
+maneuver), :mod:`.sweep` (the force sweep), :mod:`.throughput` (the throughput
+benchmark) and :mod:`.learning` (learning curves). They draw data computed elsewhere
+(:mod:`flapmav_env.flight`, :mod:`flapmav_env.sweep`, :mod:`flapmav_env.benchmark`); only
+the commands (:mod:`flapmav_env.cli`, training/plot_learning.py) call them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend (files only, no display)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt

@@ -1,0 +1,1 @@
+"""Tests of the throughput benchmark, flapmav_env.benchmark."""

@@ -1,0 +1,60 @@
+"""``flapmav fly`` and ``flapmav bench`` (flapmav_env.cli.flights): run as a user runs them,
+and run_bench."""
+
+import csv
+import json
+
+import pytest
+
+from flapmav_env.cli.flights import run_bench
+from flapmav_env.flight import CSV_COLUMNS, markdown_table
+
+
+def test_fly_cli_json_csv_and_plot(tmp_path, cli):
+    out = cli("fly", "--controller", "mim", "--maneuver", "line", "--json", "--csv", str(tmp_path / "l.csv"), "--plot", str(tmp_path / "l.png"))
+    r = json.loads(out.stdout)
+    for key in ("energy_J", "mean_power_W", "duration_s", "rms_error_m", "max_error_m", "final_speed_mps", "lost_control"):
+        assert key in r
+    assert r["lost_control"] is False and r["energy_J"] > 0 and r["duration_s"] == pytest.approx(7.0)
+    with (tmp_path / "l.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == [c[0] for c in CSV_COLUMNS]
+    assert len(rows) == 175  # 7 s at 25 cycles per second
+    assert float(rows[-1]["energy_J"]) < r["energy_J"]
+    assert (tmp_path / "l.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("suffix, text", [
+    (".toml", "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n[[waypoint]]\nt = 3\nx = 0\nz = 0.2\n"),
+    (".csv", "t,x,z\n1.5,0.3,0.4\n3,0,0.2\n"),
+])
+def test_waypoint_files(tmp_path, suffix, text, cli):
+    path = tmp_path / f"hop{suffix}"
+    path.write_text(text)
+    r = json.loads(cli("fly", "--controller", "scfm", "--maneuver", str(path), "--json").stdout)
+    assert r["maneuver"] == "hop" and r["duration_s"] == pytest.approx(4.0, abs=0.05)
+    assert not r["lost_control"] and r["max_error_m"] < 0.1
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--controller", "pid", "--maneuver", "hover"], "invalid choice: 'pid'"),
+    (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
+    (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration = -1.0 s is outside"),
+    (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
+])
+def test_fly_bad_input_is_one_line_and_exit_2(args, needle, cli):
+    r = cli("fly", *args, check=False)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+
+
+def test_bench_writes_tables_and_plots_without_nan(tmp_path):
+    rows = run_bench(tmp_path, maneuvers=("hover", "line"), progress=False)
+    assert len(rows) == 4
+    text = (tmp_path / "energy_per_maneuver.csv").read_text()
+    assert "nan" not in text.lower()
+    md = (tmp_path / "energy_per_maneuver.md").read_text()
+    assert md == markdown_table(rows) and "| line | MIM |" in md
+    for m in ("hover", "line"):
+        for c in ("mim", "scfm"):
+            assert (tmp_path / "plots" / f"{m}_{c}.png").exists()
+    assert (tmp_path / "energy_per_maneuver.png").exists()

@@ -1,0 +1,23 @@
+"""flapmav_env.plots.flight: the panels of one flight as a PNG."""
+
+from flapmav_env.flight import fly
+from flapmav_env.plots.flight import plot_flight
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_flight_writes_a_png_for_either_controller(tmp_path):
+    for controller in ("mim", "scfm"):
+        path = plot_flight(fly(controller, "hover", duration=1.0), tmp_path / "sub" / f"{controller}.png")
+        assert path == tmp_path / "sub" / f"{controller}.png" and path.read_bytes()[:8] == PNG
+
+
+def test_plot_flight_takes_a_string_path_and_marks_a_lost_control(tmp_path):
+    from flapmav_env.flight import default_flight_config
+
+    gains = default_flight_config()
+    gains["limits"]["box_max"][0] = 0.5
+    flight = fly("scfm", "forward", gains=gains)
+    assert flight.lost_control
+    path = plot_flight(flight, str(tmp_path / "lost.png"))
+    assert path.read_bytes()[:8] == PNG
