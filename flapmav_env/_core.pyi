@@ -1,4 +1,7 @@
-"""Typed stubs of the Rust extension ``flapmav_env._core``."""
+"""Typed stubs of the Rust extension ``flapmav_env._core``.
+
+The attributes listed under each config and result class are read through ``__getattr__``
+from the core's tables; tests/test_stubs.py holds these lists to the tables."""
 
 from os import PathLike
 from typing import Any, final
@@ -7,23 +10,31 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "AUTORESET_MODES",
+    "BASELINE_ACTUATION",
+    "CONTROLLERS",
+    "DEPRECATED_ENV_NAMES",
     "EXP_PER_SUBSTEP",
     "FLOP_PER_SUBSTEP",
     "INFO_FIELDS",
+    "LOG_COLUMNS",
     "MANEUVERS",
     "OBS_DIM",
+    "OBS_FIELDS",
+    "REFERENCE_COLUMNS",
     "SIN_COS_PER_SUBSTEP",
+    "STATE_FIELDS",
+    "TASKS",
     "BatchEnv",
+    "EnvConfig",
+    "FlightConfig",
     "Params",
     "StrokeAverages",
     "Trim",
     "__version__",
-    "default_env_config_json",
-    "default_flight_config_json",
     "fly",
     "hover_state",
     "instruction_set",
-    "load_flight_config_json",
     "maneuver_reference",
     "peak_gflops",
     "step_vehicles",
@@ -33,8 +44,17 @@ __all__ = [
 ]
 __version__: str
 MANEUVERS: list[str]
-INFO_FIELDS: list[str]
+CONTROLLERS: list[str]
+TASKS: list[str]
+AUTORESET_MODES: list[str]
+BASELINE_ACTUATION: list[tuple[str, str]]
+DEPRECATED_ENV_NAMES: list[tuple[str, str]]
+INFO_FIELDS: list[dict[str, Any]]
 OBS_DIM: int
+OBS_FIELDS: list[dict[str, Any]]
+STATE_FIELDS: list[dict[str, Any]]
+LOG_COLUMNS: list[dict[str, str]]
+REFERENCE_COLUMNS: list[dict[str, str]]
 FLOP_PER_SUBSTEP: int
 SIN_COS_PER_SUBSTEP: int
 EXP_PER_SUBSTEP: int
@@ -92,33 +112,24 @@ class Params:
 class StrokeAverages:
     """Stroke-averaged forces (N, right wing, body axes) and powers (W)."""
 
-    @property
-    def lift_N(self) -> float: ...
-    @property
-    def thrust_N(self) -> float: ...
-    @property
-    def lateral_N(self) -> float: ...
-    @property
-    def stroke_power_W(self) -> float: ...
-    @property
-    def impedance_power_W(self) -> float: ...
-    @property
-    def pitch_min(self) -> float: ...
-    @property
-    def pitch_max(self) -> float: ...
+    COLUMNS: list[dict[str, str]]
+    lift_N: float
+    thrust_N: float
+    lateral_N: float
+    stroke_power_W: float
+    impedance_power_W: float
+    pitch_min: float
+    pitch_max: float
 
 @final
 class Trim:
     """The hover trim (MODEL.md §5)."""
 
-    @property
-    def k_op(self) -> float: ...
-    @property
-    def lift_N(self) -> float: ...
-    @property
-    def k_peak(self) -> float: ...
-    @property
-    def peak_lift_N(self) -> float: ...
+    COLUMNS: list[dict[str, str]]
+    k_op: float
+    lift_N: float
+    k_peak: float
+    peak_lift_N: float
 
 def stroke_average(
     krot: float,
@@ -142,19 +153,57 @@ def stroke_average_batch(
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 def trim(params: Params | None = None) -> Trim: ...
-def default_flight_config_json() -> str: ...
-def load_flight_config_json(path: str | PathLike[str]) -> str: ...
+def hover_state(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+@final
+class FlightConfig:
+    """The baselines' gains and the lost-control limits."""
+
+    def __new__(cls, **sections: dict[str, Any]) -> FlightConfig: ...
+    @staticmethod
+    def from_file(path: str | PathLike[str]) -> FlightConfig: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def to_json(self) -> str: ...
+
 def maneuver_reference(maneuver: str, t: npt.NDArray[np.float64]) -> tuple[dict[str, npt.NDArray[np.float64]], float]: ...
 def fly(
     controller: str,
     maneuver: str,
     *,
-    duration: float | None = None,
+    duration_s: float | None = None,
     params: Params | None = None,
-    gains_json: str | None = None,
+    flight: FlightConfig | None = None,
     record: bool = True,
-) -> tuple[dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...
-def default_env_config_json() -> str: ...
+) -> tuple[str, dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...
+@final
+class EnvConfig:
+    """The settings of an environment. Defaults come from the Rust core."""
+
+    def __new__(cls, **overrides: Any) -> EnvConfig: ...
+    def replace(self, **overrides: Any) -> EnvConfig: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @staticmethod
+    def fields() -> list[dict[str, Any]]: ...
+    # The fields, read through __getattr__ (see EnvConfig.fields() for units and docs).
+    task: str
+    actuation: str
+    cycles_per_step: int
+    duration_s: float | None
+    w_alive: float
+    w_position: float
+    position_scale_m: float
+    w_velocity: float
+    velocity_scale_mps: float
+    w_energy: float
+    init_position_m: float
+    init_velocity_mps: float
+    init_pitch: float
+    init_lateral: bool
+    disturbance_force_N: float
+    gust_force_N: float
+    disturbance_torque_Nm: float
+    preview_s: list[float]
+    max_error_m: float
+
 @final
 class BatchEnv:
     """N vehicles as RL environments, stepped together in Rust."""
@@ -162,10 +211,10 @@ class BatchEnv:
     def __new__(
         cls,
         num_envs: int,
-        config_json: str,
+        config: EnvConfig,
         *,
         params: Params | None = None,
-        gains_json: str | None = None,
+        flight: FlightConfig | None = None,
         autoreset: str = "next_step",
     ) -> BatchEnv: ...
     @property
@@ -176,7 +225,9 @@ class BatchEnv:
     def obs_dim(self) -> int: ...
     @property
     def k_op(self) -> float: ...
-    def config_json(self) -> str: ...
+    @property
+    def config(self) -> EnvConfig: ...
+    def action_fields(self) -> list[dict[str, Any]]: ...
     def duration(self, i: int) -> float: ...
     def state_json(self, i: int) -> str: ...
     def reset(self, seeds: list[int | None], obs: npt.NDArray[np.float32]) -> None: ...
@@ -193,7 +244,7 @@ class BatchEnv:
         threads: int = 0,
     ) -> None: ...
     def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...
-def hover_state(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+
 def peak_gflops(threads: int = 0, seconds: float = 1.0) -> float: ...
 def instruction_set() -> str: ...
 def step_vehicles(

@@ -6,29 +6,48 @@ native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
 single environments and one vector of N step alike, observation for observation.
 
-Observation (float32, 29; world axes unless said):
+Observation (float32; world axes unless said), from the core's layout
+(``flapmav_env._core.OBS_FIELDS``):
 
-=======  =====================================================================  =======
-index    meaning                                                                unit
-=======  =====================================================================  =======
-0-2      position error p - p_ref                                              m
-3-5      velocity error: mean velocity over the last stroke cycle - v_ref      m/s
-6-11     attitude: first two columns of the body-to-world rotation matrix      1
-12-14    mean body rates over the last cycle                                   rad/s
-15-16    filtered log10(k_rot / k_op), right and left wing                     1
-17-18    filtered psi0, right and left wing                                    rad
-19       filtered stroke bias beta_phi                                         rad
-20-28    reference preview p_ref(t + tau) - p_ref(t), tau in ``preview_s``     m
-=======  =====================================================================  =======
+=====  ==================  ===========================================================================  =====
+index  name                meaning                                                                      unit
+=====  ==================  ===========================================================================  =====
+0-2    position_error_m    position error p - p_ref                                                     m
+3-5    velocity_error_mps  mean velocity over the last stroke cycle minus v_ref                         m/s
+6-11   attitude            first two columns of the body-to-world rotation matrix                       1
+12-14  rates               mean body rates over the last cycle                                          rad/s
+15-16  log10_krot_ratio    filtered log10(k_rot / k_op), right and left wing                            1
+17-18  psi0                filtered psi0, right and left wing                                           rad
+19     bias                filtered stroke bias beta_phi                                                rad
+20-28  preview_m           reference preview p_ref(t + tau) - p_ref(t), for the three tau of preview_s  m
+=====  ==================  ===========================================================================  =====
 
-Action (float32 in [-1, 1], mapped linearly onto the control ranges of MODEL.md §2.4, §6):
+Action (float32 in [-1, 1], mapped linearly onto the control ranges of MODEL.md §2.4 and
+§6; the ranges shown are those of the default vehicle and flight config), from the core's
+layout (``BatchEnv.action_fields()``). With ``actuation="impedance"`` (the default) the
+stroke stays nominal:
 
-- ``actuation="impedance"`` (default), 5 values: log10(k_rot) of the right and left wing
-  over [log10 2e-3, log10 2e-2], psi0 of each wing over [-20, 20] deg, and the stroke bias
-  beta_phi over [-15, 15] deg. The stroke stays at 60 deg, 25 Hz, delta = 0.5.
-- ``actuation="scfm"``, 4 values: omega over [28.6 pi, 57 pi] rad/s (shared by both wings so
-  that they stay in phase), delta of each wing over [0.4, 0.6], and beta_phi; k_rot = k_op,
-  psi0 = 0.
+=====  ============  ==============================  ==============  ===================  =================
+index  name          meaning                         unit            at -1                at +1
+=====  ============  ==============================  ==============  ===================  =================
+0      log10_krot_r  log10(k_rot) of the right wing  log10(N*m/rad)  -2.69897             -1.69897
+1      log10_krot_l  log10(k_rot) of the left wing   log10(N*m/rad)  -2.69897             -1.69897
+2      psi0_r        psi0 of the right wing          rad             -0.349066 (-20 deg)  0.349066 (20 deg)
+3      psi0_l        psi0 of the left wing           rad             -0.349066 (-20 deg)  0.349066 (20 deg)
+4      bias          stroke bias beta_phi            rad             -0.261799 (-15 deg)  0.261799 (15 deg)
+=====  ============  ==============================  ==============  ===================  =================
+
+With ``actuation="scfm"``, k_rot = k_op and psi0 = 0; omega is shared by both wings so that
+they stay in phase:
+
+=====  =======  ============================================  =====  ===================  =================
+index  name     meaning                                       unit   at -1                at +1
+=====  =======  ============================================  =====  ===================  =================
+0      omega    stroke angular frequency, both wings          rad/s  89.8495              179.071
+1      split_r  split-cycle fraction delta of the right wing  1      0.4                  0.6
+2      split_l  split-cycle fraction delta of the left wing   1      0.4                  0.6
+3      bias     stroke bias beta_phi                          rad    -0.261799 (-15 deg)  0.261799 (15 deg)
+=====  =======  ============================================  =====  ===================  =================
 
 The commands reach the wings through the 10 Hz filters inside the cycle. An action
 outside [-1, 1], or not finite, is an error (no silent clipping).
@@ -40,32 +59,73 @@ Reward per step, every term reported in ``info`` under its name::
            - w_velocity * (1 - exp(-|v - v_ref| / velocity_scale_mps)) (reward_velocity)
            - w_energy * E_step / (P_hover * dt)                       (reward_energy)
 
-Defaults: w_alive 2, w_position 1, position_scale_m 0.25, w_velocity 0.2,
-velocity_scale_mps 1, w_energy 0.5. The tracking penalties are bounded, so a step under
-control is always worth more than none and an agent never gains by ending an episode early.
+The weights and scales are arguments (below). The tracking penalties are bounded, so with
+the default weights a step under control is always worth more than none, and an agent never
+gains by ending an episode early.
 
 E_step (``energy_J``) is the energy of the step from the energy model of MODEL.md §4, the
 same as the benchmark tables'; P_hover is the hover power of both wings at k_op, so the
 energy term is about ``w_energy`` while hovering. The step that ends an episode also
 reports ``episode_energy_J``, ``episode_rms_error_m`` and ``episode_steps``.
 
-An episode **terminates** when control is lost: the vehicle tilts past 60 deg, leaves the
-flight box, produces a non-finite state, or strays more than ``max_error_m`` from the
-reference. It **truncates** at the end of the maneuver (or ``duration``).
+An episode **terminates** when control is lost: the vehicle tilts past the flight config's
+``limits.max_tilt``, leaves its flight box, produces a non-finite state, or strays more than
+``max_error_m`` from the reference. It **truncates** at the end of the maneuver (or
+``duration_s``). ``info`` holds the fields of ``flapmav_env._core.INFO_FIELDS``.
 
-Keyword arguments (all optional; defaults come from the Rust core,
-:func:`default_env_config`): ``cycles_per_step`` (1), ``actuation``, ``duration`` (s), the
-reward weights ``w_alive``, ``w_position``, ``position_scale_m``, ``w_velocity``,
-``velocity_scale_mps``, ``w_energy``, the
-initial-state bounds ``init_position_m``, ``init_velocity_mps``, ``init_pitch`` (rad), ``init_lateral``,
-the disturbances ``disturbance_force`` (N, steady, per episode), ``gust_force`` (N, per
-step), ``disturbance_torque`` (N*m, steady), ``preview_s`` and ``max_error_m``; plus
-``params`` (a :class:`flapmav_env.Params`) and ``gains`` (a flight config file or dict).
+Keyword arguments (all optional), from the core's field table (``EnvConfig.fields()``),
+plus ``params`` (a :class:`flapmav_env.Params`) and ``gains`` (a flight config file, dict
+or :class:`flapmav_env.config.FlightConfig`). The arguments ``duration``,
+``disturbance_force``, ``gust_force`` and ``disturbance_torque`` were renamed when their
+names took their units; the old names still work, with a ``DeprecationWarning``:
+
+=====================  =================  ====  ============================================================
+argument               default            unit  meaning
+=====================  =================  ====  ============================================================
+task                   'Hover'            1     The task: which reference the episodes fly. Allowed: one of
+                                                "Hover", "Square", "Line", "Circle", "TakeoffDescent",
+                                                "Forward", "RandomWaypoints".
+actuation              'impedance'        1     What the action commands: "impedance" (k_rot, psi0,
+                                                beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
+                                                of "impedance", "scfm".
+cycles_per_step        1                  1     Stroke cycles per step: one action is held this long.
+                                                Allowed: whole numbers >= 1.
+duration_s             None               s     Episode length; none: the maneuver's own. Allowed: (0, inf).
+w_alive                2.0                1     Reward for each step under control. Allowed: [0, inf).
+w_position             1.0                1     Largest penalty of the position error. Allowed: [0, inf).
+position_scale_m       0.25               m     Position error at which its penalty reaches 63 % of
+                                                w_position. Allowed: (0, inf).
+w_velocity             0.2                1     Largest penalty of the velocity error. Allowed: [0, inf).
+velocity_scale_mps     1.0                m/s   Velocity error at which its penalty reaches 63 % of
+                                                w_velocity. Allowed: (0, inf).
+w_energy               0.5                1     Reward weight of the energy, per unit of hover energy of the
+                                                step. Allowed: [0, inf).
+init_position_m        0.02               m     Initial position offset, uniform in +-this along X and Z.
+                                                Allowed: [0, inf).
+init_velocity_mps      0.05               m/s   Initial velocity offset, uniform in +-this along X and Z.
+                                                Allowed: [0, inf).
+init_pitch             0.0349066 (2 deg)  rad   Initial pitch offset, uniform in +-this. Allowed: [0,
+                                                0.7853981633974483].
+init_lateral           False              1     Whether the initial offsets also act along Y. The baselines
+                                                do not control the lateral axis, so a lateral offset would
+                                                drift uncorrected; off by default so that they are scored on
+                                                what they control. Allowed: one of true, false.
+disturbance_force_N    0.0                N     Standard deviation of a steady force on the body, drawn per
+                                                episode and axis. Allowed: [0, inf).
+gust_force_N           0.0                N     Standard deviation of a gust force, drawn per step and axis.
+                                                Allowed: [0, inf).
+disturbance_torque_Nm  0.0                N*m   Standard deviation of a steady torque, drawn per episode and
+                                                axis. Allowed: [0, inf).
+preview_s              [0.2, 0.5, 1.0]    s     Look-ahead times of the reference preview. Allowed: [0,
+                                                inf).
+max_error_m            2.0                m     A tracking error beyond this loses control. Allowed: (0,
+                                                inf).
+=====================  =================  ====  ============================================================
 """
 
 from __future__ import annotations
 
-import json
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -74,41 +134,80 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
+from .config import EnvConfig, default_env_config, env_config, flight_config, rst_table  # noqa: F401 (default_env_config: its old home)
 
-TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "RandomWaypoints")
-INFO_FIELDS: tuple[str, ...] = tuple(_core.INFO_FIELDS)
-_EPISODE_FIELDS = ("episode_energy_J", "episode_steps", "episode_rms_error_m")
-_STEP_FIELDS = tuple(f for f in INFO_FIELDS if f not in _EPISODE_FIELDS)
+TASKS: tuple[str, ...] = tuple(_core.TASKS)
+INFO_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS)
+EPISODE_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if f["episode"])
+STEP_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if not f["episode"])
+INFO_KIND: dict[str, str] = {f["name"]: f["kind"] for f in _core.INFO_FIELDS}
 _INFO_INDEX = {name: i for i, name in enumerate(INFO_FIELDS)}
+_PYTHON_TYPE = {"float": float, "bool": bool, "int": int}
+_NUMPY_TYPE = {"float": np.float64, "bool": bool, "int": np.int64}
 
 
-def default_env_config() -> dict[str, Any]:
-    """The environment settings and their defaults, from the Rust core."""
-    config: dict[str, Any] = json.loads(_core.default_env_config_json())
-    return config
+def observation_table() -> str:
+    """The observation layout as a table: index, name, meaning and unit."""
+    rows = []
+    for f in _core.OBS_FIELDS:
+        first, last = f["start"], f["start"] + f["len"] - 1
+        rows.append((f"{first}" if first == last else f"{first}-{last}", f["name"], f["doc"], f["unit"]))
+    return rst_table(("index", "name", "meaning", "unit"), rows)
 
 
-def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, config: dict[str, Any]) -> _core.BatchEnv:
+def arguments_table() -> str:
+    """The environment arguments as a table: name, default, unit, allowed range and meaning."""
+    rows = []
+    for f in EnvConfig.fields():
+        default, unit = f["default"], f["unit"]
+        if isinstance(default, str):
+            shown = repr(default)
+        elif isinstance(default, float) and unit == "rad":
+            shown = f"{default:.6g} ({math.degrees(default):.6g} deg)"
+        else:
+            shown = str(default)
+        rows.append((f["name"], shown, unit, f"{f['doc']} Allowed: {f['range']}."))
+    return rst_table(("argument", "default", "unit", "meaning"), rows, wrap=60)
+
+
+def action_table(actuation: str) -> str:
+    """The action layout of ``actuation`` as a table: index, name, meaning, unit, and the
+    commands that -1 and +1 give on the default vehicle and flight config."""
+
+    def show(x: float, unit: str) -> str:
+        return f"{x:.6g} ({math.degrees(x):.6g} deg)" if unit == "rad" else f"{x:.6g}"
+
+    batch = _core.BatchEnv(1, EnvConfig(actuation=actuation))
+    rows = [
+        (str(i), f["name"], f["doc"], f["unit"], show(f["low"], f["unit"]), show(f["high"], f["unit"]))
+        for i, f in enumerate(batch.action_fields())
+    ]
+    return rst_table(("index", "name", "meaning", "unit", "at -1", "at +1"), rows)
+
+
+def docstring_tables() -> dict[str, str]:
+    """The tables of this module's docstring, made from the core's layouts and field table
+    (a test holds the docstring to them)."""
+    return {
+        "observation_table": observation_table(),
+        "impedance_table": action_table("impedance"),
+        "scfm_table": action_table("scfm"),
+        "arguments_table": arguments_table(),
+    }
+
+
+def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, settings: dict[str, Any]) -> _core.BatchEnv:
     if task not in TASKS:
         raise ValueError(f"task = {task!r} is not one of {', '.join(TASKS)}")
-    defaults = default_env_config()
-    unknown = set(config) - set(defaults)
-    if unknown:
-        raise ValueError(f"unknown environment argument(s) {sorted(unknown)}; the arguments are {sorted(defaults)}")
-    full = {**defaults, **config, "task": task}
-    from .flight import gains_json
-
-    return _core.BatchEnv(num_envs, json.dumps(full), params=params, gains_json=gains_json(gains), autoreset=autoreset)
+    if "task" in settings:
+        raise ValueError("task is given by the environment id (or the first argument), not as a setting")
+    config = env_config(task=task, **settings)
+    return _core.BatchEnv(num_envs, config, params=params, flight=flight_config(gains), autoreset=autoreset)
 
 
 def _info_dict(row: np.ndarray, ended: bool) -> dict[str, Any]:
-    info: dict[str, Any] = {name: float(row[i]) for i, name in enumerate(INFO_FIELDS) if name in _STEP_FIELDS}
-    info["lost_control"] = bool(info["lost_control"])
-    if ended:
-        for name in _EPISODE_FIELDS:
-            value = row[INFO_FIELDS.index(name)]
-            info[name] = int(value) if name == "episode_steps" else float(value)
-    return info
+    fields = INFO_FIELDS if ended else STEP_FIELDS
+    return {name: _PYTHON_TYPE[INFO_KIND[name]](row[_INFO_INDEX[name]]) for name in fields}
 
 
 def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -240,7 +339,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     def _add_columns(infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray) -> None:
         # One copy of the whole table per mask; each key gets a row of it. The masks
         # ("_name") are one read-only array shared by the keys they belong to.
-        for fields, which in ((_STEP_FIELDS, mask), (_EPISODE_FIELDS, episode_mask)):
+        for fields, which in ((STEP_FIELDS, mask), (EPISODE_FIELDS, episode_mask)):
             if not which.any():
                 continue
             columns = info.T.copy() if which.all() else np.where(which, info.T, 0.0)
@@ -248,10 +347,8 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             shared_mask.flags.writeable = False
             for name in fields:
                 column = columns[_INFO_INDEX[name]]
-                if name == "lost_control":
-                    column = column.astype(bool)
-                elif name == "episode_steps":
-                    column = column.astype(np.int64)
+                if INFO_KIND[name] != "float":
+                    column = column.astype(_NUMPY_TYPE[INFO_KIND[name]])
                 infos[name], infos[f"_{name}"] = column, shared_mask
 
     def _out(self, obs: np.ndarray) -> np.ndarray:

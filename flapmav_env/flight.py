@@ -4,22 +4,49 @@ pictures are in :mod:`flapmav_env.plots.flight` and :mod:`flapmav_env.plots.benc
 
 ``fly`` returns a :class:`Flight`: its ``summary`` (the figures of §7) and its
 ``history``, one row per stroke cycle, sampled at the start of the cycle together with
-the command the controller gave for it. History columns (SI, angles in rad):
+the command the controller gave for it. The history's columns are the core's
+(``flapmav_env._core.LOG_COLUMNS``; SI, angles in rad):
 
-=================  ===========================================================
-t                  time (s)
-x, y, z            position of the centre of mass, world axes (m)
-x_ref, y_ref, ...  the reference position (m)
-vx, vy, vz         mean velocity over the last cycle, world axes (m/s)
-roll, pitch, yaw   attitude, intrinsic X-Y'-Z'' (rad); positive pitch is nose down
-rate_x, ...        body angular velocity at the sample (rad/s)
-cmd_omega          stroke angular frequency command (rad/s)
-cmd_bias           stroke bias command (rad); ``bias`` is its filtered value
-cmd_krot_r, _l     stiffness command per wing (N*m/rad); ``krot_r``, ``krot_l`` filtered
-cmd_psi0_r, _l     spring equilibrium command per wing (rad); ``psi0_r``, ``psi0_l`` filtered
-cmd_split_r, _l    split-cycle fraction per wing
-energy             cumulative energy E_IM (J); ``energy_stroke``, ``energy_impedance``
-=================  ===========================================================
+==================  =======  ==========================================
+column              unit     meaning
+==================  =======  ==========================================
+t_s                 s        time
+x_m                 m        position of the centre of mass, world X
+y_m                 m        world Y
+z_m                 m        world Z
+x_ref_m             m        the reference position, X
+y_ref_m             m        the reference position, Y
+z_ref_m             m        the reference position, Z
+vx_mps              m/s      mean velocity over the last cycle, world X
+vy_mps              m/s      mean velocity, world Y
+vz_mps              m/s      mean velocity, world Z
+roll                rad      attitude, intrinsic X-Y'-Z''
+pitch               rad      positive nose down
+yaw                 rad      yaw
+rate_x              rad/s    body angular velocity at the sample, x
+rate_y              rad/s    body angular velocity, y
+rate_z              rad/s    body angular velocity, z
+cmd_omega           rad/s    stroke angular frequency command
+cmd_bias            rad      stroke bias command
+cmd_krot_r          N*m/rad  stiffness command, right wing
+cmd_krot_l          N*m/rad  stiffness command, left wing
+cmd_psi0_r          rad      spring equilibrium command, right wing
+cmd_psi0_l          rad      spring equilibrium command, left wing
+cmd_split_r         1        split-cycle fraction, right wing
+cmd_split_l         1        split-cycle fraction, left wing
+krot_r              N*m/rad  filtered stiffness, right wing
+krot_l              N*m/rad  filtered stiffness, left wing
+psi0_r              rad      filtered spring equilibrium, right wing
+psi0_l              rad      filtered spring equilibrium, left wing
+bias                rad      filtered stroke bias
+energy_J            J        cumulative energy E_IM (§4)
+energy_stroke_J     J        its stroke part
+energy_impedance_J  J        its impedance part
+==================  =======  ==========================================
+
+``Flight.write_csv`` writes them with their units in the header: angles in degrees
+(``roll_deg``), the other units spelled out where a name does not carry them
+(``cmd_krot_r_Nm_per_rad``).
 
 ``fly_all`` flies every maneuver with both controllers (``flapmav bench``);
 ``table_rows`` and ``markdown_table`` make its tables (columns ``TABLE_COLUMNS``).
@@ -28,9 +55,10 @@ energy             cumulative energy E_IM (J); ``energy_stroke``, ``energy_imped
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
+import warnings
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,58 +67,24 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .config import FlightConfig, Params, default_flight_config, flight_config, rst_table  # noqa: F401 (default_flight_config: its old home)
 
-CONTROLLERS = ("mim", "scfm")
+CONTROLLERS: tuple[str, ...] = tuple(_core.CONTROLLERS)
 MANEUVERS: tuple[str, ...] = tuple(_core.MANEUVERS)
+HISTORY_COLUMNS: tuple[str, ...] = tuple(c["name"] for c in _core.LOG_COLUMNS)
 
-# CSV columns: (header, history key, scale). Angles are written in degrees.
-_DEG = 180.0 / math.pi
-CSV_COLUMNS: tuple[tuple[str, str, float], ...] = (
-    ("t_s", "t", 1.0),
-    ("x_m", "x", 1.0),
-    ("y_m", "y", 1.0),
-    ("z_m", "z", 1.0),
-    ("x_ref_m", "x_ref", 1.0),
-    ("y_ref_m", "y_ref", 1.0),
-    ("z_ref_m", "z_ref", 1.0),
-    ("vx_mps", "vx", 1.0),
-    ("vy_mps", "vy", 1.0),
-    ("vz_mps", "vz", 1.0),
-    ("roll_deg", "roll", _DEG),
-    ("pitch_deg", "pitch", _DEG),
-    ("yaw_deg", "yaw", _DEG),
-    ("cmd_krot_r_Nm_per_rad", "cmd_krot_r", 1.0),
-    ("cmd_krot_l_Nm_per_rad", "cmd_krot_l", 1.0),
-    ("cmd_psi0_r_deg", "cmd_psi0_r", _DEG),
-    ("cmd_psi0_l_deg", "cmd_psi0_l", _DEG),
-    ("cmd_bias_deg", "cmd_bias", _DEG),
-    ("cmd_omega_rad_per_s", "cmd_omega", 1.0),
-    ("cmd_split_r", "cmd_split_r", 1.0),
-    ("cmd_split_l", "cmd_split_l", 1.0),
-    ("krot_r_Nm_per_rad", "krot_r", 1.0),
-    ("krot_l_Nm_per_rad", "krot_l", 1.0),
-    ("psi0_r_deg", "psi0_r", _DEG),
-    ("psi0_l_deg", "psi0_l", _DEG),
-    ("bias_deg", "bias", _DEG),
-    ("energy_J", "energy", 1.0),
-    ("energy_stroke_J", "energy_stroke", 1.0),
-    ("energy_impedance_J", "energy_impedance", 1.0),
+# How the CSV shows a unit that the column's name does not carry: (suffix, scale).
+_CSV_UNITS = {"rad": ("_deg", 180.0 / math.pi), "rad/s": ("_rad_per_s", 1.0), "N*m/rad": ("_Nm_per_rad", 1.0)}
+#: The CSV's columns: (header, history column, scale).
+CSV_COLUMNS: tuple[tuple[str, str, float], ...] = tuple(
+    (c["name"] + _CSV_UNITS.get(c["unit"], ("", 1.0))[0], c["name"], _CSV_UNITS.get(c["unit"], ("", 1.0))[1])
+    for c in _core.LOG_COLUMNS
 )
 
 
-def gains_json(gains: str | Path | dict[str, Any] | None) -> str | None:
-    """A flight config (a TOML file, a dict, or None for the default) as the core's JSON."""
-    if gains is None:
-        return None
-    if isinstance(gains, dict):
-        return json.dumps(gains)
-    return _core.load_flight_config_json(Path(gains))
-
-
-def default_flight_config() -> dict[str, Any]:
-    """The shipped gains and limits (rust/flapmav-core/config/flight.toml) as a dict."""
-    result: dict[str, Any] = json.loads(_core.default_flight_config_json())
-    return result
+def history_table() -> str:
+    """The history's columns as a table: name, unit and meaning."""
+    return rst_table(("column", "unit", "meaning"), [(c["name"], c["unit"], c["doc"]) for c in _core.LOG_COLUMNS])
 
 
 @dataclass
@@ -104,26 +98,11 @@ class Flight:
 
     @property
     def lost_control(self) -> bool:
-        return self.summary["lost_control"] is not None
+        return bool(self.summary["lost_control"])
 
     def report(self) -> dict[str, Any]:
-        """The summary with units in its keys, as ``flapmav fly --json`` prints it."""
-        s = self.summary
-        lost = s["lost_control"]
-        return {
-            "controller": self.controller,
-            "maneuver": self.maneuver,
-            "energy_J": s["energy"],
-            "energy_stroke_J": s["energy_stroke"],
-            "mean_power_W": s["mean_power"],
-            "duration_s": s["duration"],
-            "rms_error_m": s["rms_error"],
-            "max_error_m": s["max_error"],
-            "final_speed_mps": s["final_speed"],
-            "lost_control": lost is not None,
-            "lost_control_reason": None if lost is None else lost["reason"],
-            "lost_control_time_s": None if lost is None else lost["time"],
-        }
+        """Which flight, and its summary, as ``flapmav fly --json`` prints it."""
+        return {"controller": self.controller, "maneuver": self.maneuver, **self.summary}
 
     def write_csv(self, path: str | Path) -> Path:
         """The full time history, one row per stroke cycle, units in the header."""
@@ -140,19 +119,26 @@ class Flight:
 
 def fly(
     controller: str,
-    maneuver: str,
+    maneuver: str | Path,
     *,
-    duration: float | None = None,
-    params: _core.Params | None = None,
-    gains: str | Path | dict[str, Any] | None = None,
+    duration_s: float | None = None,
+    params: Params | None = None,
+    gains: str | Path | Mapping[str, Any] | FlightConfig | None = None,
+    **deprecated: Any,
 ) -> Flight:
     """Fly ``maneuver`` (a name of ``MANEUVERS`` or a waypoint ``.toml``/``.csv`` file) with
-    ``controller`` ("mim" or "scfm"). ``duration`` (s) defaults to the maneuver's;
-    ``gains`` is a flight config file, a dict like :func:`default_flight_config`, or None."""
-    summary, history = _core.fly(
-        controller, str(maneuver), duration=duration, params=params, gains_json=gains_json(gains)
+    ``controller`` (one of ``CONTROLLERS``). ``duration_s`` defaults to the maneuver's;
+    ``gains`` is a flight config file, a dict like :func:`default_flight_config`, a
+    :class:`FlightConfig`, or None. (``duration`` is the old name of ``duration_s``.)"""
+    if deprecated:
+        if set(deprecated) != {"duration"}:
+            raise TypeError(f"fly() got unexpected keyword argument(s) {sorted(set(deprecated) - {'duration'})}")
+        warnings.warn("fly(duration=...) is now fly(duration_s=...)", DeprecationWarning, stacklevel=2)
+        duration_s = deprecated["duration"]
+    name, summary, history = _core.fly(
+        controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains)
     )
-    return Flight(controller, Path(maneuver).stem if str(maneuver).endswith((".toml", ".csv")) else maneuver, summary, history)
+    return Flight(controller, name, summary, history)
 
 
 # The columns of the benchmark table (``energy_per_maneuver.csv``), one row per flight.
@@ -171,8 +157,8 @@ TABLE_COLUMNS = (
 
 def fly_all(
     *,
-    params: _core.Params | None = None,
-    gains: str | Path | None = None,
+    params: Params | None = None,
+    gains: str | Path | Mapping[str, Any] | FlightConfig | None = None,
     maneuvers: tuple[str, ...] = MANEUVERS,
     progress: bool = True,
     workers: int | None = None,

@@ -13,7 +13,10 @@ from typing import Any
 
 import numpy as np
 
-ACTUATION = {"mim": "impedance", "scfm": "scfm"}
+from . import _core
+
+#: The actuation each baseline controller flies through (from the core).
+ACTUATION: dict[str, str] = dict(_core.BASELINE_ACTUATION)
 
 
 class BaselinePolicy:

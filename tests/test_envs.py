@@ -7,7 +7,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import flapmav_env as fm
-from flapmav_env.envs import TASKS, FlapMavVectorEnv, default_env_config
+from flapmav_env.config import default_env_config
+from flapmav_env.envs import TASKS, FlapMavVectorEnv
 from flapmav_env.policies import BaselinePolicy
 
 
@@ -27,7 +28,7 @@ def test_scfm_actuation_passes_check_env():
 
 def test_make_vec_is_native_and_steps_256_like_256_single_envs():
     n, steps = 256, 30
-    kwargs = dict(duration=0.4, gust_force=2e-3, disturbance_torque=1e-6)  # 10-step episodes
+    kwargs = dict(duration_s=0.4, gust_force_N=2e-3, disturbance_torque_Nm=1e-6)  # 10-step episodes
     vec = gym.make_vec("FlapMAV-RandomWaypoints-v0", num_envs=n, **kwargs)
     assert isinstance(vec, FlapMavVectorEnv)
     singles = [gym.make("FlapMAV-RandomWaypoints-v0", **kwargs) for _ in range(n)]
@@ -59,8 +60,8 @@ def test_make_vec_is_native_and_steps_256_like_256_single_envs():
 
 def test_same_step_autoreset_reports_final_obs_and_info():
     n = 4
-    same = FlapMavVectorEnv("Hover", n, autoreset_mode="SameStep", duration=0.2)
-    single = [fm.FlapMavEnv("Hover", duration=0.2) for _ in range(n)]
+    same = FlapMavVectorEnv("Hover", n, autoreset_mode="SameStep", duration_s=0.2)
+    single = [fm.FlapMavEnv("Hover", duration_s=0.2) for _ in range(n)]
     obs, _ = same.reset(seed=3)
     for i, e in enumerate(single):
         e.reset(seed=3 + i)
@@ -89,7 +90,7 @@ def test_reset_is_reproducible_per_seed_and_varies_without_one():
 
 def test_thread_count_never_changes_the_numbers():
     def run(threads):
-        v = FlapMavVectorEnv("RandomWaypoints", 9, threads=threads, gust_force=1e-3)
+        v = FlapMavVectorEnv("RandomWaypoints", 9, threads=threads, gust_force_N=1e-3)
         v.reset(seed=5)
         out = []
         for k in range(8):
@@ -116,7 +117,7 @@ def test_reward_terms_add_up_and_energy_is_the_benchmark_energy():
             break
     assert not te and info["episode_energy_J"] == pytest.approx(total, rel=1e-9)
     # Hovering costs about what flapmav fly measures (the same energy model).
-    assert info["episode_energy_J"] == pytest.approx(fm.flight.fly("mim", "hover").summary["energy"], rel=0.01)
+    assert info["episode_energy_J"] == pytest.approx(fm.flight.fly("mim", "hover").summary["energy_J"], rel=0.01)
 
 
 def test_disturbances_push_the_vehicle():
@@ -128,7 +129,7 @@ def test_disturbances_push_the_vehicle():
             obs, *_ = env.step(policy.predict(obs)[0])
         return np.abs(obs[:3]).max()
 
-    assert drift(disturbance_force=5e-3) > 3 * drift()
+    assert drift(disturbance_force_N=5e-3) > 3 * drift()
 
 
 @pytest.mark.parametrize("kwargs, needle", [
@@ -136,7 +137,7 @@ def test_disturbances_push_the_vehicle():
     (dict(w_energy=-1.0), "w_energy = -1.0 is outside"),
     (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
     (dict(actuation="pwm"), "unknown variant `pwm`"),
-    (dict(wind=1.0), "unknown environment argument(s) ['wind']"),
+    (dict(wind=1.0), 'unknown environment argument "wind"'),
 ])
 def test_bad_env_arguments_are_named(kwargs, needle):
     with pytest.raises(ValueError) as e:
@@ -176,3 +177,32 @@ def test_every_task_is_registered_at_the_classes():
         assert spec.entry_point == "flapmav_env.envs:FlapMavEnv" and spec.kwargs == {"task": task}
         assert spec.vector_entry_point == "flapmav_env.envs:FlapMavVectorEnv"
     assert isinstance(gym.make("FlapMAV-Line-v0").unwrapped, fm.FlapMavEnv)
+
+
+def test_the_docstring_tables_are_made_from_the_core_layouts():
+    import flapmav_env.envs as envs
+
+    for name, table in envs.docstring_tables().items():
+        assert table in envs.__doc__, f"paste envs.docstring_tables()[{name!r}] into the module docstring:\n{table}"
+    obs = envs.observation_table()
+    assert all(f["name"] in obs for f in fm._core.OBS_FIELDS)
+    assert all(f["name"] in envs.arguments_table() for f in fm.config.EnvConfig.fields())
+
+
+def test_info_keys_and_types_come_from_the_core_table():
+    env = fm.FlapMavEnv("Hover", duration_s=0.08)
+    env.reset(seed=0)
+    _, _, _, tr, info = env.step(np.zeros(5, np.float32))
+    assert not tr and list(info) == [f["name"] for f in fm._core.INFO_FIELDS if not f["episode"]]
+    _, _, _, tr, info = env.step(np.zeros(5, np.float32))
+    assert tr and list(info) == [f["name"] for f in fm._core.INFO_FIELDS]
+    assert type(info["lost_control"]) is bool and type(info["episode_steps"]) is int
+
+
+def test_the_old_argument_names_still_work_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="gust_force_N"):
+        old = FlapMavVectorEnv("Hover", 2, gust_force=1e-3)
+    new = FlapMavVectorEnv("Hover", 2, gust_force_N=1e-3)
+    a = np.zeros((2, 5), np.float32)
+    np.testing.assert_array_equal(old.reset(seed=3)[0], new.reset(seed=3)[0])
+    np.testing.assert_array_equal(old.step(a)[0], new.step(a)[0])

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
+from flapmav_env.config import default_flight_config
 from flapmav_env.flight import (
     CSV_COLUMNS,
     TABLE_COLUMNS,
     Flight,
-    default_flight_config,
     fly,
     fly_all,
     markdown_table,
@@ -23,33 +23,33 @@ from flapmav_env.flight import (
 
 @pytest.mark.parametrize("controller", ["mim", "scfm"])
 def test_hover_holds_position_within_millimetres(controller):
-    f = fly(controller, "hover", duration=4.0)
+    f = fly(controller, "hover", duration_s=4.0)
     assert not f.lost_control
-    assert f.summary["max_error"] < 5e-3
-    assert f.summary["final_speed"] < 1e-2
+    assert f.summary["max_error_m"] < 5e-3
+    assert f.summary["final_speed_mps"] < 1e-2
 
 
 @pytest.mark.parametrize("controller", ["mim", "scfm"])
 def test_equal_commands_keep_the_flight_mirror_symmetric(controller):
     h = fly(controller, "square").history
-    for key in ("y", "vy", "roll", "yaw", "rate_x", "rate_z"):
+    for key in ("y_m", "vy_mps", "roll", "yaw", "rate_x", "rate_z"):
         assert np.abs(h[key]).max() < 1e-12, key
     assert np.array_equal(h["cmd_krot_r"], h["cmd_krot_l"]) and np.array_equal(h["cmd_split_r"], h["cmd_split_l"])
 
 
 def test_energy_is_positive_and_grows_with_time():
     f = fly("mim", "square")
-    e = f.history["energy"]
+    e = f.history["energy_J"]
     assert e[0] == 0.0 and np.all(np.diff(e) > 0)
-    assert f.summary["energy"] == pytest.approx(f.summary["energy_stroke"] + f.history["energy_impedance"][-1], rel=1e-2)
+    assert f.summary["energy_J"] == pytest.approx(f.summary["energy_stroke_J"] + f.history["energy_impedance_J"][-1], rel=1e-2)
     # SCFM holds the impedance: its energy is E_stroke alone (MODEL.md §4).
     s = fly("scfm", "square").summary
-    assert s["energy"] == s["energy_stroke"]
+    assert s["energy_J"] == s["energy_stroke_J"]
 
 
 def test_mim_tracks_a_climb_by_softening_the_spring():
     h = fly("mim", "line").history
-    climbing = (h["t"] > 1.2) & (h["t"] < 1.8)
+    climbing = (h["t_s"] > 1.2) & (h["t_s"] < 1.8)
     assert h["cmd_krot_r"][climbing].min() < fm.trim().k_op
     assert np.all(h["cmd_krot_r"] >= fm.Params().krot_min)
     assert np.abs(h["cmd_psi0_r"]).max() <= fm.Params().psi0_max + 1e-15
@@ -64,8 +64,8 @@ def test_scfm_commands_stay_within_their_limits():
 
 
 def test_relative_airflow_flies_too():
-    f = fly("mim", "hover", params=fm.Params(airflow="relative"), duration=2.0)
-    assert not f.lost_control and f.summary["max_error"] < 2e-2
+    f = fly("mim", "hover", params=fm.Params(airflow="relative"), duration_s=2.0)
+    assert not f.lost_control and f.summary["max_error_m"] < 2e-2
 
 
 def test_tight_limits_make_lost_control_data_not_a_crash():
@@ -83,12 +83,12 @@ def test_the_committed_benchmark_table_is_what_the_code_computes():
 
 
 def test_write_csv_holds_the_history_in_the_units_of_its_header(tmp_path):
-    f = fly("mim", "hover", duration=1.0)
+    f = fly("mim", "hover", duration_s=1.0)
     path = f.write_csv(tmp_path / "sub" / "hover.csv")
     with path.open() as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == [c[0] for c in CSV_COLUMNS]
-    assert len(rows) == len(f.history["t"]) == 25
+    assert len(rows) == len(f.history["t_s"]) == 25
     assert float(rows[-1]["pitch_deg"]) == pytest.approx(math.degrees(f.history["pitch"][-1]), rel=1e-8, abs=1e-12)
 
 
@@ -98,6 +98,22 @@ def test_fly_all_flies_maneuver_by_maneuver_mim_then_scfm():
     rows = table_rows(flights)
     assert all(tuple(r) == TABLE_COLUMNS for r in rows)
     assert rows[2]["energy_J"] == flights[2].report()["energy_J"] and rows[2]["lost_control"] is False
+
+
+def test_the_history_is_the_cores_columns_and_the_docstring_tables_them():
+    f = fly("scfm", "hover", duration_s=0.2)
+    assert list(f.history) == list(fm.flight.HISTORY_COLUMNS)
+    assert fm.flight.history_table() in fm.flight.__doc__, "paste flight.history_table() into the module docstring"
+    assert [c[0] for c in CSV_COLUMNS if c[1] == "cmd_krot_r"] == ["cmd_krot_r_Nm_per_rad"]
+    assert [c[0] for c in CSV_COLUMNS if c[1] == "roll"] == ["roll_deg"]
+
+
+def test_the_old_duration_argument_still_works_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="duration_s"):
+        old = fly("mim", "hover", duration=0.2)
+    assert old.summary == fly("mim", "hover", duration_s=0.2).summary
+    with pytest.raises(TypeError, match="durations"):
+        fly("mim", "hover", durations=0.2)
 
 
 def test_a_flight_is_data_and_draws_nothing():

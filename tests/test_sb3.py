@@ -14,8 +14,8 @@ from flapmav_env.sb3 import FlapMavVecEnv  # noqa: E402
 
 
 def test_terminal_observation_and_time_limit_as_sb3_expects():
-    env = FlapMavVecEnv("FlapMAV-Hover-v0", 3, duration=0.2)
-    single = [fm.FlapMavEnv("Hover", duration=0.2) for _ in range(3)]
+    env = FlapMavVecEnv("FlapMAV-Hover-v0", 3, duration_s=0.2)
+    single = [fm.FlapMavEnv("Hover", duration_s=0.2) for _ in range(3)]
     env.seed(9)
     obs = env.reset()
     for i, s in enumerate(single):
@@ -41,7 +41,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
 
 
 def test_works_under_vecmonitor_and_vecnormalize():
-    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v0", 2, duration=0.2)))
+    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v0", 2, duration_s=0.2)))
     obs = env.reset()
     assert obs.shape == (2, 29) and np.isfinite(obs).all()
     for _ in range(5):

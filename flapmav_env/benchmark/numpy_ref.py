@@ -16,10 +16,13 @@ import numpy as np
 
 from .. import _core
 
-# Layout of the state: position (3), body velocity (3), quaternion w, x, y, z (4),
-# body rates (3), right wing psi, dpsi, log10 k, psi0 (4), left wing (4), bias, E_stroke, E_imp.
-N = 24
-POS, VEL, QUAT, OMEGA, WING_R, WING_L, BIAS, E_STROKE, E_IMP = 0, 3, 6, 10, 13, 17, 21, 22, 23
+# The layout of the state, from the core (``_core.STATE_FIELDS``): position, body velocity,
+# quaternion w x y z, body rates, each wing's psi, dpsi, log10 k, psi0, bias, energies.
+_START = {f["name"]: f["start"] for f in _core.STATE_FIELDS}
+N = sum(f["len"] for f in _core.STATE_FIELDS)
+POS, VEL, QUAT, OMEGA = _START["position_m"], _START["velocity_mps"], _START["attitude"], _START["rates"]
+WING_R, WING_L, BIAS = _START["wing_r"], _START["wing_l"], _START["bias"]
+E_STROKE, E_IMP = _START["energy_stroke_J"], _START["energy_impedance_J"]
 
 
 def _etd(lam: float, h: float) -> tuple[float, float, float, float, float, float]:

@@ -43,7 +43,7 @@ _FLAG_OF = {
     "amplitude": "--amplitude-deg",
     "omega": "--frequency-hz",
     "split": "--split",
-    "duration": "--duration",
+    "duration_s": "--duration",
 }
 
 

@@ -26,7 +26,7 @@ from .common import load_params, print_result
 
 
 def cmd_fly(args: argparse.Namespace) -> None:
-    flight = fly(args.controller, args.maneuver, duration=args.duration, params=load_params(args.config), gains=args.gains)
+    flight = fly(args.controller, args.maneuver, duration_s=args.duration, params=load_params(args.config), gains=args.gains)
     if args.csv:
         flight.write_csv(args.csv)
     if args.plot:

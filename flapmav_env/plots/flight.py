@@ -19,16 +19,16 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     path = Path(path)
     plt = pyplot()
     h = flight.history
-    t = h["t"]
+    t = h["t_s"]
     deg = 180.0 / math.pi
     mim = flight.controller == "mim"
     fig, axes = plt.subplots(4, 2, figsize=(12, 10), constrained_layout=True)
     ax = axes.ravel()
-    ax[0].plot(t, h["x"], label="X")
-    ax[0].plot(t, h["x_ref"], "k--", lw=1, label="X ref")
+    ax[0].plot(t, h["x_m"], label="X")
+    ax[0].plot(t, h["x_ref_m"], "k--", lw=1, label="X ref")
     ax[0].set_ylabel("X (m)")
-    ax[1].plot(t, h["z"], label="Z")
-    ax[1].plot(t, h["z_ref"], "k--", lw=1, label="Z ref")
+    ax[1].plot(t, h["z_m"], label="Z")
+    ax[1].plot(t, h["z_ref_m"], "k--", lw=1, label="Z ref")
     ax[1].set_ylabel("Z (m)")
     if mim:
         ax[2].plot(t, h["cmd_psi0_r"] * deg, label="command")
@@ -47,10 +47,10 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     ax[5].plot(t, h["cmd_bias"] * deg, label="command")
     ax[5].plot(t, h["bias"] * deg, label="filtered")
     ax[5].set_ylabel("stroke bias beta_phi (deg)")
-    ax[6].plot(t, h["energy"])
+    ax[6].plot(t, h["energy_J"])
     ax[6].set_ylabel("cumulative energy (J)")
-    ax[7].plot(h["x"], h["z"], label="flown")
-    ax[7].plot(h["x_ref"], h["z_ref"], "k--", lw=1, label="reference")
+    ax[7].plot(h["x_m"], h["z_m"], label="flown")
+    ax[7].plot(h["x_ref_m"], h["z_ref_m"], "k--", lw=1, label="reference")
     ax[7].set_xlabel("X (m)")
     ax[7].set_ylabel("Z (m)")
     for a in ax[:7]:

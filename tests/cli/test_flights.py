@@ -39,7 +39,7 @@ def test_waypoint_files(tmp_path, suffix, text, cli):
 @pytest.mark.parametrize("args, needle", [
     (["--controller", "pid", "--maneuver", "hover"], "invalid choice: 'pid'"),
     (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
-    (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration = -1.0 s is outside"),
+    (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration_s = -1.0 s is outside"),
     (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
 ])
 def test_fly_bad_input_is_one_line_and_exit_2(args, needle, cli):

@@ -8,7 +8,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 def test_plot_flight_writes_a_png_for_either_controller(tmp_path):
     for controller in ("mim", "scfm"):
-        path = plot_flight(fly(controller, "hover", duration=1.0), tmp_path / "sub" / f"{controller}.png")
+        path = plot_flight(fly(controller, "hover", duration_s=1.0), tmp_path / "sub" / f"{controller}.png")
         assert path == tmp_path / "sub" / f"{controller}.png" and path.read_bytes()[:8] == PNG
 
 
