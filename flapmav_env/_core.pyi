@@ -31,16 +31,16 @@ __all__ = [
     "Params",
     "StrokeAverages",
     "Trim",
-    "__version__",
     "fly",
-    "hover_state",
+    "hover_start",
     "instruction_set",
     "maneuver_reference",
     "peak_gflops",
-    "step_vehicles",
     "stroke_average",
     "stroke_average_batch",
+    "time_step_batch",
     "trim",
+    "__version__",
 ]
 __version__: str
 MANEUVERS: list[str]
@@ -104,8 +104,8 @@ class Params:
     krot_max: float
     psi0_max: float
     impedance_filter_hz: float
-    airflow: str
     substeps_per_cycle: int
+    airflow: str
     warmup_cycles: int
 
 @final
@@ -133,7 +133,7 @@ class Trim:
 
 def stroke_average(
     krot: float,
-    psi0: float = 0.0,
+    psi0: float | None = None,
     *,
     bias: float | None = None,
     amplitude: float | None = None,
@@ -153,7 +153,7 @@ def stroke_average_batch(
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 def trim(params: Params | None = None) -> Trim: ...
-def hover_state(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+def hover_start(params: Params | None = None) -> npt.NDArray[np.float64]: ...
 @final
 class FlightConfig:
     """The baselines' gains and the lost-control limits."""
@@ -169,10 +169,10 @@ def fly(
     controller: str,
     maneuver: str,
     *,
-    duration_s: float | None = None,
-    params: Params | None = None,
-    flight: FlightConfig | None = None,
-    record: bool = True,
+    duration_s: float | None,
+    params: Params | None,
+    flight: FlightConfig | None,
+    record: bool,
 ) -> tuple[str, dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...
 @final
 class EnvConfig:
@@ -213,9 +213,9 @@ class BatchEnv:
         num_envs: int,
         config: EnvConfig,
         *,
-        params: Params | None = None,
-        flight: FlightConfig | None = None,
-        autoreset: str = "next_step",
+        params: Params | None,
+        flight: FlightConfig | None,
+        autoreset: str,
     ) -> BatchEnv: ...
     @property
     def num_envs(self) -> int: ...
@@ -245,9 +245,9 @@ class BatchEnv:
     ) -> None: ...
     def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...
 
-def peak_gflops(threads: int = 0, seconds: float = 1.0) -> float: ...
+def peak_gflops(threads: int, seconds: float) -> float: ...
 def instruction_set() -> str: ...
-def step_vehicles(
+def time_step_batch(
     states: npt.NDArray[np.float64],
     *,
     krot: float,
@@ -256,7 +256,7 @@ def step_vehicles(
     split: float,
     bias: float,
     cycles: int,
-    threads: int = 0,
-    params: Params | None = None,
-    plain: bool = False,
+    threads: int,
+    params: Params | None,
+    plain: bool,
 ) -> float: ...

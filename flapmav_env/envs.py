@@ -177,7 +177,7 @@ def action_table(actuation: str) -> str:
     def show(x: float, unit: str) -> str:
         return f"{x:.6g} ({math.degrees(x):.6g} deg)" if unit == "rad" else f"{x:.6g}"
 
-    batch = _core.BatchEnv(1, EnvConfig(actuation=actuation))
+    batch = _core.BatchEnv(1, EnvConfig(actuation=actuation), params=None, flight=None, autoreset="disabled")
     rows = [
         (str(i), f["name"], f["doc"], f["unit"], show(f["low"], f["unit"]), show(f["high"], f["unit"]))
         for i, f in enumerate(batch.action_fields())

@@ -136,7 +136,7 @@ def fly(
         warnings.warn("fly(duration=...) is now fly(duration_s=...)", DeprecationWarning, stacklevel=2)
         duration_s = deprecated["duration"]
     name, summary, history = _core.fly(
-        controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains)
+        controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains), record=True
     )
     return Flight(controller, name, summary, history)
 

@@ -18,7 +18,7 @@ def perturbed_states():
 
     def make(n, seed=0):
         rng = np.random.default_rng(seed)
-        s = np.tile(_core.hover_state(), (n, 1))
+        s = np.tile(_core.hover_start(), (n, 1))
         s[:, 0:3] += rng.normal(0, 0.01, (n, 3))
         s[:, 3:6] += rng.normal(0, 0.05, (n, 3))
         s[:, 10:13] += rng.normal(0, 0.2, (n, 3))

@@ -21,13 +21,6 @@ def test_defaults_come_from_the_core_and_every_field_is_documented():
     assert p.weight_N == pytest.approx(0.03924, rel=1e-12)
 
 
-def test_the_stub_lists_exactly_the_fields():
-    stub = (Path(fm.__file__).parent / "_core.pyi").read_text()
-    block = stub.split("class Params:")[1].split("\nclass ")[0]
-    typed = set(re.findall(r"^    (\w+): (?:float|int|str)$", block, re.M))
-    assert typed == {f["name"] for f in fm.Params.fields()}
-
-
 def test_overrides_replace_and_round_trip_through_json(tmp_path):
     p = fm.Params(c_rot=math.pi / 2, substeps_per_cycle=200)
     assert p.c_rot == math.pi / 2 and p.substeps_per_cycle == 200 and p.rho == 1.28

@@ -160,7 +160,7 @@ def test_the_fast_path_equals_the_plain_path_on_any_thread_count_and_batch_size(
 
     def run(s, threads, plain=False):
         s = s.copy()
-        _core.step_vehicles(s, cycles=2, threads=threads, plain=plain, **cmd)
+        _core.time_step_batch(s, cycles=2, threads=threads, params=None, plain=plain, **cmd)
         return s
 
     fast = run(states, 1)

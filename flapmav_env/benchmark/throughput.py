@@ -6,7 +6,7 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
 ``throughput.png`` from the rows, :mod:`flapmav_env.plots.throughput`):
 
 - ``rust-core``: the full vehicle (two wings and the body), fixed hover commands, hover
-  airflow, stepped in Rust (:func:`flapmav_env._core.step_vehicles`, timed inside Rust), for
+  airflow, stepped in Rust (:func:`flapmav_env._core.time_step_batch`, timed inside Rust), for
   batch sizes 1 to 4096, on 1 thread and on all cores; and at batch 1024 on all cores for
   every substep setting.
 - ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v0", num_envs=B).step`` with random
@@ -49,6 +49,9 @@ from ..tables import cpu_model, write_csv
 from .numpy_ref import NumpyVehicles
 
 BATCHES = (1, 16, 256, 1024, 4096)
+#: Seconds per case, all rounds together, and the number of rounds (see :func:`run`).
+BUDGET_S = 2.0
+REPEATS = 5
 SUBSTEPS = (80, 100, 120, 160, 200)
 #: The batch of the throughput targets (issue 5), and the NumPy comparison at every substep setting.
 TARGET_BATCH = 1024
@@ -104,7 +107,7 @@ def accuracy(substeps: int) -> tuple[float, float, float]:
 
 
 def _states(batch: int) -> np.ndarray:
-    return np.tile(_core.hover_state(), (batch, 1))
+    return np.tile(_core.hover_start(), (batch, 1))
 
 
 Meter = Callable[[float], float]
@@ -115,13 +118,13 @@ def rust_core(batch: int, threads: int, substeps: int) -> Meter:
     """The Rust core's rate (timed inside Rust)."""
     params = _core.Params(substeps_per_cycle=substeps)
     k_op = _core.trim().k_op
-    kw: dict[str, Any] = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params)
+    kw: dict[str, Any] = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params, plain=False)
     states = _states(batch)
-    first = _core.step_vehicles(states, cycles=1, **kw)  # warm up, and size a round
+    first = _core.time_step_batch(states, cycles=1, **kw)  # warm up, and size a round
 
     def measure(seconds: float) -> float:
         cycles = max(1, min(1000, int(seconds / max(first, 1e-6))))
-        return batch * cycles / _core.step_vehicles(states, cycles=cycles, **kw)
+        return batch * cycles / _core.time_step_batch(states, cycles=cycles, **kw)
 
     return measure
 
@@ -167,8 +170,8 @@ def run(
     out: Path,
     *,
     batches: tuple[int, ...] = BATCHES,
-    budget: float = 2.0,
-    repeats: int = 5,
+    budget: float = BUDGET_S,
+    repeats: int = REPEATS,
     progress: bool = True,
 ) -> list[dict[str, Any]]:
     """Runs every measurement, writes throughput.csv and .md into ``out`` and returns the rows.

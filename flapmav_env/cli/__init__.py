@@ -24,7 +24,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .. import _core
+from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
 from ..flight import CONTROLLERS, MANEUVERS
+from ..sweep import SweepGrid
 from .common import CliError
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
@@ -74,13 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--config", type=Path, metavar="FILE", help="TOML or JSON file of parameter overrides")
         return p
 
+    nominal = _core.Params()
     f = add("forces", cmd_forces, "Stroke-averaged forces and power of one wing (the right one), body fixed.")
     f.add_argument("--krot", type=_finite, metavar="N*m/rad", help="joint stiffness k_rot (default: k_op)")
     f.add_argument("--psi0-deg", type=_finite, metavar="D", help="spring equilibrium psi0 (default 0)")
     f.add_argument("--bias-deg", type=_finite, metavar="D", help="stroke bias beta_phi (default: config)")
-    f.add_argument("--amplitude-deg", type=_finite, metavar="D", help="stroke amplitude A0 (default: config, 60)")
-    f.add_argument("--frequency-hz", type=_finite, metavar="F", help="flapping frequency (default: config, 25)")
-    f.add_argument("--split", type=_finite, metavar="S", help="split-cycle fraction delta in (0, 1) (default 0.5)")
+    f.add_argument("--amplitude-deg", type=_finite, metavar="D", help=f"stroke amplitude A0 (default: config, {math.degrees(nominal.stroke_amplitude):g})")
+    f.add_argument("--frequency-hz", type=_finite, metavar="F", help=f"flapping frequency (default: config, {nominal.stroke_omega / (2 * math.pi):g})")
+    f.add_argument("--split", type=_finite, metavar="S", help=f"split-cycle fraction delta in (0, 1) (default {nominal.stroke_split:g})")
     f.add_argument("--json", action="store_true", help="print one JSON object")
 
     t = add("trim", cmd_trim, "The hover stiffness k_op: two wings lift one body weight, stiff side of the peak.")
@@ -88,11 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = add("sweep", cmd_sweep, "Lift, thrust and lateral force over log10(k_rot) x psi0: CSV and PNG plots.")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    s.add_argument("--log10-krot-min", type=_finite, default=-3.5, metavar="X", help="default -3.5")
-    s.add_argument("--log10-krot-max", type=_finite, default=-1.0, metavar="X", help="default -1")
-    s.add_argument("--n-krot", type=int, default=61, metavar="N", help="grid points in k_rot (default 61)")
-    s.add_argument("--psi0-max-deg", type=_finite, default=40.0, metavar="D", help="psi0 spans +-D (default 40)")
-    s.add_argument("--n-psi0", type=int, default=41, metavar="N", help="grid points in psi0 (default 41)")
+    grid = SweepGrid()
+    s.add_argument("--log10-krot-min", type=_finite, default=grid.log10_krot_min, metavar="X", help=f"default {grid.log10_krot_min:g}")
+    s.add_argument("--log10-krot-max", type=_finite, default=grid.log10_krot_max, metavar="X", help=f"default {grid.log10_krot_max:g}")
+    s.add_argument("--n-krot", type=int, default=grid.n_krot, metavar="N", help=f"grid points in k_rot (default {grid.n_krot})")
+    s.add_argument("--psi0-max-deg", type=_finite, default=grid.psi0_max_deg, metavar="D", help=f"psi0 spans +-D (default {grid.psi0_max_deg:g})")
+    s.add_argument("--n-psi0", type=int, default=grid.n_psi0, metavar="N", help=f"grid points in psi0 (default {grid.n_psi0})")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
     fl = add("fly", cmd_fly, "Fly one maneuver with a baseline controller.")
@@ -118,9 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
         config=False,
     )
     tp.add_argument("--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)")
-    tp.add_argument("--budget", type=_finite, default=2.0, metavar="S", help="seconds per case, all rounds together (default 2; about a minute in all)")
-    tp.add_argument("--repeats", type=int, default=5, metavar="N", help="rounds, each measuring every case once; a case's best round counts (default 5)")
-    tp.add_argument("--max-batch", type=int, default=4096, metavar="N", help="largest batch (default 4096)")
+    tp.add_argument("--budget", type=_finite, default=BUDGET_S, metavar="S", help=f"seconds per case, all rounds together (default {BUDGET_S:g}; about a minute in all)")
+    tp.add_argument("--repeats", type=int, default=REPEATS, metavar="N", help=f"rounds, each measuring every case once; a case's best round counts (default {REPEATS})")
+    tp.add_argument("--max-batch", type=int, default=max(BATCHES), metavar="N", help=f"largest batch (default {max(BATCHES)})")
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
 
     ev = add(

@@ -13,7 +13,7 @@ def test_the_numpy_reference_is_the_rust_model(perturbed_states):
     cmd = dict(krot=0.8 * k, psi0=0.1, omega=p.stroke_omega * 1.05, split=0.45, bias=0.05)
     states = perturbed_states(5)
     rust = states.copy()
-    _core.step_vehicles(rust, cycles=2, threads=1, **cmd)
+    _core.time_step_batch(rust, cycles=2, threads=1, params=None, plain=False, **cmd)
     ref = NumpyVehicles(p, states, cmd["krot"], cmd["psi0"], cmd["omega"], cmd["split"], cmd["bias"])
     ref.step_cycle()
     ref.step_cycle()

@@ -199,7 +199,7 @@ impl Record for Sample {
 /// Flies the built-in maneuver or waypoint file `maneuver` (see [`Maneuver::named`]) with
 /// the baseline `controller` ("mim" or "scfm") from the periodic hover start, for
 /// `duration_s` (default: the maneuver's own). Returns the maneuver (for its name) and the log.
-pub fn fly_baseline(
+pub fn fly(
     p: &Params,
     flight: &FlightConfig,
     controller: &str,

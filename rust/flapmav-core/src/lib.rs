@@ -37,7 +37,7 @@
 //! let k_op = trim(&p).unwrap().k_op;
 //! let cmd = WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: Stroke::nominal(&p) };
 //! let avg = stroke_average(&p, &cmd).unwrap();
-//! assert!((avg.lift_N / p.weight() - 0.5).abs() < 1e-6);
+//! assert!((avg.lift_N / p.weight_N() - 0.5).abs() < 1e-6);
 //! ```
 
 pub mod aero;

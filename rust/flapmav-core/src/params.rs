@@ -126,7 +126,8 @@ impl Table for Params {
 
 impl Params {
     /// The body weight m_body * g (N): the unit "bw" of forces in tables and plots.
-    pub fn weight(&self) -> f64 {
+    #[allow(non_snake_case)]
+    pub fn weight_N(&self) -> f64 {
         self.m_body * self.g
     }
 

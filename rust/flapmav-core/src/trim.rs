@@ -57,7 +57,7 @@ fn lift(p: &Params, log10_k: f64) -> Result<f64, Error> {
 /// Solves for k_op under `p` (§5).
 pub fn trim(p: &Params) -> Result<Trim, Error> {
     p.validate()?;
-    let target = 0.5 * p.weight();
+    let target = 0.5 * p.weight_N();
     // Coarse scan for the peak, then golden-section refinement around it.
     let grid: Vec<f64> = (0..SCAN_POINTS)
         .map(|i| LOG10_K_LO + (LOG10_K_HI - LOG10_K_LO) * i as f64 / (SCAN_POINTS - 1) as f64)
@@ -80,7 +80,7 @@ pub fn trim(p: &Params) -> Result<Trim, Error> {
     if peak_lift < target {
         return Err(Error::NoSolution(format!(
             "no hover trim: the largest lift of a wing is {:.4} bw at k_rot = {:.4e} N*m/rad, below the 0.5 bw needed",
-            peak_lift / p.weight(),
+            peak_lift / p.weight_N(),
             10f64.powf(x_peak)
         )));
     }
@@ -112,7 +112,7 @@ mod tests {
     fn k_op_lifts_half_a_body_weight_on_the_stiff_side() {
         let p = Params::default();
         let t = trim(&p).unwrap();
-        assert!((t.lift_N / p.weight() - 0.5).abs() < 1e-9, "{t:?}");
+        assert!((t.lift_N / p.weight_N() - 0.5).abs() < 1e-9, "{t:?}");
         assert!(t.k_op > t.k_peak);
         assert!((1.4e-3..2.0e-3).contains(&t.k_peak), "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}");
     }

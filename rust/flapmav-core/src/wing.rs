@@ -36,6 +36,14 @@ pub struct ImpedanceCommand {
     pub psi0: f64,
 }
 
+impl ImpedanceCommand {
+    /// Stiffness `krot` about the equilibrium `psi0`; none: the neutral psi0 = 0, the wing
+    /// hanging vertically (§2.2).
+    pub fn new(krot: f64, psi0: Option<f64>) -> Self {
+        ImpedanceCommand { krot, psi0: psi0.unwrap_or(0.0) }
+    }
+}
+
 /// What the impedance filter drives toward: the command in the filter's coordinates.
 /// Computed once per command, not at every evaluation.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -42,7 +42,7 @@ fn mixed(p: &Params, k: f64, n: usize, omega: f64, split: f64) -> (Vec<CycleComm
             let mut cmd = CycleCommand::symmetric(k * (0.8 + 0.03 * f), 0.1 - 0.02 * f, omega, split, 0.05 - 0.01 * f);
             cmd.impedance[1].psi0 += 0.01 * f;
             let dist = Disturbance {
-                force: Vector3::new(1e-4 * f, -2e-4 * f, 3e-4) * p.weight(),
+                force: Vector3::new(1e-4 * f, -2e-4 * f, 3e-4) * p.weight_N(),
                 torque: Vector3::new(1e-7, 2e-7 * f, -1e-7 * f),
             };
             (cmd, dist)

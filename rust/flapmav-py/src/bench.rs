@@ -16,9 +16,9 @@ use crate::params::{or_default, PyParams};
 /// the lane stepper (with `plain`, by the plain one). Returns the wall time of the stepping
 /// alone (s), measured in Rust.
 #[pyfunction]
-#[pyo3(signature = (states, *, krot, psi0, omega, split, bias, cycles, threads = 0, params = None, plain = false))]
+#[pyo3(signature = (states, *, krot, psi0, omega, split, bias, cycles, threads, params, plain))]
 #[allow(clippy::too_many_arguments)]
-fn step_vehicles(
+fn time_step_batch(
     py: Python<'_>,
     mut states: PyReadwriteArray2<'_, f64>,
     krot: f64,
@@ -46,7 +46,7 @@ fn step_vehicles(
 /// The measured peak double-precision rate of this CPU (GFLOP/s) on `threads` threads (0:
 /// all cores), from a kernel of fused multiply-adds run for about `seconds`.
 #[pyfunction]
-#[pyo3(signature = (threads = 0, seconds = 1.0))]
+#[pyo3(signature = (threads, seconds))]
 fn peak_gflops(py: Python<'_>, threads: usize, seconds: f64) -> PyResult<f64> {
     check_field("seconds", seconds, Range::Positive, "s").map_err(to_py)?;
     Ok(py.allow_threads(|| flapmav_bench::peak_gflops(threads, seconds)))
@@ -60,7 +60,7 @@ fn instruction_set() -> &'static str {
 
 /// Registers this domain's functions and constants.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(step_vehicles, m)?)?;
+    m.add_function(wrap_pyfunction!(time_step_batch, m)?)?;
     m.add_function(wrap_pyfunction!(peak_gflops, m)?)?;
     m.add_function(wrap_pyfunction!(instruction_set, m)?)?;
     m.add("FLOP_PER_SUBSTEP", FLOP_PER_SUBSTEP)?;

@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use flapmav_core::control::Controller;
 use flapmav_core::env::{
-    Autoreset, BatchEnv, EnvConfig, Kind, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, INFO_FIELDS,
+    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, INFO_FIELDS,
     OBS_DIM, OBS_FIELDS,
 };
 use flapmav_core::Table;
@@ -77,7 +77,7 @@ pub struct PyBatchEnv {
 #[pymethods]
 impl PyBatchEnv {
     #[new]
-    #[pyo3(signature = (num_envs, config, *, params = None, flight = None, autoreset = "next_step"))]
+    #[pyo3(signature = (num_envs, config, *, params, flight, autoreset))]
     fn new(
         num_envs: usize,
         config: &PyEnvConfig,
@@ -222,14 +222,7 @@ fn info_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
             let d = PyDict::new(py);
             d.set_item("name", f.name)?;
             d.set_item("unit", f.unit)?;
-            d.set_item(
-                "kind",
-                match f.kind {
-                    Kind::Float => "float",
-                    Kind::Bool => "bool",
-                    Kind::Int => "int",
-                },
-            )?;
+            d.set_item("kind", f.kind.name())?;
             d.set_item("episode", f.episode)?;
             d.set_item("doc", f.doc)?;
             Ok(d)

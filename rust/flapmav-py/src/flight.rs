@@ -1,7 +1,7 @@
 //! Flights of the baseline controllers, their gains and limits, and the maneuvers.
 
 use flapmav_core::control::{FlightConfig, BASELINES};
-use flapmav_core::flight::{fly_baseline, LOG_COLUMNS};
+use flapmav_core::flight::LOG_COLUMNS;
 use flapmav_core::maneuver::{Maneuver, Reference, MANEUVERS};
 use flapmav_core::{Error, Record};
 use numpy::PyReadonlyArray1;
@@ -86,7 +86,7 @@ fn maneuver_reference<'py>(
 /// summary (a dict) and, if `record`, the history: a dict of arrays with one entry per stroke
 /// cycle, the columns of `LOG_COLUMNS`.
 #[pyfunction]
-#[pyo3(signature = (controller, maneuver, *, duration_s = None, params = None, flight = None, record = true))]
+#[pyo3(signature = (controller, maneuver, *, duration_s, params, flight, record))]
 fn fly<'py>(
     py: Python<'py>,
     controller: &str,
@@ -98,7 +98,9 @@ fn fly<'py>(
 ) -> PyResult<(String, PyObject, Bound<'py, PyDict>)> {
     let (p, cfg) = (or_default(params), or_default_flight(flight));
     let (m, log) = py
-        .allow_threads(|| -> Result<_, Error> { fly_baseline(&p, &cfg, controller, maneuver, duration_s, record) })
+        .allow_threads(|| -> Result<_, Error> {
+            flapmav_core::flight::fly(&p, &cfg, controller, maneuver, duration_s, record)
+        })
         .map_err(to_py)?;
     Ok((m.name, conv::serde_to_py(py, &log.summary)?, conv::columns(py, &LOG_COLUMNS, &log.samples)?))
 }

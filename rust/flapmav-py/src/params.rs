@@ -52,9 +52,10 @@ impl PyParams {
     }
 
     /// The body weight m_body * g (N): the unit "bw".
-    #[getter(weight_N)]
-    fn weight(&self) -> f64 {
-        self.0.weight()
+    #[getter]
+    #[allow(non_snake_case)]
+    fn weight_N(&self) -> f64 {
+        self.0.weight_N()
     }
 
     fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {

@@ -57,14 +57,15 @@ impl PyTrim {
 }
 
 /// Stroke averages of one wing, body fixed (MODEL.md §5). Angles in rad, k_rot in N*m/rad;
-/// a stroke field left as None takes its nominal value from `params`.
+/// psi0 left as None is the neutral 0, and a stroke field left as None takes its nominal
+/// value from `params`.
 #[pyfunction]
-#[pyo3(signature = (krot, psi0 = 0.0, *, bias = None, amplitude = None, omega = None, split = None, params = None))]
+#[pyo3(signature = (krot, psi0 = None, *, bias = None, amplitude = None, omega = None, split = None, params = None))]
 #[allow(clippy::too_many_arguments)]
 fn stroke_average(
     py: Python<'_>,
     krot: f64,
-    psi0: f64,
+    psi0: Option<f64>,
     bias: Option<f64>,
     amplitude: Option<f64>,
     omega: Option<f64>,
@@ -73,7 +74,7 @@ fn stroke_average(
 ) -> PyResult<PyStrokeAverages> {
     let p = or_default(params);
     let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
-    let cmd = WingCommand { impedance: ImpedanceCommand { krot, psi0 }, stroke };
+    let cmd = WingCommand { impedance: ImpedanceCommand::new(krot, psi0), stroke };
     py.allow_threads(|| flapmav_core::stroke_average(&p, &cmd)).map(PyStrokeAverages).map_err(to_py)
 }
 
@@ -112,7 +113,7 @@ fn trim(py: Python<'_>, params: Option<&PyParams>) -> PyResult<PyTrim> {
 /// The hovering start state of MODEL.md §7 as a flat array (the layout of `STATE_FIELDS`).
 #[pyfunction]
 #[pyo3(signature = (params = None))]
-fn hover_state<'py>(py: Python<'py>, params: Option<&PyParams>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn hover_start<'py>(py: Python<'py>, params: Option<&PyParams>) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let p = or_default(params);
     let s = py.allow_threads(|| VehicleState::hover_start(&p)).map_err(to_py)?;
     Ok(PyArray1::from_slice(py, &s.to_array()))
@@ -126,7 +127,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stroke_average, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_average_batch, m)?)?;
     m.add_function(wrap_pyfunction!(trim, m)?)?;
-    m.add_function(wrap_pyfunction!(hover_state, m)?)?;
+    m.add_function(wrap_pyfunction!(hover_start, m)?)?;
     m.add("STATE_FIELDS", conv::spans(m.py(), &STATE_FIELDS)?)?;
     Ok(())
 }

@@ -150,7 +150,7 @@ field_table! {
     init_position_m: f64 = 0.02, "m", Range::NonNegative;
     /// Initial velocity offset, uniform in +-this along X and Z.
     init_velocity_mps: f64 = 0.05, "m/s", Range::NonNegative;
-    /// Initial pitch offset, uniform in +-this (2 deg).
+    /// Initial pitch offset, uniform in +-this.
     init_pitch: f64 = 2f64.to_radians(), "rad", Range::Closed(0.0, PI / 4.0);
     /// Whether the initial offsets also act along Y. The baselines do not control the
     /// lateral axis, so a lateral offset would drift uncorrected; off by default so that they

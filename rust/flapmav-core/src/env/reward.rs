@@ -53,6 +53,17 @@ pub enum Kind {
     Int,
 }
 
+impl Kind {
+    /// Its name: "float", "bool" or "int".
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Float => "float",
+            Kind::Bool => "bool",
+            Kind::Int => "int",
+        }
+    }
+}
+
 /// One entry of [`INFO_FIELDS`].
 #[derive(Clone, Copy, Debug)]
 pub struct InfoField {

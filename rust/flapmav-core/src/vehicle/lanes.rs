@@ -568,7 +568,7 @@ mod tests {
                 0.01 * f,
             ));
             dists.push(Disturbance {
-                force: Vector3::new(1e-4 * f, 0.0, 3e-4) * p.weight(),
+                force: Vector3::new(1e-4 * f, 0.0, 3e-4) * p.weight_N(),
                 torque: Vector3::new(1e-7, 0.0, -1e-7 * f),
             });
         }
