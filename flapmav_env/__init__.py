@@ -1,8 +1,14 @@
 """flapmav: a flapping-wing micro air vehicle whose wings pitch passively on tunable springs.
 
 The physics lives in the Rust core (``flapmav_env._core``); this package is its Python
-front. Units are SI and angles radians, except where a name says otherwise
+front. Units are SI and angles radians. A reported quantity's name carries its unit
+(``lift_N``, ``energy_J``), and so does any name in a unit that is not SI radians
 (``psi0_deg``). The specification is MODEL.md; see the README.
+
+The package is layered: the library (``config``, ``envs``, ``sb3``, ``policies``,
+``flight``, ``sweep``, ``evaluation``, ``tables``) computes and returns data; the commands
+(``cli``) write it and draw it with the pictures (``plots``); the benchmark
+(``benchmark``) measures throughput.
 """
 
 from ._core import (
@@ -15,13 +21,16 @@ from ._core import (
     trim,
 )
 
+from .config import EnvConfig, FlightConfig
 from .envs import FlapMavEnv, FlapMavVectorEnv, register_envs
 
 register_envs()
 
 __all__ = [
+    "EnvConfig",
     "FlapMavEnv",
     "FlapMavVectorEnv",
+    "FlightConfig",
     "Params",
     "StrokeAverages",
     "Trim",
