@@ -199,8 +199,6 @@ def docstring_tables() -> dict[str, str]:
 def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, settings: dict[str, Any]) -> _core.BatchEnv:
     if task not in TASKS:
         raise ValueError(f"task = {task!r} is not one of {', '.join(TASKS)}")
-    if "task" in settings:
-        raise ValueError("task is given by the environment id (or the first argument), not as a setting")
     config = env_config(task=task, **settings)
     return _core.BatchEnv(num_envs, config, params=params, flight=flight_config(gains), autoreset=autoreset)
 
