@@ -9,6 +9,7 @@ from gymnasium.utils.env_checker import check_env
 import flapmav_env as fm
 from flapmav_env.config import default_env_config
 from flapmav_env.envs import TASKS, FlapMavVectorEnv
+from flapmav_env.flight import fly
 from flapmav_env.policies import BaselinePolicy
 
 
@@ -117,7 +118,7 @@ def test_reward_terms_add_up_and_energy_is_the_benchmark_energy():
             break
     assert not te and info["episode_energy_J"] == pytest.approx(total, rel=1e-9)
     # Hovering costs about what flapmav fly measures (the same energy model).
-    assert info["episode_energy_J"] == pytest.approx(fm.flight.fly("mim", "hover").summary["energy_J"], rel=0.01)
+    assert info["episode_energy_J"] == pytest.approx(fly("mim", "hover").summary["energy_J"], rel=0.01)
 
 
 def test_disturbances_push_the_vehicle():

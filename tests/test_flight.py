@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
+from flapmav_env import flight
 from flapmav_env.config import default_flight_config
 from flapmav_env.flight import (
     CSV_COLUMNS,
@@ -102,8 +103,8 @@ def test_fly_all_flies_maneuver_by_maneuver_mim_then_scfm():
 
 def test_the_history_is_the_cores_columns_and_the_docstring_tables_them():
     f = fly("scfm", "hover", duration_s=0.2)
-    assert list(f.history) == list(fm.flight.HISTORY_COLUMNS)
-    assert fm.flight.history_table() in fm.flight.__doc__, "paste flight.history_table() into the module docstring"
+    assert list(f.history) == list(flight.HISTORY_COLUMNS)
+    assert flight.history_table() in flight.__doc__, "paste flight.history_table() into the module docstring"
     assert [c[0] for c in CSV_COLUMNS if c[1] == "cmd_krot_r"] == ["cmd_krot_r_Nm_per_rad"]
     assert [c[0] for c in CSV_COLUMNS if c[1] == "roll"] == ["roll_deg"]
 
