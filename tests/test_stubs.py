@@ -36,3 +36,6 @@ def test_the_stub_lists_the_fields_of_every_table_in_their_order():
     assert all(isinstance(getattr(a, c["name"]), float) for c in _core.StrokeAverages.COLUMNS)
     assert all(isinstance(getattr(t, c["name"]), float) for c in _core.Trim.COLUMNS)
     assert not hasattr(a, "lift") and not hasattr(t, "lift")
+    # Tab completion sees the fields beside the methods.
+    assert {"lift_N", "pitch_max"} <= set(dir(a)) and {"k_op", "peak_lift_N"} <= set(dir(t))
+    assert {"rho", "to_dict", "weight_N"} <= set(dir(fm.Params())) and {"w_alive", "replace"} <= set(dir(fm.EnvConfig()))

@@ -127,6 +127,15 @@ pub fn field<T: Table>(py: Python<'_>, class: &str, table: &T, name: &str) -> Py
     }
 }
 
+/// `dir()` of an object whose fields are read through `__getattr__`: its class's attributes
+/// and the names given (tab completion).
+pub fn dir_with<'py>(obj: &Bound<'py, PyAny>, names: impl IntoIterator<Item = &'static str>) -> PyResult<Vec<String>> {
+    let mut all: Vec<String> = obj.get_type().dir()?.iter().map(|n| n.extract()).collect::<PyResult<_>>()?;
+    all.extend(names.into_iter().map(str::to_owned));
+    all.sort();
+    Ok(all)
+}
+
 /// `Class(field=value, ...)` with the fields that differ from the defaults.
 pub fn table_repr<T: Table>(class: &str, table: &T) -> String {
     let defaults = T::default().to_map();

@@ -54,6 +54,10 @@ impl PyEnvConfig {
         conv::field(py, "EnvConfig", &self.0, name)
     }
 
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        conv::dir_with(slf.as_any(), EnvConfig::FIELDS.iter().map(|f| f.name))
+    }
+
     fn __eq__(&self, other: &Self) -> bool {
         self.0 == other.0
     }

@@ -62,6 +62,10 @@ impl PyParams {
         conv::field(py, "Params", &self.0, name)
     }
 
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        conv::dir_with(slf.as_any(), Params::FIELDS.iter().map(|f| f.name))
+    }
+
     fn __eq__(&self, other: &Self) -> bool {
         self.0 == other.0
     }

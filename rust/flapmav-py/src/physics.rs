@@ -28,6 +28,10 @@ impl PyStrokeAverages {
         conv::column("StrokeAverages", &self.0, name)
     }
 
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        conv::dir_with(slf.as_any(), StrokeAverages::COLUMNS.iter().map(|c| c.name))
+    }
+
     fn __repr__(&self) -> String {
         conv::record_repr("StrokeAverages", &self.0)
     }
@@ -49,6 +53,10 @@ impl PyTrim {
 
     fn __getattr__(&self, name: &str) -> PyResult<f64> {
         conv::column("Trim", &self.0, name)
+    }
+
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        conv::dir_with(slf.as_any(), Trim::COLUMNS.iter().map(|c| c.name))
     }
 
     fn __repr__(&self) -> String {
