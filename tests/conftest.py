@@ -17,12 +17,13 @@ def perturbed_states():
     from flapmav_env import _core
 
     def make(n, seed=0):
+        at = {f["name"]: slice(f["start"], f["start"] + f["len"]) for f in _core.STATE_FIELDS}
         rng = np.random.default_rng(seed)
         s = np.tile(_core.hover_start(), (n, 1))
-        s[:, 0:3] += rng.normal(0, 0.01, (n, 3))
-        s[:, 3:6] += rng.normal(0, 0.05, (n, 3))
-        s[:, 10:13] += rng.normal(0, 0.2, (n, 3))
-        s[:, [13, 17]] += rng.normal(0, 0.05, (n, 2))
+        s[:, at["position_m"]] += rng.normal(0, 0.01, (n, 3))
+        s[:, at["velocity_mps"]] += rng.normal(0, 0.05, (n, 3))
+        s[:, at["rates"]] += rng.normal(0, 0.2, (n, 3))
+        s[:, [at["wing_r"].start, at["wing_l"].start]] += rng.normal(0, 0.05, (n, 2))  # each wing's pitch
         return s
 
     return make

@@ -106,3 +106,55 @@ def stroke_average(
         pitch_min=float(psi.min()),
         pitch_max=float(psi.max()),
     )
+
+
+def wing_cycle_energies(
+    krot: float,
+    psi0: float,
+    start: tuple[float, float, float, float],
+    *,
+    params: Params | None = None,
+    terms: tuple[bool, bool, bool] = (True, True, True),
+) -> tuple[float, float]:
+    """Stroke energy and impedance energy (J) of one wing over one nominal stroke cycle
+    (§2.1, δ = 0.5, no bias) from the joint state ``start`` = (psi, psi_dot, filtered
+    log10 k_rot, filtered psi0), the 10 Hz filters moving toward the command (``krot``,
+    ``psi0``) (§2.4), with hover airflow. ``terms`` switches the three terms of P_IM (§4)
+    on or off, so that a test can show that each one counts."""
+    p = params or Params()
+    amplitude, omega = p.stroke_amplitude, p.stroke_omega
+    r4 = p.wing_span**4
+    r_cop = p.r_cop_per_span * p.wing_span
+    z_cop = p.z_cop_per_span * p.wing_span
+    omega_c = 2 * np.pi * p.impedance_filter_hz
+    a2r6 = p.a2r6
+
+    def rhs(t, y, back):
+        psi, dpsi, log_k, psi0_f = y[0], y[1], y[2], y[3]
+        phi, dphi, ddphi, s = _kinematics(t, back, amplitude, omega, 0.5, 0.0)
+        alpha = np.pi / 2 + s * psi  # §2.2
+        c_n = 3.4 * np.sin(alpha)  # §2.3
+        c_t = 0.4 * np.cos(2 * alpha) ** 2 if 0.0 <= alpha <= np.pi / 4 else 0.0
+        f_n = p.rho * p.s1 * r4 * c_n * dphi**2 + p.c_rot * p.rho * p.s2 * r4 * s * dpsi * abs(dphi)
+        drag = f_n * np.sin(alpha) + p.rho * p.s1 * r4 * c_t * dphi**2 * np.cos(alpha)
+        k = 10.0**log_k
+        dlog_k = omega_c * (np.log10(krot) - log_k)  # §2.4: the filter acts on log10 k_rot ...
+        dpsi0 = omega_c * (psi0 - psi0_f)  # ... and on psi0
+        dk = k * np.log(10.0) * dlog_k
+        ddpsi = (-p.b_psi * dpsi - k * (psi - psi0_f) - s * z_cop * f_n) / p.j_psi
+        tau = s * r_cop * drag + p.j_phi * ddphi + p.b_phi * dphi  # §4
+        p_im = (
+            terms[0] * k * k * dk / (8 * a2r6)
+            + terms[1] * 0.5 * dk * (psi - psi0_f) ** 2
+            - terms[2] * k * (psi - psi0_f) * dpsi0
+        )
+        return [dpsi, ddpsi, dlog_k, dpsi0, abs(tau * dphi), abs(p_im)]
+
+    period = 2 * np.pi / omega
+    y = np.array([*start, 0.0, 0.0])
+    for back, (t0, t1) in ((True, (0.0, 0.5 * period)), (False, (0.5 * period, period))):
+        sol = solve_ivp(rhs, (t0, t1), y, args=(back,), method="DOP853", rtol=RTOL, atol=ATOL)
+        if not sol.success:
+            raise RuntimeError(sol.message)
+        y = sol.y[:, -1].copy()
+    return float(y[4]), float(y[5])

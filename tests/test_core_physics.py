@@ -26,9 +26,10 @@ def lift_bw(krot, psi0=0.0, **kw):
     return fm.stroke_average(krot, psi0, **kw).lift_N / W
 
 
-def test_lift_at_1_5e_3_is_the_thesis_value_within_3_percent():
-    # Thesis Fig. 5.2: 0.7252 bw per wing.
-    assert lift_bw(1.5e-3) == pytest.approx(0.7252, rel=0.03)
+def test_lift_at_1_5e_3_is_the_thesis_value_within_half_a_percent():
+    # Thesis Fig. 5.2: 0.7252 bw per wing; the model gives 0.7282 (MODEL.md §5: 0.728).
+    assert lift_bw(1.5e-3) == pytest.approx(0.7252, rel=0.005)
+    assert lift_bw(1.5e-3) == pytest.approx(0.7282, abs=1e-4)
 
 
 def test_thrust_averages_to_zero_at_psi0_zero_and_lateral_does_not():
@@ -66,7 +67,8 @@ def test_split_below_half_gives_forward_thrust_and_a_little_more_lift():
     k_op = fm.trim().k_op
     hover = fm.stroke_average(k_op)
     early = fm.stroke_average(k_op, split=0.4)  # delta changed by 20 %
-    assert 0.15 < early.thrust_N / W < 0.4, "about a quarter of a body weight"
+    # Thesis Fig. 5.11: "about 0.25 bw"; the model gives 0.28.
+    assert early.thrust_N / W == pytest.approx(0.25, rel=0.15)
     assert early.lift_N > hover.lift_N
     late = fm.stroke_average(k_op, split=0.6)
     assert late.thrust_N < 0
@@ -170,3 +172,29 @@ def test_the_fast_path_equals_the_plain_path_on_any_thread_count_and_batch_size(
     one_by_one = np.vstack([run(states[i : i + 1], 1) for i in range(19)])
     np.testing.assert_array_equal(one_by_one, fast)
     np.testing.assert_allclose(run(states, 2, plain=True), fast, rtol=1e-12, atol=1e-15)
+
+
+def test_the_impedance_power_has_all_three_terms_of_model_4():
+    """The vehicle's impedance energy over a cycle in which both filters move (a 0.3 decade
+    softening and a 0.2 rad step of psi0) equals an independent integration of |P_IM| with
+    its three terms (MODEL.md §4), and each term changes it far beyond the tolerance, so that
+    dropping any one of them fails this test. The stroke energy is checked alongside."""
+    at = {f["name"]: f["start"] for f in _core.STATE_FIELDS}
+    k = fm.trim().k_op
+    state = _core.hover_start()[None, :].copy()
+    wing = state[0, at["wing_r"] : at["wing_r"] + 4]
+    start = (wing[0], wing[1], math.log10(k) - 0.3, 0.0)
+    for side in ("wing_r", "wing_l"):
+        state[0, at[side] + 2 : at[side] + 4] = start[2:]
+    state[0, at["energy_stroke_J"]] = state[0, at["energy_impedance_J"]] = 0.0
+    command = dict(krot=k, psi0=0.2, omega=fm.Params().stroke_omega, split=0.5, bias=0.0)
+    _core.time_step_batch(state, cycles=1, threads=1, params=None, plain=False, **command)
+    # Both wings alike: each spends half.
+    e_stroke, e_imp = state[0, at["energy_stroke_J"]] / 2, state[0, at["energy_impedance_J"]] / 2
+    ref_stroke, ref_imp = reference.wing_cycle_energies(k, 0.2, start)
+    assert e_imp == pytest.approx(ref_imp, rel=1e-6)
+    assert e_stroke == pytest.approx(ref_stroke, rel=1e-4)
+    for dropped in range(3):
+        terms = tuple(i != dropped for i in range(3))
+        _, without = reference.wing_cycle_energies(k, 0.2, start, terms=terms)
+        assert abs(without / ref_imp - 1) > 0.05, f"term {dropped + 1} of P_IM barely counts here"

@@ -42,7 +42,11 @@ def test_energy_is_positive_and_grows_with_time():
     f = fly("mim", "square")
     e = f.history["energy_J"]
     assert e[0] == 0.0 and np.all(np.diff(e) > 0)
-    assert f.summary["energy_J"] == pytest.approx(f.summary["energy_stroke_J"] + f.history["energy_impedance_J"][-1], rel=1e-2)
+    # E_IM = E_stroke + the impedance term, which is tiny (MODEL.md §4: under 1 %) but there;
+    # its three terms are checked in test_core_physics.
+    impedance = f.summary["energy_J"] - f.summary["energy_stroke_J"]
+    assert 0 < impedance < 0.01 * f.summary["energy_J"]
+    assert np.all(np.diff(f.history["energy_impedance_J"]) >= 0) and f.history["energy_impedance_J"][-1] <= impedance
     # SCFM holds the impedance: its energy is E_stroke alone (MODEL.md §4).
     s = fly("scfm", "square").summary
     assert s["energy_J"] == s["energy_stroke_J"]
