@@ -7,6 +7,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
 OUT    ?= results
+# The thesis's figures, for the comparison table (shared/ stands beside the repository).
+FIGURES ?= ../shared/THESIS_FIGURES.md
 
 .DEFAULT_GOAL := help
 .PHONY: help venv build build-train demo results throughput policies evaluation test test-rust test-python lint clean
@@ -36,6 +38,7 @@ demo: build  ## Set up, print the hover trim, write the force sweep and fly the 
 results: build  ## Regenerate the committed results that the README shows, and its tables
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
+	$(VENV)/bin/flapmav thesis --figures $(FIGURES) --out training/results/thesis > /dev/null
 	$(PY) training/update_readme.py
 
 throughput: build  ## Measure throughput (a few minutes) into training/results/throughput; refresh the README

@@ -120,6 +120,8 @@ class StrokeAverages:
     impedance_power_W: float
     pitch_min: float
     pitch_max: float
+    alpha_min: float
+    alpha_max: float
 
 @final
 class Trim:

@@ -198,3 +198,11 @@ def test_the_impedance_power_has_all_three_terms_of_model_4():
         terms = tuple(i != dropped for i in range(3))
         _, without = reference.wing_cycle_energies(k, 0.2, start, terms=terms)
         assert abs(without / ref_imp - 1) > 0.05, f"term {dropped + 1} of P_IM barely counts here"
+
+
+def test_the_angle_of_attack_range_follows_the_pitch():
+    # §2.2, hover airflow: alpha = pi/2 + s psi. The wing pitches against its motion, so
+    # alpha dips to pi/2 - max |psi| and never exceeds pi/2 + max |psi|.
+    a = fm.stroke_average(fm.trim().k_op)
+    assert a.alpha_min == pytest.approx(math.pi / 2 - a.pitch_max, abs=1e-3)
+    assert a.alpha_min < a.alpha_max <= math.pi / 2 + a.pitch_max

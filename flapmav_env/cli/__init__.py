@@ -9,6 +9,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
+- ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
 ends the command with exit status 2 and one line on stderr. The commands are the only
@@ -32,6 +33,7 @@ from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
 from .sweep import cmd_sweep
+from .thesis import cmd_thesis
 from .throughput import cmd_bench_throughput
 
 __all__ = ["CliError", "build_parser", "main"]
@@ -114,6 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")
     b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    th = add("thesis", cmd_thesis, "The thesis's figures beside the model's: thesis_comparison.csv and .md.")
+    th.add_argument("--figures", required=True, type=Path, metavar="FILE", help="the figures file (shared/THESIS_FIGURES.md)")
+    th.add_argument("--out", default="results/thesis", metavar="DIR", help="output folder (default results/thesis)")
 
     tp = add(
         "bench-throughput",

@@ -69,6 +69,11 @@ pub struct StrokeAverages {
     pub pitch_min: f64,
     /// Largest pitch angle over the cycle, sampled at the substeps (rad).
     pub pitch_max: f64,
+    /// Smallest angle of attack alpha = pi/2 + s psi over the cycle (§2.2, hover airflow),
+    /// sampled at the substeps (rad).
+    pub alpha_min: f64,
+    /// Largest angle of attack over the cycle, sampled at the substeps (rad).
+    pub alpha_max: f64,
 }
 
 impl Record for StrokeAverages {
@@ -80,6 +85,8 @@ impl Record for StrokeAverages {
         Column::new("impedance_power_W", "W", "mean impedance-actuator power", |a| a.impedance_power_W),
         Column::new("pitch_min", "rad", "smallest pitch angle over the cycle", |a| a.pitch_min),
         Column::new("pitch_max", "rad", "largest pitch angle over the cycle", |a| a.pitch_max),
+        Column::new("alpha_min", "rad", "smallest angle of attack over the cycle (hover airflow)", |a| a.alpha_min),
+        Column::new("alpha_max", "rad", "largest angle of attack over the cycle (hover airflow)", |a| a.alpha_max),
     ];
 }
 
@@ -145,6 +152,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
     let mut y = [0.0; N];
     (y[PSI], y[DPSI], y[LOGK], y[PSI0]) = (w0.psi, w0.dpsi, w0.log10_krot, w0.psi0);
     let mut pitch = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut alpha = (f64::INFINITY, f64::NEG_INFINITY);
     let target = FilterTarget::from(&cmd.impedance);
     for cycle in 0..=p.warmup_cycles {
         let measuring = cycle == p.warmup_cycles;
@@ -168,6 +176,9 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
                 });
                 if measuring {
                     pitch = (pitch.0.min(y[PSI]), pitch.1.max(y[PSI]));
+                    // §2.2: alpha = pi/2 + s psi, with s the sign of this half-stroke.
+                    let a = FRAC_PI_2 + s * y[PSI];
+                    alpha = (alpha.0.min(a), alpha.1.max(a));
                 }
             }
         }
@@ -181,6 +192,8 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
         impedance_power_W: y[P_IMP] / period,
         pitch_min: pitch.0,
         pitch_max: pitch.1,
+        alpha_min: alpha.0,
+        alpha_max: alpha.1,
     };
     (averages, unpack(&y))
 }

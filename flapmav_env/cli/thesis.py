@@ -1,0 +1,21 @@
+"""``flapmav thesis``: the thesis's figures beside the model's (:mod:`flapmav_env.thesis`),
+written as ``thesis_comparison.csv`` and ``thesis_comparison.md``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..tables import write_csv
+from ..thesis import COLUMNS, compare, hover_regime, markdown, read_figures
+from .common import load_params
+
+
+def cmd_thesis(args: argparse.Namespace) -> None:
+    params = load_params(args.config)
+    rows = compare(read_figures(Path(args.figures)), params)
+    out = Path(args.out)
+    write_csv(out / "thesis_comparison.csv", rows, COLUMNS)
+    (out / "thesis_comparison.md").write_text(markdown(rows, hover_regime(params)))
+    print((out / "thesis_comparison.md").read_text(), end="")
+    print(f"wrote {out}/thesis_comparison.csv and .md")
