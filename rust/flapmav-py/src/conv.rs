@@ -197,3 +197,84 @@ pub fn spans<'py>(py: Python<'py>, layout: &[Span]) -> PyResult<Vec<Bound<'py, P
         })
         .collect()
 }
+
+/// The Python methods of a result class over a core [`Record`]: `COLUMNS` (name, unit,
+/// doc), its columns read as attributes, `dir()` and `repr()`.
+macro_rules! record_class {
+    ($py:ident, $core:ty, $name:literal) => {
+        #[pyo3::pymethods]
+        impl $py {
+            /// The fields: name, unit and doc.
+            #[classattr]
+            #[allow(non_snake_case)]
+            fn COLUMNS(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+                $crate::conv::column_table(py, <$core as flapmav_core::Record>::COLUMNS)
+            }
+
+            fn __getattr__(&self, name: &str) -> PyResult<f64> {
+                $crate::conv::column($name, &self.0, name)
+            }
+
+            fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+                $crate::conv::dir_with(slf.as_any(), <$core as flapmav_core::Record>::COLUMNS.iter().map(|c| c.name))
+            }
+
+            fn __repr__(&self) -> String {
+                $crate::conv::record_repr($name, &self.0)
+            }
+        }
+    };
+}
+pub(crate) use record_class;
+
+/// The Python methods of a config class over a core [`Table`]: `Class(**overrides)`,
+/// `replace`, `to_dict`, `fields()`, the fields read as attributes, `dir()`, `==` and
+/// `repr()`; then the class's own methods, given as `$($extra)*`.
+macro_rules! table_class {
+    ($py:ident, $core:ty, $name:literal, { $($extra:tt)* }) => {
+        #[pyo3::pymethods]
+        impl $py {
+            #[new]
+            #[pyo3(signature = (**overrides))]
+            fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                $crate::conv::with_overrides(&<$core>::default(), overrides).map($py)
+            }
+
+            /// A copy with some fields changed.
+            #[pyo3(signature = (**overrides))]
+            fn replace(&self, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                $crate::conv::with_overrides(&self.0, overrides).map($py)
+            }
+
+            /// Every field as a dict of plain Python values.
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                $crate::conv::to_py_dict(py, &flapmav_core::Table::to_map(&self.0))
+            }
+
+            /// The table of fields: name, unit, doc, allowed range and default.
+            #[staticmethod]
+            fn fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+                $crate::conv::fields::<$core>(py)
+            }
+
+            fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {
+                $crate::conv::field(py, $name, &self.0, name)
+            }
+
+            fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+                $crate::conv::dir_with(slf.as_any(), <$core as flapmav_core::Table>::FIELDS.iter().map(|f| f.name))
+            }
+
+            fn __eq__(&self, other: &Self) -> bool {
+                self.0 == other.0
+            }
+
+            fn __repr__(&self) -> String {
+                $crate::conv::table_repr($name, &self.0)
+            }
+
+            $($extra)*
+        }
+    };
+}
+pub(crate) use table_class;

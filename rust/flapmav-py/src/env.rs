@@ -7,7 +7,6 @@ use flapmav_core::env::{
     Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, INFO_FIELDS,
     OBS_DIM, OBS_FIELDS,
 };
-use flapmav_core::Table;
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -25,47 +24,7 @@ use crate::params::{or_default, PyParams};
 #[derive(Clone)]
 pub struct PyEnvConfig(pub EnvConfig);
 
-#[pymethods]
-impl PyEnvConfig {
-    #[new]
-    #[pyo3(signature = (**overrides))]
-    fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        conv::with_overrides(&EnvConfig::default(), overrides).map(PyEnvConfig)
-    }
-
-    /// A copy with some fields changed.
-    #[pyo3(signature = (**overrides))]
-    fn replace(&self, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        conv::with_overrides(&self.0, overrides).map(PyEnvConfig)
-    }
-
-    /// Every field as a dict of plain Python values.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        conv::to_py_dict(py, &self.0.to_map())
-    }
-
-    /// The table of fields: name, unit, doc, allowed range and default.
-    #[staticmethod]
-    fn fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-        conv::fields::<EnvConfig>(py)
-    }
-
-    fn __getattr__(&self, py: Python<'_>, name: &str) -> PyResult<PyObject> {
-        conv::field(py, "EnvConfig", &self.0, name)
-    }
-
-    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
-        conv::dir_with(slf.as_any(), EnvConfig::FIELDS.iter().map(|f| f.name))
-    }
-
-    fn __eq__(&self, other: &Self) -> bool {
-        self.0 == other.0
-    }
-
-    fn __repr__(&self) -> String {
-        conv::table_repr("EnvConfig", &self.0)
-    }
-}
+conv::table_class!(PyEnvConfig, EnvConfig, "EnvConfig", {});
 
 /// N vehicles as reinforcement-learning environments, stepped together in Rust (see
 /// `flapmav_env.envs` for the Gymnasium classes built on it). Every method writes into

@@ -15,54 +15,14 @@ use crate::params::{or_default, PyParams};
 #[pyclass(frozen, module = "flapmav_env._core", name = "StrokeAverages")]
 pub struct PyStrokeAverages(StrokeAverages);
 
-#[pymethods]
-impl PyStrokeAverages {
-    /// The fields: name, unit and doc.
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn COLUMNS(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-        conv::column_table(py, StrokeAverages::COLUMNS)
-    }
-
-    fn __getattr__(&self, name: &str) -> PyResult<f64> {
-        conv::column("StrokeAverages", &self.0, name)
-    }
-
-    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
-        conv::dir_with(slf.as_any(), StrokeAverages::COLUMNS.iter().map(|c| c.name))
-    }
-
-    fn __repr__(&self) -> String {
-        conv::record_repr("StrokeAverages", &self.0)
-    }
-}
+conv::record_class!(PyStrokeAverages, StrokeAverages, "StrokeAverages");
 
 /// The hover trim: k_op and the lift peak (MODEL.md §5). The fields are read as attributes
 /// (`k_op`, `lift_N`, `k_peak`, `peak_lift_N`; see `COLUMNS`).
 #[pyclass(frozen, module = "flapmav_env._core", name = "Trim")]
 pub struct PyTrim(Trim);
 
-#[pymethods]
-impl PyTrim {
-    /// The fields: name, unit and doc.
-    #[classattr]
-    #[allow(non_snake_case)]
-    fn COLUMNS(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
-        conv::column_table(py, Trim::COLUMNS)
-    }
-
-    fn __getattr__(&self, name: &str) -> PyResult<f64> {
-        conv::column("Trim", &self.0, name)
-    }
-
-    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
-        conv::dir_with(slf.as_any(), Trim::COLUMNS.iter().map(|c| c.name))
-    }
-
-    fn __repr__(&self) -> String {
-        conv::record_repr("Trim", &self.0)
-    }
-}
+conv::record_class!(PyTrim, Trim, "Trim");
 
 /// Stroke averages of one wing, body fixed (MODEL.md §5). Angles in rad, k_rot in N*m/rad;
 /// psi0 left as None is the neutral 0, and a stroke field left as None takes its nominal
