@@ -134,6 +134,17 @@ pub fn hover_force_trig(p: &Params, psi: f64, sin_psi: f64, cos_psi: f64, dpsi: 
 /// rate |u| / r_CoP, the angle of attack is that between the motion and the chord, drag
 /// opposes the motion and lift is normal to it. With u_z = 0 and u_t = phi_dot r_CoP this is
 /// [`hover_force`] to rounding. `s_stroke` is used for s when u_t = 0.
+///
+/// Why one element and not a blade-element integral: MODEL.md §1 gives the wing only as the
+/// lumped shape coefficients S1, S2 (the second moments of the chord, with the factor 1/2)
+/// and the CoP, not its chord distribution c(r), which an integral over the span would need.
+/// What the CoP element misses is known in form: per element the dynamic pressure is
+/// (phi_dot r + v)^2, whose cross and v^2 terms weigh the chord's first and zeroth moments,
+/// while the CoP element weighs them by S2 / r_CoP and S2 / r_CoP^2. For a rectangular
+/// planform (an assumption, for scale only) that is 8 % low on the cross term and 36 % low on
+/// the v^2 term, so the relative airflow is a first-order account of the body's motion, good
+/// while v stays well below the flapping speed at the CoP (about 9.5 m/s at the nominal
+/// stroke), and a rough one at forward-flight speeds.
 pub fn relative_force(p: &Params, psi: f64, dpsi: f64, u_t: f64, u_z: f64, s_stroke: f64) -> PlaneForce {
     let (sin_psi, cos_psi) = psi.sin_cos();
     relative_force_trig(p, sin_psi, cos_psi, dpsi, u_t, u_z, s_stroke)
