@@ -135,7 +135,7 @@ pub enum Setting {
     NotFinite(f64),
 }
 
-/// A config declared by [`field_table!`]: serialisable, with a table and a full check.
+/// A config declared by `field_table!`: serialisable, with a table and a full check.
 pub trait Table: Serialize + DeserializeOwned + Default {
     /// The table of fields.
     const FIELDS: &'static [FieldInfo];
