@@ -245,37 +245,90 @@ impl VehicleState {
     }
 }
 
-// Layout of the flat RK4 state (the spans of [`STATE_FIELDS`]).
-const POS: usize = STATE_FIELDS[0].start;
-const VEL: usize = STATE_FIELDS[1].start;
-const QUAT: usize = STATE_FIELDS[2].start; // w, x, y, z
-const OMEGA: usize = STATE_FIELDS[3].start;
-const WING: [usize; 2] = [STATE_FIELDS[4].start, STATE_FIELDS[5].start]; // psi, dpsi, log10_krot, psi0
-const BIAS: usize = STATE_FIELDS[6].start;
-const E_STROKE: usize = STATE_FIELDS[7].start;
-const E_IMP: usize = STATE_FIELDS[8].start;
-const N: usize = STATE_FIELDS[8].end();
-/// Length of [`VehicleState::to_array`].
-pub const STATE_LEN: usize = N;
+/// The spans of the flat state ([`VehicleState::to_array`]), each starting where the one
+/// before ends.
+pub mod state {
+    use crate::fields::Span;
 
-/// The layout of [`VehicleState::to_array`], the integrated state (§3.3).
-pub const STATE_FIELDS: [Span; 9] = [
-    Span { name: "position_m", start: 0, len: 3, unit: "m", doc: "position of the centre of mass, world axes" },
-    Span { name: "velocity_mps", start: 3, len: 3, unit: "m/s", doc: "velocity of the centre of mass, body axes" },
-    Span { name: "attitude", start: 6, len: 4, unit: "1", doc: "body-to-world rotation, unit quaternion w, x, y, z" },
-    Span { name: "rates", start: 10, len: 3, unit: "rad/s", doc: "angular velocity, body axes" },
-    Span {
+    /// Position of the centre of mass.
+    pub const POSITION: Span =
+        Span { name: "position_m", start: 0, len: 3, unit: "m", doc: "position of the centre of mass, world axes" };
+    /// Velocity of the centre of mass.
+    pub const VELOCITY: Span = Span {
+        name: "velocity_mps",
+        start: POSITION.end(),
+        len: 3,
+        unit: "m/s",
+        doc: "velocity of the centre of mass, body axes",
+    };
+    /// The attitude.
+    pub const ATTITUDE: Span = Span {
+        name: "attitude",
+        start: VELOCITY.end(),
+        len: 4,
+        unit: "1",
+        doc: "body-to-world rotation, unit quaternion w, x, y, z",
+    };
+    /// The angular velocity.
+    pub const RATES: Span =
+        Span { name: "rates", start: ATTITUDE.end(), len: 3, unit: "rad/s", doc: "angular velocity, body axes" };
+    /// The right wing's joint.
+    pub const WING_R: Span = Span {
         name: "wing_r",
-        start: 13,
+        start: RATES.end(),
         len: 4,
         unit: "rad, rad/s, 1, rad",
         doc: "right wing: pitch psi, its rate, filtered log10(k_rot / (N*m/rad)), filtered psi0",
-    },
-    Span { name: "wing_l", start: 17, len: 4, unit: "rad, rad/s, 1, rad", doc: "left wing, as wing_r" },
-    Span { name: "bias", start: 21, len: 1, unit: "rad", doc: "filtered stroke bias beta_phi" },
-    Span { name: "energy_stroke_J", start: 22, len: 1, unit: "J", doc: "stroke energy E_stroke so far (§4)" },
-    Span { name: "energy_impedance_J", start: 23, len: 1, unit: "J", doc: "impedance energy so far (§4)" },
+    };
+    /// The left wing's joint.
+    pub const WING_L: Span =
+        Span { name: "wing_l", start: WING_R.end(), len: 4, unit: "rad, rad/s, 1, rad", doc: "left wing, as wing_r" };
+    /// The stroke bias.
+    pub const BIAS: Span =
+        Span { name: "bias", start: WING_L.end(), len: 1, unit: "rad", doc: "filtered stroke bias beta_phi" };
+    /// The stroke energy.
+    pub const ENERGY_STROKE: Span = Span {
+        name: "energy_stroke_J",
+        start: BIAS.end(),
+        len: 1,
+        unit: "J",
+        doc: "stroke energy E_stroke so far (§4)",
+    };
+    /// The impedance energy.
+    pub const ENERGY_IMPEDANCE: Span = Span {
+        name: "energy_impedance_J",
+        start: ENERGY_STROKE.end(),
+        len: 1,
+        unit: "J",
+        doc: "impedance energy so far (§4)",
+    };
+}
+
+/// The layout of [`VehicleState::to_array`], the integrated state (§3.3).
+pub const STATE_FIELDS: [Span; 9] = [
+    state::POSITION,
+    state::VELOCITY,
+    state::ATTITUDE,
+    state::RATES,
+    state::WING_R,
+    state::WING_L,
+    state::BIAS,
+    state::ENERGY_STROKE,
+    state::ENERGY_IMPEDANCE,
 ];
+
+// Indices into the flat RK4 state.
+const POS: usize = state::POSITION.start;
+const VEL: usize = state::VELOCITY.start;
+const QUAT: usize = state::ATTITUDE.start; // w, x, y, z
+const OMEGA: usize = state::RATES.start;
+const WING: [usize; 2] = [state::WING_R.start, state::WING_L.start]; // psi, dpsi, log10_krot, psi0
+const BIAS: usize = state::BIAS.start;
+const E_STROKE: usize = state::ENERGY_STROKE.start;
+const E_IMP: usize = state::ENERGY_IMPEDANCE.start;
+const N: usize = state::ENERGY_IMPEDANCE.end();
+/// Length of [`VehicleState::to_array`].
+pub const STATE_LEN: usize = N;
 
 fn vec3(y: &[f64; N], i: usize) -> Vector3<f64> {
     Vector3::new(y[i], y[i + 1], y[i + 2])
