@@ -10,6 +10,17 @@ use serde_json::{Map, Number, Value};
 
 use crate::errors::{no_attribute, not_finite, to_py as err, wrong_type};
 
+/// A dict of the given keys and values: `py_dict!(py, "name" => x, "unit" => u)`, for the
+/// rows of the core's tables.
+macro_rules! py_dict {
+    ($py:expr, $($key:literal => $value:expr),+ $(,)?) => {{
+        let d = PyDict::new($py);
+        $( d.set_item($key, $value)?; )+
+        PyResult::Ok(d)
+    }};
+}
+pub(crate) use py_dict;
+
 /// A Python value as an override of the config field `name`: a JSON value, or a non-finite
 /// number (which the core refuses with the field's range).
 pub fn to_setting(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Setting> {
@@ -108,13 +119,8 @@ pub fn fields<'py, T: Table>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>
     T::FIELDS
         .iter()
         .map(|f: &FieldInfo| {
-            let d = PyDict::new(py);
-            d.set_item("name", f.name)?;
-            d.set_item("unit", f.unit)?;
-            d.set_item("doc", f.doc)?;
-            d.set_item("range", f.range.to_string())?;
-            d.set_item("default", to_py(py, &defaults[f.name])?)?;
-            Ok(d)
+            py_dict!(py, "name" => f.name, "unit" => f.unit, "doc" => f.doc, "range" => f.range.to_string(),
+                "default" => to_py(py, &defaults[f.name])?)
         })
         .collect()
 }
@@ -170,31 +176,14 @@ pub fn columns<'py, T>(py: Python<'py>, table: &[Column<T>], records: &[T]) -> P
 
 /// A column table's names, units and docs, as a list of dicts.
 pub fn column_table<'py, T>(py: Python<'py>, table: &[Column<T>]) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    table
-        .iter()
-        .map(|c| {
-            let d = PyDict::new(py);
-            d.set_item("name", c.name)?;
-            d.set_item("unit", c.unit)?;
-            d.set_item("doc", c.doc)?;
-            Ok(d)
-        })
-        .collect()
+    table.iter().map(|c| py_dict!(py, "name" => c.name, "unit" => c.unit, "doc" => c.doc)).collect()
 }
 
 /// A layout (named spans) as a list of dicts: name, start, len, unit, doc.
 pub fn spans<'py>(py: Python<'py>, layout: &[Span]) -> PyResult<Vec<Bound<'py, PyDict>>> {
     layout
         .iter()
-        .map(|s| {
-            let d = PyDict::new(py);
-            d.set_item("name", s.name)?;
-            d.set_item("start", s.start)?;
-            d.set_item("len", s.len)?;
-            d.set_item("unit", s.unit)?;
-            d.set_item("doc", s.doc)?;
-            Ok(d)
-        })
+        .map(|s| py_dict!(py, "name" => s.name, "start" => s.start, "len" => s.len, "unit" => s.unit, "doc" => s.doc))
         .collect()
 }
 

@@ -95,13 +95,7 @@ impl PyBatchEnv {
             .iter()
             .map(|a| {
                 let (low, high) = a.bounds(p, f);
-                let d = PyDict::new(py);
-                d.set_item("name", a.name())?;
-                d.set_item("unit", a.unit())?;
-                d.set_item("doc", a.doc())?;
-                d.set_item("low", low)?;
-                d.set_item("high", high)?;
-                Ok(d)
+                conv::py_dict!(py, "name" => a.name(), "unit" => a.unit(), "doc" => a.doc(), "low" => low, "high" => high)
             })
             .collect()
     }
@@ -182,13 +176,8 @@ fn info_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
     INFO_FIELDS
         .iter()
         .map(|f| {
-            let d = PyDict::new(py);
-            d.set_item("name", f.name)?;
-            d.set_item("unit", f.unit)?;
-            d.set_item("kind", f.kind.name())?;
-            d.set_item("episode", f.episode)?;
-            d.set_item("doc", f.doc)?;
-            Ok(d)
+            conv::py_dict!(py, "name" => f.name, "unit" => f.unit, "kind" => f.kind.name(), "episode" => f.episode,
+                "doc" => f.doc)
         })
         .collect()
 }
