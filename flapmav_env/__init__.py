@@ -22,11 +22,12 @@ from ._core import (
 )
 
 from .config import EnvConfig, FlightConfig
-from .envs import FlapMavEnv, FlapMavVectorEnv, register_envs
+from .envs import ENV_VERSION, FlapMavEnv, FlapMavVectorEnv, env_id_of, register_envs
 
 register_envs()
 
 __all__ = [
+    "ENV_VERSION",
     "EnvConfig",
     "FlapMavEnv",
     "FlapMavVectorEnv",
@@ -35,6 +36,7 @@ __all__ = [
     "StrokeAverages",
     "Trim",
     "__version__",
+    "env_id_of",
     "stroke_average",
     "stroke_average_batch",
     "trim",

@@ -1,7 +1,7 @@
 """Gymnasium environments of the flapping-wing vehicle, backed by the Rust batch.
 
-Each task is registered as ``FlapMAV-<Task>-v0`` (Hover, Square, Line, Circle,
-TakeoffDescent, Forward, RandomWaypoints), both as a single :class:`FlapMavEnv` and as a
+Each task is registered as ``FlapMAV-<Task>-v1`` (Hover, Square, Line, Circle,
+TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
 single environments and one vector of N step alike, observation for observation.
@@ -137,6 +137,22 @@ from . import _core
 from .config import EnvConfig, default_env_config, env_config, flight_config, rst_table  # noqa: F401 (default_env_config: its old home)
 
 TASKS: tuple[str, ...] = tuple(_core.TASKS)
+#: The version of every environment (``FlapMAV-<Task>-v<ENV_VERSION>``); the core's
+#: ``flapmav_core::env::ENV_VERSION`` says what changed with each.
+ENV_VERSION: int = _core.ENV_VERSION
+
+
+def env_id_of(task: str) -> str:
+    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v1"``."""
+    return f"FlapMAV-{task}-v{ENV_VERSION}"
+
+
+def task_of(env_id: str) -> str:
+    """The task of a flapmav environment id of this version, e.g. ``"Hover"``."""
+    ids = {env_id_of(task): task for task in TASKS}
+    if env_id not in ids:
+        raise ValueError(f"env_id = {env_id!r} is not one of {', '.join(ids)}")
+    return ids[env_id]
 INFO_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS)
 EPISODE_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if f["episode"])
 STEP_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if not f["episode"])
@@ -361,13 +377,12 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 
 def register_envs() -> None:
-    """Registers ``FlapMAV-<Task>-v0`` for every task (done on import of flapmav_env)."""
+    """Registers ``FlapMAV-<Task>-v<ENV_VERSION>`` for every task (done on import of flapmav_env)."""
     for task in TASKS:
-        env_id = f"FlapMAV-{task}-v0"
-        if env_id in gym.registry:
+        if env_id_of(task) in gym.registry:
             continue
         gym.register(
-            id=env_id,
+            id=env_id_of(task),
             entry_point="flapmav_env.envs:FlapMavEnv",
             vector_entry_point="flapmav_env.envs:FlapMavVectorEnv",
             kwargs={"task": task},

@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from .envs import FlapMavVectorEnv
+from .envs import FlapMavVectorEnv, task_of
 from .policies import ACTUATION, BaselinePolicy
 from .tables import write_csv
 
-MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward")
+MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
 COLUMNS = (
     "maneuver",
     "agent",
@@ -75,7 +75,7 @@ def learned_agent(folder: Path) -> Agent:
     # Only what changes the meaning of observations and actions is kept: the maneuver,
     # its length and the reward weights are the evaluation's own.
     kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s") if k in env_cfg}
-    task = meta["env_id"].removeprefix("FlapMAV-").removesuffix("-v0")
+    task = task_of(meta["env_id"])
 
     def make(env: FlapMavVectorEnv) -> Act:
         return lambda obs: model.predict(norm.normalize_obs(obs), deterministic=True)[0]

@@ -21,19 +21,19 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from .envs import FlapMavVectorEnv
+from .envs import ENV_VERSION, FlapMavVectorEnv
 
 
 def _task_of(env_id: str) -> str:
     spec = gym.spec(env_id)
     if spec.vector_entry_point != "flapmav_env.envs:FlapMavVectorEnv":
-        raise ValueError(f"env_id = {env_id!r} is not a flapmav environment (FlapMAV-<Task>-v0)")
+        raise ValueError(f"env_id = {env_id!r} is not a flapmav environment (FlapMAV-<Task>-v{ENV_VERSION})")
     task: str = spec.kwargs["task"]
     return task
 
 
 class FlapMavVecEnv(VecEnv):
-    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v0"``)."""
+    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v1"``)."""
 
     def __init__(self, env_id: str, num_envs: int, *, threads: int = 0, **env_kwargs: Any):
         self.env_id = env_id

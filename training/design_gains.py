@@ -17,8 +17,16 @@ How the gains are found
    each one's input through its slope). Equal weights on an equal double-integrator give
    both controllers nearly the same closed loop, so they track the same references about
    equally well, which is how the thesis tuned them; what differs is the MIM filter lag.
-4. The pitch PD keeps the thesis's "10 + 0.05 s" (it is not an LQR design); the limits of
-   SCFM and the flight box are kept from the current file.
+4. The force feed-forward (``lift_ff``, ``thrust_ff``): the inverse of the same slopes,
+   so that the lift and thrust that the pitch reference asks for (``control.rs``) are
+   commanded before any error builds up.
+5. The SCFM yaw gain gives the same yaw torque per radian of deviation as MIM's: the two
+   wings set apart by +-u make a yaw torque in proportion to u times the thrust slope of
+   one wing, so ``scfm_yaw = mim_yaw * thrust_per_psi0 / thrust_per_split``.
+6. The pitch PD keeps the thesis's "10 + 0.05 s" (it is not an LQR design); the pitch
+   reference's limit and thrust share, the steering deadband, MIM's yaw gain and roll
+   attenuation (the thesis's eta), the limits of SCFM and the flight box are kept from
+   the current file (chosen by simulation; see the README).
 
 Run ``python training/design_gains.py`` (after ``make build``); ``--check`` only compares
 with the committed file and fails if they differ (the test suite runs that).
@@ -94,6 +102,11 @@ def design(params: fm.Params, pos_m: float, vel_mps: float, force_bw: float) -> 
         "mim.thrust": lqr_gain(s["thrust_per_psi0"], m, period, f_c, q, r_force).tolist(),
         "scfm.lift": lqr_gain(s["lift_per_omega"], m, period, None, q, r_force).tolist(),
         "scfm.thrust": lqr_gain(s["thrust_per_split"], m, period, None, q, r_force).tolist(),
+        "mim.lift_ff": 1 / s["lift_per_dK"],
+        "mim.thrust_ff": 1 / s["thrust_per_psi0"],
+        "scfm.lift_ff": 1 / s["lift_per_omega"],
+        "scfm.thrust_ff": 1 / s["thrust_per_split"],
+        "yaw_ratio": s["thrust_per_psi0"] / s["thrust_per_split"],
         "_slopes": [s[k] for k in ("k_op", "lift_per_dK", "thrust_per_psi0", "lift_per_omega", "thrust_per_split")],
     }
 
@@ -105,13 +118,14 @@ def render(current: dict, gains: dict[str, list[float]], args: argparse.Namespac
         return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
 
     k_op, l_dk, t_psi0, l_w, t_split = gains["_slopes"]
-    pitch, scfm, limits = current["pitch"], current["scfm"], current["limits"]
+    pitch, steer, scfm, limits = current["pitch"], current["steer"], current["scfm"], current["limits"]
     return f"""# Controller gains and flight limits of flapmav's baseline controllers (MODEL.md §6).
 #
-# The [mim] and [scfm] gains are written by training/design_gains.py (LQR on the model's
-# own stroke-averaged slopes at hover); rerun it after changing the model instead of
-# editing them. The [pitch] gains are the thesis's PD, "10 + 0.05 s". This file is the
-# default that flapmav-core embeds; `flapmav fly --gains FILE` overrides it.
+# The LQR rows, the feed-forward slopes and steer.scfm_yaw are written by
+# training/design_gains.py (from the model's own stroke-averaged slopes at hover); rerun it
+# after changing the model instead of editing them. The [pitch] PD is the thesis's
+# "10 + 0.05 s"; the other values were chosen by simulation (README, "Flight"). This file is
+# the default that flapmav-core embeds; `flapmav fly --gains FILE` overrides it.
 #
 # Design: python training/design_gains.py --pos-m {args.pos_m} --vel-mps {args.vel_mps} --force-bw {args.force_bw}
 # Slopes at hover (both wings): k_op = {k_op:.6g} N*m/rad; lift {l_dk:.6g} N per dK,
@@ -119,32 +133,46 @@ def render(current: dict, gains: dict[str, list[float]], args: argparse.Namespac
 # thrust {t_split:.6g} N per unit split.
 
 [pitch]
-# Stroke bias from body pitch (both controllers): beta = kp * pitch + kd * pitch_rate.
+# Stroke bias from the pitch error (both controllers): beta = kp * (pitch - pitch_ref) + kd * pitch_rate.
 kp = {pitch['kp']!r}          # rad of stroke bias per rad of body pitch
 kd = {pitch['kd']!r}          # rad of stroke bias per rad/s of pitch rate
 bias_max = {pitch['bias_max']!r}   # |beta| limit, rad (15 deg)
+ref_max = {pitch['ref_max']!r}    # |pitch_ref| limit, rad (40 deg)
+thrust_share = {pitch['thrust_share']!r}   # share of the forward force asked for that thrust supplies; tilt gives the rest
+
+[steer]
+deadband = {steer['deadband']!r}  # steer when the reference's bearing is off the heading line by more, rad (5 deg)
+min_distance_m = {steer['min_distance_m']!r}
+yaw_share = {steer['yaw_share']!r}    # at most this share of the psi0 (or split) range goes to yawing
+mim_yaw = {steer['mim_yaw']!r}      # rad of psi0 set apart per rad of deviation
+mim_roll = {steer['mim_roll']!r}   # |psi0| on the lower side divided by 1 + mim_roll * |roll|
+scfm_yaw = {steer['mim_yaw'] * gains['yaw_ratio']:.6g}   # split set apart per rad of deviation: MIM's yaw torque
 
 [mim]
-# dK = log10(k_rot / k_op) = -(lift . [Z - Z_ref, Zdot - Zdot_ref, dK_filtered]), units 1/m, s/m, 1.
+# dK = log10(k_rot / k_op) = dK_ff - (lift . [Z - Z_ref, Zdot - Zdot_ref, dK_filtered - dK_ff]), units 1/m, s/m, 1.
 lift = {row(gains['mim.lift'])}
-# psi0 = -(thrust . [X - X_ref, Xdot - Xdot_ref, psi0_filtered]), units rad/m, rad*s/m, 1.
+# psi0 = psi0_ff - (thrust . [forward error, its rate, psi0_filtered - psi0_ff]), units rad/m, rad*s/m, 1.
 thrust = {row(gains['mim.thrust'])}
+lift_ff = {gains['mim.lift_ff']:.6g}     # dK per N of lift beyond the weight
+thrust_ff = {gains['mim.thrust_ff']:.6g}   # rad of psi0 per N of thrust
 
 [scfm]
-# omega = omega_nominal - (lift . [Z - Z_ref, Zdot - Zdot_ref]), units rad/s per m, rad/s per m/s.
+# omega = omega_nominal + omega_ff - (lift . [Z - Z_ref, Zdot - Zdot_ref]), units rad/s per m, rad/s per m/s.
 lift = {row(gains['scfm.lift'])}
-# split = 0.5 - (thrust . [X - X_ref, Xdot - Xdot_ref]), units 1/m, s/m.
+# split = 0.5 + split_ff - (thrust . [forward error, its rate]), units 1/m, s/m.
 thrust = {row(gains['scfm.thrust'])}
+lift_ff = {gains['scfm.lift_ff']:.6g}     # rad/s of omega per N of lift beyond the weight
+thrust_ff = {gains['scfm.thrust_ff']:.6g}   # split per N of thrust
 omega_min = {scfm['omega_min']!r}    # 28.6 pi rad/s
 omega_max = {scfm['omega_max']!r}    # 57 pi rad/s
 split_min = {scfm['split_min']!r}
 split_max = {scfm['split_max']!r}
 
 [limits]
-# A flight that leaves this box (world axes, m), tilts further than max_tilt (rad) or
-# produces a non-finite state has lost control, and ends there.
-box_min = {limits['box_min']!r}
-box_max = {limits['box_max']!r}
+# A flight that strays from the reference by more than error_box_m along a world axis (the
+# box moves with the reference), tilts further than max_tilt (rad) or produces a
+# non-finite state has lost control, and ends there.
+error_box_m = {limits['error_box_m']!r}
 max_tilt = {limits['max_tilt']!r}   # 60 deg
 """
 

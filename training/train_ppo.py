@@ -66,7 +66,7 @@ def load_config(path: Path, overrides: list[str]) -> dict[str, Any]:
             node = node.setdefault(s, {})
         node[leaf] = value
     if "env_id" not in cfg:
-        raise SystemExit(f"{path}: the config must name env_id (e.g. env_id = \"FlapMAV-Hover-v0\")")
+        raise SystemExit(f"{path}: the config must name env_id (e.g. env_id = \"FlapMAV-Hover-v1\")")
     return cfg
 
 

@@ -9,7 +9,7 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
   airflow, stepped in Rust (:func:`flapmav_env._core.time_step_batch`, timed inside Rust), for
   batch sizes 1 to 4096, on 1 thread and on all cores; and at batch 1024 on all cores for
   every substep setting.
-- ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v0", num_envs=B).step`` with random
+- ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v1", num_envs=B).step`` with random
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
 - ``numpy``: the same model in NumPy, vectorised over the batch
   (:mod:`flapmav_env.benchmark.numpy_ref`), on the same machine: at the default substeps
@@ -133,7 +133,7 @@ def python_vec(batch: int) -> Meter:
     """The rate through gymnasium.make_vec(...).step with random actions."""
     import gymnasium as gym
 
-    env = gym.make_vec("FlapMAV-Hover-v0", num_envs=batch, max_error_m=1e6)
+    env = gym.make_vec("FlapMAV-Hover-v1", num_envs=batch, max_error_m=1e6)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     dim = int(np.prod(env.single_action_space.shape or (1,)))

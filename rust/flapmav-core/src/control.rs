@@ -1,64 +1,117 @@
 //! The two hand-tuned baseline controllers of the thesis (MODEL.md §6), and their gains.
 //!
-//! Both keep the flight in the sagittal plane: the two wings get the same commands and
-//! lateral thrust is not controlled. Both run once per stroke cycle, at its start, on the
-//! state the vehicle has there (a stroboscopic sample, so the flapping's shaking of the body
-//! within the cycle does not reach the feedback), and their output is held over the cycle.
-//! They are stateless: what they need of the past (the filtered impedance and bias) is in
-//! the vehicle's state, so a saved flight resumes exactly.
+//! Both run once per stroke cycle, at its start, on the state the vehicle has there (a
+//! stroboscopic sample, so the flapping's shaking of the body within the cycle does not
+//! reach the feedback), and their output is held over the cycle. They are stateless: what
+//! they need of the past (the filtered impedance and bias) is in the vehicle's state, so a
+//! saved flight resumes exactly.
 //!
-//! - Pitch (both): a PD on body pitch drives the stroke bias beta_phi, limited, then
+//! Forward and lateral are taken along the body's heading (its x axis projected on the
+//! horizontal), so that a vehicle that has yawed flies forward where its nose points; in
+//! the sagittal maneuvers the heading stays 0 and these are world X and Y.
+//!
+//! - Force allocation and pitch reference (both; MODEL.md §6, "Pitch reference"): the
+//!   force the reference asks the wings for, F = m a_ref + b_v |v_ref| v_ref + m g Z
+//!   (§3.3), in the heading's vertical plane. The thrust channel is given the share
+//!   `pitch.thrust_share` of its forward part; the body tilt `pitch_ref` is the one at which
+//!   the tilted mean lift supplies the rest. Both the lift beyond one body weight and the
+//!   thrust are fed forward through the model's slopes at hover (`lift_ff`, `thrust_ff`),
+//!   and the LQRs act on what is left. This is a deviation from the thesis's block
+//!   diagrams, which print "pitch ref = 0°": its fast forward flight (§6.3.6) says that "the
+//!   thrust boost necessary for such velocities is provided through forward pitching of the
+//!   body", and a body held level cannot fly that maneuver.
+//! - Pitch (both): a PD on the pitch error drives the stroke bias beta_phi, limited, then
 //!   low-passed at 10 Hz by the vehicle's bias filter.
-//! - MIM: stroke fixed; LQR from the Z error to dK = log10(k_rot / k_op), and from the X
-//!   error to psi0; outputs limited to the control range of §2.4, then low-passed at 10 Hz
-//!   by the wings' impedance filters.
+//! - MIM: stroke fixed; LQR from the Z error to dK = log10(k_rot / k_op), and from the
+//!   forward error to psi0; outputs limited to the control range of §2.4, then low-passed at
+//!   10 Hz by the wings' impedance filters.
 //! - SCFM: k_rot = k_op, psi0 = 0; lift from omega, thrust from the split delta, limited.
+//! - Steering (thesis §6.2.1, MODEL.md §6): when the bearing of the reference deviates from
+//!   the heading line by more than `steer.deadband`, MIM sets psi0 of the two wings apart in
+//!   proportion to the deviation, to yaw the body, and attenuates |psi0| on the side the body
+//!   has rolled to (a smaller |psi0| gives that wing more lift); SCFM sets the split delta of
+//!   the two wings apart, the split-cycle literature's yaw control. The lateral position is
+//!   not controlled, so both drift sideways while they yaw.
 //!
-//! The gains live in `config/flight.toml`; the LQR gains are written there by
-//! `training/design_gains.py`.
+//! The gains live in `config/flight.toml`; the LQR gains, the feed-forward slopes and the
+//! SCFM yaw gain are written there by `training/design_gains.py`.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Error;
+use crate::error::{check_field, Error, Range};
 use crate::maneuver::Reference;
 use crate::params::Params;
 use crate::trim::trim;
-use crate::vehicle::{CycleCommand, VehicleState};
+use crate::vehicle::{CycleCommand, VehicleState, LEFT, RIGHT};
 
 /// The default gains and limits, as shipped in `config/flight.toml`.
 pub const DEFAULT_FLIGHT_TOML: &str = include_str!("../config/flight.toml");
 
-/// PD gains of the pitch loop (both controllers).
+/// The pitch loop and its reference (both controllers).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PitchGains {
-    /// Stroke bias per body pitch (rad/rad).
+    /// Stroke bias per pitch error (rad/rad).
     pub kp: f64,
     /// Stroke bias per pitch rate (rad per rad/s).
     pub kd: f64,
     /// Limit of |beta_phi| (rad).
     pub bias_max: f64,
+    /// Limit of |pitch_ref| (rad).
+    pub ref_max: f64,
+    /// The share of the forward force asked for that the thrust channel supplies; the body
+    /// tilt supplies the rest (1).
+    pub thrust_share: f64,
 }
 
-/// MIM gains: full-state LQR rows.
+/// The steering mode (thesis §6.2.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteerGains {
+    /// Steering acts when the bearing of the reference deviates from the heading line by
+    /// more than this (rad).
+    pub deadband: f64,
+    /// ... and the reference is at least this far away, horizontally (m).
+    pub min_distance_m: f64,
+    /// The largest share of a thrust command's range (psi0, or the split) that yawing may
+    /// take; the common command keeps the rest (1).
+    pub yaw_share: f64,
+    /// MIM: the psi0 of the two wings is set apart by +-(mim_yaw * deviation) (rad/rad).
+    pub mim_yaw: f64,
+    /// MIM: |psi0| on the side the body has rolled to is divided by 1 + mim_roll * |roll|
+    /// (1/rad; the thesis's eta).
+    pub mim_roll: f64,
+    /// SCFM: the split of the two wings is set apart by +-(scfm_yaw * deviation) (1/rad).
+    pub scfm_yaw: f64,
+}
+
+/// MIM gains: full-state LQR rows and feed-forward slopes.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MimGains {
-    /// dK = -(lift . [Z error (m), Zdot error (m/s), filtered dK]).
+    /// dK = dK_ff - (lift . [Z error (m), Zdot error (m/s), filtered dK - dK_ff]).
     pub lift: [f64; 3],
-    /// psi0 = -(thrust . [X error (m), Xdot error (m/s), filtered psi0 (rad)]), rad.
+    /// psi0 = psi0_ff - (thrust . [forward error (m), its rate (m/s), filtered psi0 - psi0_ff]), rad.
     pub thrust: [f64; 3],
+    /// dK_ff = lift_ff * (lift asked for - body weight): dK per N.
+    pub lift_ff: f64,
+    /// psi0_ff = thrust_ff * thrust asked for: rad per N.
+    pub thrust_ff: f64,
 }
 
 /// SCFM gains and limits.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScfmGains {
-    /// omega = omega_nominal - (lift . [Z error (m), Zdot error (m/s)]), rad/s.
+    /// omega = omega_nominal + omega_ff - (lift . [Z error (m), Zdot error (m/s)]), rad/s.
     pub lift: [f64; 2],
-    /// split = 0.5 - (thrust . [X error (m), Xdot error (m/s)]).
+    /// split = 0.5 + split_ff - (thrust . [forward error (m), its rate (m/s)]).
     pub thrust: [f64; 2],
+    /// omega_ff = lift_ff * (lift asked for - body weight): rad/s per N.
+    pub lift_ff: f64,
+    /// split_ff = thrust_ff * thrust asked for: per N.
+    pub thrust_ff: f64,
     /// Lower limit of omega (rad/s).
     pub omega_min: f64,
     /// Upper limit of omega (rad/s).
@@ -73,20 +126,28 @@ pub struct ScfmGains {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlightLimits {
-    /// Lower corner of the flight box, world axes (m).
-    pub box_min: [f64; 3],
-    /// Upper corner of the flight box, world axes (m).
-    pub box_max: [f64; 3],
+    /// Half-widths of the flight box, which moves with the reference position: a flight
+    /// whose |p - p_ref| exceeds one of them along a world axis has lost control (m).
+    pub error_box_m: [f64; 3],
     /// Largest angle between body z and world Z before the vehicle counts as tumbled (rad).
     pub max_tilt: f64,
+}
+
+impl FlightLimits {
+    /// Whether a vehicle at `position` is outside the box around `reference`.
+    pub fn outside(&self, position: &Vector3<f64>, reference: &Vector3<f64>) -> bool {
+        (0..3).any(|i| !((position[i] - reference[i]).abs() <= self.error_box_m[i]))
+    }
 }
 
 /// Everything of a flight that is not the model: gains and limits.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlightConfig {
-    /// Pitch loop, both controllers.
+    /// Pitch loop and reference, both controllers.
     pub pitch: PitchGains,
+    /// Steering, both controllers.
+    pub steer: SteerGains,
     /// MIM lift and thrust.
     pub mim: MimGains,
     /// SCFM lift and thrust.
@@ -140,55 +201,88 @@ impl FlightConfig {
         Ok(c)
     }
 
-    /// Checks that every number is finite and every limit pair is ordered.
+    /// Checks that every number is finite and every limit is in its range, naming the
+    /// field, its value and the range at fault.
     pub fn validate(&self) -> Result<(), Error> {
-        let s = &self.scfm;
-        let l = &self.limits;
-        let all: Vec<f64> = [self.pitch.kp, self.pitch.kd, self.pitch.bias_max, l.max_tilt]
-            .into_iter()
-            .chain(self.mim.lift)
-            .chain(self.mim.thrust)
-            .chain(s.lift)
-            .chain(s.thrust)
-            .chain([s.omega_min, s.omega_max, s.split_min, s.split_max])
-            .chain(l.box_min)
-            .chain(l.box_max)
-            .collect();
-        if !all.iter().all(|x| x.is_finite()) {
-            return Err(Error::Invalid("every gain and limit of the flight config must be finite".into()));
+        let (p, st, m, s, l) = (&self.pitch, &self.steer, &self.mim, &self.scfm, &self.limits);
+        let finite: Vec<(String, f64)> = [
+            ("pitch.kp", p.kp),
+            ("pitch.kd", p.kd),
+            ("steer.mim_yaw", st.mim_yaw),
+            ("steer.scfm_yaw", st.scfm_yaw),
+            ("mim.lift_ff", m.lift_ff),
+            ("mim.thrust_ff", m.thrust_ff),
+            ("scfm.lift_ff", s.lift_ff),
+            ("scfm.thrust_ff", s.thrust_ff),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .chain(m.lift.iter().enumerate().map(|(i, &v)| (format!("mim.lift[{i}]"), v)))
+        .chain(m.thrust.iter().enumerate().map(|(i, &v)| (format!("mim.thrust[{i}]"), v)))
+        .chain(s.lift.iter().enumerate().map(|(i, &v)| (format!("scfm.lift[{i}]"), v)))
+        .chain(s.thrust.iter().enumerate().map(|(i, &v)| (format!("scfm.thrust[{i}]"), v)))
+        .collect();
+        for (name, v) in &finite {
+            if !v.is_finite() {
+                return Err(Error::Invalid(format!("flight config: {name} = {v} must be finite")));
+            }
+        }
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let ranged: Vec<(String, f64, Range, &'static str)> = [
+            ("pitch.bias_max", p.bias_max, Range::Open(0.0, half_pi), "rad"),
+            ("pitch.ref_max", p.ref_max, Range::Open(0.0, half_pi), "rad"),
+            ("pitch.thrust_share", p.thrust_share, Range::Closed(0.0, 1.0), "1"),
+            ("steer.deadband", st.deadband, Range::Closed(0.0, half_pi), "rad"),
+            ("steer.min_distance_m", st.min_distance_m, Range::NonNegative, "m"),
+            ("steer.yaw_share", st.yaw_share, Range::Closed(0.0, 1.0), "1"),
+            ("steer.mim_roll", st.mim_roll, Range::NonNegative, "1/rad"),
+            ("scfm.omega_min", s.omega_min, Range::Positive, "rad/s"),
+            ("scfm.split_min", s.split_min, Range::Open(0.0, 1.0), "1"),
+            ("scfm.split_max", s.split_max, Range::Open(0.0, 1.0), "1"),
+            ("limits.max_tilt", l.max_tilt, Range::Open(0.0, std::f64::consts::PI + 1e-12), "rad"),
+        ]
+        .into_iter()
+        .map(|(k, v, r, u)| (k.to_owned(), v, r, u))
+        .chain(
+            l.error_box_m.iter().enumerate().map(|(i, &v)| (format!("limits.error_box_m[{i}]"), v, Range::Positive, "m")),
+        )
+        .collect();
+        for (name, v, range, unit) in ranged {
+            check_field(&format!("flight config: {name}"), v, range, unit)?;
         }
         let ordered = [
-            ("scfm.omega_min < scfm.omega_max", 0.0 < s.omega_min && s.omega_min < s.omega_max),
-            (
-                "0 < scfm.split_min < scfm.split_max < 1",
-                0.0 < s.split_min && s.split_min < s.split_max && s.split_max < 1.0,
-            ),
-            (
-                "0 < pitch.bias_max < pi/2",
-                0.0 < self.pitch.bias_max && self.pitch.bias_max < std::f64::consts::FRAC_PI_2,
-            ),
-            ("limits.box_min < limits.box_max", (0..3).all(|i| l.box_min[i] < l.box_max[i])),
-            ("0 < limits.max_tilt <= pi", 0.0 < l.max_tilt && l.max_tilt <= std::f64::consts::PI),
+            ("scfm.omega_min < scfm.omega_max", s.omega_min, s.omega_max),
+            ("scfm.split_min < scfm.split_max", s.split_min, s.split_max),
         ];
-        for (rule, ok) in ordered {
-            if !ok {
-                return Err(Error::Invalid(format!("flight config: {rule} does not hold")));
+        for (rule, lo, hi) in ordered {
+            if !(lo < hi) {
+                return Err(Error::Invalid(format!("flight config: {rule} does not hold ({lo} >= {hi})")));
             }
         }
         Ok(())
     }
 }
 
-/// What a baseline controller looks at: errors against the reference (world axes), body
-/// pitch and its rate, and the filtered impedance. Built from a vehicle's state, or from an
-/// environment's observation, so that the same controller flies both.
+/// What a baseline controller looks at: errors against the reference, the reference's
+/// velocity and acceleration (world axes), the body's heading, roll and pitch, and the
+/// filtered impedance. Built from a vehicle's state, or from an environment's observation,
+/// so that the same controller flies both.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlInput {
-    /// Position minus reference position (m).
+    /// Position minus reference position, world axes (m).
     pub error: Vector3<f64>,
-    /// Mean velocity over the last cycle minus reference velocity (m/s).
+    /// Mean velocity over the last cycle minus reference velocity, world axes (m/s).
     pub error_rate: Vector3<f64>,
-    /// Body pitch (rad), positive nose down.
+    /// The reference's velocity, world axes (m/s).
+    pub ref_velocity: Vector3<f64>,
+    /// The reference's acceleration, world axes (m/s^2).
+    pub ref_acceleration: Vector3<f64>,
+    /// Heading: the angle of the body's x axis projected on the horizontal, from world X
+    /// toward world Y (rad).
+    pub heading: f64,
+    /// Roll about the body's x axis, positive when the right side is down (rad).
+    pub roll: f64,
+    /// Body pitch: the nose's angle below the horizontal (rad), positive nose down.
     pub pitch: f64,
     /// Mean pitch rate over the last cycle (rad/s).
     pub pitch_rate: f64,
@@ -198,18 +292,108 @@ pub struct ControlInput {
     pub psi0_filtered: f64,
 }
 
+/// Heading, pitch and roll (see [`ControlInput`]): the Z-Y'-X'' angles of the attitude, from
+/// the body's x and y axes in world axes (the first two columns of the body-to-world
+/// rotation). These, not the X-Y'-Z'' angles of the logs (§3.1), are what the controllers
+/// feed back: once the body has yawed, an X-Y'-Z'' "pitch" is a tilt toward world X, which
+/// need no longer be where the nose points. With no yaw and no roll the two pitches agree.
+pub fn heading_pitch_roll(body_x: &Vector3<f64>, body_y: &Vector3<f64>) -> [f64; 3] {
+    let body_z = body_x.cross(body_y);
+    [body_x.y.atan2(body_x.x), (-body_x.z).clamp(-1.0, 1.0).asin(), body_y.z.atan2(body_z.z)]
+}
+
 impl ControlInput {
     /// The input of a controller trimmed at `k_op`, for `state` tracking `r`.
     pub fn new(state: &VehicleState, r: &Reference, k_op: f64) -> Self {
         let n = state.wings.len() as f64;
+        let rot = state.attitude.to_rotation_matrix();
+        let [heading, pitch, roll] =
+            heading_pitch_roll(&rot.matrix().column(0).into(), &rot.matrix().column(1).into());
         ControlInput {
             error: state.position - r.position,
             error_rate: state.mean_velocity - r.velocity,
-            pitch: state.roll_pitch_yaw()[1],
+            ref_velocity: r.velocity,
+            ref_acceleration: r.acceleration,
+            heading,
+            roll,
+            pitch,
             pitch_rate: state.mean_rates.y,
             dk_filtered: state.wings.iter().map(|w| w.log10_krot).sum::<f64>() / n - k_op.log10(),
             psi0_filtered: state.wings.iter().map(|w| w.psi0).sum::<f64>() / n,
         }
+    }
+
+    /// A world vector in the heading frame: (forward, lateral, up).
+    fn along_heading(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (sin, cos) = self.heading.sin_cos();
+        Vector3::new(cos * v.x + sin * v.y, -sin * v.x + cos * v.y, v.z)
+    }
+
+    /// The error and its rate in the heading frame.
+    fn errors(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (self.along_heading(&self.error), self.along_heading(&self.error_rate))
+    }
+}
+
+/// The body of the vehicle, as far as the force allocation needs it (from [`Params`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Body {
+    mass: f64,
+    g: f64,
+    b_v: f64,
+}
+
+impl Body {
+    fn of(p: &Params) -> Self {
+        Body { mass: p.m_body, g: p.g, b_v: p.b_v }
+    }
+}
+
+/// How the force that the reference asks for is shared (§6, pitch reference).
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocation {
+    /// The body tilt at which lift and the thrust share supply the force (rad, nose down).
+    pub pitch_ref: f64,
+    /// The mean lift asked for, along body z (N).
+    pub lift_N: f64,
+    /// The mean thrust asked for, along body x (N).
+    pub thrust_N: f64,
+}
+
+/// The force the reference asks the wings for in the heading's vertical plane,
+/// F = m a_ref + b_v |v_ref| v_ref + m g Z (the body's equations of §3.3 at the reference's
+/// motion), and how it is shared: the thrust channel takes `thrust_share` of its forward
+/// part, the tilt of the lift the rest; the tilt is limited to `ref_max`, and the lift and
+/// thrust are those that supply F at the tilt that results.
+fn allocate(body: &Body, g: &PitchGains, c: &ControlInput) -> Allocation {
+    let v = c.along_heading(&c.ref_velocity);
+    let a = c.along_heading(&c.ref_acceleration);
+    let drag = v * (body.b_v * v.norm());
+    let forward = body.mass * a.x + drag.x;
+    let up = body.mass * (body.g + a.z) + drag.z;
+    let force = forward.hypot(up);
+    let share = (g.thrust_share * forward / force).clamp(-1.0, 1.0);
+    let pitch_ref = (forward.atan2(up) - share.asin()).clamp(-g.ref_max, g.ref_max);
+    let (sin, cos) = pitch_ref.sin_cos();
+    // F in body axes at that tilt (body z = (sin, cos), body x = (cos, -sin) in the plane).
+    Allocation { pitch_ref, lift_N: forward * sin + up * cos, thrust_N: forward * cos - up * sin }
+}
+
+/// How far the bearing of the reference deviates from the heading line (rad, positive to
+/// the left), or 0 inside the steering deadband. The line is folded: a reference behind is
+/// flown to backwards, not turned to, so that the sagittal maneuvers stay planar.
+fn steering_deviation(g: &SteerGains, c: &ControlInput) -> f64 {
+    let e = c.along_heading(&c.error);
+    let (ahead, left) = (-e.x, -e.y);
+    if ahead.hypot(left) < g.min_distance_m {
+        return 0.0;
+    }
+    let deviation = left.atan2(ahead.abs());
+    if deviation.abs() > g.deadband {
+        deviation
+    } else {
+        0.0
     }
 }
 
@@ -227,18 +411,19 @@ pub trait Controller: Send + Sync {
     }
 }
 
-/// The pitch PD (§6): beta = kp * pitch + kd * pitch_rate, limited; the rate is the mean
-/// over the last cycle. Positive pitch is nose down (§3.1), and a forward bias moves the
-/// centre of pressure ahead of the centre of mass, where lift turns the nose up: so the
-/// signs are positive.
-fn pitch_bias(g: &PitchGains, input: &ControlInput) -> f64 {
-    (g.kp * input.pitch + g.kd * input.pitch_rate).clamp(-g.bias_max, g.bias_max)
+/// The pitch PD (§6): beta = kp * (pitch - pitch_ref) + kd * pitch_rate, limited; the rate
+/// is the mean over the last cycle. Positive pitch is nose down (§3.1), and a forward bias
+/// moves the centre of pressure ahead of the centre of mass, where lift turns the nose up:
+/// so the signs are positive.
+fn pitch_bias(g: &PitchGains, input: &ControlInput, pitch_ref: f64) -> f64 {
+    (g.kp * (input.pitch - pitch_ref) + g.kd * input.pitch_rate).clamp(-g.bias_max, g.bias_max)
 }
 
 /// Controller 1 of the thesis: mechanical impedance manipulation.
 #[derive(Clone, Debug)]
 pub struct Mim {
     gains: FlightConfig,
+    body: Body,
     k_op: f64,
     omega: f64,
     krot_range: (f64, f64),
@@ -255,6 +440,7 @@ impl Mim {
     pub fn trimmed(p: &Params, gains: &FlightConfig, k_op: f64) -> Self {
         Mim {
             gains: gains.clone(),
+            body: Body::of(p),
             k_op,
             omega: p.stroke_omega,
             krot_range: (p.krot_min, p.krot_max),
@@ -273,13 +459,30 @@ impl Controller for Mim {
     }
 
     fn command_from(&self, c: &ControlInput) -> CycleCommand {
-        let (e, de) = (c.error, c.error_rate);
-        let g = &self.gains.mim;
-        let dk = -(g.lift[0] * e.z + g.lift[1] * de.z + g.lift[2] * c.dk_filtered);
-        let psi0 = -(g.thrust[0] * e.x + g.thrust[1] * de.x + g.thrust[2] * c.psi0_filtered);
+        let (e, de) = c.errors();
+        let (g, st) = (&self.gains.mim, &self.gains.steer);
+        let f = allocate(&self.body, &self.gains.pitch, c);
+        let dk_ff = g.lift_ff * (f.lift_N - self.body.mass * self.body.g);
+        let psi0_ff = g.thrust_ff * f.thrust_N;
+        let dk = dk_ff - (g.lift[0] * e.z + g.lift[1] * de.z + g.lift[2] * (c.dk_filtered - dk_ff));
+        let psi0 = psi0_ff - (g.thrust[0] * e.x + g.thrust[1] * de.x + g.thrust[2] * (c.psi0_filtered - psi0_ff));
         let krot = (self.k_op * 10f64.powf(dk)).clamp(self.krot_range.0, self.krot_range.1);
-        let psi0 = psi0.clamp(-self.psi0_max, self.psi0_max);
-        CycleCommand::symmetric(krot, psi0, self.omega, 0.5, pitch_bias(&self.gains.pitch, c))
+        // Steering: a positive deviation (reference to the left) pushes the right wing
+        // forward (thrust falls with psi0, §5.3) and the left one back. Yawing comes first:
+        // the common psi0 gets what the limit leaves.
+        let yaw_max = st.yaw_share * self.psi0_max;
+        let yaw = (st.mim_yaw * steering_deviation(st, c)).clamp(-yaw_max, yaw_max);
+        let room = self.psi0_max - yaw.abs();
+        let psi0 = psi0.clamp(-room, room);
+        let mut psi0s = [psi0 - yaw, psi0 + yaw];
+        // The roll correction, on the side the body has rolled to (positive roll: the right).
+        let lower = if c.roll > 0.0 { RIGHT } else { LEFT };
+        psi0s[lower] /= 1.0 + st.mim_roll * c.roll.abs();
+        let mut cmd = CycleCommand::symmetric(krot, 0.0, self.omega, 0.5, pitch_bias(&self.gains.pitch, c, f.pitch_ref));
+        for (imp, psi0) in cmd.impedance.iter_mut().zip(psi0s) {
+            imp.psi0 = psi0;
+        }
+        cmd
     }
 }
 
@@ -287,6 +490,7 @@ impl Controller for Mim {
 #[derive(Clone, Debug)]
 pub struct Scfm {
     gains: FlightConfig,
+    body: Body,
     k_op: f64,
     omega: f64,
 }
@@ -299,7 +503,7 @@ impl Scfm {
 
     /// SCFM for the vehicle `p` whose k_op is known.
     pub fn trimmed(p: &Params, gains: &FlightConfig, k_op: f64) -> Self {
-        Scfm { gains: gains.clone(), k_op, omega: p.stroke_omega }
+        Scfm { gains: gains.clone(), body: Body::of(p), k_op, omega: p.stroke_omega }
     }
 }
 
@@ -313,11 +517,23 @@ impl Controller for Scfm {
     }
 
     fn command_from(&self, c: &ControlInput) -> CycleCommand {
-        let (e, de) = (c.error, c.error_rate);
-        let g = &self.gains.scfm;
-        let omega = (self.omega - (g.lift[0] * e.z + g.lift[1] * de.z)).clamp(g.omega_min, g.omega_max);
-        let split = (0.5 - (g.thrust[0] * e.x + g.thrust[1] * de.x)).clamp(g.split_min, g.split_max);
-        CycleCommand::symmetric(self.k_op, 0.0, omega, split, pitch_bias(&self.gains.pitch, c))
+        let (e, de) = c.errors();
+        let (g, st) = (&self.gains.scfm, &self.gains.steer);
+        let f = allocate(&self.body, &self.gains.pitch, c);
+        let omega_ff = g.lift_ff * (f.lift_N - self.body.mass * self.body.g);
+        let split_ff = g.thrust_ff * f.thrust_N;
+        let omega = (self.omega + omega_ff - (g.lift[0] * e.z + g.lift[1] * de.z)).clamp(g.omega_min, g.omega_max);
+        let split = 0.5 + split_ff - (g.thrust[0] * e.x + g.thrust[1] * de.x);
+        // Steering: a positive deviation pushes the right wing forward (thrust falls with
+        // the split, §5.4.1) and the left one back. Yawing comes first: the common split
+        // gets what the limits leave.
+        let yaw_max = st.yaw_share * 0.5 * (g.split_max - g.split_min);
+        let yaw = (st.scfm_yaw * steering_deviation(st, c)).clamp(-yaw_max, yaw_max);
+        let split = split.clamp(g.split_min + yaw.abs(), g.split_max - yaw.abs());
+        let mut cmd =
+            CycleCommand::symmetric(self.k_op, 0.0, omega, 0.5, pitch_bias(&self.gains.pitch, c, f.pitch_ref));
+        cmd.split = [split - yaw, split + yaw];
+        cmd
     }
 }
 
@@ -344,6 +560,7 @@ pub fn baseline_trimmed(name: &str, p: &Params, gains: &FlightConfig, k_op: f64)
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn the_shipped_config_parses_and_bad_ones_are_refused() {
@@ -367,5 +584,83 @@ mod tests {
         assert!(m.impedance[0].psi0 < 0.0, "behind the reference: push forward");
         let sc = Scfm::new(&p, &c).unwrap().command(&s, &r);
         assert_eq!((sc.omega, sc.split[0]), (c.scfm.omega_max, c.scfm.split_min));
+    }
+
+    fn input() -> ControlInput {
+        ControlInput {
+            error: Vector3::zeros(),
+            error_rate: Vector3::zeros(),
+            ref_velocity: Vector3::zeros(),
+            ref_acceleration: Vector3::zeros(),
+            heading: 0.0,
+            roll: 0.0,
+            pitch: 0.0,
+            pitch_rate: 0.0,
+            dk_filtered: 0.0,
+            psi0_filtered: 0.0,
+        }
+    }
+
+    #[test]
+    fn the_pitch_reference_tilts_the_lift_into_the_force_the_reference_asks_for() {
+        let p = Params::default();
+        let g = FlightConfig::default().pitch;
+        let body = Body::of(&p);
+        let hover = allocate(&body, &g, &input());
+        assert_eq!((hover.pitch_ref, hover.thrust_N), (0.0, 0.0));
+        assert!((hover.lift_N - p.weight_N()).abs() < 1e-15);
+        // Cruise at 10 m/s along a heading of 90 deg: drag b_v v^2 ahead, the weight up.
+        let c = ControlInput { heading: PI / 2.0, ref_velocity: Vector3::new(0.0, 10.0, 0.0), ..input() };
+        let a = allocate(&body, &g, &c);
+        let (drag, w) = (p.b_v * 100.0, p.weight_N());
+        let (sin, cos) = a.pitch_ref.sin_cos();
+        // Lift along body z plus thrust along body x give the force asked for ...
+        assert!((a.lift_N * sin + a.thrust_N * cos - drag).abs() < 1e-12);
+        assert!((a.lift_N * cos - a.thrust_N * sin - w).abs() < 1e-12);
+        // ... the thrust taking its share of the forward part, the tilt the rest.
+        assert!((a.thrust_N - g.thrust_share * drag).abs() < 1e-12, "{a:?}");
+        assert!(a.pitch_ref > 0.0 && a.pitch_ref < drag.atan2(w), "{a:?}");
+        // Backwards, the nose goes up; the limit holds.
+        let back = ControlInput { ref_acceleration: Vector3::new(-100.0, 0.0, 0.0), ..input() };
+        assert_eq!(allocate(&body, &g, &back).pitch_ref, -g.ref_max);
+    }
+
+    #[test]
+    fn steering_yaws_toward_a_reference_off_the_heading_line_and_only_then() {
+        let p = Params::default();
+        let c = FlightConfig::default();
+        let (mim, scfm) = (Mim::new(&p, &c).unwrap(), Scfm::new(&p, &c).unwrap());
+        // The reference 1 m to the left: the right wing pushes forward, the left back.
+        let left = ControlInput { error: Vector3::new(0.0, -1.0, 0.0), ..input() };
+        let m = mim.command_from(&left);
+        assert!(m.impedance[RIGHT].psi0 < 0.0 && m.impedance[LEFT].psi0 > 0.0, "{m:?}");
+        let s = scfm.command_from(&left);
+        assert!(s.split[RIGHT] < 0.5 && s.split[LEFT] > 0.5, "{s:?}");
+        // Straight behind, or within the deadband, or too near: no steering.
+        for e in [Vector3::new(1.0, 0.0, 0.0), Vector3::new(-1.0, -0.05, 0.0), Vector3::new(0.0, -0.05, 0.0)] {
+            let i = ControlInput { error: e, ..input() };
+            let m = mim.command_from(&i);
+            assert_eq!(m.impedance[RIGHT].psi0, m.impedance[LEFT].psi0, "{e:?}");
+            let s = scfm.command_from(&i);
+            assert_eq!(s.split[RIGHT], s.split[LEFT], "{e:?}");
+        }
+        // Rolled to the right: the right wing's |psi0| is the smaller.
+        let rolled = ControlInput { roll: 0.05, ..left };
+        let m = mim.command_from(&rolled);
+        assert!(m.impedance[RIGHT].psi0.abs() < m.impedance[LEFT].psi0.abs(), "{m:?}");
+    }
+
+    #[test]
+    fn heading_pitch_and_roll_read_back_an_attitude() {
+        let (h, pt, r) = (0.7, 0.2, -0.1);
+        // Z-Y'-X'': yaw about world Z, then pitch about the new y (nose down), then roll.
+        let q = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), h)
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pt)
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), r);
+        let m = q.to_rotation_matrix();
+        let got = heading_pitch_roll(&m.matrix().column(0).into(), &m.matrix().column(1).into());
+        for (a, b) in got.iter().zip([h, pt, r]) {
+            assert!((a - b).abs() < 1e-12, "{got:?}");
+        }
     }
 }

@@ -16,7 +16,7 @@ use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record, Table};
 use crate::maneuver::Maneuver;
 use crate::params::Params;
-use crate::vehicle::{step_cycle, CycleCommand, Disturbance, VehicleState};
+use crate::vehicle::{step_cycle, step_part_of_cycle, CycleCommand, Disturbance, VehicleState};
 
 /// The vehicle at the start of one cycle, and the command it got for that cycle. Its
 /// columns ([`LOG_COLUMNS`]) are a flight's history.
@@ -41,13 +41,14 @@ pub struct Summary {
     pub energy_stroke_J: f64,
     /// energy / duration (W).
     pub mean_power_W: f64,
-    /// Time flown (s).
+    /// Time flown (s): the duration asked for, to rounding, unless control was lost.
     pub duration_s: f64,
-    /// RMS distance to the reference over the cycle starts (m).
+    /// RMS distance to the reference over the cycle starts (the controllers' samples), and
+    /// where control was lost (m).
     pub rms_error_m: f64,
-    /// Largest distance to the reference at a cycle start (m).
+    /// Largest distance to the reference at those instants (m).
     pub max_error_m: f64,
-    /// Speed at the end (m/s), averaged over the last cycle.
+    /// Speed at the end (m/s), averaged over the last whole cycle.
     pub final_speed_mps: f64,
     /// Whether the flight lost control (and ended there).
     pub lost_control: bool,
@@ -57,19 +58,25 @@ pub struct Summary {
     pub lost_control_time_s: Option<f64>,
 }
 
-/// A whole flight: its samples (if recorded), its last state and its summary.
+/// A whole flight: its samples (if recorded), its last cycle start, its end and its summary.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FlightLog {
     /// One sample per cycle, if recording was asked for.
     pub samples: Vec<Sample>,
-    /// The state at the end.
+    /// The state at the last cycle start at or before the end: a flight resumed from it
+    /// continues exactly the flight that was not interrupted.
     pub last: VehicleState,
-    /// The summary.
+    /// The state at the end: on the duration, or where control was lost. When the
+    /// duration falls inside a cycle this is part of the way through that cycle (see
+    /// [`step_part_of_cycle`]), and a flight must not resume from it.
+    pub end: VehicleState,
+    /// The summary, from the start to `end`.
     pub summary: Summary,
 }
 
-/// Whether `state` is still under control.
-fn check(limits: &FlightLimits, s: &VehicleState) -> Option<String> {
+/// Why `state` is no longer under control, if it is not: a non-finite state, a tilt past
+/// the limit, or the flight box around the reference position `reference` left.
+fn check(limits: &FlightLimits, s: &VehicleState, reference: &Vector3<f64>) -> Option<String> {
     if !s.is_finite() {
         return Some("the state is no longer finite".to_owned());
     }
@@ -77,16 +84,21 @@ fn check(limits: &FlightLimits, s: &VehicleState) -> Option<String> {
     if tilt > limits.max_tilt {
         return Some(format!("tumbled: tilt {:.1} deg > {:.1} deg", tilt.to_degrees(), limits.max_tilt.to_degrees()));
     }
-    let p = s.position;
-    if (0..3).any(|i| p[i] < limits.box_min[i] || p[i] > limits.box_max[i]) {
-        return Some(format!("left the flight box at ({:.2}, {:.2}, {:.2}) m", p.x, p.y, p.z));
+    if limits.outside(&s.position, reference) {
+        let (p, e) = (s.position, s.position - reference);
+        return Some(format!(
+            "left the flight box at ({:.2}, {:.2}, {:.2}) m, ({:.2}, {:.2}, {:.2}) m from the reference",
+            p.x, p.y, p.z, e.x, e.y, e.z
+        ));
     }
     None
 }
 
-/// Flies `maneuver` with `controller` from `start` until `until` (s of flight time),
-/// recording a sample per cycle if `record`. `disturbance` acts on every cycle.
-/// Resuming a saved state gives exactly the flight that was not interrupted.
+/// Flies `maneuver` with `controller` from `start` for exactly `until - start.time` s of
+/// flight time (the last cycle cut short where the duration falls inside it, so that every
+/// flight of a table covers the same simulated time), recording a sample per cycle if
+/// `record`. `disturbance` acts on every cycle. Resuming from `last` gives exactly the
+/// flight that was not interrupted.
 #[allow(clippy::too_many_arguments)]
 pub fn fly_from(
     p: &Params,
@@ -105,40 +117,57 @@ pub fn fly_from(
     let t0 = start.time;
     let e0 = start.energy;
     let mut state = start;
+    let mut end = None;
     let mut samples = Vec::new();
     let (mut sum_sq, mut max_err, mut n) = (0.0, 0.0f64, 0usize);
-    let mut lost: Option<(String, f64)> = None;
-    // Half a step of slack so that rounding in the accumulated time does not add a cycle.
-    let slack = 0.5 * 2.0 * std::f64::consts::PI / p.stroke_omega * 1e-6;
-    loop {
-        let r = maneuver.reference(state.time);
-        let err = (state.position - r.position).norm();
+    let mut track = |s: &VehicleState| {
+        let err = (s.position - maneuver.reference(s.time).position).norm();
         sum_sq += err * err;
         max_err = max_err.max(err);
         n += 1;
+    };
+    let mut lost: Option<(String, f64)> = None;
+    // Rounding in the accumulated time must neither add a cycle nor leave a sliver of one.
+    let slack = 1e-9 * 2.0 * std::f64::consts::PI / p.stroke_omega;
+    loop {
+        track(&state);
         if state.time >= until - slack {
             break;
         }
+        let r = maneuver.reference(state.time);
         let command = controller.command(&state, &r);
         if record {
             samples.push(Sample { state: state.clone(), reference: r.position, command });
         }
         let mut next = state.clone();
-        step_cycle(p, &mut next, &command, disturbance)?;
-        if let Some(reason) = check(limits, &next) {
+        let period = 2.0 * std::f64::consts::PI / command.omega;
+        let remaining = until - state.time;
+        let partial = remaining < period - slack;
+        if partial {
+            step_part_of_cycle(p, &mut next, &command, disturbance, remaining / period)?;
+        } else {
+            step_cycle(p, &mut next, &command, disturbance)?;
+        }
+        if let Some(reason) = check(limits, &next, &maneuver.reference(next.time).position) {
             lost = Some((reason, next.time));
             if next.is_finite() {
-                state = next;
+                track(&next);
+                end = Some(next);
             }
+            break;
+        }
+        if partial {
+            end = Some(next);
             break;
         }
         state = next;
     }
-    let duration = state.time - t0;
-    let energy = state.energy.total() - e0.total();
+    let end = end.unwrap_or_else(|| state.clone());
+    let duration = end.time - t0;
+    let energy = end.energy.total() - e0.total();
     let summary = Summary {
         energy_J: energy,
-        energy_stroke_J: state.energy.stroke - e0.stroke,
+        energy_stroke_J: end.energy.stroke - e0.stroke,
         mean_power_W: if duration > 0.0 { energy / duration } else { 0.0 },
         duration_s: duration,
         rms_error_m: (sum_sq / n as f64).sqrt(),
@@ -148,7 +177,7 @@ pub fn fly_from(
         lost_control_time_s: lost.as_ref().map(|l| l.1),
         lost_control_reason: lost.map(|l| l.0),
     };
-    Ok(FlightLog { samples, last: state, summary })
+    Ok(FlightLog { samples, last: state, end, summary })
 }
 
 const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(&Sample) -> f64) -> Column<Sample> {
@@ -254,10 +283,14 @@ mod tests {
             let saved = serde_json::to_string(&first.last).unwrap();
             let resumed: VehicleState = serde_json::from_str(&saved).unwrap();
             let second = fly_from(&p, c.as_ref(), &m, &cfg.limits, resumed, 3.0, &d, false).unwrap();
-            assert_eq!(second.last, whole.last, "{name}");
+            assert_eq!((&second.last, &second.end), (&whole.last, &whole.end), "{name}");
             assert!(first.summary.energy_J > 0.0 && second.summary.energy_J > 0.0);
-            let sum = first.summary.energy_J + second.summary.energy_J;
+            // The first flight's energy up to where the second resumed, and the second's.
+            let sum = first.last.energy.total() - start(&p).energy.total() + second.summary.energy_J;
             assert!((sum - whole.summary.energy_J).abs() <= 1e-12 * whole.summary.energy_J, "{name}");
+            for log in [&first, &second, &whole] {
+                assert!(log.last.time <= log.end.time, "{name}");
+            }
         }
     }
 
@@ -265,7 +298,7 @@ mod tests {
     fn leaving_the_box_is_lost_control_not_a_crash() {
         let p = Params::default();
         let mut cfg = FlightConfig::default();
-        cfg.limits.box_max[0] = 0.3;
+        cfg.limits.error_box_m[0] = 0.01;
         let c = baseline("mim", &p, &cfg).unwrap();
         let m = Maneuver::builtin("forward").unwrap();
         let log = fly_from(&p, c.as_ref(), &m, &cfg.limits, start(&p), 15.0, &Disturbance::default(), true).unwrap();
@@ -285,5 +318,42 @@ mod tests {
         let reason = log.summary.lost_control_reason.expect("tumbled");
         assert!(reason.contains("tumbled"), "{reason}");
         assert!(log.summary.rms_error_m.is_finite());
+    }
+
+    #[test]
+    fn both_baselines_hold_10_mps_forward_flight_for_25_s() {
+        // The "done when" of forward flight: no loss of control over 25 s, 10 +- 0.5 m/s
+        // over the last 5 s, altitude within 0.1 m throughout, body pitch steady at the end.
+        let p = Params::default();
+        let cfg = FlightConfig::default();
+        let m = Maneuver::builtin("forward").unwrap();
+        for name in ["mim", "scfm"] {
+            let c = baseline(name, &p, &cfg).unwrap();
+            let log =
+                fly_from(&p, c.as_ref(), &m, &cfg.limits, start(&p), 25.0, &Disturbance::default(), true).unwrap();
+            assert!(!log.summary.lost_control, "{name}: {:?}", log.summary);
+            let tail: Vec<&Sample> = log.samples.iter().filter(|s| s.state.time >= 20.0).collect();
+            let speed = tail.iter().map(|s| s.state.mean_velocity.x).sum::<f64>() / tail.len() as f64;
+            assert!((speed - 10.0).abs() <= 0.5, "{name}: {speed} m/s");
+            let dz = log.samples.iter().map(|s| (s.state.position.z - s.reference.z).abs()).fold(0.0, f64::max);
+            assert!(dz <= 0.1, "{name}: altitude error {dz} m");
+            let pitch: Vec<f64> = tail.iter().map(|s| s.state.roll_pitch_yaw()[1]).collect();
+            let spread = pitch.iter().cloned().fold(f64::MIN, f64::max) - pitch.iter().cloned().fold(f64::MAX, f64::min);
+            assert!(spread < 1f64.to_radians(), "{name}: pitch spread {} deg", spread.to_degrees());
+            assert!(pitch[0] > 10f64.to_radians(), "{name}: the body pitches forward to fly fast");
+        }
+    }
+
+    #[test]
+    fn every_flight_lasts_exactly_its_duration() {
+        let p = Params::default();
+        let cfg = FlightConfig::default();
+        for name in ["mim", "scfm"] {
+            for (maneuver, until) in [("hover", 1.0), ("square", 2.345)] {
+                let (_, log) = fly(&p, &cfg, name, maneuver, Some(until), false).unwrap();
+                assert!((log.summary.duration_s - until).abs() < 1e-9, "{name} {maneuver}: {}", log.summary.duration_s);
+                assert!(log.last.time <= log.end.time && log.end.time - log.last.time < 0.05);
+            }
+        }
     }
 }

@@ -165,7 +165,8 @@ pub struct Maneuver {
 }
 
 /// The names of the built-in maneuvers (§7), in the order of the thesis.
-pub const MANEUVERS: [&str; 6] = ["hover", "square", "line", "circle", "takeoff-descent", "forward"];
+/// "turn" is not the thesis's: it needs the steering mode of §6.2.1.
+pub const MANEUVERS: [&str; 7] = ["hover", "square", "line", "circle", "takeoff-descent", "forward", "turn"];
 
 fn p3(x: f64, z: f64) -> Vector3<f64> {
     Vector3::new(x, 0.0, z)
@@ -232,6 +233,12 @@ impl Maneuver {
             }),
             // 6. Forward flight: accelerate to a sustained 10 m/s at constant height; 15 s.
             "forward" => (15.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
+            // 7. A turn: hover 1 s, then to a point 2 m to the left (world +Y, 90 deg off the
+            //    heading) by t = 5 s, and hold it until t = 10 s. Flying it needs steering.
+            "turn" => (
+                10.0,
+                vec![Segment::Move { t0: 1.0, t1: 5.0, from: Vector3::zeros(), to: Vector3::new(0.0, 2.0, 0.0) }],
+            ),
             other => {
                 return Err(Error::Invalid(format!(
                     "maneuver {other:?} is not one of {}",
@@ -360,6 +367,8 @@ mod tests {
         assert!((td.reference(12.0).position.z - 5.0).abs() < 1e-12);
         let fwd = Maneuver::builtin("forward").unwrap();
         assert!((fwd.reference(10.0).velocity.x - 10.0).abs() < 1e-12);
+        let turn = Maneuver::builtin("turn").unwrap();
+        assert!((turn.reference(5.0).position - Vector3::new(0.0, 2.0, 0.0)).norm() < 1e-12);
         let circle = Maneuver::builtin("circle").unwrap();
         for t in [1.5, 2.5, 3.5, 4.5] {
             assert!(((circle.reference(t).position - p3(0.0, 0.5)).norm() - 0.5).abs() < 1e-12);

@@ -565,17 +565,47 @@ pub fn step_cycle_plain(
     cmd: &CycleCommand,
     dist: &Disturbance,
 ) -> Result<(), Error> {
+    integrate_plain(p, state, cmd, dist, None)
+}
+
+/// The first `fraction` (in (0, 1]) of a cycle of `cmd`, by the plain stepper: the cycle's
+/// substeps up to that instant, the one they straddle shortened to end on it. For a flight
+/// that must end on its duration rather than on a cycle's end (`flight::fly_from`). The
+/// state then stands mid-cycle: its time, position and energy are right, but a new cycle
+/// must not start from it (the stroke would restart at phase 0). Its mean velocity and
+/// rates are over the part flown. `fraction = 1` is [`step_cycle_plain`], bit for bit.
+pub fn step_part_of_cycle(
+    p: &Params,
+    state: &mut VehicleState,
+    cmd: &CycleCommand,
+    dist: &Disturbance,
+    fraction: f64,
+) -> Result<(), Error> {
+    check_field("fraction", fraction, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
+    integrate_plain(p, state, cmd, dist, Some(fraction))
+}
+
+fn integrate_plain(
+    p: &Params,
+    state: &mut VehicleState,
+    cmd: &CycleCommand,
+    dist: &Disturbance,
+    fraction: Option<f64>,
+) -> Result<(), Error> {
     cmd.validate()?;
     let strokes =
         [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
     let period = strokes[0].period();
+    // A whole cycle takes the plain path below, untouched.
+    let fraction = fraction.filter(|&f| f < 1.0);
+    let stop = fraction.map_or(period, |f| f * period);
     let reversals = [0, 1].map(|i| strokes[i].half_duration(Half::Back));
     let mut cuts = [0.0, reversals[0].min(reversals[1]), reversals[0].max(reversals[1]), period];
     cuts.sort_by(f64::total_cmp);
     let lambda = [p.b_omega / p.j_roll, p.b_omega / p.j_pitch, p.b_omega / p.j_yaw];
     let mut y = pack(state);
     let substeps = f64::from(p.substeps_per_cycle);
-    for seg in cuts.windows(2) {
+    'pieces: for seg in cuts.windows(2) {
         let (t0, t1) = (seg[0], seg[1]);
         if t1 <= t0 {
             continue;
@@ -597,10 +627,23 @@ pub fn step_cycle_plain(
             etd[OMEGA + a] = Etd::new(lambda[a], h);
         }
         for j in 0..n {
-            etd_rk4_step(&ctx, &mut y, t0 + f64::from(j) * h, h, &etd);
+            let t = t0 + f64::from(j) * h;
+            if fraction.is_some() && t + h > stop {
+                // The last substep, cut to end on `stop`.
+                if stop > t {
+                    let hs = stop - t;
+                    let mut short = [Etd::new(0.0, hs); N];
+                    for a in 0..3 {
+                        short[OMEGA + a] = Etd::new(lambda[a], hs);
+                    }
+                    etd_rk4_step(&ctx, &mut y, t, hs, &short);
+                }
+                break 'pieces;
+            }
+            etd_rk4_step(&ctx, &mut y, t, h, &etd);
         }
     }
-    finish_cycle(state, &y, period);
+    finish_cycle(state, &y, stop);
     Ok(())
 }
 
@@ -706,6 +749,32 @@ mod tests {
 
     fn hover_cmd(p: &Params, k: f64) -> CycleCommand {
         CycleCommand::symmetric(k, 0.0, p.stroke_omega, 0.5, 0.0)
+    }
+
+    #[test]
+    fn a_part_of_a_cycle_ends_on_its_instant_and_a_whole_one_is_the_plain_step() {
+        let p = Params::default();
+        let k = crate::trim::trim(&p).unwrap().k_op;
+        let start = VehicleState::hover_start(&p).unwrap();
+        let mut cmd = CycleCommand::symmetric(k, 0.1, 1.1 * p.stroke_omega, 0.45, 0.02);
+        cmd.split[LEFT] = 0.55;
+        let d = Disturbance::default();
+        let (mut whole, mut plain) = (start.clone(), start.clone());
+        step_part_of_cycle(&p, &mut whole, &cmd, &d, 1.0).unwrap();
+        step_cycle_plain(&p, &mut plain, &cmd, &d).unwrap();
+        assert_eq!(whole, plain);
+        let period = 2.0 * PI / cmd.omega;
+        let mut last_energy = start.energy.total();
+        for f in [0.1, 0.37, 0.5, 0.8, 0.999] {
+            let mut s = start.clone();
+            step_part_of_cycle(&p, &mut s, &cmd, &d, f).unwrap();
+            assert!((s.time - f * period).abs() < 1e-15, "{f}");
+            assert!(s.energy.total() > last_energy, "energy grows along the cycle");
+            last_energy = s.energy.total();
+        }
+        assert!(last_energy < plain.energy.total());
+        let err = step_part_of_cycle(&p, &mut start.clone(), &cmd, &d, 1.5).unwrap_err().to_string();
+        assert!(err.contains("fraction = 1.5"), "{err}");
     }
 
     #[test]

@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use flapmav_core::control::Controller;
 use flapmav_core::env::{
-    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, INFO_FIELDS,
+    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_VERSION, INFO_FIELDS,
     OBS_DIM, OBS_FIELDS,
 };
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
@@ -188,6 +188,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEnvConfig>()?;
     m.add_class::<PyBatchEnv>()?;
     m.add("TASKS", Task::ALL.map(Task::name).to_vec())?;
+    m.add("ENV_VERSION", ENV_VERSION)?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_FIELDS", conv::spans(py, &OBS_FIELDS)?)?;
     m.add("INFO_FIELDS", info_fields(py)?)?;

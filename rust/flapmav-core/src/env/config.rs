@@ -19,6 +19,14 @@ pub enum Actuation {
     Scfm,
 }
 
+/// The version of every environment, the `-v<N>` of its id. It goes up whenever an
+/// environment returns something else for the same seed and actions:
+/// - v1: the observation holds the reference's velocity and acceleration (the baselines'
+///   pitch reference needs them); the flight box follows the reference; the baselines'
+///   actions come from the pitch reference, force feed-forward and steering of
+///   `control`; the Turn task.
+pub const ENV_VERSION: u32 = 1;
+
 /// Which reference the episodes fly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Task {
@@ -34,6 +42,8 @@ pub enum Task {
     TakeoffDescent,
     /// Forward flight to 10 m/s.
     Forward,
+    /// The turn to a point 2 m to the side.
+    Turn,
     /// A new random smooth path every episode.
     RandomWaypoints,
 }
@@ -52,17 +62,18 @@ impl Actuation {
 
 impl Task {
     /// Every task, in the order of the environment ids.
-    pub const ALL: [Task; 7] = [
+    pub const ALL: [Task; 8] = [
         Task::Hover,
         Task::Square,
         Task::Line,
         Task::Circle,
         Task::TakeoffDescent,
         Task::Forward,
+        Task::Turn,
         Task::RandomWaypoints,
     ];
 
-    /// Its name, as in the environment ids (`FlapMAV-<name>-v0`) and in configs.
+    /// Its name, as in the environment ids (`FlapMAV-<name>-v<ENV_VERSION>`) and in configs.
     pub fn name(self) -> &'static str {
         match self {
             Task::Hover => "Hover",
@@ -71,6 +82,7 @@ impl Task {
             Task::Circle => "Circle",
             Task::TakeoffDescent => "TakeoffDescent",
             Task::Forward => "Forward",
+            Task::Turn => "Turn",
             Task::RandomWaypoints => "RandomWaypoints",
         }
     }
@@ -84,6 +96,7 @@ impl Task {
             Task::Circle => "circle",
             Task::TakeoffDescent => "takeoff-descent",
             Task::Forward => "forward",
+            Task::Turn => "turn",
             Task::RandomWaypoints => return None,
         })
     }

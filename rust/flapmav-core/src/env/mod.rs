@@ -38,6 +38,8 @@ pub mod reward;
 pub mod spaces;
 
 pub use batch::{BatchEnv, StepOut};
-pub use config::{Actuation, Autoreset, EnvConfig, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_FIELDS};
+pub use config::{
+    Actuation, Autoreset, EnvConfig, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_FIELDS, ENV_VERSION,
+};
 pub use reward::{InfoField, Kind, StepInfo, INFO_FIELDS};
 pub use spaces::{ActionField, OBS_DIM, OBS_FIELDS};

@@ -153,10 +153,11 @@ impl StepInfo {
 }
 
 /// Whether a vehicle that reached `state` flying `maneuver` has lost control: a non-finite
-/// state, a tilt past the limit, the flight box left, or a tracking error over `max_error_m`.
+/// state, a tilt past the limit, the flight box around the reference left, or a tracking error over `max_error_m`.
 pub(crate) fn lost_control(cfg: &EnvConfig, limits: &FlightLimits, state: &VehicleState, maneuver: &Maneuver) -> bool {
-    let error = (state.position - maneuver.reference(state.time).position).norm();
-    let out_of_box = (0..3).any(|k| state.position[k] < limits.box_min[k] || state.position[k] > limits.box_max[k]);
+    let reference = maneuver.reference(state.time).position;
+    let error = (state.position - reference).norm();
+    let out_of_box = limits.outside(&state.position, &reference);
     !state.is_finite() || state.tilt() > limits.max_tilt || out_of_box || error.is_nan() || error > cfg.max_error_m
 }
 

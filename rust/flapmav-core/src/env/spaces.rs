@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use crate::control::{ControlInput, FlightConfig};
+use crate::control::{heading_pitch_roll, ControlInput, FlightConfig};
 use crate::error::{check_field, Error, Range};
 use crate::fields::Span;
 use crate::maneuver::Maneuver;
@@ -32,10 +32,26 @@ pub mod obs {
         unit: "m/s",
         doc: "mean velocity over the last stroke cycle minus v_ref",
     };
+    /// The reference's velocity.
+    pub const REF_VELOCITY: Span = Span {
+        name: "ref_velocity_mps",
+        start: VELOCITY_ERROR.end(),
+        len: 3,
+        unit: "m/s",
+        doc: "the reference's velocity v_ref",
+    };
+    /// The reference's acceleration.
+    pub const REF_ACCELERATION: Span = Span {
+        name: "ref_acceleration_mps2",
+        start: REF_VELOCITY.end(),
+        len: 3,
+        unit: "m/s^2",
+        doc: "the reference's acceleration a_ref",
+    };
     /// Attitude: the first two columns of the body-to-world rotation (no singularity).
     pub const ATTITUDE: Span = Span {
         name: "attitude",
-        start: VELOCITY_ERROR.end(),
+        start: REF_ACCELERATION.end(),
         len: 6,
         unit: "1",
         doc: "first two columns of the body-to-world rotation matrix",
@@ -73,9 +89,11 @@ pub mod obs {
 }
 
 /// Every span of an observation, in order.
-pub const OBS_FIELDS: [Span; 8] = [
+pub const OBS_FIELDS: [Span; 10] = [
     obs::POSITION_ERROR,
     obs::VELOCITY_ERROR,
+    obs::REF_VELOCITY,
+    obs::REF_ACCELERATION,
     obs::ATTITUDE,
     obs::RATES,
     obs::LOG10_KROT,
@@ -96,6 +114,8 @@ pub(crate) fn observe(cfg: &EnvConfig, k_op: f64, state: &VehicleState, maneuver
     let mut v = [0.0f64; OBS_DIM];
     v[obs::POSITION_ERROR.indices()].copy_from_slice((s.position - r.position).as_slice());
     v[obs::VELOCITY_ERROR.indices()].copy_from_slice((s.mean_velocity - r.velocity).as_slice());
+    v[obs::REF_VELOCITY.indices()].copy_from_slice(r.velocity.as_slice());
+    v[obs::REF_ACCELERATION.indices()].copy_from_slice(r.acceleration.as_slice());
     v[obs::ATTITUDE.indices()].copy_from_slice(&[m[(0, 0)], m[(1, 0)], m[(2, 0)], m[(0, 1)], m[(1, 1)], m[(2, 1)]]);
     v[obs::RATES.indices()].copy_from_slice(s.mean_rates.as_slice());
     v[obs::LOG10_KROT.indices()]
@@ -116,13 +136,16 @@ pub(crate) fn control_input(o: &[f32]) -> ControlInput {
     let vec3 = |v: &[f64]| Vector3::new(v[0], v[1], v[2]);
     let attitude = get(obs::ATTITUDE);
     let (col0, col1) = (vec3(&attitude[0..3]), vec3(&attitude[3..6]));
-    // The third column of the rotation; its x component is sin(pitch) (X-Y'-Z'').
-    let col2 = col0.cross(&col1);
     let (log10_krot, psi0) = (get(obs::LOG10_KROT), get(obs::PSI0));
+    let [heading, pitch, roll] = heading_pitch_roll(&col0, &col1);
     ControlInput {
         error: vec3(&get(obs::POSITION_ERROR)),
         error_rate: vec3(&get(obs::VELOCITY_ERROR)),
-        pitch: col2.x.clamp(-1.0, 1.0).asin(),
+        ref_velocity: vec3(&get(obs::REF_VELOCITY)),
+        ref_acceleration: vec3(&get(obs::REF_ACCELERATION)),
+        heading,
+        roll,
+        pitch,
         pitch_rate: get(obs::RATES)[1],
         dk_filtered: 0.5 * (log10_krot[RIGHT] + log10_krot[LEFT]),
         psi0_filtered: 0.5 * (psi0[RIGHT] + psi0[LEFT]),
