@@ -14,6 +14,7 @@ __all__ = [
     "BASELINE_ACTUATION",
     "CONTROLLERS",
     "DEPRECATED_ENV_NAMES",
+    "ENV_VERSION",
     "EXP_PER_SUBSTEP",
     "FLOP_PER_SUBSTEP",
     "INFO_FIELDS",
@@ -46,6 +47,7 @@ __version__: str
 MANEUVERS: list[str]
 CONTROLLERS: list[str]
 TASKS: list[str]
+ENV_VERSION: int
 AUTORESET_MODES: list[str]
 BASELINE_ACTUATION: list[tuple[str, str]]
 DEPRECATED_ENV_NAMES: list[tuple[str, str]]

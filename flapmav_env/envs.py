@@ -9,18 +9,20 @@ single environments and one vector of N step alike, observation for observation.
 Observation (float32; world axes unless said), from the core's layout
 (``flapmav_env._core.OBS_FIELDS``):
 
-=====  ==================  ===========================================================================  =====
-index  name                meaning                                                                      unit
-=====  ==================  ===========================================================================  =====
-0-2    position_error_m    position error p - p_ref                                                     m
-3-5    velocity_error_mps  mean velocity over the last stroke cycle minus v_ref                         m/s
-6-11   attitude            first two columns of the body-to-world rotation matrix                       1
-12-14  rates               mean body rates over the last cycle                                          rad/s
-15-16  log10_krot_ratio    filtered log10(k_rot / k_op), right and left wing                            1
-17-18  psi0                filtered psi0, right and left wing                                           rad
-19     bias                filtered stroke bias beta_phi                                                rad
-20-28  preview_m           reference preview p_ref(t + tau) - p_ref(t), for the three tau of preview_s  m
-=====  ==================  ===========================================================================  =====
+=====  =====================  ===========================================================================  =====
+index  name                   meaning                                                                      unit
+=====  =====================  ===========================================================================  =====
+0-2    position_error_m       position error p - p_ref                                                     m
+3-5    velocity_error_mps     mean velocity over the last stroke cycle minus v_ref                         m/s
+6-8    ref_velocity_mps       the reference's velocity v_ref                                               m/s
+9-11   ref_acceleration_mps2  the reference's acceleration a_ref                                           m/s^2
+12-17  attitude               first two columns of the body-to-world rotation matrix                       1
+18-20  rates                  mean body rates over the last cycle                                          rad/s
+21-22  log10_krot_ratio       filtered log10(k_rot / k_op), right and left wing                            1
+23-24  psi0                   filtered psi0, right and left wing                                           rad
+25     bias                   filtered stroke bias beta_phi                                                rad
+26-34  preview_m              reference preview p_ref(t + tau) - p_ref(t), for the three tau of preview_s  m
+=====  =====================  ===========================================================================  =====
 
 Action (float32 in [-1, 1], mapped linearly onto the control ranges of MODEL.md §2.4 and
 §6; the ranges shown are those of the default vehicle and flight config), from the core's

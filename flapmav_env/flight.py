@@ -49,7 +49,13 @@ energy_impedance_J  J        its impedance part
 (``cmd_krot_r_Nm_per_rad``).
 
 ``fly_all`` flies every maneuver with both controllers (``flapmav bench``);
-``table_rows`` and ``markdown_table`` make its tables (columns ``TABLE_COLUMNS``).
+``table_rows`` and ``markdown_table`` make its tables (columns ``TABLE_COLUMNS``). Every
+flight lasts exactly its duration: where the duration falls inside a stroke cycle, the
+last cycle is cut short there (``flapmav_core::flight::fly_from``).
+
+Two more tables come from the same command: ``turn_row`` (the ``turn`` maneuver's lateral
+drift, time to reach the target and energy; ``TURN_COLUMNS``) and ``fast_flight_row``
+(what forward flight reaches, used with ``airflow = "relative"``; ``FAST_COLUMNS``).
 """
 
 from __future__ import annotations
@@ -178,6 +184,113 @@ def fly_all(
     return flights
 
 
+#: A turn has reached its target once within this horizontal distance of it (m).
+REACHED_M = 0.1
+
+#: The columns of the turn table, one row per controller.
+TURN_COLUMNS = (
+    "controller",
+    "drift_m",
+    "closest_m",
+    "reach_time_s",
+    "final_distance_m",
+    "heading_change_deg",
+    "energy_J",
+    "lost_control",
+)
+
+
+def turn_row(flight: Flight) -> dict[str, Any]:
+    """The figures of a flight to a point off its heading (the ``turn`` maneuver), from its
+    history (cycle starts): the largest lateral drift from the straight line between the
+    start and the target, the closest horizontal approach to the target, the first time
+    within ``REACHED_M`` of it (None if never), the distance at the end, how far the
+    heading turned, and the energy. The target is where the reference ends."""
+    h = flight.history
+    x, y = h["x_m"], h["y_m"]
+    start = np.array([h["x_ref_m"][0], h["y_ref_m"][0]])
+    target = np.array([h["x_ref_m"][-1], h["y_ref_m"][-1]])
+    along = (target - start) / np.linalg.norm(target - start)
+    rel = np.stack([x - start[0], y - start[1]], axis=1)
+    drift = np.abs(rel[:, 0] * along[1] - rel[:, 1] * along[0])
+    distance = np.hypot(x - target[0], y - target[1])
+    reached = np.flatnonzero(distance < REACHED_M)
+    yaw = np.unwrap(h["yaw"])
+    return {
+        "controller": flight.controller,
+        "drift_m": float(drift.max()),
+        "closest_m": float(distance.min()),
+        "reach_time_s": float(h["t_s"][reached[0]]) if reached.size else None,
+        "final_distance_m": float(distance[-1]),
+        "heading_change_deg": float(np.degrees(yaw[-1] - yaw[0])),
+        "energy_J": float(flight.summary["energy_J"]),
+        "lost_control": flight.lost_control,
+    }
+
+
+def turn_markdown(rows: list[dict[str, Any]]) -> str:
+    """The turn table as Markdown."""
+    lines = [
+        f"| controller | lateral drift (m) | closest approach (m) | reached within {REACHED_M} m at (s) "
+        "| distance at the end (m) | heading change (°) | energy (J) | lost control |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        reach = f"{r['reach_time_s']:.2f}" if r["reach_time_s"] is not None else "not reached"
+        lines.append(
+            f"| {r['controller'].upper()} | {r['drift_m']:.2f} | {r['closest_m']:.2f} | {reach} "
+            f"| {r['final_distance_m']:.2f} | {r['heading_change_deg']:.0f} | {r['energy_J']:.3f} "
+            f"| {'yes' if r['lost_control'] else 'no'} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+#: The columns of the fast-flight table, one row per controller.
+FAST_COLUMNS = (
+    "controller",
+    "airflow",
+    "top_speed_mps",
+    "final_speed_mps",
+    "energy_J",
+    "duration_s",
+    "lost_control",
+    "lost_control_reason",
+)
+
+
+def fast_flight_row(flight: Flight, airflow: str) -> dict[str, Any]:
+    """What a forward flight reached: its top speed and its speed over the last 5 s (means
+    over stroke cycles, world X), and its energy."""
+    h = flight.history
+    t, vx = h["t_s"], h["vx_mps"]
+    tail = t >= t[-1] - 5.0
+    return {
+        "controller": flight.controller,
+        "airflow": airflow,
+        "top_speed_mps": float(vx.max()),
+        "final_speed_mps": float(vx[tail].mean()),
+        "energy_J": float(flight.summary["energy_J"]),
+        "duration_s": float(flight.summary["duration_s"]),
+        "lost_control": flight.lost_control,
+        "lost_control_reason": flight.summary["lost_control_reason"],
+    }
+
+
+def fast_markdown(rows: list[dict[str, Any]]) -> str:
+    """The fast-flight table as Markdown."""
+    lines = [
+        "| controller | airflow | top speed (m/s) | speed over the last 5 s (m/s) | energy (J) | time (s) | lost control |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lost = f"yes: {r['lost_control_reason']}" if r["lost_control"] else "no"
+        lines.append(
+            f"| {r['controller'].upper()} | {r['airflow']} | {r['top_speed_mps']:.2f} | {r['final_speed_mps']:.2f} "
+            f"| {r['energy_J']:.3f} | {r['duration_s']:.2f} | {lost} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def table_rows(flights: list[Flight]) -> list[dict[str, Any]]:
     """One table row per flight."""
     return [{k: f.report()[k] for k in TABLE_COLUMNS} for f in flights]
@@ -186,14 +299,14 @@ def table_rows(flights: list[Flight]) -> list[dict[str, Any]]:
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     """The benchmark as Markdown: the per-run table, then MIM against SCFM side by side."""
     lines = [
-        "| maneuver | controller | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
-        "|---|---|---:|---:|---:|---:|---|",
+        "| maneuver | controller | time (s) | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
+        "|---|---|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         lost = f"yes: {r['lost_control_reason']}" if r["lost_control"] else "no"
         lines.append(
-            f"| {r['maneuver']} | {r['controller'].upper()} | {r['energy_J']:.3f} | {r['mean_power_W']:.3f} "
-            f"| {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {lost} |"
+            f"| {r['maneuver']} | {r['controller'].upper()} | {r['duration_s']:.3f} | {r['energy_J']:.3f} "
+            f"| {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {lost} |"
         )
     lines += ["", "| maneuver | E MIM (J) | E SCFM (J) | MIM saves |", "|---|---:|---:|---:|"]
     for m in dict.fromkeys(r["maneuver"] for r in rows):
@@ -202,4 +315,5 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
             e_mim, e_scfm = by["mim"]["energy_J"], by["scfm"]["energy_J"]
             saving = f"{(1 - e_mim / e_scfm) * 100:+.1f} %" if e_scfm > 0 and math.isfinite(e_mim) else "n/a"
             lines.append(f"| {m} | {e_mim:.3f} | {e_scfm:.3f} | {saving} |")
+    lines += ["", "Both flights of a maneuver last exactly the same simulated time (the time column)."]
     return "\n".join(lines) + "\n"

@@ -53,7 +53,7 @@ def test_renamed_arguments_still_work_with_a_warning():
 
 def test_flight_config_from_a_dict_a_file_or_the_default(tmp_path):
     d = default_flight_config()
-    assert list(d) == ["pitch", "mim", "scfm", "limits"]
+    assert list(d) == ["pitch", "steer", "mim", "scfm", "limits"]
     assert flight_config(None) is None and flight_config(d) == FlightConfig()
     d["limits"]["max_tilt"] = 0.5
     assert flight_config(d).to_dict()["limits"]["max_tilt"] == 0.5

@@ -30,7 +30,7 @@ def test_evaluate_writes_the_csv_and_the_markdown_of_its_rows(tmp_path):
         written = list(csv.DictReader(fh))
     assert list(written[0]) == list(COLUMNS) and len(written) == 4
     assert (tmp_path / "eval" / "evaluation.md").read_text() == markdown_table(rows)
-    assert MANEUVER_TASKS == ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward")
+    assert MANEUVER_TASKS == ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
 
 
 def test_the_markdown_table():

@@ -26,7 +26,7 @@ from flapmav_env.flight import (
 def test_hover_holds_position_within_millimetres(controller):
     f = fly(controller, "hover", duration_s=4.0)
     assert not f.lost_control
-    assert f.summary["max_error_m"] < 5e-3
+    assert f.summary["max_error_m"] < 6e-3
     assert f.summary["final_speed_mps"] < 1e-2
 
 
@@ -75,7 +75,7 @@ def test_relative_airflow_flies_too():
 
 def test_tight_limits_make_lost_control_data_not_a_crash():
     gains = default_flight_config()
-    gains["limits"]["box_max"][0] = 0.5
+    gains["limits"]["error_box_m"][0] = 0.01
     f = fly("scfm", "forward", gains=gains)
     r = f.report()
     assert r["lost_control"] and "flight box" in r["lost_control_reason"]

@@ -43,7 +43,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
 def test_works_under_vecmonitor_and_vecnormalize():
     env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v1", 2, duration_s=0.2)))
     obs = env.reset()
-    assert obs.shape == (2, 29) and np.isfinite(obs).all()
+    assert obs.shape == (2, fm._core.OBS_DIM) and np.isfinite(obs).all()
     for _ in range(5):
         obs, rew, dones, infos = env.step(np.zeros((2, 5), dtype=np.float32))
     assert dones.all() and np.isfinite(obs).all() and np.isfinite(rew).all()

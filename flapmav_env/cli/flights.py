@@ -8,7 +8,10 @@ the output folder:
 - ``energy_per_maneuver.csv`` and ``energy_per_maneuver.md``: per maneuver and controller,
   energy, mean power, RMS and maximum tracking error, and lost control;
 - ``energy_per_maneuver.png``: the energies side by side;
-- ``plots/<maneuver>_<controller>.png``: the thesis's panels for each run.
+- ``plots/<maneuver>_<controller>.png``: the thesis's panels for each run;
+- ``turn.csv`` and ``turn.md``: the turn's lateral drift, time to reach and energy;
+- ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
+  airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy.
 """
 
 from __future__ import annotations
@@ -18,7 +21,21 @@ from pathlib import Path
 from typing import Any
 
 from .. import _core
-from ..flight import MANEUVERS, TABLE_COLUMNS, fly, fly_all, markdown_table, table_rows
+from ..flight import (
+    CONTROLLERS,
+    FAST_COLUMNS,
+    MANEUVERS,
+    TABLE_COLUMNS,
+    TURN_COLUMNS,
+    fast_flight_row,
+    fast_markdown,
+    fly,
+    fly_all,
+    markdown_table,
+    table_rows,
+    turn_markdown,
+    turn_row,
+)
 from ..plots.bench import plot_energy_bars
 from ..plots.flight import plot_flight
 from ..tables import write_csv
@@ -51,6 +68,17 @@ def run_bench(
     write_csv(out_dir / "energy_per_maneuver.csv", rows, TABLE_COLUMNS)
     (out_dir / "energy_per_maneuver.md").write_text(markdown_table(rows))
     plot_energy_bars(rows, out_dir / "energy_per_maneuver.png")
+    if "turn" in maneuvers:
+        turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
+        write_csv(out_dir / "turn.csv", turns, TURN_COLUMNS)
+        (out_dir / "turn.md").write_text(turn_markdown(turns))
+    if "forward" in maneuvers:
+        base = params if params is not None else _core.Params()
+        relative = base.replace(airflow="relative")
+        fast = [fast_flight_row(f, "hover") for f in flights if f.maneuver == "forward"]
+        fast += [fast_flight_row(fly(c, "forward", params=relative, gains=gains), "relative") for c in CONTROLLERS]
+        write_csv(out_dir / "fast_flight.csv", fast, FAST_COLUMNS)
+        (out_dir / "fast_flight.md").write_text(fast_markdown(fast))
     return rows
 
 

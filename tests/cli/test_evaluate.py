@@ -26,7 +26,7 @@ def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path, run_train):
     with (tmp_path / "eval" / "evaluation.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {row["agent"] for row in rows} == {"PPO (Hover)", "MIM", "SCFM"}
-    assert len(rows) == 18 and all(row["seeds"] == "2" for row in rows)
+    assert len(rows) == 21 and all(row["seeds"] == "2" for row in rows)
     assert "nan" not in (tmp_path / "eval" / "evaluation.csv").read_text().lower()
 
 

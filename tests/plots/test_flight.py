@@ -16,7 +16,7 @@ def test_plot_flight_takes_a_string_path_and_marks_a_lost_control(tmp_path):
     from flapmav_env.flight import default_flight_config
 
     gains = default_flight_config()
-    gains["limits"]["box_max"][0] = 0.5
+    gains["limits"]["error_box_m"][0] = 0.01
     flight = fly("scfm", "forward", gains=gains)
     assert flight.lost_control
     path = plot_flight(flight, str(tmp_path / "lost.png"))

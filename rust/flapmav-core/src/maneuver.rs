@@ -231,8 +231,9 @@ impl Maneuver {
                 });
                 s
             }),
-            // 6. Forward flight: accelerate to a sustained 10 m/s at constant height; 15 s.
-            "forward" => (15.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
+            // 6. Forward flight: accelerate to a sustained 10 m/s at constant height. MODEL.md
+            //    says about 15 s; 25 s shows the steady state (speed, height and pitch settled).
+            "forward" => (25.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
             // 7. A turn: hover 1 s, then to a point 2 m to the left (world +Y, 90 deg off the
             //    heading) by t = 5 s, and hold it until t = 10 s. Flying it needs steering.
             "turn" => (
