@@ -6,6 +6,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from . import pyplot
 
 if TYPE_CHECKING:
@@ -30,15 +32,21 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     ax[1].plot(t, h["z_m"], label="Z")
     ax[1].plot(t, h["z_ref_m"], "k--", lw=1, label="Z ref")
     ax[1].set_ylabel("Z (m)")
+    # A flight off the sagittal plane (steering) shows both wings and a top view.
+    lateral = bool(np.ptp(h["y_ref_m"]) > 0 or np.ptp(h["y_m"]) > 1e-3)
     if mim:
-        ax[2].plot(t, h["cmd_psi0_r"] * deg, label="command")
-        ax[2].plot(t, h["psi0_r"] * deg, label="filtered")
+        ax[2].plot(t, h["cmd_psi0_r"] * deg, label="command, right" if lateral else "command")
+        ax[2].plot(t, h["psi0_r"] * deg, label="filtered, right" if lateral else "filtered")
+        if lateral:
+            ax[2].plot(t, h["cmd_psi0_l"] * deg, label="command, left")
         ax[2].set_ylabel("psi0 (deg)")
         ax[3].semilogy(t, h["cmd_krot_r"], label="command")
         ax[3].semilogy(t, h["krot_r"], label="filtered")
         ax[3].set_ylabel("k_rot (N m/rad)")
     else:
-        ax[2].plot(t, h["cmd_split_r"], label="delta")
+        ax[2].plot(t, h["cmd_split_r"], label="delta, right" if lateral else "delta")
+        if lateral:
+            ax[2].plot(t, h["cmd_split_l"], label="delta, left")
         ax[2].set_ylabel("split delta")
         ax[3].plot(t, h["cmd_omega"] / (2 * math.pi), label="omega / 2 pi")
         ax[3].set_ylabel("stroke frequency (Hz)")
@@ -49,10 +57,13 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     ax[5].set_ylabel("stroke bias beta_phi (deg)")
     ax[6].plot(t, h["energy_J"])
     ax[6].set_ylabel("cumulative energy (J)")
-    ax[7].plot(h["x_m"], h["z_m"], label="flown")
-    ax[7].plot(h["x_ref_m"], h["z_ref_m"], "k--", lw=1, label="reference")
+    up = "y" if lateral else "z"
+    ax[7].plot(h["x_m"], h[f"{up}_m"], label="flown")
+    ax[7].plot(h["x_ref_m"], h[f"{up}_ref_m"], "k--", lw=1, label="reference")
     ax[7].set_xlabel("X (m)")
-    ax[7].set_ylabel("Z (m)")
+    ax[7].set_ylabel(f"{up.upper()} (m)" + (", seen from above" if lateral else ""))
+    if lateral:
+        ax[7].set_aspect("equal", adjustable="datalim")
     for a in ax[:7]:
         a.grid(alpha=0.3)
     for a in (ax[0], ax[1], ax[2], ax[3], ax[5], ax[7]):
