@@ -34,6 +34,7 @@ COLUMNS = (
     "seeds",
     "energy_J",
     "energy_std_J",
+    "duration_s",
     "mean_power_W",
     "rms_error_m",
     "max_error_m",
@@ -121,6 +122,7 @@ def score(agent: Agent, task: str, seeds: Sequence[int]) -> dict[str, Any]:
         "seeds": n,
         "energy_J": float(energy.mean()),
         "energy_std_J": float(energy.std()),
+        "duration_s": float(duration.mean()),
         "mean_power_W": float((energy / duration).mean()),
         "rms_error_m": float(rms.mean()),
         "max_error_m": float(max_err.mean()),
@@ -151,12 +153,18 @@ def evaluate(
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| maneuver | agent | seeds | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| maneuver | agent | seeds | time (s) | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['maneuver']} | {r['agent']} | {r['seeds']} | {r['energy_J']:.3f} ± {r['energy_std_J']:.3f} "
-            f"| {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {r['lost_control_rate'] * 100:.0f} % |"
+            f"| {r['maneuver']} | {r['agent']} | {r['seeds']} | {r['duration_s']:.3f} "
+            f"| {r['energy_J']:.3f} ± {r['energy_std_J']:.3f} | {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} "
+            f"| {r['max_error_m']:.4f} | {r['lost_control_rate'] * 100:.0f} % |"
         )
+    lines += [
+        "",
+        "An episode that keeps control lasts exactly the maneuver's duration; the time column is the mean over "
+        "the seeds, shorter where control was lost.",
+    ]
     return "\n".join(lines) + "\n"

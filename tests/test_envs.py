@@ -1,6 +1,8 @@
 """The Gymnasium environments (flapmav_env.envs): API conformance, single = vector, seeding,
 autoreset, rewards, disturbances, errors."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -207,3 +209,18 @@ def test_the_old_argument_names_still_work_with_a_warning():
     a = np.zeros((2, 5), np.float32)
     np.testing.assert_array_equal(old.reset(seed=3)[0], new.reset(seed=3)[0])
     np.testing.assert_array_equal(old.step(a)[0], new.step(a)[0])
+
+
+@pytest.mark.parametrize(("controller", "actuation"), [("mim", "impedance"), ("scfm", "scfm")])
+def test_every_episode_lasts_exactly_its_duration(controller, actuation):
+    # SCFM's cycles are longer or shorter than nominal: the last one is cut short on the duration.
+    env = fm.FlapMavEnv("Square", actuation=actuation, duration_s=1.23)
+    obs, _ = env.reset(seed=0)
+    truncated = terminated = False
+    steps = 0
+    while not (truncated or terminated):
+        obs, _, terminated, truncated, info = env.step(env.baseline_action(controller, obs))
+        steps += 1
+    assert truncated and not terminated
+    assert info["time_s"] == pytest.approx(1.23, abs=1e-9)
+    assert steps == math.ceil(1.23 / 0.04 - 1e-9) or actuation == "scfm"

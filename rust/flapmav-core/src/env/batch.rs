@@ -17,7 +17,7 @@ use crate::parallel::{map_parts, Split};
 use crate::params::Params;
 use crate::stroke::Stroke;
 use crate::trim::trim;
-use crate::vehicle::{step_each, CycleCommand, Disturbance, VehicleState};
+use crate::vehicle::{step_each, step_part_of_cycle, CycleCommand, Disturbance, VehicleState};
 use crate::wing::ImpedanceCommand;
 
 use super::config::{Autoreset, EnvConfig, Task};
@@ -334,23 +334,44 @@ impl BatchEnv {
         let before: Vec<(f64, f64)> = slots.iter().map(|s| (s.state.time, s.state.energy.total())).collect();
         let mut lost = vec![false; n];
         let (mut active, mut next, mut cmds, mut dists) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut partial = Vec::new();
         for _ in 0..cfg.cycles_per_step {
             active.clear();
             cmds.clear();
             dists.clear();
+            partial.clear();
             for (j, slot) in slots.iter_mut().enumerate() {
                 let Some(command) = commands[j].filter(|_| !lost[j]) else { continue };
+                // An episode ends on its duration: the cycle that straddles it is cut short
+                // there, and no cycle starts after it.
+                if reward::truncated(cfg, self.params.stroke_omega, &slot.state, &slot.maneuver) {
+                    continue;
+                }
+                let remaining = reward::remaining(cfg, &slot.state, &slot.maneuver);
+                let period = 2.0 * PI / command.omega;
+                let slack = reward::TIME_SLACK * 2.0 * PI / self.params.stroke_omega;
                 let gust = normal3(&mut slot.rng, cfg.gust_force_N);
-                dists.push(Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque });
+                let dist = Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque };
+                if remaining < period - slack {
+                    partial.push((j, command, dist, remaining / period));
+                    continue;
+                }
+                dists.push(dist);
                 cmds.push(command);
                 next.push(slot.state.clone());
                 active.push(j);
             }
-            if active.is_empty() {
+            if active.is_empty() && partial.is_empty() {
                 break;
             }
             step_each(&self.params, &mut next, &cmds, &dists)?;
-            for (&j, next) in active.iter().zip(next.drain(..)) {
+            let mut moved: Vec<(usize, VehicleState)> = active.iter().copied().zip(next.drain(..)).collect();
+            for &(j, command, dist, fraction) in &partial {
+                let mut s = slots[j].state.clone();
+                step_part_of_cycle(&self.params, &mut s, &command, &dist, fraction)?;
+                moved.push((j, s));
+            }
+            for (j, next) in moved {
                 let slot = &mut slots[j];
                 lost[j] = reward::lost_control(cfg, &self.flight.limits, &next, &slot.maneuver);
                 // A non-finite state is not kept: the episode ends on the last finite one.

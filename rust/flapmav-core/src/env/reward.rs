@@ -193,10 +193,18 @@ pub(crate) fn score(
 /// Whether an episode under control ends at `state` with the end of its maneuver (or of
 /// `duration_s`): within a millionth of a cycle of `stroke_omega`, so that rounding in the
 /// accumulated time does not add a step.
+/// Times within this fraction of a cycle count as equal (rounding in the accumulated clock).
+pub(crate) const TIME_SLACK: f64 = 1e-6;
+
+/// How much of its episode a vehicle at `state` still has to fly (s).
+pub(crate) fn remaining(cfg: &EnvConfig, state: &VehicleState, maneuver: &Maneuver) -> f64 {
+    cfg.duration_s.unwrap_or(maneuver.duration) - state.time
+}
+
+/// Whether the episode has reached its duration, to `TIME_SLACK` of a nominal cycle (its
+/// last cycle is cut short to end on it, so every episode lasts exactly its duration).
 pub(crate) fn truncated(cfg: &EnvConfig, stroke_omega: f64, state: &VehicleState, maneuver: &Maneuver) -> bool {
-    let duration = cfg.duration_s.unwrap_or(maneuver.duration);
-    let slack = 1e-6 * 2.0 * PI / stroke_omega;
-    state.time >= duration - slack
+    remaining(cfg, state, maneuver) <= TIME_SLACK * 2.0 * PI / stroke_omega
 }
 
 #[cfg(test)]
