@@ -187,9 +187,22 @@ def fly_all(
 #: A turn has reached its target once within this horizontal distance of it (m).
 REACHED_M = 0.1
 
+#: MIM's roll loop (``flapmav_core::control``, off in the default flight config, not in the
+#: thesis): the ``[steer]`` values with which the turn table also flies MIM.
+ROLL_LOOP = {"mim_roll_dk": 5.0, "mim_lateral": [0.4, 0.3]}
+
+
+def with_roll_loop(gains: str | Path | Mapping[str, Any] | FlightConfig | None = None) -> FlightConfig:
+    """``gains`` (see :func:`fly`) with MIM's roll loop on (``ROLL_LOOP``)."""
+    base = flight_config(gains)
+    config = (base if base is not None else FlightConfig()).to_dict()
+    config["steer"].update(ROLL_LOOP)
+    return flight_config(config)
+
 #: The columns of the turn table, one row per controller.
 TURN_COLUMNS = (
     "controller",
+    "variant",
     "drift_m",
     "closest_m",
     "reach_time_s",
@@ -200,7 +213,7 @@ TURN_COLUMNS = (
 )
 
 
-def turn_row(flight: Flight) -> dict[str, Any]:
+def turn_row(flight: Flight, variant: str = "thesis") -> dict[str, Any]:
     """The figures of a flight to a point off its heading (the ``turn`` maneuver), from its
     history (cycle starts): the largest lateral drift from the straight line between the
     start and the target, the closest horizontal approach to the target, the first time
@@ -218,6 +231,7 @@ def turn_row(flight: Flight) -> dict[str, Any]:
     yaw = np.unwrap(h["yaw"])
     return {
         "controller": flight.controller,
+        "variant": variant,
         "drift_m": float(drift.max()),
         "closest_m": float(distance.min()),
         "reach_time_s": float(h["t_s"][reached[0]]) if reached.size else None,
@@ -231,14 +245,14 @@ def turn_row(flight: Flight) -> dict[str, Any]:
 def turn_markdown(rows: list[dict[str, Any]]) -> str:
     """The turn table as Markdown."""
     lines = [
-        f"| controller | lateral drift (m) | closest approach (m) | reached within {REACHED_M} m at (s) "
+        f"| controller | steering | lateral drift (m) | closest approach (m) | reached within {REACHED_M} m at (s) "
         "| distance at the end (m) | heading change (°) | energy (J) | lost control |",
-        "|---|---:|---:|---:|---:|---:|---:|---|",
+        "|---|---|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
         reach = f"{r['reach_time_s']:.2f}" if r["reach_time_s"] is not None else "not reached"
         lines.append(
-            f"| {r['controller'].upper()} | {r['drift_m']:.2f} | {r['closest_m']:.2f} | {reach} "
+            f"| {r['controller'].upper()} | {r['variant']} | {r['drift_m']:.2f} | {r['closest_m']:.2f} | {reach} "
             f"| {r['final_distance_m']:.2f} | {r['heading_change_deg']:.0f} | {r['energy_J']:.3f} "
             f"| {'yes' if r['lost_control'] else 'no'} |"
         )

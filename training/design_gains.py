@@ -146,6 +146,9 @@ min_distance_m = {steer['min_distance_m']!r}
 yaw_share = {steer['yaw_share']!r}    # at most this share of the psi0 (or split) range goes to yawing
 mim_yaw = {steer['mim_yaw']!r}      # rad of psi0 set apart per rad of deviation
 mim_roll = {steer['mim_roll']!r}   # |psi0| on the lower side divided by 1 + mim_roll * |roll|
+mim_roll_dk = {steer['mim_roll_dk']!r}   # dK set apart per rad of roll error, the lower side softer (off: not the thesis's)
+mim_lateral = {steer['mim_lateral']!r}   # roll_ref per m and per m/s of lateral error (off: not the thesis's)
+mim_roll_max = {steer['mim_roll_max']!r}   # |roll_ref| limit, rad (15 deg)
 scfm_yaw = {steer['mim_yaw'] * gains['yaw_ratio']:.6g}   # split set apart per rad of deviation: MIM's yaw torque
 
 [mim]

@@ -9,7 +9,9 @@ the output folder:
   energy, mean power, RMS and maximum tracking error, and lost control;
 - ``energy_per_maneuver.png``: the energies side by side;
 - ``plots/<maneuver>_<controller>.png``: the thesis's panels for each run;
-- ``turn.csv`` and ``turn.md``: the turn's lateral drift, time to reach and energy;
+- ``turn.csv`` and ``turn.md``: the turn's lateral drift, time to reach and energy, for
+  both controllers as the thesis has them, and for MIM with its roll loop
+  (:data:`flapmav_env.flight.ROLL_LOOP`);
 - ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
   airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy.
 """
@@ -35,6 +37,7 @@ from ..flight import (
     table_rows,
     turn_markdown,
     turn_row,
+    with_roll_loop,
 )
 from ..plots.bench import plot_energy_bars
 from ..plots.flight import plot_flight
@@ -70,6 +73,8 @@ def run_bench(
     plot_energy_bars(rows, out_dir / "energy_per_maneuver.png")
     if "turn" in maneuvers:
         turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
+        looped = fly("mim", "turn", params=params, gains=with_roll_loop(gains))
+        turns.insert(1, turn_row(looped, "thesis + roll loop"))
         write_csv(out_dir / "turn.csv", turns, TURN_COLUMNS)
         (out_dir / "turn.md").write_text(turn_markdown(turns))
     if "forward" in maneuvers:

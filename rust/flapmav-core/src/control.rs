@@ -32,6 +32,12 @@
 //!   has rolled to (a smaller |psi0| gives that wing more lift); SCFM sets the split delta of
 //!   the two wings apart, the split-cycle literature's yaw control. The lateral position is
 //!   not controlled, so both drift sideways while they yaw.
+//! - A roll loop for MIM, off by default (not in the thesis): the springs of the two wings
+//!   set apart (`steer.mim_roll_dk`) to hold a roll reference that tilts the lift against
+//!   the lateral error (`steer.mim_lateral`). It exists because the thesis's correction
+//!   cannot hold the roll that yawing makes: at the stroke bias that the pitch trim needs
+//!   (about -7 deg at hover), a yaw command rolls the body by some 6 % of the yaw rate, and
+//!   with yaw, roll and thrust to serve, two psi0 are one command short.
 //!
 //! The gains live in `config/flight.toml`; the LQR gains, the feed-forward slopes and the
 //! SCFM yaw gain are written there by `training/design_gains.py`.
@@ -82,6 +88,14 @@ pub struct SteerGains {
     /// MIM: |psi0| on the side the body has rolled to is divided by 1 + mim_roll * |roll|
     /// (1/rad; the thesis's eta).
     pub mim_roll: f64,
+    /// MIM: and dK of the two wings is set apart by +-(mim_roll_dk * (roll - roll_ref)),
+    /// the lower side softer (more lift): not in the thesis (see [`Mim`]) (1/rad).
+    pub mim_roll_dk: f64,
+    /// MIM: the roll reference from the lateral error, roll_ref = mim_lateral . [lateral
+    /// error (m), its rate (m/s)] (rad per m, rad per m/s): not in the thesis.
+    pub mim_lateral: [f64; 2],
+    /// MIM: the limit of |roll_ref| (rad).
+    pub mim_roll_max: f64,
     /// SCFM: the split of the two wings is set apart by +-(scfm_yaw * deviation) (1/rad).
     pub scfm_yaw: f64,
 }
@@ -236,6 +250,10 @@ impl FlightConfig {
             ("steer.min_distance_m", st.min_distance_m, Range::NonNegative, "m"),
             ("steer.yaw_share", st.yaw_share, Range::Closed(0.0, 1.0), "1"),
             ("steer.mim_roll", st.mim_roll, Range::NonNegative, "1/rad"),
+            ("steer.mim_roll_dk", st.mim_roll_dk, Range::NonNegative, "1/rad"),
+            ("steer.mim_lateral[0]", st.mim_lateral[0], Range::NonNegative, "rad/m"),
+            ("steer.mim_lateral[1]", st.mim_lateral[1], Range::NonNegative, "rad*s/m"),
+            ("steer.mim_roll_max", st.mim_roll_max, Range::Open(0.0, half_pi), "rad"),
             ("scfm.omega_min", s.omega_min, Range::Positive, "rad/s"),
             ("scfm.split_min", s.split_min, Range::Open(0.0, 1.0), "1"),
             ("scfm.split_max", s.split_max, Range::Open(0.0, 1.0), "1"),
@@ -419,7 +437,8 @@ fn pitch_bias(g: &PitchGains, input: &ControlInput, pitch_ref: f64) -> f64 {
     (g.kp * (input.pitch - pitch_ref) + g.kd * input.pitch_rate).clamp(-g.bias_max, g.bias_max)
 }
 
-/// Controller 1 of the thesis: mechanical impedance manipulation.
+/// Controller 1 of the thesis: mechanical impedance manipulation (with the roll loop of the
+/// module docs when `steer.mim_roll_dk` > 0).
 #[derive(Clone, Debug)]
 pub struct Mim {
     gains: FlightConfig,
@@ -466,7 +485,14 @@ impl Controller for Mim {
         let psi0_ff = g.thrust_ff * f.thrust_N;
         let dk = dk_ff - (g.lift[0] * e.z + g.lift[1] * de.z + g.lift[2] * (c.dk_filtered - dk_ff));
         let psi0 = psi0_ff - (g.thrust[0] * e.x + g.thrust[1] * de.x + g.thrust[2] * (c.psi0_filtered - psi0_ff));
-        let krot = (self.k_op * 10f64.powf(dk)).clamp(self.krot_range.0, self.krot_range.1);
+        // The roll loop through the springs: the lower side softer, so that it lifts more
+        // (lift falls with k_rot on the stiff side of its peak, §5.2); positive roll is the
+        // right side down, which tilts the lift to the right (-lateral). Its reference
+        // tilts the lift against the lateral error.
+        let roll_ref = (st.mim_lateral[0] * e.y + st.mim_lateral[1] * de.y).clamp(-st.mim_roll_max, st.mim_roll_max);
+        let roll_dk = st.mim_roll_dk * (c.roll - roll_ref);
+        let krot = [dk - roll_dk, dk + roll_dk]
+            .map(|d| (self.k_op * 10f64.powf(d)).clamp(self.krot_range.0, self.krot_range.1));
         // Steering: a positive deviation (reference to the left) pushes the right wing
         // forward (thrust falls with psi0, §5.3) and the left one back. Yawing comes first:
         // the common psi0 gets what the limit leaves.
@@ -478,9 +504,9 @@ impl Controller for Mim {
         // The roll correction, on the side the body has rolled to (positive roll: the right).
         let lower = if c.roll > 0.0 { RIGHT } else { LEFT };
         psi0s[lower] /= 1.0 + st.mim_roll * c.roll.abs();
-        let mut cmd = CycleCommand::symmetric(krot, 0.0, self.omega, 0.5, pitch_bias(&self.gains.pitch, c, f.pitch_ref));
-        for (imp, psi0) in cmd.impedance.iter_mut().zip(psi0s) {
-            imp.psi0 = psi0;
+        let mut cmd = CycleCommand::symmetric(0.0, 0.0, self.omega, 0.5, pitch_bias(&self.gains.pitch, c, f.pitch_ref));
+        for ((imp, psi0), krot) in cmd.impedance.iter_mut().zip(psi0s).zip(krot) {
+            (imp.krot, imp.psi0) = (krot, psi0);
         }
         cmd
     }
@@ -644,10 +670,22 @@ mod tests {
             let s = scfm.command_from(&i);
             assert_eq!(s.split[RIGHT], s.split[LEFT], "{e:?}");
         }
-        // Rolled to the right: the right wing's |psi0| is the smaller.
+        // Rolled to the right: the right wing's |psi0| is the smaller; the springs stay alike
+        // unless the roll loop is on, which softens the right one.
         let rolled = ControlInput { roll: 0.05, ..left };
         let m = mim.command_from(&rolled);
         assert!(m.impedance[RIGHT].psi0.abs() < m.impedance[LEFT].psi0.abs(), "{m:?}");
+        assert_eq!(m.impedance[RIGHT].krot, m.impedance[LEFT].krot);
+        let mut looped = c.clone();
+        looped.steer.mim_roll_dk = 5.0;
+        looped.steer.mim_lateral = [0.4, 0.3];
+        let m = Mim::new(&p, &looped).unwrap().command_from(&rolled);
+        assert!(m.impedance[RIGHT].krot < m.impedance[LEFT].krot, "{m:?}");
+        // ... and, level but left of its reference (lateral error > 0), rolls to the right:
+        // the right wing lifts less, so its spring is the stiffer.
+        let off = ControlInput { error: Vector3::new(0.0, 0.05, 0.0), ..input() };
+        let m = Mim::new(&p, &looped).unwrap().command_from(&off);
+        assert!(m.impedance[RIGHT].krot > m.impedance[LEFT].krot, "{m:?}");
     }
 
     #[test]
