@@ -197,7 +197,7 @@ def with_roll_loop(gains: str | Path | Mapping[str, Any] | FlightConfig | None =
     base = flight_config(gains)
     config = (base if base is not None else FlightConfig()).to_dict()
     config["steer"].update(ROLL_LOOP)
-    return flight_config(config)
+    return FlightConfig(**config)
 
 #: The columns of the turn table, one row per controller.
 TURN_COLUMNS = (

@@ -34,9 +34,11 @@ def test_evaluate_writes_the_csv_and_the_markdown_of_its_rows(tmp_path):
 
 
 def test_the_markdown_table():
-    row = {"maneuver": "Hover", "agent": "MIM", "seeds": 5, "energy_J": 2.2244, "energy_std_J": 0.0123, "mean_power_W": 2.2,
-           "rms_error_m": 0.00612, "max_error_m": 0.0101, "lost_control_rate": 0.2}
-    assert markdown_table([row]).splitlines()[-1] == "| Hover | MIM | 5 | 2.224 ± 0.012 | 2.200 | 0.0061 | 0.0101 | 20 % |"
+    row = {"maneuver": "Hover", "agent": "MIM", "seeds": 5, "energy_J": 2.2244, "energy_std_J": 0.0123, "duration_s": 0.95,
+           "mean_power_W": 2.2, "rms_error_m": 0.00612, "max_error_m": 0.0101, "lost_control_rate": 0.2}
+    lines = markdown_table([row]).splitlines()
+    assert lines[2] == "| Hover | MIM | 5 | 0.950 | 2.224 ± 0.012 | 2.200 | 0.0061 | 0.0101 | 20 % |"
+    assert "exactly the maneuver's duration" in lines[-1]
 
 
 def test_a_learned_policy_is_an_agent():

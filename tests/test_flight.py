@@ -124,3 +124,45 @@ def test_the_old_duration_argument_still_works_with_a_warning():
 def test_a_flight_is_data_and_draws_nothing():
     # Pictures are flapmav_env.plots.flight.plot_flight(flight, path), never a method of the data.
     assert not hasattr(Flight, "plot")
+
+
+def _history(**columns):
+    """A flight's history of the given columns (the rest zero)."""
+    n = len(next(iter(columns.values())))
+    h = {name: np.zeros(n) for name in flight.HISTORY_COLUMNS}
+    h.update({k: np.asarray(v, dtype=float) for k, v in columns.items()})
+    return h
+
+
+def test_turn_row_measures_drift_reach_and_heading_from_the_history():
+    # Straight to the target (0, 2) with a 0.3 m bulge sideways, 0.05 m short at the end.
+    t = np.linspace(0.0, 4.0, 5)
+    h = _history(
+        t_s=t, x_m=[0, 0.1, 0.3, 0.1, 0.0], y_m=[0, 0.5, 1.0, 1.5, 1.95], x_ref_m=np.zeros(5), y_ref_m=[0, 0.5, 1, 1.5, 2],
+        yaw=[0.0, 1.5, 3.0, -3.0, -2.5],
+    )
+    summary = {"energy_J": 9.0, "lost_control": False}
+    r = flight.turn_row(Flight("mim", "turn", summary, h), "thesis")
+    assert r["drift_m"] == pytest.approx(0.3) and r["closest_m"] == pytest.approx(0.05)
+    assert r["reach_time_s"] == 4.0 and r["final_distance_m"] == pytest.approx(0.05)
+    # The yaw is unwrapped across +-pi: 3 -> -3 rad is a turn of 2 pi - 6 rad, not -6.
+    assert r["heading_change_deg"] == pytest.approx(math.degrees(2 * math.pi - 2.5))
+    never = flight.turn_row(Flight("scfm", "turn", summary, {**h, "x_m": h["x_m"] + 1.0}))
+    assert never["reach_time_s"] is None and "not reached" in flight.turn_markdown([never])
+
+
+def test_the_turn_is_flown_and_the_roll_loop_is_only_an_option():
+    assert fm.FlightConfig().to_dict()["steer"]["mim_roll_dk"] == 0.0, "the default is the thesis's MIM"
+    looped = flight.with_roll_loop(None).to_dict()["steer"]
+    assert {k: looped[k] for k in flight.ROLL_LOOP} == flight.ROLL_LOOP
+    r = flight.turn_row(fly("mim", "turn", gains=flight.with_roll_loop(None)), "roll loop")
+    assert r["reach_time_s"] is not None and r["drift_m"] < 0.2, r
+
+
+def test_fast_flight_row_reads_top_and_final_speed():
+    t = np.arange(0.0, 10.0, 1.0)
+    vx = np.minimum(t, 4.0)  # the last 5 s (t >= 4) at 4 m/s
+    summary = {"energy_J": 5.0, "duration_s": 10.0, "lost_control": False, "lost_control_reason": None}
+    r = flight.fast_flight_row(Flight("scfm", "forward", summary, _history(t_s=t, vx_mps=vx)), "relative")
+    assert (r["top_speed_mps"], r["final_speed_mps"], r["airflow"]) == (4.0, 4.0, "relative")
+    assert "| SCFM | relative | 4.00 | 4.00 |" in flight.fast_markdown([r])

@@ -58,3 +58,15 @@ def test_bench_writes_tables_and_plots_without_nan(tmp_path):
         for c in ("mim", "scfm"):
             assert (tmp_path / "plots" / f"{m}_{c}.png").exists()
     assert (tmp_path / "energy_per_maneuver.png").exists()
+
+
+def test_bench_writes_the_turn_and_fast_flight_tables_without_nan(tmp_path):
+    run_bench(tmp_path, maneuvers=("forward", "turn"), progress=False)
+    for name in ("turn", "fast_flight"):
+        text = (tmp_path / f"{name}.csv").read_text()
+        assert "nan" not in text.lower(), name
+        assert (tmp_path / f"{name}.md").read_text().startswith("| controller |")
+    turn = (tmp_path / "turn.md").read_text()
+    assert "| MIM | thesis |" in turn and "| MIM | thesis + roll loop |" in turn and "| SCFM | thesis |" in turn
+    fast = (tmp_path / "fast_flight.md").read_text()
+    assert "| MIM | hover |" in fast and "| SCFM | relative |" in fast
