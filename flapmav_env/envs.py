@@ -71,9 +71,10 @@ energy term is about ``w_energy`` while hovering. The step that ends an episode 
 reports ``episode_energy_J``, ``episode_rms_error_m`` and ``episode_steps``.
 
 An episode **terminates** when control is lost: the vehicle tilts past the flight config's
-``limits.max_tilt``, leaves its flight box, produces a non-finite state, or strays more than
-``max_error_m`` from the reference. It **truncates** at the end of the maneuver (or
-``duration_s``). ``info`` holds the fields of ``flapmav_env._core.INFO_FIELDS``.
+``limits.max_tilt``, leaves its flight box (``limits.error_box_m`` around the reference),
+produces a non-finite state, or strays more than ``max_error_m`` from the reference. It
+**truncates** at the end of the maneuver (or ``duration_s``), exactly: the stroke cycle
+that straddles the end is cut short there. ``info`` holds the fields of ``flapmav_env._core.INFO_FIELDS``.
 
 Keyword arguments (all optional), from the core's field table (``EnvConfig.fields()``),
 plus ``params`` (a :class:`flapmav_env.Params`) and ``gains`` (a flight config file, dict

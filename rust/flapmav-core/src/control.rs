@@ -150,7 +150,10 @@ pub struct FlightLimits {
 impl FlightLimits {
     /// Whether a vehicle at `position` is outside the box around `reference`.
     pub fn outside(&self, position: &Vector3<f64>, reference: &Vector3<f64>) -> bool {
-        (0..3).any(|i| !((position[i] - reference[i]).abs() <= self.error_box_m[i]))
+        (0..3).any(|i| {
+            let off = (position[i] - reference[i]).abs();
+            off.is_nan() || off > self.error_box_m[i]
+        })
     }
 }
 
@@ -262,7 +265,10 @@ impl FlightConfig {
         .into_iter()
         .map(|(k, v, r, u)| (k.to_owned(), v, r, u))
         .chain(
-            l.error_box_m.iter().enumerate().map(|(i, &v)| (format!("limits.error_box_m[{i}]"), v, Range::Positive, "m")),
+            l.error_box_m
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| (format!("limits.error_box_m[{i}]"), v, Range::Positive, "m")),
         )
         .collect();
         for (name, v, range, unit) in ranged {
@@ -273,7 +279,7 @@ impl FlightConfig {
             ("scfm.split_min < scfm.split_max", s.split_min, s.split_max),
         ];
         for (rule, lo, hi) in ordered {
-            if !(lo < hi) {
+            if lo >= hi {
                 return Err(Error::Invalid(format!("flight config: {rule} does not hold ({lo} >= {hi})")));
             }
         }
@@ -325,8 +331,7 @@ impl ControlInput {
     pub fn new(state: &VehicleState, r: &Reference, k_op: f64) -> Self {
         let n = state.wings.len() as f64;
         let rot = state.attitude.to_rotation_matrix();
-        let [heading, pitch, roll] =
-            heading_pitch_roll(&rot.matrix().column(0).into(), &rot.matrix().column(1).into());
+        let [heading, pitch, roll] = heading_pitch_roll(&rot.matrix().column(0).into(), &rot.matrix().column(1).into());
         ControlInput {
             error: state.position - r.position,
             error_rate: state.mean_velocity - r.velocity,

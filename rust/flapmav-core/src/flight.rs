@@ -2,9 +2,10 @@
 //!
 //! The flight advances one stroke cycle at a time: at the start of each cycle the
 //! controller sees the state and the reference, and its command is held over the cycle.
-//! A flight that tumbles, leaves the flight box or produces a non-finite state has lost
-//! control: it ends there, `lost_control` says why, and its summary covers only the finite
-//! part, so no NaN reaches a table.
+//! A flight that tumbles, leaves the flight box (which moves with the reference) or
+//! produces a non-finite state has lost control: it ends there, `lost_control` says why,
+//! and its summary covers only the finite part, so no NaN reaches a table. Otherwise it
+//! ends exactly on its duration, the last stroke cycle cut short where needed.
 //!
 //! A recorded flight's history has the columns of [`LOG_COLUMNS`].
 
@@ -338,7 +339,8 @@ mod tests {
             let dz = log.samples.iter().map(|s| (s.state.position.z - s.reference.z).abs()).fold(0.0, f64::max);
             assert!(dz <= 0.1, "{name}: altitude error {dz} m");
             let pitch: Vec<f64> = tail.iter().map(|s| s.state.roll_pitch_yaw()[1]).collect();
-            let spread = pitch.iter().cloned().fold(f64::MIN, f64::max) - pitch.iter().cloned().fold(f64::MAX, f64::min);
+            let spread =
+                pitch.iter().cloned().fold(f64::MIN, f64::max) - pitch.iter().cloned().fold(f64::MAX, f64::min);
             assert!(spread < 1f64.to_radians(), "{name}: pitch spread {} deg", spread.to_degrees());
             assert!(pitch[0] > 10f64.to_radians(), "{name}: the body pitches forward to fly fast");
         }

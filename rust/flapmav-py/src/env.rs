@@ -4,8 +4,8 @@ use std::collections::HashMap;
 
 use flapmav_core::control::Controller;
 use flapmav_core::env::{
-    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_VERSION, INFO_FIELDS,
-    OBS_DIM, OBS_FIELDS,
+    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_VERSION,
+    INFO_FIELDS, OBS_DIM, OBS_FIELDS,
 };
 use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::prelude::*;

@@ -153,7 +153,8 @@ impl StepInfo {
 }
 
 /// Whether a vehicle that reached `state` flying `maneuver` has lost control: a non-finite
-/// state, a tilt past the limit, the flight box around the reference left, or a tracking error over `max_error_m`.
+/// state, a tilt past the limit, the flight box around the reference left, or a tracking
+/// error over `max_error_m`.
 pub(crate) fn lost_control(cfg: &EnvConfig, limits: &FlightLimits, state: &VehicleState, maneuver: &Maneuver) -> bool {
     let reference = maneuver.reference(state.time).position;
     let error = (state.position - reference).norm();
