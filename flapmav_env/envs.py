@@ -372,7 +372,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return obs.copy() if self.copy else obs
 
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
-        """The actions the hand-tuned baseline ("mim" or "scfm") takes on ``obs`` (n x 29)."""
+        """The actions the hand-tuned baseline ("mim" or "scfm") takes on ``obs`` (n x OBS_DIM)."""
         obs = np.ascontiguousarray(obs, dtype=np.float32).reshape(-1, self._batch.obs_dim)
         out = np.zeros((obs.shape[0], self._batch.action_dim), dtype=np.float32)
         self._batch.baseline_actions(controller, obs, out)

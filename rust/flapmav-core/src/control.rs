@@ -260,7 +260,7 @@ impl FlightConfig {
             ("scfm.omega_min", s.omega_min, Range::Positive, "rad/s"),
             ("scfm.split_min", s.split_min, Range::Open(0.0, 1.0), "1"),
             ("scfm.split_max", s.split_max, Range::Open(0.0, 1.0), "1"),
-            ("limits.max_tilt", l.max_tilt, Range::Open(0.0, std::f64::consts::PI + 1e-12), "rad"),
+            ("limits.max_tilt", l.max_tilt, Range::Closed(0.0, std::f64::consts::PI), "rad"),
         ]
         .into_iter()
         .map(|(k, v, r, u)| (k.to_owned(), v, r, u))
@@ -599,6 +599,9 @@ mod tests {
         assert_eq!(c.scfm.split_min, 0.4);
         let bad = DEFAULT_FLIGHT_TOML.replace("split_min = 0.4", "split_min = 0.7");
         assert!(FlightConfig::from_toml_str(&bad).unwrap_err().to_string().contains("split_min"));
+        let share = DEFAULT_FLIGHT_TOML.replace("thrust_share = 0.5", "thrust_share = 1.5");
+        let msg = FlightConfig::from_toml_str(&share).unwrap_err().to_string();
+        assert!(msg.contains("pitch.thrust_share = 1.5") && msg.contains("[0, 1]"), "{msg}");
         let unknown = format!("{DEFAULT_FLIGHT_TOML}\n[extra]\nx = 1\n");
         assert!(FlightConfig::from_toml_str(&unknown).is_err());
     }
