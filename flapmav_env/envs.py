@@ -222,6 +222,18 @@ def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, se
     return _core.BatchEnv(num_envs, config, params=params, flight=flight_config(gains), autoreset=autoreset)
 
 
+def info_dicts(table: np.ndarray, ended: np.ndarray) -> list[dict[str, Any]]:
+    """One info dict per row of an info table (n x len(INFO_FIELDS)), with Python values:
+    the step fields, and the episode fields too where ``ended``. Built column by column in
+    bulk, not value by value."""
+    columns = [table[:, _INFO_INDEX[name]].astype(_NUMPY_TYPE[INFO_KIND[name]]).tolist() for name in INFO_FIELDS]
+    step = [columns[_INFO_INDEX[name]] for name in STEP_FIELDS]
+    infos = [dict(zip(STEP_FIELDS, values)) for values in zip(*step)]
+    for i in np.flatnonzero(ended):
+        infos[i].update((name, columns[_INFO_INDEX[name]][i]) for name in EPISODE_FIELDS)
+    return infos
+
+
 def _info_dict(row: np.ndarray, ended: bool) -> dict[str, Any]:
     fields = INFO_FIELDS if ended else STEP_FIELDS
     return {name: _PYTHON_TYPE[INFO_KIND[name]](row[_INFO_INDEX[name]]) for name in fields}
@@ -329,10 +341,16 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._done[:] = False
         return self._out(self._obs), {}
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def step_arrays(self, actions: np.ndarray) -> None:
+        """Steps the batch into the internal arrays (observations, rewards, flags, the info
+        table and the final observations) and builds nothing else: the fast path under
+        :meth:`step` and the SB3 adapter. The arrays are overwritten by the next step."""
         a = np.ascontiguousarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        was_done = self._done.copy()
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        was_done = self._done.copy()
+        self.step_arrays(actions)
         ended = self._terminated | self._truncated
         infos: dict[str, Any] = {}
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:

@@ -21,7 +21,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from .envs import ENV_VERSION, FlapMavVectorEnv
+from .envs import ENV_VERSION, FlapMavVectorEnv, info_dicts
 
 
 def _task_of(env_id: str) -> str:
@@ -56,19 +56,19 @@ class FlapMavVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
-        obs, reward, terminated, truncated, info = self.venv.step(self._actions)
+        venv = self.venv
+        venv.step_arrays(self._actions)
         self._actions = None
+        terminated, truncated = venv._terminated, venv._truncated
         dones = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i in range(self.num_envs):
-            source = info.get("final_info", {}) if dones[i] else info
-            for key, value in source.items():
-                if not key.startswith("_") and source.get(f"_{key}", np.zeros(self.num_envs, bool))[i]:
-                    infos[i][key] = value[i].item() if hasattr(value[i], "item") else value[i]
-            if dones[i]:
-                infos[i]["terminal_observation"] = info["final_obs"][i]
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-        return obs, reward.astype(np.float32), dones, infos
+        # One info dict per sub-environment (SB3 wants a list), built in bulk from the Rust
+        # info table; only the ones that ended get their episode's figures and last
+        # observation.
+        infos = info_dicts(venv._info, dones)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = venv._final_obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        return venv._obs.copy(), venv._reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
         self.venv.close()
