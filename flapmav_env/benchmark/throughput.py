@@ -11,6 +11,10 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
   every substep setting.
 - ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v1", num_envs=B).step`` with random
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
+  ``python-vec-scfm`` is the same with ``actuation="scfm"`` (every vehicle its own stroke
+  frequency and splits), ``python-vec-relative`` with ``airflow = "relative"``.
+- ``python-sb3``: ``flapmav_env.sb3.FlapMavVecEnv(...).step``, the SB3 adapter (needs the
+  ``train`` extra; left out without it).
 - ``numpy``: the same model in NumPy, vectorised over the batch
   (:mod:`flapmav_env.benchmark.numpy_ref`), on the same machine: at the default substeps
   for every batch, and at batch 1024 for every substep setting, so that each Rust row at
@@ -129,14 +133,43 @@ def rust_core(batch: int, threads: int, substeps: int) -> Meter:
     return measure
 
 
-def python_vec(batch: int) -> Meter:
-    """The rate through gymnasium.make_vec(...).step with random actions."""
+#: The Python paths: implementation name -> (SB3 adapter?, environment keyword arguments).
+PYTHON_PATHS: dict[str, tuple[bool, dict[str, Any]]] = {
+    "python-vec": (False, {}),
+    "python-vec-scfm": (False, {"actuation": "scfm"}),
+    "python-vec-relative": (False, {"params": "relative"}),
+    "python-sb3": (True, {}),
+}
+
+
+def sb3_available() -> bool:
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def python_vec(batch: int, impl: str = "python-vec") -> Meter:
+    """The rate through gymnasium.make_vec(...).step (or the SB3 adapter's step) with small
+    random actions; see ``PYTHON_PATHS``."""
     import gymnasium as gym
 
-    env = gym.make_vec("FlapMAV-Hover-v1", num_envs=batch, max_error_m=1e6)
-    env.reset(seed=0)
+    sb3, kwargs = PYTHON_PATHS[impl]
+    kwargs = dict(kwargs, max_error_m=1e6)
+    if kwargs.get("params") == "relative":
+        kwargs["params"] = _core.Params(airflow="relative")
+    if sb3:
+        from ..sb3 import FlapMavVecEnv
+
+        env: Any = FlapMavVecEnv("FlapMAV-Hover-v1", batch, **kwargs)
+        env.reset()
+        dim = int(np.prod(env.action_space.shape or (1,)))
+    else:
+        env = gym.make_vec("FlapMAV-Hover-v1", num_envs=batch, **kwargs)
+        env.reset(seed=0)
+        dim = int(np.prod(env.single_action_space.shape or (1,)))
     rng = np.random.default_rng(0)
-    dim = int(np.prod(env.single_action_space.shape or (1,)))
     actions = rng.uniform(-0.2, 0.2, size=(64, batch, dim)).astype(np.float32)
     env.step(actions[0])
 
@@ -196,6 +229,8 @@ def run(
         jobs += [("rust-core", threads, b, default) for b in batches]
     jobs += [("rust-core", cores, TARGET_BATCH, n) for n in others]
     jobs += [("python-vec", cores, b, default) for b in batches if b <= TARGET_BATCH]
+    jobs += [("python-sb3", cores, b, default) for b in batches if b <= TARGET_BATCH and sb3_available()]
+    jobs += [(impl, cores, b, default) for impl in ("python-vec-scfm", "python-vec-relative") for b in batches if 16 <= b <= 256]
     jobs += [("numpy", 1, b, default) for b in batches if b <= TARGET_BATCH]
     jobs += [("numpy", 1, TARGET_BATCH, n) for n in others]
     meters: dict[tuple[str, int, int, int], Meter] = {}
@@ -208,8 +243,8 @@ def run(
                 if job not in meters:
                     if impl == "rust-core":
                         meters[job] = rust_core(batch, threads, substeps)
-                    elif impl == "python-vec":
-                        meters[job] = python_vec(batch)
+                    elif impl in PYTHON_PATHS:
+                        meters[job] = python_vec(batch, impl)
                     else:
                         meters[job] = numpy_vec(batch, substeps)
                 best[job] = max(best[job], meters[job](budget / repeats))
@@ -280,7 +315,7 @@ def markdown(rows: list[dict[str, Any]], peak: dict[int, float], default: int) -
         )
     if pairs:
         lines += ["", f"| batch | substeps | Rust, 1 thread / NumPy | Rust, {cores} threads / NumPy |", "|---:|---:|---:|---:|", *pairs]
-    lines += ["", *targets(rows, cores), "", *ceiling(rows, peak, cores, default)]
+    lines += ["", *targets(rows, cores), "", *bindings(rows, cores), "", *ceiling(rows, peak, cores, default)]
     return "\n".join(lines) + "\n"
 
 
@@ -311,6 +346,61 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
             f"| < {TARGET_PYTHON_US:.0f} µs per cycle at batch 1 through Python "
             f"| {us:,.1f} µs at {single[0]['substeps']} substeps | {_yes(us < TARGET_PYTHON_US)} |"
         )
+    return out
+
+
+#: The targets of the throughput issue for the bindings and the other configurations.
+TARGET_BINDING_OVERHEAD = 0.15
+TARGET_BINDING_US_AT_1 = 30.0
+TARGET_CONFIG_RATIO = 1.5
+
+
+def bindings(rows: list[dict[str, Any]], cores: int) -> list[str]:
+    """What a step costs through each Python path against the core alone (µs per call and
+    per vehicle-cycle), and the targets for the bindings and the other configurations."""
+    out = [
+        "| batch | core, µs per call | make_vec, µs per call | SB3 adapter, µs per call | make_vec over the core | SB3 over the core |",
+        "|---:|---:|---:|---:|---:|---:|",
+    ]
+    core = {r["batch"]: r for r in pick(rows, "rust-core", threads=cores) if r["substeps"] == rows[0]["substeps"]}
+    vec = {r["batch"]: r for r in pick(rows, "python-vec")}
+    sb3 = {r["batch"]: r for r in pick(rows, "python-sb3")}
+
+    def per_call(r: dict[str, Any] | None) -> str:
+        return f"{r['batch'] * 1e6 / r['cycles_per_s']:,.1f}" if r else "-"
+
+    def over(r: dict[str, Any] | None, c: dict[str, Any]) -> str:
+        return f"{c['cycles_per_s'] / r['cycles_per_s'] - 1:+.0%}" if r else "-"
+
+    for batch in sorted(vec):
+        c = core.get(batch)
+        if c is None:
+            continue
+        out.append(
+            f"| {batch} | {per_call(c)} | {per_call(vec[batch])} | {per_call(sb3.get(batch))} "
+            f"| {over(vec[batch], c)} | {over(sb3.get(batch), c)} |"
+        )
+    out += ["", "| target | measured | met |", "|---|---|---|"]
+    for name, table in (("make_vec", vec), ("the SB3 adapter", sb3)):
+        worst = [(b, core[b]["cycles_per_s"] / table[b]["cycles_per_s"] - 1) for b in sorted(table) if b >= 16 and b in core]
+        if worst:
+            b, x = max(worst, key=lambda w: w[1])
+            out.append(
+                f"| {name} within {TARGET_BINDING_OVERHEAD:.0%} of the core per vehicle-cycle at batch ≥ 16 "
+                f"| worst {x:+.0%} (batch {b}) | {_yes(x <= TARGET_BINDING_OVERHEAD)} |"
+            )
+        if 1 in table:
+            us = 1e6 / table[1]["cycles_per_s"]
+            out.append(f"| {name} under {TARGET_BINDING_US_AT_1:.0f} µs per call at batch 1 | {us:,.1f} µs | {_yes(us < TARGET_BINDING_US_AT_1)} |")
+    for impl, what in (("python-vec-scfm", "SCFM actuation, per-vehicle commands"), ("python-vec-relative", "relative airflow")):
+        for r in pick(rows, impl, batch=256):
+            base = pick(rows, "python-vec", batch=256)
+            if base:
+                x = base[0]["cycles_per_s"] / r["cycles_per_s"]
+                out.append(
+                    f"| {what} within {TARGET_CONFIG_RATIO}x of the default per vehicle-cycle at batch 256 "
+                    f"| {x:,.2f}x | {_yes(x <= TARGET_CONFIG_RATIO)} |"
+                )
     return out
 
 

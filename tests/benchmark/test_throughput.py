@@ -14,9 +14,12 @@ def test_run_writes_the_csv_and_the_markdown_and_returns_the_rows(tmp_path):
     with (tmp_path / "throughput.csv").open() as fh:
         written = list(csv.DictReader(fh))
     assert list(written[0]) == list(COLUMNS) and len(written) == len(rows)
-    assert {r["implementation"] for r in rows} == {"rust-core", "python-vec", "numpy"}
+    assert {r["implementation"] for r in rows} == {"rust-core", "python-vec", "python-sb3", "python-vec-scfm", "python-vec-relative", "numpy"}
     assert all(r["cycles_per_s"] > 0 and r["substeps"] == default_substeps() for r in rows)
-    assert "Each rate is the best of its rounds." in (tmp_path / "throughput.md").read_text()
+    md = (tmp_path / "throughput.md").read_text()
+    assert "Each rate is the best of its rounds." in md
+    assert "| batch | core, µs per call | make_vec, µs per call | SB3 adapter, µs per call |" in md
+    assert "| python-vec-scfm | 2 | 16 |" in md or "| python-vec-scfm | 1 | 16 |" in md
     assert not (tmp_path / "throughput.png").exists()  # drawn by the command, not here
 
 

@@ -17,7 +17,7 @@ def test_bench_throughput_writes_its_csv(tmp_path):
     with (tmp_path / "throughput.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert set(COLUMNS) <= set(rows[0])
-    assert {row["implementation"] for row in rows} == {"rust-core", "python-vec", "numpy"}
+    assert {row["implementation"] for row in rows} == {"rust-core", "python-vec", "python-sb3", "python-vec-scfm", "python-vec-relative", "numpy"}
     for row in rows:
         assert float(row["cycles_per_s"]) > 0 and math.isfinite(float(row["lift_rel_error"]))
     default = [row for row in rows if row["substeps"] == "160"]
