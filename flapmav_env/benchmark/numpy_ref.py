@@ -52,6 +52,28 @@ def _etd(lam: float, h: float) -> tuple[float, float, float, float, float, float
     )
 
 
+def abs_simpson(a: np.ndarray, m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The integral over [0, 1] of |q| for the quadratic q through (0, a), (1/2, m), (1, b),
+    elementwise: ``flapmav_core::energy::abs_simpson``, the same arithmetic."""
+    c0, c1, c2 = a, 4.0 * m - 3.0 * a - b, 2.0 * (a + b) - 4.0 * m
+
+    def integral(s: np.ndarray | float) -> np.ndarray:
+        return s * (c0 + s * (0.5 * c1 + s * (c2 / 3.0)))
+
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(m)), np.abs(b))
+    quadratic = np.abs(c2) > 1e-12 * scale
+    disc = c1 * c1 - 4.0 * c2 * c0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = -0.5 * (c1 + np.copysign(np.sqrt(np.maximum(disc, 0.0)), c1))
+        two = quadratic & (disc > 0.0)
+        r1 = np.where(two, q / c2, np.where(~quadratic & (c1 != 0.0), -c0 / c1, 1.0))
+        r2 = np.where(two & (q != 0.0), c0 / q, 1.0)
+    r1, r2 = np.clip(np.nan_to_num(r1, nan=1.0), 0.0, 1.0), np.clip(np.nan_to_num(r2, nan=1.0), 0.0, 1.0)
+    lo, hi = np.minimum(r1, r2), np.maximum(r1, r2)
+    q_lo, q_hi = integral(lo), integral(hi)
+    return np.abs(q_lo) + np.abs(q_hi - q_lo) + np.abs(integral(1.0) - q_hi)
+
+
 class NumpyVehicles:
     """A batch of vehicles under one fixed command, stepped a stroke cycle at a time."""
 
@@ -62,7 +84,9 @@ class NumpyVehicles:
             raise ValueError(f"states must be (batch, {N}), got {self.y.shape}")
         self.krot, self.psi0, self.omega, self.split, self.bias = krot, psi0, omega, split, bias
 
-    def _rates(self, t: float, y: np.ndarray, back: bool, half_start: float, omega_h: float) -> np.ndarray:
+    def _rates(self, t: float, y: np.ndarray, back: bool, half_start: float, omega_h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The state's rates (the stroke energy's left at zero) and each wing's signed stroke
+        power (batch x 2), whose magnitudes the step integrates (§4)."""
         p = self.p
         r_cop = p["r_cop_per_span"] * p["wing_span"]
         z_cop = p["z_cop_per_span"] * p["wing_span"]
@@ -94,10 +118,11 @@ class NumpyVehicles:
         v = y[:, VEL : VEL + 3]
         om = y[:, OMEGA : OMEGA + 3]
         dy = np.zeros_like(y)
+        power = np.zeros((y.shape[0], 2))
         force = np.zeros((y.shape[0], 3))
         torque = np.zeros((y.shape[0], 3))
         sin_phi, cos_phi = np.sin(phi), np.cos(phi)
-        for i, mirror in ((WING_R, 1.0), (WING_L, -1.0)):
+        for side, (i, mirror) in enumerate(((WING_R, 1.0), (WING_L, -1.0))):
             psi, dpsi, logk, psi0f = (y[:, i + j] for j in range(4))
             sin_psi, cos_psi = np.sin(psi), np.cos(psi)
             # §2.2-2.3, hover airflow: alpha = pi/2 + s psi.
@@ -118,7 +143,7 @@ class NumpyVehicles:
             dk = krot * math.log(10) * dlogk
             dy[:, i], dy[:, i + 1], dy[:, i + 2], dy[:, i + 3] = dpsi, ddpsi, dlogk, dpsi0
             tau = -r_cop * along_t + p["j_phi"] * ddphi + p["b_phi"] * dphi
-            dy[:, E_STROKE] += np.abs(tau * dphi)
+            power[:, side] = tau * dphi
             dy[:, E_IMP] += np.abs(krot * krot * dk / (8 * p["a2r6"]) + 0.5 * dk * defl * defl - krot * defl * dpsi0)
             # §3.2 geometry of the right wing; the left one mirrored in y.
             e_t = np.stack([cos_phi, sin_phi, np.zeros_like(phi)], axis=1)
@@ -145,7 +170,7 @@ class NumpyVehicles:
         dy[:, QUAT + 3] = 0.5 * (qw * oz + qx * oy - qy * ox)
         dy[:, OMEGA : OMEGA + 3] = dom
         dy[:, BIAS] = dbias
-        return dy
+        return dy, power
 
     def step_cycle(self) -> None:
         """One stroke cycle, cut at the reversals into ``substeps_per_cycle`` substeps."""
@@ -164,13 +189,14 @@ class NumpyVehicles:
             y = self.y
             for k in range(n):
                 t = t0 + k * h
-                nu = self._rates(t, y, back, t0, omega_h)
+                nu, pu = self._rates(t, y, back, t0, omega_h)
                 a = e_half * y + q * nu
-                na = self._rates(t + 0.5 * h, a, back, t0, omega_h)
+                na, pa = self._rates(t + 0.5 * h, a, back, t0, omega_h)
                 b = e_half * y + q * na
-                nb = self._rates(t + 0.5 * h, b, back, t0, omega_h)
+                nb, pb = self._rates(t + 0.5 * h, b, back, t0, omega_h)
                 c = e_half * a + q * (2 * nb - nu)
-                nc = self._rates(t + h, c, back, t0, omega_h)
+                nc, pc = self._rates(t + h, c, back, t0, omega_h)
                 y = e * y + f1 * nu + 2 * f2 * (na + nb) + f3 * nc
+                y[:, E_STROKE] += h * abs_simpson(pu, 0.5 * (pa + pb), pc).sum(axis=1)
                 y[:, QUAT : QUAT + 4] /= np.linalg.norm(y[:, QUAT : QUAT + 4], axis=1, keepdims=True)
             self.y = y

@@ -56,7 +56,7 @@ BATCHES = (1, 16, 256, 1024, 4096)
 #: Seconds per case, all rounds together, and the number of rounds (see :func:`run`).
 BUDGET_S = 2.0
 REPEATS = 5
-SUBSTEPS = (80, 100, 120, 160, 200)
+SUBSTEPS = (60, 70, 80, 100, 120, 160, 200)
 #: The batch of the throughput targets (issue 5), and the NumPy comparison at every substep setting.
 TARGET_BATCH = 1024
 #: The targets: cycles per second at TARGET_BATCH on all cores, with the stroke-averaged

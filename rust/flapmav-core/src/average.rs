@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::aero;
 use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record, Table};
-use crate::integrate::rk4_step;
+use crate::integrate::rk4_step_abs;
 use crate::parallel::map_parts;
 use crate::params::Params;
 use crate::stroke::{CycleGrid, Stroke};
@@ -160,7 +160,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
         for (half, steps, h) in grid.halves() {
             let s = half.sign();
             for j in 0..steps {
-                rk4_step(&mut y, f64::from(j) * h, h, |tau, y| {
+                rk4_step_abs(&mut y, f64::from(j) * h, h, &[P_STROKE], |tau, y| {
                     let kin = cmd.stroke.kinematics(half, tau);
                     let w = unpack(y);
                     let force = aero::hover_force(p, w.psi, w.dpsi, kin.dphi, s);
@@ -170,7 +170,7 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
                     dy[LIFT] = force.along_z;
                     dy[THRUST] = force.forward(kin.phi);
                     dy[LATERAL] = force.outward(kin.phi);
-                    dy[P_STROKE] = r.stroke_power;
+                    dy[P_STROKE] = r.stroke_power_signed;
                     dy[P_IMP] = r.impedance_power;
                     dy
                 });
@@ -242,5 +242,21 @@ mod tests {
         assert!(e.starts_with("krot = -0.001"), "{e}");
         let e = stroke_average(&p, &cmd(1e-3, 1.6)).unwrap_err().to_string();
         assert!(e.starts_with("psi0 = 1.6 rad") && e.contains("(-90, 90) deg"), "{e}");
+    }
+
+    #[test]
+    fn the_stroke_power_converges_with_lift_and_thrust() {
+        // Its quadrature handles the sign changes of tau_phi phi_dot (energy::abs_simpson), so
+        // at the substeps where lift and thrust are within 1e-5, so is the stroke power.
+        let fine = Params { substeps_per_cycle: 4000, ..Params::default() };
+        let c = cmd(crate::trim::trim(&fine).unwrap().k_op, -0.17);
+        let reference = stroke_average(&fine, &c).unwrap();
+        for n in [80, 160] {
+            let got = stroke_average(&Params { substeps_per_cycle: n, ..Params::default() }, &c).unwrap();
+            let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+            assert!(rel(got.lift_N, reference.lift_N) < 1e-5, "{n}");
+            assert!(rel(got.thrust_N, reference.thrust_N) < 1e-5, "{n}");
+            assert!(rel(got.stroke_power_W, reference.stroke_power_W) < 1e-6, "{n}: {got:?}");
+        }
     }
 }

@@ -12,7 +12,44 @@ pub fn stroke_torque(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
 
 /// Stroke power P_phi = |tau_phi phi_dot| (§4), W.
 pub fn stroke_power(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
-    (stroke_torque(p, along_t, dphi, ddphi) * dphi).abs()
+    signed_stroke_power(p, along_t, dphi, ddphi).abs()
+}
+
+/// tau_phi phi_dot (§4), W: the stroke power before its magnitude is taken, which the
+/// integrators need to find where it changes sign (see [`abs_simpson`]).
+pub fn signed_stroke_power(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
+    stroke_torque(p, along_t, dphi, ddphi) * dphi
+}
+
+/// The integral over [0, 1] of |q|, for the quadratic q through (0, `a`), (1/2, `m`) and
+/// (1, `b`): how a step of RK4 integrates a power that counts by magnitude (§4), with `a`,
+/// `m` and `b` the power at the step's start, middle (the mean of the two middle stages)
+/// and end. Where q keeps its sign this is RK4's own weighting, |a + 4 m + b| / 6; where it
+/// changes sign inside the step, the pieces between its roots are integrated exactly, so
+/// the kink of |P| there does not cost the quadrature its order (a plain RK4 of |P| loses
+/// it, and the stroke power then converges at third order while lift and thrust converge
+/// at fourth).
+#[inline]
+pub fn abs_simpson(a: f64, m: f64, b: f64) -> f64 {
+    // q(s) = c0 + c1 s + c2 s^2, and its integral from 0, Q(s).
+    let (c0, c1, c2) = (a, 4.0 * m - 3.0 * a - b, 2.0 * (a + b) - 4.0 * m);
+    let integral = |s: f64| s * (c0 + s * (0.5 * c1 + s * (c2 / 3.0)));
+    // The roots of q, clamped into [0, 1] (a root outside makes an empty piece).
+    let scale = a.abs().max(m.abs()).max(b.abs());
+    let (mut r1, mut r2) = (1.0, 1.0);
+    if c2.abs() > 1e-12 * scale {
+        let disc = c1 * c1 - 4.0 * c2 * c0;
+        if disc > 0.0 {
+            let q = -0.5 * (c1 + disc.sqrt().copysign(c1));
+            (r1, r2) = (q / c2, if q != 0.0 { c0 / q } else { 1.0 });
+        }
+    } else if c1 != 0.0 {
+        r1 = -c0 / c1;
+    }
+    let (lo, hi) = (r1.clamp(0.0, 1.0), r2.clamp(0.0, 1.0));
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    let (q_lo, q_hi) = (integral(lo), integral(hi));
+    q_lo.abs() + (q_hi - q_lo).abs() + (integral(1.0) - q_hi).abs()
 }
 
 /// Impedance-actuator power |P_IM| (§4), W, with
@@ -25,6 +62,52 @@ pub fn impedance_power(p: &Params, krot: f64, dkrot: f64, deflection: f64, dpsi0
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn abs_simpson_is_simpson_where_the_sign_holds_and_exact_on_a_quadratic_that_changes_it() {
+        // No sign change: RK4's own weights.
+        assert!((abs_simpson(1.0, 2.0, 3.0) - 2.0).abs() < 1e-15);
+        assert!((abs_simpson(-1.0, -2.0, -3.0) - 2.0).abs() < 1e-15);
+        // q = s - 1/3 (linear): |q| integrates to (1/3)^2 / 2 + (2/3)^2 / 2 = 5/18.
+        assert!((abs_simpson(-1.0 / 3.0, 1.0 / 6.0, 2.0 / 3.0) - 5.0 / 18.0).abs() < 1e-15);
+        // q = (s - 0.2)(s - 0.7): two roots; the exact integral of |q| over [0, 1].
+        let q = |s: f64| (s - 0.2) * (s - 0.7);
+        let big_q = |s: f64| s * s * s / 3.0 - 0.45 * s * s + 0.14 * s;
+        let exact = (big_q(0.2) - big_q(0.0)).abs() + (big_q(0.7) - big_q(0.2)).abs() + (big_q(1.0) - big_q(0.7)).abs();
+        assert!((abs_simpson(q(0.0), q(0.5), q(1.0)) - exact).abs() < 1e-15);
+        // A double root touches zero without changing sign.
+        assert!((abs_simpson(0.25, 0.0, 0.25) - 1.0 / 12.0).abs() < 1e-15);
+        assert_eq!(abs_simpson(0.0, 0.0, 0.0), 0.0);
+    }
+
+    /// The integral of |f| over [0, 1] in n steps: by abs_simpson, and by RK4's plain
+    /// weights applied to |f| (how the stroke power was integrated before).
+    fn quadratures(f: impl Fn(f64) -> f64, n: u32) -> (f64, f64) {
+        let h = 1.0 / f64::from(n);
+        let (mut rooted, mut plain) = (0.0, 0.0);
+        for j in 0..n {
+            let t = f64::from(j) * h;
+            let (a, m, b) = (f(t), f(t + 0.5 * h), f(t + h));
+            rooted += h * abs_simpson(a, m, b);
+            plain += h / 6.0 * (a.abs() + 4.0 * m.abs() + b.abs());
+        }
+        (rooted, plain)
+    }
+
+    #[test]
+    fn a_power_that_changes_sign_many_times_is_integrated_to_the_fourth_order() {
+        // 29 sign changes in [0, 1], none on the step grid.
+        let f = |t: f64| (2.0 * std::f64::consts::PI * 14.6 * t + 0.4).sin() + 0.3 * (5.0 * t).cos();
+        let (exact, _) = quadratures(f, 200_000);
+        let err = |n| {
+            let (rooted, plain) = quadratures(f, n);
+            ((rooted - exact).abs(), (plain - exact).abs())
+        };
+        let ((r1, p1), (r2, p2)) = (err(160), err(320));
+        assert!(r1 / r2 > 10.0, "abs_simpson converges at about fourth order: {r1:e} -> {r2:e}");
+        // The plain weights err by an order of magnitude more at the same steps.
+        assert!(r1 < 0.1 * p1 && r2 < 0.1 * p2, "{r1:e}, {r2:e} against {p1:e}, {p2:e}");
+    }
 
     #[test]
     fn a_held_impedance_costs_nothing() {

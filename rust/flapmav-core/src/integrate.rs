@@ -6,13 +6,32 @@
 
 /// Advances `y` by one RK4 step of size `h` from time `t`, for y' = f(t, y).
 #[inline]
-pub fn rk4_step<const N: usize>(y: &mut [f64; N], t: f64, h: f64, mut f: impl FnMut(f64, &[f64; N]) -> [f64; N]) {
+pub fn rk4_step<const N: usize>(y: &mut [f64; N], t: f64, h: f64, f: impl FnMut(f64, &[f64; N]) -> [f64; N]) {
+    rk4_step_abs(y, t, h, &[], f);
+}
+
+/// [`rk4_step`], except that the components in `magnitudes` integrate the magnitude of what
+/// `f` gives for them (a power that counts by magnitude, §4), through
+/// [`crate::energy::abs_simpson`] on the stage values. Such a component must not feed back
+/// into `f`.
+#[inline]
+pub fn rk4_step_abs<const N: usize>(
+    y: &mut [f64; N],
+    t: f64,
+    h: f64,
+    magnitudes: &[usize],
+    mut f: impl FnMut(f64, &[f64; N]) -> [f64; N],
+) {
     let k1 = f(t, y);
     let k2 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k1));
     let k3 = f(t + 0.5 * h, &axpy(y, 0.5 * h, &k2));
     let k4 = f(t + h, &axpy(y, h, &k3));
     for i in 0..N {
-        y[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        y[i] += if magnitudes.contains(&i) {
+            h * crate::energy::abs_simpson(k1[i], 0.5 * (k2[i] + k3[i]), k4[i])
+        } else {
+            h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        };
     }
 }
 

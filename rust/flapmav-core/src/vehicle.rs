@@ -34,6 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aero::{self, PlaneForce};
 use crate::average::{periodic_wing_state, WingCommand};
+use crate::energy::abs_simpson;
 use crate::error::{check_field, Error, Range};
 use crate::fields::{Span, Table};
 use crate::parallel::map_parts;
@@ -393,8 +394,11 @@ struct Context<'a> {
 }
 
 /// Derivative of the flat state at time `t` from the start of the cycle, without the
-/// body's linear rotational damping (it is applied exactly by the integrating factor).
-fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
+/// body's linear rotational damping (it is applied exactly by the integrating factor), and
+/// the signed stroke power tau_phi phi_dot of each wing, `[RIGHT, LEFT]`. The stroke
+/// energy's own rate is left at zero: the step integrates the magnitudes of these powers
+/// itself ([`crate::energy::abs_simpson`], §4).
+fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
     let p = ctx.p;
     let q_raw = Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]);
     let attitude = UnitQuaternion::new_normalize(q_raw);
@@ -406,6 +410,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
     let ddbias = -ctx.omega_c * dbias;
 
     let mut dy = [0.0; N];
+    let mut stroke_power = [0.0; 2];
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     // The stroke of a wing, and the sine and cosine of its angle; computed once when both
@@ -440,7 +445,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
         };
         let r = wing_rates(p, &kin, &w, &ctx.targets[side], &plane);
         dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
-        dy[E_STROKE] += r.stroke_power;
+        stroke_power[side] = r.stroke_power_signed;
         dy[E_IMP] += r.impedance_power;
         let f = e_t * plane.along_t + Vector3::z() * plane.along_z;
         let (cop, f) = if side == RIGHT { (cop, f) } else { (mirror(&cop), mirror(&f)) };
@@ -462,7 +467,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> [f64; N] {
     dy[QUAT..QUAT + 4].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
     set3(&mut dy, OMEGA, &domega);
     dy[BIAS] = dbias;
-    dy
+    (dy, stroke_power)
 }
 
 /// The coefficients of one ETDRK4 step of size h for the components with linear decay
@@ -519,25 +524,29 @@ impl Etd {
 /// form, it stays accurate in the stiff, forced limit, where Omega_z follows the yaw torque
 /// within 38 us.
 fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) {
-    let nu = rates(ctx, t, y);
+    let (nu, pu) = rates(ctx, t, y);
     let mut a = [0.0; N];
     for i in 0..N {
         a[i] = etd[i].e_half * y[i] + etd[i].q * nu[i];
     }
-    let na = rates(ctx, t + 0.5 * h, &a);
+    let (na, pa) = rates(ctx, t + 0.5 * h, &a);
     let mut b = [0.0; N];
     for i in 0..N {
         b[i] = etd[i].e_half * y[i] + etd[i].q * na[i];
     }
-    let nb = rates(ctx, t + 0.5 * h, &b);
+    let (nb, pb) = rates(ctx, t + 0.5 * h, &b);
     let mut c = [0.0; N];
     for i in 0..N {
         c[i] = etd[i].e_half * a[i] + etd[i].q * (2.0 * nb[i] - nu[i]);
     }
-    let nc = rates(ctx, t + h, &c);
+    let (nc, pc) = rates(ctx, t + h, &c);
     for i in 0..N {
         let k = &etd[i];
         y[i] = k.e * y[i] + k.f1 * nu[i] + 2.0 * k.f2 * (na[i] + nb[i]) + k.f3 * nc[i];
+    }
+    // §4: the stroke power counts by magnitude, integrated across its sign changes.
+    for side in [RIGHT, LEFT] {
+        y[E_STROKE] += h * abs_simpson(pu[side], 0.5 * (pa[side] + pb[side]), pc[side]);
     }
     // Keep the attitude a unit quaternion.
     let norm = y[QUAT..QUAT + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -863,7 +872,7 @@ mod tests {
             rates(&ctx, 0.004, &y)
         };
         let (hover, relative) = (eval(Airflow::Hover), eval(Airflow::Relative));
-        for (a, b) in hover.iter().zip(&relative) {
+        for (a, b) in hover.0.iter().chain(&hover.1).zip(relative.0.iter().chain(&relative.1)) {
             assert!((a - b).abs() <= 1e-9 * a.abs().max(1e-3), "{a} {b}");
         }
     }

@@ -77,8 +77,9 @@ impl WingState {
 pub struct WingRates {
     /// d/dt of each field of [`WingState`].
     pub d: WingState,
-    /// Stroke power P_phi (W), §4.
-    pub stroke_power: f64,
+    /// tau_phi phi_dot (W), §4, signed: the stroke power is its magnitude, which the
+    /// integrators take with [`crate::energy::abs_simpson`].
+    pub stroke_power_signed: f64,
     /// Impedance-actuator power |P_IM| (W), §4.
     pub impedance_power: f64,
 }
@@ -103,7 +104,7 @@ pub fn wing_rates(
     let dkrot = krot * LN_10 * d_log10_krot;
     WingRates {
         d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
-        stroke_power: energy::stroke_power(p, force.along_t, kin.dphi, kin.ddphi),
+        stroke_power_signed: energy::signed_stroke_power(p, force.along_t, kin.dphi, kin.ddphi),
         impedance_power: energy::impedance_power(p, krot, dkrot, deflection, dpsi0),
     }
 }

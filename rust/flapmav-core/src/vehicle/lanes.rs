@@ -20,6 +20,7 @@
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
 use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
+use crate::energy::abs_simpson;
 use crate::params::{Airflow, Params};
 use crate::simd::Build;
 use crate::stroke::{Half, Stroke, StrokeKinematics};
@@ -229,7 +230,7 @@ impl<const L: usize> Inputs<L> {
 }
 
 /// [`super::rates`] for all lanes: one branch-free loop over them, written out so that it
-/// vectorises.
+/// vectorises. `power` gets each wing's signed stroke power, `[RIGHT, LEFT]`.
 #[inline(always)]
 fn rates<const L: usize, const FMA: bool>(
     c: &Ctx,
@@ -237,9 +238,10 @@ fn rates<const L: usize, const FMA: bool>(
     st: StrokeKinematics,
     y: &State<L>,
     dy: &mut State<L>,
+    power: &mut [[f64; L]; 2],
 ) {
     for l in 0..L {
-        rates_lane::<L, FMA>(c, u, st, y, dy, l);
+        rates_lane::<L, FMA>(c, u, st, y, dy, power, l);
     }
 }
 
@@ -251,6 +253,7 @@ fn rates_lane<const L: usize, const FMA: bool>(
     st: StrokeKinematics,
     y: &State<L>,
     dy: &mut State<L>,
+    power: &mut [[f64; L]; 2],
     l: usize,
 ) {
     let fma = madd::<FMA>;
@@ -282,7 +285,9 @@ fn rates_lane<const L: usize, const FMA: bool>(
     let lw = wing_lane::<L, FMA>(c, u, &geo, y, dy, l, 1, trig[1], krot[1]);
     let (fx, fy, fz) = (r.f[0] + lw.f[0], r.f[1] + lw.f[1], r.f[2] + lw.f[2]);
     let (tx, ty, tz) = (r.t[0] + lw.t[0], r.t[1] + lw.t[1], r.t[2] + lw.t[2]);
-    dy[E_STROKE][l] = r.p_stroke + lw.p_stroke;
+    // The stroke energy is integrated by the step, from the signed powers (§4).
+    dy[E_STROKE][l] = 0.0;
+    (power[0][l], power[1][l]) = (r.p_stroke, lw.p_stroke);
     dy[E_IMP][l] = r.p_imp + lw.p_imp;
     // §3.3, with gravity and the external force turned into body axes by R^T.
     let (ex, ey, ez) = (u.force[0][l], u.force[1][l], u.force[2][l]);
@@ -324,6 +329,7 @@ struct WingGeometry {
 struct WingOut {
     f: [f64; 3],
     t: [f64; 3],
+    /// Signed: tau_phi phi_dot (§4).
     p_stroke: f64,
     p_imp: f64,
 }
@@ -376,7 +382,7 @@ fn wing_lane<const L: usize, const FMA: bool>(
         f: [wx, wy, wz],
         t: [fma(cy, wz, -(cz * wy)), fma(cz, wx, -(cx * wz)), fma(cx, wy, -(cy * wx))],
         // §4.
-        p_stroke: (fma(-c.r_cop, along_t, fma(c.j_phi, g.ddphi, c.b_phi * g.dphi)) * g.dphi).abs(),
+        p_stroke: fma(-c.r_cop, along_t, fma(c.j_phi, g.ddphi, c.b_phi * g.dphi)) * g.dphi,
         p_imp: fma(krot * krot * dk, c.inv_8_a2r6, fma(0.5 * dk * defl, defl, -(krot * defl * dpsi0))).abs(),
     }
 }
@@ -477,6 +483,7 @@ fn step_group_impl<const L: usize, const FMA: bool>(
     let substeps = f64::from(p.substeps_per_cycle);
     let (mut nu, mut na, mut nb, mut nc) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
     let (mut a, mut b, mut c) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
+    let (mut pu, mut pa, mut pb, mut pc) = ([[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2]);
     for (half, t0, t1) in [(Half::Back, 0.0, reversal), (Half::Fore, reversal, period)] {
         if t1 <= t0 {
             continue;
@@ -495,29 +502,35 @@ fn step_group_impl<const L: usize, const FMA: bool>(
             let t = t0 + f64::from(j) * h;
             // The end of one substep is the start of the next: its kinematics are reused.
             let (s1, s2) = (stage(t + 0.5 * h), stage(t + h));
-            rates::<L, FMA>(&ctx, &inputs, s0, &y, &mut nu);
+            rates::<L, FMA>(&ctx, &inputs, s0, &y, &mut nu, &mut pu);
             for i in 0..N {
                 for l in 0..L {
                     a[i][l] = etd[i].e_half * y[i][l] + etd[i].q * nu[i][l];
                 }
             }
-            rates::<L, FMA>(&ctx, &inputs, s1, &a, &mut na);
+            rates::<L, FMA>(&ctx, &inputs, s1, &a, &mut na, &mut pa);
             for i in 0..N {
                 for l in 0..L {
                     b[i][l] = etd[i].e_half * y[i][l] + etd[i].q * na[i][l];
                 }
             }
-            rates::<L, FMA>(&ctx, &inputs, s1, &b, &mut nb);
+            rates::<L, FMA>(&ctx, &inputs, s1, &b, &mut nb, &mut pb);
             for i in 0..N {
                 for l in 0..L {
                     c[i][l] = etd[i].e_half * a[i][l] + etd[i].q * (2.0 * nb[i][l] - nu[i][l]);
                 }
             }
-            rates::<L, FMA>(&ctx, &inputs, s2, &c, &mut nc);
+            rates::<L, FMA>(&ctx, &inputs, s2, &c, &mut nc, &mut pc);
             for i in 0..N {
                 let k = &etd[i];
                 for l in 0..L {
                     y[i][l] = k.e * y[i][l] + k.f1 * nu[i][l] + 2.0 * k.f2 * (na[i][l] + nb[i][l]) + k.f3 * nc[i][l];
+                }
+            }
+            // §4: the stroke power counts by magnitude, integrated across its sign changes.
+            for side in 0..2 {
+                for l in 0..L {
+                    y[E_STROKE][l] += h * abs_simpson(pu[side][l], 0.5 * (pa[side][l] + pb[side][l]), pc[side][l]);
                 }
             }
             for l in 0..L {
