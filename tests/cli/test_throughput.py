@@ -5,6 +5,7 @@ import math
 import subprocess
 import sys
 
+import flapmav_env as fm
 from flapmav_env.benchmark.throughput import COLUMNS
 
 
@@ -20,7 +21,7 @@ def test_bench_throughput_writes_its_csv(tmp_path):
     assert {row["implementation"] for row in rows} == {"rust-core", "python-vec", "python-sb3", "python-vec-scfm", "python-vec-relative", "numpy"}
     for row in rows:
         assert float(row["cycles_per_s"]) > 0 and math.isfinite(float(row["lift_rel_error"]))
-    default = [row for row in rows if row["substeps"] == "160"]
+    default = [row for row in rows if row["substeps"] == str(fm.Params().substeps_per_cycle)]
     assert all(float(row["lift_rel_error"]) < 1e-4 for row in default)
     assert (tmp_path / "throughput.png").stat().st_size > 0
     md = (tmp_path / "throughput.md").read_text()

@@ -100,7 +100,10 @@ field_table! {
     /// on log10(k_rot) and on psi0 (§2.4).
     impedance_filter_hz: f64 = 10.0, "Hz", Range::Positive;
     /// RK4 substeps per stroke cycle (§2.5); stroke reversals fall on substep boundaries.
-    substeps_per_cycle: u32 = 160, "1", Range::AtLeast(8);
+    /// The default is the smallest setting of `flapmav bench-throughput`'s accuracy table at
+    /// which the stroke-averaged lift, thrust and stroke power are all within 1e-5 of a
+    /// converged integration (README, "Throughput").
+    substeps_per_cycle: u32 = 70, "1", Range::AtLeast(8);
     /// How the air meets the wings in flight (§3.4): "hover" (the thesis's model) or "relative".
     airflow: Airflow = Airflow::Hover, "1", Range::OneOf("\"hover\", \"relative\"");
     /// Cycles flown from rest before a stroke average is taken, so that the motion is

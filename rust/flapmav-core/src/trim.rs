@@ -36,10 +36,13 @@ impl Record for Trim {
 
 /// Where the lift peak is searched for: log10(k_rot) from here ...
 const LOG10_K_LO: f64 = -4.0;
-/// ... to here.
-const LOG10_K_HI: f64 = 0.0;
-/// Grid of the coarse scan.
-const SCAN_POINTS: usize = 41;
+/// ... to here (k_rot = 0.1 N*m/rad, five times the control range's top). A stiffer spring
+/// would only make the wing's pitch oscillation (sqrt(k_rot / J_psi), 2,500 rad/s here)
+/// too fast for RK4 at a coarse step: at 1 N*m/rad the scan diverged below about 110
+/// substeps per cycle.
+const LOG10_K_HI: f64 = -1.0;
+/// Grid of the coarse scan (a tenth of a decade apart).
+const SCAN_POINTS: usize = 31;
 
 fn lifts(p: &Params, log10_k: &[f64]) -> Result<Vec<f64>, Error> {
     let stroke = Stroke::nominal(p);
@@ -115,6 +118,15 @@ mod tests {
         assert!((t.lift_N / p.weight_N() - 0.5).abs() < 1e-9, "{t:?}");
         assert!(t.k_op > t.k_peak);
         assert!((1.4e-3..2.0e-3).contains(&t.k_peak), "peak near 1.5e-3 to 1.8e-3 (§5): {t:?}");
+    }
+
+    #[test]
+    fn the_trim_holds_at_coarse_steps() {
+        let fine = trim(&Params::default()).unwrap();
+        for n in [60, 80, 100] {
+            let t = trim(&Params { substeps_per_cycle: n, ..Params::default() }).unwrap();
+            assert!((t.k_op / fine.k_op - 1.0).abs() < 1e-4, "{n}: {t:?}");
+        }
     }
 
     #[test]
