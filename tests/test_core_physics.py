@@ -6,7 +6,10 @@ stepper's fast path against its plain path.
 Parity tolerance: each averaged force agrees within 1e-4 relative to the reference value,
 with the relative error of a force near zero (thrust at psi0 = 0) taken against 0.01 bw;
 the stroke power within 1e-4 relative. Pitch extremes (sampled at the substeps in Rust)
-within 0.01 deg.
+within 0.01 deg. These parity tests run the extension at ``FINE`` = 160 substeps per
+cycle, so that they hold the integrator to the reference; what the default substeps give
+is the accuracy table's business (``flapmav bench-throughput``, and the Rust tests of the
+default's errors).
 """
 
 import math
@@ -20,6 +23,7 @@ from flapmav_env import _core
 
 P = fm.Params()
 W = P.weight_N
+FINE = fm.Params(substeps_per_cycle=160)
 
 
 def lift_bw(krot, psi0=0.0, **kw):
@@ -125,7 +129,7 @@ CASES = [
 @pytest.mark.parametrize("krot, psi0_deg, bias_deg, split", CASES)
 def test_rust_matches_the_reference_integration(krot, psi0_deg, bias_deg, split):
     kw = dict(bias=math.radians(bias_deg), split=split)
-    fast = fm.stroke_average(krot, math.radians(psi0_deg), **kw)
+    fast = fm.stroke_average(krot, math.radians(psi0_deg), params=FINE, **kw)
     ref = reference.stroke_average(krot, math.radians(psi0_deg), **kw)
     for name in ("lift_N", "thrust_N", "lateral_N"):
         a, b = getattr(fast, name), getattr(ref, name)
@@ -188,7 +192,7 @@ def test_the_impedance_power_has_all_three_terms_of_model_4():
         state[0, at[side] + 2 : at[side] + 4] = start[2:]
     state[0, at["energy_stroke_J"]] = state[0, at["energy_impedance_J"]] = 0.0
     command = dict(krot=k, psi0=0.2, omega=fm.Params().stroke_omega, split=0.5, bias=0.0)
-    _core.time_step_batch(state, cycles=1, threads=1, params=None, plain=False, **command)
+    _core.time_step_batch(state, cycles=1, threads=1, params=FINE, plain=False, **command)
     # Both wings alike: each spends half.
     e_stroke, e_imp = state[0, at["energy_stroke_J"]] / 2, state[0, at["energy_impedance_J"]] / 2
     ref_stroke, ref_imp = reference.wing_cycle_energies(k, 0.2, start)

@@ -181,7 +181,8 @@ class NumpyVehicles:
         lam[OMEGA : OMEGA + 3] = [p["b_omega"] / p["j_roll"], p["b_omega"] / p["j_pitch"], p["b_omega"] / p["j_yaw"]]
         substeps = p["substeps_per_cycle"]
         for back, t0, t1 in ((True, 0.0, back_end), (False, back_end, period)):
-            n = max(1, round(substeps * (t1 - t0) / period))
+            # Rust's f64::round (half away from zero), not Python's round (half to even).
+            n = max(1, math.floor(substeps * (t1 - t0) / period + 0.5))
             h = (t1 - t0) / n
             coef = np.array([_etd(l, h) for l in lam]).T  # 6 x N
             e, e_half, q, f1, f2, f3 = coef

@@ -24,7 +24,8 @@ pub enum Actuation {
 /// - v1: the observation holds the reference's velocity and acceleration (the baselines'
 ///   pitch reference needs them); the flight box follows the reference; the baselines'
 ///   actions come from the pitch reference, force feed-forward and steering of
-///   `control`; the Turn task.
+///   `control`; every episode ends exactly on its duration; the Turn task; the stroke
+///   power integrated across its sign changes, and 70 substeps per cycle by default.
 pub const ENV_VERSION: u32 = 1;
 
 /// Which reference the episodes fly.
