@@ -247,11 +247,12 @@ mod tests {
     #[test]
     fn the_stroke_power_converges_with_lift_and_thrust() {
         // Its quadrature handles the sign changes of tau_phi phi_dot (energy::abs_simpson), so
-        // at the substeps where lift and thrust are within 1e-5, so is the stroke power.
+        // at the substeps where lift and thrust are within 1e-5, so is the stroke power; the
+        // default is such a setting.
         let fine = Params { substeps_per_cycle: 4000, ..Params::default() };
         let c = cmd(crate::trim::trim(&fine).unwrap().k_op, -0.17);
         let reference = stroke_average(&fine, &c).unwrap();
-        for n in [80, 160] {
+        for n in [Params::default().substeps_per_cycle, 80, 160] {
             let got = stroke_average(&Params { substeps_per_cycle: n, ..Params::default() }, &c).unwrap();
             let rel = |a: f64, b: f64| (a / b - 1.0).abs();
             assert!(rel(got.lift_N, reference.lift_N) < 1e-5, "{n}");
