@@ -42,8 +42,8 @@ results: build  ## Regenerate the committed results that the README shows, and i
 	else echo "skipped the thesis comparison: no $(FIGURES) (set FIGURES=path/to/THESIS_FIGURES.md)"; fi
 	$(PY) training/update_readme.py
 
-throughput: build  ## Measure throughput (a few minutes) into training/results/throughput; refresh the README
-	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --quiet
+throughput: build-train  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README
+	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
 	$(PY) training/update_readme.py
 
 SEED ?= 0

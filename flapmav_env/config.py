@@ -1,6 +1,7 @@
 """The configs: the model's :class:`Params`, an environment's :class:`EnvConfig` and a
 flight's :class:`FlightConfig` (gains and limits), all defined in the Rust core with their
-defaults, units and ranges, and the docs tables made from their field tables.
+defaults, units and ranges, and the docs tables made from their field tables; and the
+PPO training configs (:func:`ppo_config`), which are the training scripts' own.
 
 Python repeats none of it: ``Params.fields()`` and ``EnvConfig.fields()`` are the core's
 tables.
@@ -8,7 +9,9 @@ tables.
 
 from __future__ import annotations
 
+import json
 import textwrap
+import tomllib
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -24,6 +27,7 @@ __all__ = [
     "default_flight_config",
     "env_config",
     "flight_config",
+    "ppo_config",
     "rst_table",
 ]
 
@@ -79,3 +83,40 @@ def rst_table(header: Sequence[str], rows: Sequence[Sequence[str]], wrap: int | 
 
     rule = "  ".join("=" * w for w in widths)
     return "\n".join([rule, line(header), rule, *map(line, lines), rule])
+
+
+#: What a PPO config (``training/configs/*.toml``) holds where it says nothing.
+PPO_DEFAULTS: dict[str, Any] = {
+    "total_timesteps": 1_000_000,
+    "num_envs": 16,
+    "checkpoint_every": 100_000,
+    "env": {},
+    "ppo": {},
+    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
+}
+
+
+def ppo_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """A PPO config: the TOML file over ``PPO_DEFAULTS``, then ``section.key=value``
+    overrides (TOML values). It must name ``env_id``. Read by ``training/train_ppo.py`` and
+    by the PPO profile of ``flapmav bench-throughput``."""
+    path = Path(path)
+    cfg: dict[str, Any] = json.loads(json.dumps(PPO_DEFAULTS))
+    for key, value in tomllib.loads(path.read_text()).items():
+        if isinstance(value, dict):
+            cfg.setdefault(key, {}).update(value)
+        else:
+            cfg[key] = value
+    for item in overrides:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
+        key, raw = item.split("=", 1)
+        value = tomllib.loads(f"v = {raw}")["v"]
+        *sections, leaf = key.split(".")
+        node = cfg
+        for section in sections:
+            node = node.setdefault(section, {})
+        node[leaf] = value
+    if "env_id" not in cfg:
+        raise ValueError(f'{path}: the config must name env_id (e.g. env_id = "FlapMAV-Hover-v1")')
+    return cfg

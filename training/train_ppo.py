@@ -27,47 +27,22 @@ import platform
 import re
 import sys
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import flapmav_env  # noqa: F401  (registers the environments)
+from flapmav_env.config import ppo_config
 from flapmav_env.sb3 import FlapMavVecEnv
 from flapmav_env.tables import cpu_model
 
-DEFAULTS: dict[str, Any] = {
-    "total_timesteps": 1_000_000,
-    "num_envs": 16,
-    "checkpoint_every": 100_000,
-    "env": {},
-    "ppo": {},
-    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
-}
-
-
 def load_config(path: Path, overrides: list[str]) -> dict[str, Any]:
-    """The config file over the defaults, then ``section.key=value`` overrides (TOML values)."""
-    cfg: dict[str, Any] = json.loads(json.dumps(DEFAULTS))
-    for key, value in tomllib.loads(path.read_text()).items():
-        if isinstance(value, dict):
-            cfg.setdefault(key, {}).update(value)
-        else:
-            cfg[key] = value
-    for item in overrides:
-        if "=" not in item:
-            raise SystemExit(f"--set {item!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
-        key, raw = item.split("=", 1)
-        value = tomllib.loads(f"v = {raw}")["v"]
-        *sections, leaf = key.split(".")
-        node = cfg
-        for s in sections:
-            node = node.setdefault(s, {})
-        node[leaf] = value
-    if "env_id" not in cfg:
-        raise SystemExit(f"{path}: the config must name env_id (e.g. env_id = \"FlapMAV-Hover-v1\")")
-    return cfg
+    """The config (see :func:`flapmav_env.config.ppo_config`), or the reason it is not one."""
+    try:
+        return ppo_config(path, overrides)
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
 
 
 def make_env(cfg: dict[str, Any], seed: int, stats: Path | None = None):

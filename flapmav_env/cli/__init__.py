@@ -131,6 +131,15 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--budget", type=_finite, default=BUDGET_S, metavar="S", help=f"seconds per case, all rounds together (default {BUDGET_S:g}; about a minute in all)")
     tp.add_argument("--repeats", type=int, default=REPEATS, metavar="N", help=f"rounds, each measuring every case once; a case's best round counts (default {REPEATS})")
     tp.add_argument("--max-batch", type=int, default=max(BATCHES), metavar="N", help=f"largest batch (default {max(BATCHES)})")
+    tp.add_argument(
+        "--ppo-config",
+        metavar="FILE",
+        help="also profile SB3 PPO on this training config (needs the train extra): steps/s and the environment's share",
+    )
+    tp.add_argument(
+        "--ppo-envs", type=int, nargs="+", default=[64, 256], metavar="N",
+        help="environment counts profiled besides the config's own (default 64 256)",
+    )
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
 
     ev = add(

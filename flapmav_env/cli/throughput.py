@@ -1,15 +1,22 @@
 """``flapmav bench-throughput``: the measurement (:mod:`flapmav_env.benchmark.throughput`,
 which writes ``throughput.csv`` and ``throughput.md``), then ``throughput.png``
-(:mod:`flapmav_env.plots.throughput`)."""
+(:mod:`flapmav_env.plots.throughput`); with ``--ppo-config``, the PPO profile
+(:mod:`flapmav_env.benchmark.ppo_profile`: ``ppo_profile.csv`` and ``ppo_profile.md``)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from ..benchmark.throughput import BATCHES, default_substeps, run
+from ..benchmark import ppo_profile
+from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
+from ..config import ppo_config
+from ..tables import write_csv
 from ..plots.throughput import plot_throughput
 from .common import CliError
+
+#: The throughput issue's bound on the environment's share of PPO's wall time.
+TARGET_ENV_SHARE = 0.15
 
 
 def cmd_bench_throughput(args: argparse.Namespace) -> None:
@@ -21,7 +28,24 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         raise CliError(f"--repeats = {args.repeats} is outside the allowed range [1, inf)")
     if args.budget <= 0:
         raise CliError(f"--budget = {args.budget} is outside the allowed range (0, inf) s")
+    cfg = None
+    if args.ppo_config is not None:
+        if not sb3_available():
+            raise CliError("--ppo-config needs the train extra (pip install -e .[train])")
+        try:
+            cfg = ppo_config(args.ppo_config)
+        except (OSError, ValueError) as e:
+            raise CliError(f"--ppo-config = {args.ppo_config!r}: {e}") from None
+        if any(n < 1 for n in args.ppo_envs):
+            raise CliError(f"--ppo-envs = {args.ppo_envs} must all be in the allowed range [1, inf)")
     rows = run(out, batches=batches, budget=args.budget, repeats=args.repeats, progress=not args.quiet)
     plot_throughput(rows, default_substeps(), out / "throughput.png")
     print((out / "throughput.md").read_text(), end="")
     print(f"wrote {out}/throughput.csv, .md and .png")
+    if cfg is not None:
+        counts = [cfg["num_envs"], *(n for n in args.ppo_envs if n != cfg["num_envs"])]
+        profiles = [ppo_profile.profile(cfg, n) for n in counts]
+        write_csv(out / "ppo_profile.csv", profiles, ppo_profile.PPO_COLUMNS)
+        (out / "ppo_profile.md").write_text(ppo_profile.markdown(profiles, TARGET_ENV_SHARE))
+        print((out / "ppo_profile.md").read_text(), end="")
+        print(f"wrote {out}/ppo_profile.csv and .md")
