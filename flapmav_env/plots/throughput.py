@@ -10,11 +10,12 @@ from . import pyplot
 
 
 def plot_throughput(rows: list[dict[str, Any]], default: int, path: Path) -> Path:
-    """Cycles per second against batch size (default substeps), and against substeps at
-    TARGET_BATCH with the error of each setting."""
+    """Cycles per second against batch size (default substeps); against substeps at
+    TARGET_BATCH with the error of each setting; and against the error itself (the cost of
+    accuracy: the largest of the lift, thrust and stroke-power errors)."""
     plt = pyplot()
     cores = max(r["threads"] for r in rows)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5), constrained_layout=True)
+    fig, (left, right, cost) = plt.subplots(1, 3, figsize=(17, 4.5), constrained_layout=True)
     series = [
         ("rust-core", 1, "Rust core, 1 thread"),
         ("rust-core", cores, f"Rust core, {cores} threads"),
@@ -43,6 +44,19 @@ def plot_throughput(rows: list[dict[str, Any]], default: int, path: Path) -> Pat
     lines = right.get_legend_handles_labels()
     more = twin.get_legend_handles_labels()
     right.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8)
+    core = sorted(
+        (max(r["lift_rel_error"], r["thrust_rel_error"], r["stroke_power_rel_error"]), r["cycles_per_s"], r["substeps"])
+        for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH)
+    )
+    if core:
+        cost.plot([c[0] for c in core], [c[1] for c in core], "o-", label=f"Rust core, {cores} threads, batch {TARGET_BATCH}")
+        for e, rate, n in core:
+            cost.annotate(f"{n}", (e, rate), textcoords="offset points", xytext=(4, 4), fontsize=7)
+    cost.axvline(1e-5, color="k", ls=":", lw=1, label="1e-5")
+    cost.set(xscale="log", yscale="log", xlabel="largest stroke-averaged error (lift, thrust, stroke power)",
+             ylabel="stroke cycles per second", title="the cost of accuracy (labels: substeps)")
+    cost.grid(True, which="both", alpha=0.3)
+    cost.legend(fontsize=8)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
