@@ -92,12 +92,14 @@ def test_reset_is_reproducible_per_seed_and_varies_without_one():
 
 
 def test_thread_count_never_changes_the_numbers():
+    n = 70  # more than one thread takes (32 environments), so that two threads split them
+
     def run(threads):
-        v = FlapMavVectorEnv("RandomWaypoints", 9, threads=threads, gust_force_N=1e-3)
+        v = FlapMavVectorEnv("RandomWaypoints", n, threads=threads, gust_force_N=1e-3)
         v.reset(seed=5)
         out = []
         for k in range(8):
-            o, r, *_ = v.step(np.full((9, 5), 0.1 * np.sin(k), dtype=np.float32))
+            o, r, *_ = v.step(np.full((n, 5), 0.1 * np.sin(k), dtype=np.float32))
             out.append((o, r))
         return out
 

@@ -65,11 +65,13 @@ fn the_mim_baseline_through_the_env_hovers() {
 #[test]
 fn thread_count_does_not_change_results() {
     let cfg = EnvConfig { task: Task::RandomWaypoints, gust_force_N: 1e-3, ..EnvConfig::default() };
+    // More environments than one thread takes (32), so that 2 and 3 threads split them.
+    let n = 70;
     let run = |threads| {
-        let mut e = env(5, Autoreset::SameStep, cfg.clone());
-        let mut b = Buffers::new(5);
-        e.reset(&(0..5).map(|i| Some(40 + i)).collect::<Vec<_>>(), &mut b.obs).unwrap();
-        let actions: Vec<f32> = (0..25).map(|k| ((k as f32) * 0.37).sin() * 0.3).collect();
+        let mut e = env(n, Autoreset::SameStep, cfg.clone());
+        let mut b = Buffers::new(n);
+        e.reset(&(0..n as u64).map(|i| Some(40 + i)).collect::<Vec<_>>(), &mut b.obs).unwrap();
+        let actions: Vec<f32> = (0..5 * n).map(|k| ((k as f32) * 0.37).sin() * 0.3).collect();
         for _ in 0..10 {
             e.step(&actions, b.out(), threads).unwrap();
         }

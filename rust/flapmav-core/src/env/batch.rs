@@ -14,6 +14,13 @@ use crate::error::Error;
 use crate::fields::Table;
 use crate::maneuver::{Maneuver, Waypoint};
 use crate::parallel::{map_parts, Split};
+
+/// A thread steps whole multiples of this many environments. Threads are started per step,
+/// and below this, starting one costs more than it saves: 16 environments took 140 us per
+/// step on one thread and 246 us on two (this machine, `make_vec` at 70 substeps). A
+/// multiple of the lane width, so that lane groups stay whole. The numbers do not depend on
+/// how the batch is split (tested).
+const ENVS_PER_THREAD: usize = 32;
 use crate::params::Params;
 use crate::stroke::Stroke;
 use crate::trim::trim;
@@ -317,9 +324,10 @@ impl BatchEnv {
         }
         let mut slots = std::mem::take(&mut self.slots);
         let env = &*self;
-        let results = map_parts(((&mut slots[..], &commands[..]), out), threads, 1, |((slots, commands), out)| {
-            env.step_part(slots, commands, out)
-        });
+        let results =
+            map_parts(((&mut slots[..], &commands[..]), out), threads, ENVS_PER_THREAD, |((slots, commands), out)| {
+                env.step_part(slots, commands, out)
+            });
         self.slots = slots;
         results.into_iter().collect()
     }
