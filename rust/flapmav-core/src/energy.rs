@@ -10,13 +10,8 @@ pub fn stroke_torque(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
     -p.r_cop() * along_t + p.j_phi * ddphi + p.b_phi * dphi
 }
 
-/// Stroke power P_phi = |tau_phi phi_dot| (§4), W.
-pub fn stroke_power(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
-    signed_stroke_power(p, along_t, dphi, ddphi).abs()
-}
-
-/// tau_phi phi_dot (§4), W: the stroke power before its magnitude is taken, which the
-/// integrators need to find where it changes sign (see [`abs_simpson`]).
+/// tau_phi phi_dot (§4), W: the stroke power P_phi = |tau_phi phi_dot| before its magnitude
+/// is taken, which the integrators need to find where it changes sign (see [`abs_simpson`]).
 pub fn signed_stroke_power(p: &Params, along_t: f64, dphi: f64, ddphi: f64) -> f64 {
     stroke_torque(p, along_t, dphi, ddphi) * dphi
 }
@@ -119,9 +114,10 @@ mod tests {
     fn negative_work_counts_as_positive_power() {
         let p = Params::default();
         // Decelerating the wing at a reversal: inertia alone, the torque opposes the motion.
-        let braking = stroke_power(&p, 0.0, 10.0, -1e5);
-        assert!((braking - p.j_phi * 1e5 * 10.0 + p.b_phi * 100.0).abs() < 1e-12);
-        assert!(braking > 0.0);
+        // Its work rate is negative; the power that counts is its magnitude.
+        let braking = signed_stroke_power(&p, 0.0, 10.0, -1e5);
+        assert!((braking + p.j_phi * 1e5 * 10.0 - p.b_phi * 100.0).abs() < 1e-12);
+        assert!(braking < 0.0 && (abs_simpson(braking, braking, braking) + braking).abs() < 1e-15);
     }
 
     #[test]

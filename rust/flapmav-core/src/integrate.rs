@@ -4,16 +4,10 @@
 //! energies) ride along as extra components, so that they get the same fourth-order
 //! quadrature as the dynamics.
 
-/// Advances `y` by one RK4 step of size `h` from time `t`, for y' = f(t, y).
-#[inline]
-pub fn rk4_step<const N: usize>(y: &mut [f64; N], t: f64, h: f64, f: impl FnMut(f64, &[f64; N]) -> [f64; N]) {
-    rk4_step_abs(y, t, h, &[], f);
-}
-
-/// [`rk4_step`], except that the components in `magnitudes` integrate the magnitude of what
-/// `f` gives for them (a power that counts by magnitude, §4), through
-/// [`crate::energy::abs_simpson`] on the stage values. Such a component must not feed back
-/// into `f`.
+/// Advances `y` by one RK4 step of size `h` from time `t`, for y' = f(t, y), except that
+/// the components in `magnitudes` integrate the magnitude of what `f` gives for them (a
+/// power that counts by magnitude, §4), through [`crate::energy::abs_simpson`] on the stage
+/// values. Such a component must not feed back into `f`.
 #[inline]
 pub fn rk4_step_abs<const N: usize>(
     y: &mut [f64; N],
@@ -55,7 +49,7 @@ mod tests {
             let h = 1.0 / f64::from(n);
             let mut y = [1.0, 0.0];
             for i in 0..n {
-                rk4_step(&mut y, f64::from(i) * h, h, |_, y| [y[1], -y[0]]);
+                rk4_step_abs(&mut y, f64::from(i) * h, h, &[], |_, y| [y[1], -y[0]]);
             }
             (y[0] - 1f64.cos()).abs()
         };
