@@ -161,7 +161,6 @@ EPISODE_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if 
 STEP_FIELDS: tuple[str, ...] = tuple(f["name"] for f in _core.INFO_FIELDS if not f["episode"])
 INFO_KIND: dict[str, str] = {f["name"]: f["kind"] for f in _core.INFO_FIELDS}
 _INFO_INDEX = {name: i for i, name in enumerate(INFO_FIELDS)}
-_PYTHON_TYPE = {"float": float, "bool": bool, "int": int}
 _NUMPY_TYPE = {"float": np.float64, "bool": bool, "int": np.int64}
 
 
@@ -234,11 +233,6 @@ def info_dicts(table: np.ndarray, ended: np.ndarray) -> list[dict[str, Any]]:
     return infos
 
 
-def _info_dict(row: np.ndarray, ended: bool) -> dict[str, Any]:
-    fields = INFO_FIELDS if ended else STEP_FIELDS
-    return {name: _PYTHON_TYPE[INFO_KIND[name]](row[_INFO_INDEX[name]]) for name in fields}
-
-
 def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     obs = gym.spaces.Box(-np.inf, np.inf, shape=(batch.obs_dim,), dtype=np.float32)
     act = gym.spaces.Box(-1.0, 1.0, shape=(batch.action_dim,), dtype=np.float32)
@@ -270,7 +264,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float32).reshape(1, -1)
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
         ended = bool(self._terminated[0] or self._truncated[0])
-        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), _info_dict(self._info[0], ended)
+        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), info_dicts(self._info[:1], np.array([ended]))[0]
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""

@@ -290,6 +290,11 @@ def fast_flight_row(flight: Flight, airflow: str) -> dict[str, Any]:
     }
 
 
+def _lost(row: dict[str, Any]) -> str:
+    """A table row's lost-control cell: "no", or "yes: " and why."""
+    return f"yes: {row['lost_control_reason']}" if row["lost_control"] else "no"
+
+
 def fast_markdown(rows: list[dict[str, Any]]) -> str:
     """The fast-flight table as Markdown."""
     lines = [
@@ -297,10 +302,9 @@ def fast_markdown(rows: list[dict[str, Any]]) -> str:
         "|---|---|---:|---:|---:|---:|---|",
     ]
     for r in rows:
-        lost = f"yes: {r['lost_control_reason']}" if r["lost_control"] else "no"
         lines.append(
             f"| {r['controller'].upper()} | {r['airflow']} | {r['top_speed_mps']:.2f} | {r['final_speed_mps']:.2f} "
-            f"| {r['energy_J']:.3f} | {r['duration_s']:.2f} | {lost} |"
+            f"| {r['energy_J']:.3f} | {r['duration_s']:.2f} | {_lost(r)} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -317,10 +321,9 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
         "|---|---|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
-        lost = f"yes: {r['lost_control_reason']}" if r["lost_control"] else "no"
         lines.append(
             f"| {r['maneuver']} | {r['controller'].upper()} | {r['duration_s']:.3f} | {r['energy_J']:.3f} "
-            f"| {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {lost} |"
+            f"| {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} | {r['max_error_m']:.4f} | {_lost(r)} |"
         )
     lines += ["", "| maneuver | E MIM (J) | E SCFM (J) | MIM saves |", "|---|---:|---:|---:|"]
     for m in dict.fromkeys(r["maneuver"] for r in rows):

@@ -133,12 +133,13 @@ def rust_core(batch: int, threads: int, substeps: int) -> Meter:
     return measure
 
 
-#: The Python paths: implementation name -> (SB3 adapter?, environment keyword arguments).
-PYTHON_PATHS: dict[str, tuple[bool, dict[str, Any]]] = {
-    "python-vec": (False, {}),
-    "python-vec-scfm": (False, {"actuation": "scfm"}),
-    "python-vec-relative": (False, {"params": "relative"}),
-    "python-sb3": (True, {}),
+#: The Python paths: implementation name -> (SB3 adapter?, environment keyword arguments,
+#: model parameters other than the defaults).
+PYTHON_PATHS: dict[str, tuple[bool, dict[str, Any], dict[str, Any]]] = {
+    "python-vec": (False, {}, {}),
+    "python-vec-scfm": (False, {"actuation": "scfm"}, {}),
+    "python-vec-relative": (False, {}, {"airflow": "relative"}),
+    "python-sb3": (True, {}, {}),
 }
 
 
@@ -155,10 +156,8 @@ def python_vec(batch: int, impl: str = "python-vec") -> Meter:
     random actions; see ``PYTHON_PATHS``."""
     import gymnasium as gym
 
-    sb3, kwargs = PYTHON_PATHS[impl]
-    kwargs = dict(kwargs, max_error_m=1e6)
-    if kwargs.get("params") == "relative":
-        kwargs["params"] = _core.Params(airflow="relative")
+    sb3, settings, params = PYTHON_PATHS[impl]
+    kwargs = dict(settings, max_error_m=1e6, params=_core.Params(**params))
     if sb3:
         from ..sb3 import FlapMavVecEnv
 
