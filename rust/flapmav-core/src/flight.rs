@@ -17,7 +17,7 @@ use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record, Table};
 use crate::maneuver::Maneuver;
 use crate::params::Params;
-use crate::vehicle::{step_cycle, step_part_of_cycle, CycleCommand, Disturbance, VehicleState};
+use crate::vehicle::{step_cycle, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState};
 
 /// The vehicle at the start of one cycle, and the command it got for that cycle. Its
 /// columns ([`LOG_COLUMNS`]) are a flight's history.
@@ -128,26 +128,21 @@ pub fn fly_from(
         n += 1;
     };
     let mut lost: Option<(String, f64)> = None;
-    // Rounding in the accumulated time must neither add a cycle nor leave a sliver of one.
-    let slack = 1e-9 * 2.0 * std::f64::consts::PI / p.stroke_omega;
     loop {
         track(&state);
-        if state.time >= until - slack {
-            break;
-        }
         let r = maneuver.reference(state.time);
         let command = controller.command(&state, &r);
+        let part = CyclePart::until(p, &command, state.time, until);
+        if part == CyclePart::Done {
+            break;
+        }
         if record {
             samples.push(Sample { state: state.clone(), reference: r.position, command });
         }
         let mut next = state.clone();
-        let period = 2.0 * std::f64::consts::PI / command.omega;
-        let remaining = until - state.time;
-        let partial = remaining < period - slack;
-        if partial {
-            step_part_of_cycle(p, &mut next, &command, disturbance, remaining / period)?;
-        } else {
-            step_cycle(p, &mut next, &command, disturbance)?;
+        match part {
+            CyclePart::Part(fraction) => step_part_of_cycle(p, &mut next, &command, disturbance, fraction)?,
+            _ => step_cycle(p, &mut next, &command, disturbance)?,
         }
         if let Some(reason) = check(limits, &next, &maneuver.reference(next.time).position) {
             lost = Some((reason, next.time));
@@ -157,7 +152,7 @@ pub fn fly_from(
             }
             break;
         }
-        if partial {
+        if matches!(part, CyclePart::Part(_)) {
             end = Some(next);
             break;
         }

@@ -577,6 +577,42 @@ pub fn step_cycle_plain(
     integrate_plain(p, state, cmd, dist, None)
 }
 
+/// How much of a cycle of `cmd` a vehicle at `time` flies before `until`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CyclePart {
+    /// None: it is at `until` already.
+    Done,
+    /// A whole cycle.
+    Whole,
+    /// This fraction of one (in (0, 1)), to end on `until` ([`step_part_of_cycle`]).
+    Part(f64),
+}
+
+/// Times within this fraction of a nominal cycle count as equal, so that rounding in an
+/// accumulated clock neither adds a cycle nor leaves a sliver of one.
+const TIME_SLACK: f64 = 1e-6;
+
+/// Whether a vehicle at `time` has reached `until` (s), to rounding.
+pub fn reached(p: &Params, time: f64, until: f64) -> bool {
+    until - time <= TIME_SLACK * 2.0 * PI / p.stroke_omega
+}
+
+impl CyclePart {
+    /// What of a cycle of `cmd` fits between `time` and `until` (s), for the vehicle `p`.
+    /// The flights and the environments end on their durations through this.
+    pub fn until(p: &Params, cmd: &CycleCommand, time: f64, until: f64) -> Self {
+        let slack = TIME_SLACK * 2.0 * PI / p.stroke_omega;
+        let (remaining, period) = (until - time, 2.0 * PI / cmd.omega);
+        if reached(p, time, until) {
+            CyclePart::Done
+        } else if remaining < period - slack {
+            CyclePart::Part(remaining / period)
+        } else {
+            CyclePart::Whole
+        }
+    }
+}
+
 /// The first `fraction` (in (0, 1]) of a cycle of `cmd`, by the plain stepper: the cycle's
 /// substeps up to that instant, the one they straddle shortened to end on it. For a flight
 /// that must end on its duration rather than on a cycle's end (`flight::fly_from`). The

@@ -14,6 +14,13 @@ use crate::error::Error;
 use crate::fields::Table;
 use crate::maneuver::{Maneuver, Waypoint};
 use crate::parallel::{map_parts, Split};
+use crate::params::Params;
+use crate::stroke::Stroke;
+use crate::trim::trim;
+use crate::vehicle::{step_each, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState};
+use crate::wing::ImpedanceCommand;
+
+use super::config::{Autoreset, EnvConfig, Task};
 
 /// A thread steps whole multiples of this many environments. Threads are started per step,
 /// and below this, starting one costs more than it saves: 16 environments took 140 us per
@@ -21,13 +28,6 @@ use crate::parallel::{map_parts, Split};
 /// multiple of the lane width, so that lane groups stay whole. The numbers do not depend on
 /// how the batch is split (tested).
 const ENVS_PER_THREAD: usize = 32;
-use crate::params::Params;
-use crate::stroke::Stroke;
-use crate::trim::trim;
-use crate::vehicle::{step_each, step_part_of_cycle, CycleCommand, Disturbance, VehicleState};
-use crate::wing::ImpedanceCommand;
-
-use super::config::{Autoreset, EnvConfig, Task};
 use super::reward::{self, StepInfo};
 use super::spaces::{self, OBS_DIM};
 
@@ -352,16 +352,15 @@ impl BatchEnv {
                 let Some(command) = commands[j].filter(|_| !lost[j]) else { continue };
                 // An episode ends on its duration: the cycle that straddles it is cut short
                 // there, and no cycle starts after it.
-                if reward::truncated(cfg, self.params.stroke_omega, &slot.state, &slot.maneuver) {
+                let part =
+                    CyclePart::until(&self.params, &command, slot.state.time, reward::end_time(cfg, &slot.maneuver));
+                if part == CyclePart::Done {
                     continue;
                 }
-                let remaining = reward::remaining(cfg, &slot.state, &slot.maneuver);
-                let period = 2.0 * PI / command.omega;
-                let slack = reward::TIME_SLACK * 2.0 * PI / self.params.stroke_omega;
                 let gust = normal3(&mut slot.rng, cfg.gust_force_N);
                 let dist = Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque };
-                if remaining < period - slack {
-                    partial.push((j, command, dist, remaining / period));
+                if let CyclePart::Part(fraction) = part {
+                    partial.push((j, command, dist, fraction));
                     continue;
                 }
                 dists.push(dist);
@@ -409,7 +408,7 @@ impl BatchEnv {
             info.episode_steps = slot.steps;
             *reward = info.reward();
             *terminated = lost;
-            *truncated = !lost && reward::truncated(cfg, self.params.stroke_omega, &slot.state, &slot.maneuver);
+            *truncated = !lost && reward::truncated(cfg, &self.params, &slot.state, &slot.maneuver);
             spaces::observe(cfg, self.k_op, &slot.state, &slot.maneuver, obs);
             if *terminated || *truncated {
                 info.episode_energy_J = slot.state.energy.total();

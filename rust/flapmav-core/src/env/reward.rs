@@ -1,14 +1,13 @@
 //! The reward, each of its terms reported, and the episode's end: what terminates (control
 //! lost) and what truncates (the end of the maneuver).
 
-use std::f64::consts::PI;
-
 use serde::{Deserialize, Serialize};
 
 use crate::control::FlightLimits;
 use crate::error::Error;
 use crate::maneuver::Maneuver;
-use crate::vehicle::VehicleState;
+use crate::params::Params;
+use crate::vehicle::{reached, VehicleState};
 
 use super::config::EnvConfig;
 
@@ -191,21 +190,16 @@ pub(crate) fn score(
     }
 }
 
-/// Whether an episode under control ends at `state` with the end of its maneuver (or of
-/// `duration_s`): within a millionth of a cycle of `stroke_omega`, so that rounding in the
-/// accumulated time does not add a step.
-/// Times within this fraction of a cycle count as equal (rounding in the accumulated clock).
-pub(crate) const TIME_SLACK: f64 = 1e-6;
-
-/// How much of its episode a vehicle at `state` still has to fly (s).
-pub(crate) fn remaining(cfg: &EnvConfig, state: &VehicleState, maneuver: &Maneuver) -> f64 {
-    cfg.duration_s.unwrap_or(maneuver.duration) - state.time
+/// The end of an episode flying `maneuver` (s): its duration, or the maneuver's.
+pub(crate) fn end_time(cfg: &EnvConfig, maneuver: &Maneuver) -> f64 {
+    cfg.duration_s.unwrap_or(maneuver.duration)
 }
 
-/// Whether the episode has reached its duration, to `TIME_SLACK` of a nominal cycle (its
-/// last cycle is cut short to end on it, so every episode lasts exactly its duration).
-pub(crate) fn truncated(cfg: &EnvConfig, stroke_omega: f64, state: &VehicleState, maneuver: &Maneuver) -> bool {
-    remaining(cfg, state, maneuver) <= TIME_SLACK * 2.0 * PI / stroke_omega
+/// Whether an episode under control ends at `state` with the end of its maneuver (or of
+/// `duration_s`), to rounding ([`crate::vehicle::reached`]); its last cycle is cut short to
+/// end there, so every episode lasts exactly its duration.
+pub(crate) fn truncated(cfg: &EnvConfig, p: &Params, state: &VehicleState, maneuver: &Maneuver) -> bool {
+    reached(p, state.time, end_time(cfg, maneuver))
 }
 
 #[cfg(test)]
