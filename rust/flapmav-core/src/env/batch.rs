@@ -372,19 +372,21 @@ impl BatchEnv {
                 break;
             }
             step_each(&self.params, &mut next, &cmds, &dists)?;
-            let mut moved: Vec<(usize, VehicleState)> = active.iter().copied().zip(next.drain(..)).collect();
-            for &(j, command, dist, fraction) in &partial {
-                let mut s = slots[j].state.clone();
-                step_part_of_cycle(&self.params, &mut s, &command, &dist, fraction)?;
-                moved.push((j, s));
-            }
-            for (j, next) in moved {
-                let slot = &mut slots[j];
+            // Each vehicle moved takes its new state, and whether it lost control there.
+            let mut settle = |slot: &mut Slot, j: usize, next: VehicleState| {
                 lost[j] = reward::lost_control(cfg, &self.flight.limits, &next, &slot.maneuver);
                 // A non-finite state is not kept: the episode ends on the last finite one.
                 if next.is_finite() {
                     slot.state = next;
                 }
+            };
+            for (&j, next) in active.iter().zip(next.drain(..)) {
+                settle(&mut slots[j], j, next);
+            }
+            for &(j, command, dist, fraction) in &partial {
+                let mut s = slots[j].state.clone();
+                step_part_of_cycle(&self.params, &mut s, &command, &dist, fraction)?;
+                settle(&mut slots[j], j, s);
             }
         }
         for (j, slot) in slots.iter_mut().enumerate() {
