@@ -62,7 +62,7 @@ pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingComm
 pub use error::{Error, Range};
 pub use fields::{Column, FieldInfo, Record, Setting, Span, Table};
 pub use params::{Airflow, Params, FIELDS};
-pub use stroke::{CycleGrid, Half, Stroke, StrokeKinematics};
+pub use stroke::{CycleGrid, Half, HalfStroke, Stroke, StrokeKinematics};
 pub use trim::{trim, Trim};
 pub use vehicle::{step_cycle, CycleCommand, Disturbance, Energy, VehicleState};
 pub use wing::{ImpedanceCommand, WingState};

@@ -28,6 +28,14 @@ impl Build {
         Build::Portable
     }
 
+    /// Whether this CPU can run the build: the detected one and every narrower one.
+    pub fn runs_here(self) -> bool {
+        match (self, Build::detect()) {
+            (Build::Portable, _) | (Build::Avx2, Build::Avx2 | Build::Avx512) => true,
+            (build, detected) => build == detected,
+        }
+    }
+
     /// "avx512", "avx2" or "portable".
     pub fn name(self) -> &'static str {
         match self {

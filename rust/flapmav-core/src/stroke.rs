@@ -111,19 +111,50 @@ impl Stroke {
     /// lane kernel passes its own, vectorisable one).
     #[inline(always)]
     pub fn kinematics_with(&self, half: Half, tau: f64, sin_cos: impl Fn(f64) -> (f64, f64)) -> StrokeKinematics {
+        self.half(half).kinematics_with(tau, sin_cos)
+    }
+
+    /// The constants of `half`, for evaluating its kinematics many times.
+    #[inline(always)]
+    pub fn half(&self, half: Half) -> HalfStroke {
         // Each half is a half cosine of frequency omega_h = pi / duration (§2.1):
         // omega/(2 delta) for the backstroke, omega/(2 (1 - delta)) for the forestroke.
-        let omega_h = PI / self.half_duration(half);
-        let theta = omega_h * tau
-            + match half {
+        HalfStroke {
+            amplitude: self.amplitude,
+            bias: self.bias,
+            omega_h: PI / self.half_duration(half),
+            phase: match half {
                 Half::Back => 0.0,
                 Half::Fore => PI,
-            };
-        let (sin, cos) = sin_cos(theta);
+            },
+        }
+    }
+}
+
+/// One half of a stroke cycle, its constants worked out (§2.1): the kinematics at any
+/// instant of it are then one sine-cosine pair and a few products.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HalfStroke {
+    /// Amplitude A0 (rad).
+    pub amplitude: f64,
+    /// Bias beta_phi (rad).
+    pub bias: f64,
+    /// The half cosine's angular frequency omega_h = pi / duration (rad/s).
+    pub omega_h: f64,
+    /// Its phase at the start of the half: 0 for the backstroke, pi for the forestroke (rad).
+    pub phase: f64,
+}
+
+impl HalfStroke {
+    /// The kinematics at time `tau` (s) after the start of the half, the sine and cosine
+    /// taken by `sin_cos`.
+    #[inline(always)]
+    pub fn kinematics_with(&self, tau: f64, sin_cos: impl Fn(f64) -> (f64, f64)) -> StrokeKinematics {
+        let (sin, cos) = sin_cos(self.omega_h * tau + self.phase);
         StrokeKinematics {
             phi: self.bias + self.amplitude * cos,
-            dphi: -self.amplitude * omega_h * sin,
-            ddphi: -self.amplitude * omega_h * omega_h * cos,
+            dphi: -self.amplitude * self.omega_h * sin,
+            ddphi: -self.amplitude * self.omega_h * self.omega_h * cos,
         }
     }
 }

@@ -20,7 +20,8 @@
 //! - Two implementations of one cycle: [`step_cycle_plain`], the reference (nalgebra, libm,
 //!   every case), and the lane kernel of `vehicle/lanes.rs` (structure of arrays, polynomial kernels,
 //!   vectorised over vehicles), which [`step_cycle`], [`step_each`] and [`step_batch`] take
-//!   where it applies (hover airflow, equal splits). Tests hold the two within 1e-12.
+//!   for every whole cycle: any stroke timing per vehicle and per wing, hover or relative
+//!   airflow. Tests hold the two within 1e-12.
 //! - Stroke bias (§2.1, §6): the commanded bias passes through the same 10 Hz low-pass as
 //!   the impedance, as a continuous state, so phi stays continuous when the bias changes.
 //!   Both wings share it. The sign s of each wing is that of its half-stroke; a moving bias
@@ -555,9 +556,8 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
 
 /// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
 ///
-/// Takes the fast path (the lane kernel, one lane) where it applies (hover airflow, equal splits)
-/// and [`step_cycle_plain`] otherwise; the two agree within 1e-12 relative (tested). The
-/// command is validated; `p` is assumed valid.
+/// Takes the fast path (the lane kernel, one lane), which agrees with [`step_cycle_plain`]
+/// within 1e-12 relative (tested). The command is validated; `p` is assumed valid.
 pub fn step_cycle(p: &Params, state: &mut VehicleState, cmd: &CycleCommand, dist: &Disturbance) -> Result<(), Error> {
     step_each(p, std::slice::from_mut(state), std::slice::from_ref(cmd), std::slice::from_ref(dist))
 }
@@ -630,6 +630,84 @@ pub fn step_part_of_cycle(
     integrate_plain(p, state, cmd, dist, Some(fraction))
 }
 
+/// One piece of a stroke cycle, between two of the instants where a wing reverses.
+#[derive(Clone, Copy)]
+struct Piece {
+    /// Its start, from the start of the cycle (s).
+    t0: f64,
+    /// Its substeps, and their length (s).
+    n: u32,
+    h: f64,
+    /// Where each wing is during it.
+    phases: [WingPhase; 2],
+}
+
+/// How a cycle of `cmd` is integrated (§2.5): cut at both wings' reversals (0, delta_r T,
+/// delta_l T, T) so that no substep straddles one, and each piece into substeps in
+/// proportion to its length, `p.substeps_per_cycle` in all (at least one per piece).
+#[derive(Clone, Copy)]
+struct CyclePlan {
+    period: f64,
+    /// The pieces in order: three, or two when the splits are equal (`len`).
+    pieces: [Piece; 3],
+    len: usize,
+}
+
+impl CyclePlan {
+    fn new(p: &Params, cmd: &CycleCommand) -> Self {
+        let strokes =
+            [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
+        let period = strokes[0].period();
+        let reversals = [0, 1].map(|i| strokes[i].half_duration(Half::Back));
+        let mut cuts = [0.0, reversals[0].min(reversals[1]), reversals[0].max(reversals[1]), period];
+        cuts.sort_by(f64::total_cmp);
+        let substeps = f64::from(p.substeps_per_cycle);
+        let first = Piece {
+            t0: 0.0,
+            n: 0,
+            h: 0.0,
+            phases: [WingPhase { stroke: strokes[0], half: Half::Back, half_start: 0.0 }; 2],
+        };
+        let mut plan = CyclePlan { period, pieces: [first; 3], len: 0 };
+        for seg in cuts.windows(2) {
+            let (t0, t1) = (seg[0], seg[1]);
+            if t1 <= t0 {
+                continue;
+            }
+            let phases = [0, 1].map(|i| {
+                let back = t1 <= reversals[i];
+                WingPhase {
+                    stroke: strokes[i],
+                    half: if back { Half::Back } else { Half::Fore },
+                    half_start: if back { 0.0 } else { reversals[i] },
+                }
+            });
+            let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
+            plan.pieces[plan.len] = Piece { t0, n, h: (t1 - t0) / f64::from(n), phases };
+            plan.len += 1;
+        }
+        plan
+    }
+
+    fn pieces(&self) -> &[Piece] {
+        &self.pieces[..self.len]
+    }
+
+    /// Substeps in the whole cycle.
+    fn substeps(&self) -> u32 {
+        self.pieces().iter().map(|piece| piece.n).sum()
+    }
+}
+
+/// The ETDRK4 coefficients of a substep of `h` for every component of the state.
+fn etd_coefficients(p: &Params, h: f64) -> [Etd; N] {
+    let mut etd = [Etd::new(0.0, h); N];
+    for (a, j) in [p.j_roll, p.j_pitch, p.j_yaw].into_iter().enumerate() {
+        etd[OMEGA + a] = Etd::new(p.b_omega / j, h);
+    }
+    etd
+}
+
 fn integrate_plain(
     p: &Params,
     state: &mut VehicleState,
@@ -638,50 +716,21 @@ fn integrate_plain(
     fraction: Option<f64>,
 ) -> Result<(), Error> {
     cmd.validate()?;
-    let strokes =
-        [0, 1].map(|i| Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[i], bias: 0.0 });
-    let period = strokes[0].period();
+    let plan = CyclePlan::new(p, cmd);
     // A whole cycle takes the plain path below, untouched.
     let fraction = fraction.filter(|&f| f < 1.0);
-    let stop = fraction.map_or(period, |f| f * period);
-    let reversals = [0, 1].map(|i| strokes[i].half_duration(Half::Back));
-    let mut cuts = [0.0, reversals[0].min(reversals[1]), reversals[0].max(reversals[1]), period];
-    cuts.sort_by(f64::total_cmp);
-    let lambda = [p.b_omega / p.j_roll, p.b_omega / p.j_pitch, p.b_omega / p.j_yaw];
+    let stop = fraction.map_or(plan.period, |f| f * plan.period);
     let mut y = pack(state);
-    let substeps = f64::from(p.substeps_per_cycle);
-    'pieces: for seg in cuts.windows(2) {
-        let (t0, t1) = (seg[0], seg[1]);
-        if t1 <= t0 {
-            continue;
-        }
-        let phases = [0, 1].map(|i| {
-            let back = t1 <= reversals[i];
-            WingPhase {
-                stroke: strokes[i],
-                half: if back { Half::Back } else { Half::Fore },
-                half_start: if back { 0.0 } else { reversals[i] },
-            }
-        });
-        let targets = cmd.impedance.each_ref().map(FilterTarget::from);
-        let ctx = Context { p, cmd, dist, phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
-        let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
-        let h = (t1 - t0) / f64::from(n);
-        let mut etd = [Etd::new(0.0, h); N];
-        for a in 0..3 {
-            etd[OMEGA + a] = Etd::new(lambda[a], h);
-        }
-        for j in 0..n {
-            let t = t0 + f64::from(j) * h;
+    let targets = cmd.impedance.each_ref().map(FilterTarget::from);
+    'pieces: for piece in plan.pieces() {
+        let ctx = Context { p, cmd, dist, phases: piece.phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
+        let (h, etd) = (piece.h, etd_coefficients(p, piece.h));
+        for j in 0..piece.n {
+            let t = piece.t0 + f64::from(j) * h;
             if fraction.is_some() && t + h > stop {
                 // The last substep, cut to end on `stop`.
                 if stop > t {
-                    let hs = stop - t;
-                    let mut short = [Etd::new(0.0, hs); N];
-                    for a in 0..3 {
-                        short[OMEGA + a] = Etd::new(lambda[a], hs);
-                    }
-                    etd_rk4_step(&ctx, &mut y, t, hs, &short);
+                    etd_rk4_step(&ctx, &mut y, t, stop - t, &etd_coefficients(p, stop - t));
                 }
                 break 'pieces;
             }
@@ -704,10 +753,9 @@ fn finish_cycle(state: &mut VehicleState, y: &[f64; N], period: f64) {
 
 /// Steps each of `states` by one cycle of its own command and disturbance, on this thread.
 ///
-/// Runs of up to eight neighbours that share the stroke timing go through the
-/// lane path together (a run of fewer than three one vehicle at a time);
-/// the rest one at a time through [`step_cycle_plain`]. A vehicle's numbers do not depend on its
-/// neighbours. All commands are validated before any vehicle moves.
+/// The vehicles go through the lane path eight neighbours at a time (a last group of fewer
+/// than three one vehicle at a time). A vehicle's numbers do not depend on its neighbours.
+/// All commands are validated before any vehicle moves.
 pub fn step_each(
     p: &Params,
     states: &mut [VehicleState],
@@ -723,25 +771,17 @@ pub fn step_each(
         )));
     }
     cmds.iter().try_for_each(CycleCommand::validate)?;
-    let mut i = 0;
-    while i < states.len() {
-        let cmd = &cmds[i];
-        if !lanes::applies(p, cmd) {
-            step_cycle_plain(p, &mut states[i], cmd, &dists[i])?;
-            i += 1;
-            continue;
-        }
-        let run =
-            cmds[i..].iter().take(lanes::LANES).take_while(|c| lanes::applies(p, c) && lanes::share_stroke(cmd, c));
-        let end = i + run.count();
-        if end - i >= lanes::MIN_GROUP {
-            lanes::step_group::<{ lanes::LANES }>(p, &mut states[i..end], &cmds[i..end], &dists[i..end]);
+    // Runs of up to eight neighbours step together; a short run, one vehicle at a time.
+    for (group, (cmds, dists)) in
+        states.chunks_mut(lanes::LANES).zip(cmds.chunks(lanes::LANES).zip(dists.chunks(lanes::LANES)))
+    {
+        if group.len() >= lanes::MIN_GROUP {
+            lanes::step_group::<{ lanes::LANES }>(p, group, cmds, dists);
         } else {
-            for j in i..end {
-                lanes::step_group::<1>(p, &mut states[j..=j], &cmds[j..=j], &dists[j..=j]);
+            for j in 0..group.len() {
+                lanes::step_group::<1>(p, &mut group[j..=j], &cmds[j..=j], &dists[j..=j]);
             }
         }
-        i = end;
     }
     Ok(())
 }
@@ -749,8 +789,7 @@ pub fn step_each(
 /// Which implementation [`step_batch`] uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stepper {
-    /// [`step_each`]: the lane path where the case allows it (hover airflow, equal splits),
-    /// eight vehicles at a time.
+    /// [`step_each`]: the lane path, eight vehicles at a time.
     Lanes,
     /// [`step_cycle_plain`], one vehicle after another: the reference for the lane path.
     Plain,

@@ -1,9 +1,9 @@
 //! The lane kernel against the plain stepper, through the public API: the same numbers
-//! within 1e-12, and the same bits whatever the grouping, the batch slice or the thread
-//! count.
+//! within 1e-12 (shared or per-vehicle stroke timing, hover or relative airflow), and the
+//! same bits whatever the grouping, the batch slice or the thread count.
 
 use flapmav_core::vehicle::{step_batch, step_cycle_plain, step_each, Stepper};
-use flapmav_core::{trim, CycleCommand, Disturbance, Params, VehicleState};
+use flapmav_core::{trim, Airflow, CycleCommand, Disturbance, Params, VehicleState};
 use nalgebra::Vector3;
 
 fn batch(n: usize) -> (Params, f64, Vec<VehicleState>) {
@@ -50,56 +50,88 @@ fn mixed(p: &Params, k: f64, n: usize, omega: f64, split: f64) -> (Vec<CycleComm
         .unzip()
 }
 
+/// [`mixed`], with every vehicle its own stroke frequency and each wing its own split,
+/// as under the SCFM actuation (some vehicles keep equal splits).
+fn scfm_like(p: &Params, k: f64, n: usize) -> (Vec<CycleCommand>, Vec<Disturbance>) {
+    let (mut cmds, dists) = mixed(p, k, n, p.stroke_omega, 0.5);
+    for (i, cmd) in cmds.iter_mut().enumerate() {
+        let f = i as f64;
+        cmd.omega = p.stroke_omega * (0.9 + 0.021 * f);
+        if i % 3 != 2 {
+            cmd.split = [0.5 - 0.013 * f, 0.44 + 0.011 * f];
+        }
+    }
+    (cmds, dists)
+}
+
+fn plain_and_fast(p: &Params, states: &[VehicleState], cmds: &[CycleCommand], dists: &[Disturbance], cycles: usize) {
+    let (mut plain, mut fast) = (states.to_vec(), states.to_vec());
+    for _ in 0..cycles {
+        for ((s, c), d) in plain.iter_mut().zip(cmds).zip(dists) {
+            step_cycle_plain(p, s, c, d).unwrap();
+        }
+        step_each(p, &mut fast, cmds, dists).unwrap();
+    }
+    for (a, b) in plain.iter().zip(&fast) {
+        assert_close(a, b, 1e-12);
+    }
+}
+
 #[test]
 fn the_lane_path_equals_the_plain_path_to_1e_12() {
     let (p, k, states) = batch(11); // a full group and a partial one
     for (omega, split) in [(p.stroke_omega * 1.03, 0.45), (p.stroke_omega, 0.5)] {
         let (cmds, dists) = mixed(&p, k, states.len(), omega, split);
-        let (mut plain, mut fast) = (states.clone(), states.clone());
-        for _ in 0..5 {
-            for ((s, c), d) in plain.iter_mut().zip(&cmds).zip(&dists) {
-                step_cycle_plain(&p, s, c, d).unwrap();
-            }
-            step_each(&p, &mut fast, &cmds, &dists).unwrap();
-        }
-        for (a, b) in plain.iter().zip(&fast) {
-            assert_close(a, b, 1e-12);
-        }
+        plain_and_fast(&p, &states, &cmds, &dists, 5);
     }
+}
+
+#[test]
+fn the_lane_path_equals_the_plain_path_under_per_vehicle_stroke_timing() {
+    let (p, k, states) = batch(11);
+    let (cmds, dists) = scfm_like(&p, k, states.len());
+    plain_and_fast(&p, &states, &cmds, &dists, 5);
+}
+
+#[test]
+fn the_lane_path_equals_the_plain_path_in_relative_airflow() {
+    let (p, k, states) = batch(11);
+    let p = Params { airflow: Airflow::Relative, ..p };
+    let (shared, dists) = mixed(&p, k, states.len(), p.stroke_omega, 0.5);
+    plain_and_fast(&p, &states, &shared, &dists, 5);
+    let (own, dists) = scfm_like(&p, k, states.len());
+    plain_and_fast(&p, &states, &own, &dists, 5);
 }
 
 #[test]
 fn a_vehicle_gets_the_same_bits_alone_as_in_a_group() {
     let (p, k, states) = batch(8);
-    let (cmds, dists) = mixed(&p, k, 8, p.stroke_omega, 0.5);
-    let mut group = states.clone();
-    step_each(&p, &mut group, &cmds, &dists).unwrap();
-    for i in 0..8 {
-        let mut alone = states[i].clone();
-        step_each(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]).unwrap();
-        assert_eq!(alone, group[i]);
+    for (cmds, dists) in [mixed(&p, k, 8, p.stroke_omega, 0.5), scfm_like(&p, k, 8)] {
+        let mut group = states.clone();
+        step_each(&p, &mut group, &cmds, &dists).unwrap();
+        for i in 0..8 {
+            let mut alone = states[i].clone();
+            step_each(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]).unwrap();
+            assert_eq!(alone, group[i], "vehicle {i}");
+        }
+        // A partial group too: its unused lanes do not leak into the used ones.
+        let mut part = states[..5].to_vec();
+        step_each(&p, &mut part, &cmds[..5], &dists[..5]).unwrap();
+        assert_eq!(part, group[..5].to_vec());
     }
-    // A partial group too: its unused lanes do not leak into the used ones.
-    let mut part = states[..5].to_vec();
-    step_each(&p, &mut part, &cmds[..5], &dists[..5]).unwrap();
-    assert_eq!(part, group[..5].to_vec());
 }
 
 #[test]
-fn step_each_groups_only_vehicles_that_share_the_stroke() {
-    let (p, k, states) = batch(12);
-    let (mut cmds, dists) = mixed(&p, k, 12, p.stroke_omega, 0.5);
-    cmds[4].omega *= 1.05; // breaks the run: 0-3, 4, 5-11
-    cmds[9].split = [0.45, 0.5]; // unequal splits: the plain path
+fn a_vehicle_gets_the_same_bits_in_a_group_that_shares_its_stroke_timing_or_not() {
+    let (p, k, states) = batch(16);
+    let (mut cmds, dists) = mixed(&p, k, 16, p.stroke_omega, 0.5);
+    cmds[4].omega *= 1.05; // the first group no longer shares its timing; the second does
+    cmds[6].split = [0.45, 0.5];
     let mut each = states.clone();
     step_each(&p, &mut each, &cmds, &dists).unwrap();
-    for i in 0..12 {
+    for i in 0..16 {
         let mut alone = states[i].clone();
-        if i == 9 {
-            step_cycle_plain(&p, &mut alone, &cmds[i], &dists[i]).unwrap();
-        } else {
-            step_each(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]).unwrap();
-        }
+        step_each(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i]).unwrap();
         assert_eq!(alone, each[i], "vehicle {i}");
     }
 }

@@ -9,29 +9,37 @@
 //! lanes. On x86-64 CPUs with AVX-512 the step is compiled a second time for them and
 //! chosen at run time; elsewhere the portable build runs.
 //!
-//! Each lane has its own command (impedance and bias) and disturbance; the lanes of a group
-//! share the stroke timing (omega and split). It covers hover airflow with equal splits on
-//! both wings; everything else takes the plain path. Tests hold it to the plain path within
-//! 1e-12, and a vehicle to the same bits whatever its group.
+//! Each lane has its own command (impedance, bias, stroke frequency and each wing's split)
+//! and disturbance, and follows its own cut of the cycle. When the lanes of a group share the
+//! stroke timing (the impedance actuation), the stroke kinematics are evaluated once for all
+//! of them; when the wings of every lane share it, one stroke angle serves both. Hover and
+//! relative airflow (§3.4) both run here. Each variant is compiled on its own. Tests hold the
+//! kernel to the plain path within 1e-12, and a vehicle to the same bits whatever its group.
 
 // The kernel constants are fdlibm's, digit for digit.
 #![allow(clippy::excessive_precision)]
+// Loops over lanes index several arrays by the lane: the form that vectorises.
+#![allow(clippy::needless_range_loop)]
 
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
-use super::{CycleCommand, Disturbance, Etd, VehicleState, BIAS, E_IMP, E_STROKE, N, OMEGA, POS, QUAT, VEL, WING};
+use super::{
+    CycleCommand, CyclePlan, Disturbance, Piece, VehicleState, BIAS, E_IMP, E_STROKE, LEFT, N, OMEGA, POS, QUAT, RIGHT,
+    VEL, WING,
+};
 use crate::energy::abs_simpson;
 use crate::params::{Airflow, Params};
 use crate::simd::Build;
-use crate::stroke::{Half, Stroke, StrokeKinematics};
+use crate::stroke::HalfStroke;
 use crate::wing::FilterTarget;
 
 /// Vehicles per lane group.
 pub const LANES: usize = 8;
 /// The smallest group worth a lane step: below it, vehicles go one at a time.
 pub const MIN_GROUP: usize = 3;
-/// Floating-point operations per vehicle and substep of the lane kernel, counted by hand
-/// from the code below (a fused multiply-add counts two; abs, round, floor, comparisons and
+/// Floating-point operations per vehicle and substep of the lane kernel in its default
+/// variant (shared stroke timing, equal splits, hover airflow), counted by hand from the
+/// code below (a fused multiply-add counts two; abs, round, floor, comparisons and
 /// selections count none):
 ///
 /// - one evaluation of the derivative, 515: attitude (quaternion norm and rotation matrix)
@@ -138,17 +146,16 @@ fn exp<const FMA: bool>(x: f64) -> f64 {
     horner::<FMA, 14>(r, &INV_FACT) * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
-/// The constants of one half-stroke's evaluations, shared by all lanes: the parameters
-/// that the equations use, with the divisions turned into products once.
+/// The constants of the evaluations, shared by all lanes: the parameters that the
+/// equations use, with the divisions turned into products once.
 struct Ctx {
-    /// s of the half-stroke (both wings share it).
-    s: f64,
     omega_c: f64,
     /// rho S1 R^4 (kg*m): F_N,t = this C_N phi_dot^2.
     q_t: f64,
     /// c_rot rho S2 R^4 (kg*m): F_N,rot = this alpha_dot |phi_dot|.
     q_rot: f64,
     r_cop: f64,
+    inv_r_cop: f64,
     z_cop: f64,
     u0: f64,
     h0: f64,
@@ -165,14 +172,14 @@ struct Ctx {
 }
 
 impl Ctx {
-    fn new(p: &Params, half: Half) -> Self {
+    fn new(p: &Params) -> Self {
         let r4 = p.wing_span * p.wing_span * p.wing_span * p.wing_span;
         Ctx {
-            s: half.sign(),
             omega_c: 2.0 * PI * p.impedance_filter_hz,
             q_t: p.rho * p.s1 * r4,
             q_rot: p.c_rot * p.rho * p.s2 * r4,
             r_cop: p.r_cop(),
+            inv_r_cop: 1.0 / p.r_cop(),
             z_cop: p.z_cop(),
             u0: p.u0,
             h0: p.h0,
@@ -229,28 +236,44 @@ impl<const L: usize> Inputs<L> {
     }
 }
 
+/// The stroke of each wing of each lane at one instant, `[RIGHT, LEFT]`, before the bias
+/// filter's share is added (§2.1).
+#[derive(Clone, Copy)]
+struct Kinematics<const L: usize> {
+    phi: [[f64; L]; 2],
+    dphi: [[f64; L]; 2],
+    ddphi: [[f64; L]; 2],
+}
+
 /// [`super::rates`] for all lanes: one branch-free loop over them, written out so that it
 /// vectorises. `power` gets each wing's signed stroke power, `[RIGHT, LEFT]`.
+///
+/// `TWO_PHASES`: some lane's wings are at different points of their strokes (unequal
+/// splits), so each wing's stroke angle needs its own sine and cosine. `RELATIVE`: the
+/// relative airflow of §3.4 instead of hover airflow.
 #[inline(always)]
-fn rates<const L: usize, const FMA: bool>(
+fn rates<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     c: &Ctx,
     u: &Inputs<L>,
-    st: StrokeKinematics,
+    kin: &Kinematics<L>,
+    sign: &[[f64; L]; 2],
     y: &State<L>,
     dy: &mut State<L>,
     power: &mut [[f64; L]; 2],
 ) {
     for l in 0..L {
-        rates_lane::<L, FMA>(c, u, st, y, dy, power, l);
+        rates_lane::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(c, u, kin, sign, y, dy, power, l);
     }
 }
 
 /// One lane of [`rates`].
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rates_lane<const L: usize, const FMA: bool>(
+fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     c: &Ctx,
     u: &Inputs<L>,
-    st: StrokeKinematics,
+    kin: &Kinematics<L>,
+    sign: &[[f64; L]; 2],
     y: &State<L>,
     dy: &mut State<L>,
     power: &mut [[f64; L]; 2],
@@ -271,18 +294,26 @@ fn rates_lane<const L: usize, const FMA: bool>(
     let r22 = 1.0 - 2.0 * fma(x, x, yy * yy);
     let (vx, vy, vz) = (y[VEL][l], y[VEL + 1][l], y[VEL + 2][l]);
     let (ox, oy, oz) = (y[OMEGA][l], y[OMEGA + 1][l], y[OMEGA + 2][l]);
+    let body = Body { v: [vx, vy, vz], omega: [ox, oy, oz] };
     // The stroke-bias filter (§2.1, §6), shared by both wings.
     let dbias = c.omega_c * (u.bias[l] - y[BIAS][l]);
     let ddbias = -c.omega_c * dbias;
-    let dphi = dbias + st.dphi;
-    let (sin_phi, cos_phi) = sin_cos::<FMA>(y[BIAS][l] + st.phi);
-    let geo = WingGeometry { sin_phi, cos_phi, dphi, ddphi: ddbias + st.ddphi, q: c.q_t * dphi * dphi };
+    // The stroke: the first lane's when all share it, so that it stays in registers.
+    let (k, m) = (kin, if SHARED { 0 } else { l });
+    let geometry = |side: usize, (sin_phi, cos_phi): (f64, f64)| {
+        let dphi = dbias + k.dphi[side][m];
+        WingGeometry { sin_phi, cos_phi, dphi, ddphi: ddbias + k.ddphi[side][m], q: c.q_t * dphi * dphi }
+    };
+    let phi_r = sin_cos::<FMA>(y[BIAS][l] + k.phi[RIGHT][m]);
+    // Under equal splits both wings are at the same stroke angle: one sine and cosine.
+    let phi_l = if TWO_PHASES { sin_cos::<FMA>(y[BIAS][l] + k.phi[LEFT][m]) } else { phi_r };
+    let geo = [geometry(RIGHT, phi_r), geometry(LEFT, phi_l)];
     // Both wings, written out (no inner loop, so that the loop over lanes vectorises); their
     // transcendentals side by side, so that even one vehicle's pair shares vector instructions.
     let trig = WING.map(|i| sin_cos::<FMA>(y[i][l]));
     let krot = WING.map(|i| exp::<FMA>(y[i + 2][l] * LN_10));
-    let r = wing_lane::<L, FMA>(c, u, &geo, y, dy, l, 0, trig[0], krot[0]);
-    let lw = wing_lane::<L, FMA>(c, u, &geo, y, dy, l, 1, trig[1], krot[1]);
+    let r = wing_lane::<L, FMA, RELATIVE>(c, u, &geo[RIGHT], &body, sign[RIGHT][m], y, dy, l, RIGHT, trig[0], krot[0]);
+    let lw = wing_lane::<L, FMA, RELATIVE>(c, u, &geo[LEFT], &body, sign[LEFT][m], y, dy, l, LEFT, trig[1], krot[1]);
     let (fx, fy, fz) = (r.f[0] + lw.f[0], r.f[1] + lw.f[1], r.f[2] + lw.f[2]);
     let (tx, ty, tz) = (r.t[0] + lw.t[0], r.t[1] + lw.t[1], r.t[2] + lw.t[2]);
     // The stroke energy is integrated by the step, from the signed powers (§4).
@@ -314,14 +345,21 @@ fn rates_lane<const L: usize, const FMA: bool>(
     dy[BIAS][l] = dbias;
 }
 
-/// What both wings of a lane share at one instant.
+/// What one wing of a lane sees of its stroke at one instant.
 struct WingGeometry {
     sin_phi: f64,
     cos_phi: f64,
+    /// phi_dot and phi_ddot, the bias filter's share included.
     dphi: f64,
     ddphi: f64,
     /// rho S1 R^4 phi_dot^2 (N).
     q: f64,
+}
+
+/// The body's motion, body axes: velocity (m/s) and angular velocity (rad/s).
+struct Body {
+    v: [f64; 3],
+    omega: [f64; 3],
 }
 
 /// What one wing adds to its lane: force and torque about the centre of mass (body axes)
@@ -335,13 +373,15 @@ struct WingOut {
 }
 
 /// One wing of one lane (`side` [`super::RIGHT`] or [`super::LEFT`]), given sin and cos of
-/// its pitch and its stiffness.
+/// its pitch, its stiffness and the sign `s_stroke` of its half-stroke.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn wing_lane<const L: usize, const FMA: bool>(
+fn wing_lane<const L: usize, const FMA: bool, const RELATIVE: bool>(
     c: &Ctx,
     u: &Inputs<L>,
     g: &WingGeometry,
+    body: &Body,
+    s_stroke: f64,
     y: &State<L>,
     dy: &mut State<L>,
     l: usize,
@@ -350,18 +390,27 @@ fn wing_lane<const L: usize, const FMA: bool>(
     krot: f64,
 ) -> WingOut {
     let mirror = if side == super::RIGHT { 1.0 } else { -1.0 };
-    let s = c.s;
     let i = WING[side];
     let (psi, dpsi, logk, psi0) = (y[i][l], y[i + 1][l], y[i + 2][l], y[i + 3][l]);
-    // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi);
-    // F_N = rho S1 R^4 C_N phi_dot^2 + c_rot rho S2 R^4 alpha_dot |phi_dot|, alpha_dot = s psi_dot.
     let fma = madd::<FMA>;
-    let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
-    let normal = fma(g.q * 3.4, sin_a, c.q_rot * s * g.dphi.abs() * dpsi);
-    let c2 = fma(2.0 * cos_a, cos_a, -1.0);
-    let tangential = if cos_a >= FRAC_1_SQRT_2 { g.q * 0.4 * c2 * c2 } else { 0.0 };
-    let lift = fma(normal, cos_a, -(tangential * sin_a));
-    let along_t = -s * fma(normal, sin_a, tangential * cos_a);
+    // §3.2: centre of pressure in this wing's own (right-wing) axes.
+    let (sin_phi, cos_phi) = (g.sin_phi, g.cos_phi);
+    let z_sin_psi = c.z_cop * sin_psi;
+    let cx = fma(c.r_cop, sin_phi, fma(z_sin_psi, cos_phi, c.u0));
+    let cy = fma(-c.r_cop, cos_phi, z_sin_psi * sin_phi);
+    let cz = fma(-c.z_cop, cos_psi, c.h0 + c.z_cop);
+    // The force in the wing's stroke plane: along e_t, along z, and the normal force.
+    let (s, along_t, lift, normal) = if RELATIVE {
+        relative_force::<FMA>(c, g, body, mirror, [cx, cy, cz], s_stroke, sin_psi, cos_psi, dpsi)
+    } else {
+        // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi);
+        // F_N = rho S1 R^4 C_N phi_dot^2 + c_rot rho S2 R^4 alpha_dot |phi_dot|, alpha_dot = s psi_dot.
+        let s = s_stroke;
+        let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
+        let normal = fma(g.q * 3.4, sin_a, c.q_rot * s * g.dphi.abs() * dpsi);
+        let tangential = tangential::<FMA>(g.q, cos_a);
+        (s, -s * fma(normal, sin_a, tangential * cos_a), fma(normal, cos_a, -(tangential * sin_a)), normal)
+    };
     // §2.4 and the 10 Hz filters.
     let defl = psi - psi0;
     let dlogk = c.omega_c * (u.log10_krot[side][l] - logk);
@@ -371,12 +420,8 @@ fn wing_lane<const L: usize, const FMA: bool>(
     dy[i + 1][l] = fma(-c.b_psi, dpsi, fma(-krot, defl, -(s * c.z_cop * normal))) * c.inv_j_psi;
     dy[i + 2][l] = dlogk;
     dy[i + 3][l] = dpsi0;
-    // §3.2: centre of pressure and force in right-wing axes, the left one mirrored in y.
-    let (sin_phi, cos_phi) = (g.sin_phi, g.cos_phi);
-    let z_sin_psi = c.z_cop * sin_psi;
-    let cx = fma(c.r_cop, sin_phi, fma(z_sin_psi, cos_phi, c.u0));
-    let cy = mirror * fma(-c.r_cop, cos_phi, z_sin_psi * sin_phi);
-    let cz = fma(-c.z_cop, cos_psi, c.h0 + c.z_cop);
+    // §3.2: force and centre of pressure in body axes, the left wing's mirrored in y.
+    let cy = mirror * cy;
     let (wx, wy, wz) = (along_t * cos_phi, mirror * along_t * sin_phi, lift);
     WingOut {
         f: [wx, wy, wz],
@@ -387,163 +432,401 @@ fn wing_lane<const L: usize, const FMA: bool>(
     }
 }
 
-/// Whether the lane path covers a vehicle under `cmd`: hover airflow and equal splits.
-pub(super) fn applies(p: &Params, cmd: &CycleCommand) -> bool {
-    p.airflow == Airflow::Hover && cmd.split[0] == cmd.split[1]
+/// The tangential force q C_T (§2.3) for the dynamic pressure factor `q` (N) and cos(alpha):
+/// C_T = 0.4 cos^2(2 alpha) for alpha <= pi/4, 0 beyond
+/// ([`crate::aero::tangential_coefficient_of_cos`], branch-free).
+#[inline(always)]
+fn tangential<const FMA: bool>(q: f64, cos_a: f64) -> f64 {
+    let c2 = madd::<FMA>(2.0 * cos_a, cos_a, -1.0);
+    if cos_a >= FRAC_1_SQRT_2 {
+        q * 0.4 * c2 * c2
+    } else {
+        0.0
+    }
 }
 
-/// Whether vehicles under `a` and `b` can share a lane group: the same stroke timing.
-pub(super) fn share_stroke(a: &CycleCommand, b: &CycleCommand) -> bool {
-    a.omega == b.omega && a.split == b.split
+/// [`crate::aero::relative_force_trig`] for one wing of one lane: the body's motion seen
+/// from the wing's own axes (its velocity mirrored for the left wing, its angular velocity
+/// as a pseudovector), at the centre of pressure `cop` (wing axes), plus the flapping.
+/// Returns s, the force along e_t and along z, and the normal force.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn relative_force<const FMA: bool>(
+    c: &Ctx,
+    g: &WingGeometry,
+    body: &Body,
+    mirror: f64,
+    [cx, cy, cz]: [f64; 3],
+    s_stroke: f64,
+    sin_psi: f64,
+    cos_psi: f64,
+    dpsi: f64,
+) -> (f64, f64, f64, f64) {
+    let fma = madd::<FMA>;
+    let ([vx, vy, vz], [ox, oy, oz]) = (body.v, body.omega);
+    let (vy, ox, oz) = (mirror * vy, mirror * ox, mirror * oz);
+    // §3.4: u = v + Omega x cop, and u_t adds the flapping phi_dot r_CoP.
+    let ux = vx + fma(oy, cz, -(oz * cy));
+    let uy = vy + fma(oz, cx, -(ox * cz));
+    let u_z = vz + fma(ox, cy, -(oy * cx));
+    let u_t = fma(ux, g.cos_phi, uy * g.sin_phi) + g.dphi * c.r_cop;
+    let speed = fma(u_t, u_t, u_z * u_z).sqrt();
+    let s = if u_t == 0.0 { s_stroke } else { u_t.signum() };
+    // At rest the wing feels no force; a unit speed keeps the arithmetic finite meanwhile.
+    let still = speed == 0.0;
+    let inv_speed = 1.0 / if still { 1.0 } else { speed };
+    let (d_t, d_z) = (u_t * inv_speed, u_z * inv_speed);
+    let cos_a = fma(-d_t, sin_psi, d_z * cos_psi).clamp(-1.0, 1.0);
+    let sin_a = fma(-cos_a, cos_a, 1.0).sqrt();
+    let rate = speed * c.inv_r_cop;
+    let q = c.q_t * rate * rate;
+    let normal = fma(q * 3.4, sin_a, c.q_rot * (s * dpsi * rate));
+    let tangential = tangential::<FMA>(q, cos_a);
+    let lift = fma(normal, cos_a, -(tangential * sin_a));
+    let drag = fma(normal, sin_a, tangential * cos_a);
+    // Drag along -d; lift along s (-d_z, d_t).
+    let along_t = fma(-drag, d_t, -(lift * s * d_z));
+    let along_z = fma(-drag, d_z, lift * s * d_t);
+    let zero = |x: f64| if still { 0.0 } else { x };
+    (s, zero(along_t), zero(along_z), zero(normal))
 }
 
 /// One stroke cycle for up to `L` vehicles, each under its own command and disturbance, as
-/// [`super::step_cycle_plain`] does it for each. The caller has validated the commands and
-/// checked that the lane path [`applies`] to them and that they [`share_stroke`].
+/// [`super::step_cycle_plain`] does it for each. The caller has validated the commands.
+///
+/// Each lane follows its own [`CyclePlan`]: its own stroke frequency and splits, cut at its
+/// own reversals. The lanes advance one substep together; a lane whose cycle has fewer
+/// substeps than another's (rounding of the pieces) sits out the last ones unchanged. When
+/// all lanes share the stroke timing (the impedance actuation's case), the stroke
+/// kinematics are evaluated once per stage for all of them.
 ///
 /// A lane's arithmetic does not depend on `L` or on the other lanes (no libm, and no
-/// operation that the compiler may fuse or reorder), so a vehicle gets the same bits in a
-/// group of eight as alone. It does depend on the build that the CPU selects: the AVX-512
-/// and the AVX2 builds fuse multiply-adds (one rounding) and agree with each other bit for
-/// bit; the portable build does not, and agrees with them to rounding.
+/// operation that the compiler may fuse or reorder), so a vehicle gets the same bits in any
+/// group as alone. It does depend on the build that the CPU selects: the AVX-512 and the
+/// AVX2 builds fuse multiply-adds (one rounding) and agree with each other bit for bit; the
+/// portable build does not, and agrees with them to rounding.
 pub(super) fn step_group<const L: usize>(
     p: &Params,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
-    match Build::detect() {
-        // SAFETY: `detect` found the features that `step_group_avx512` was compiled for.
+    step_group_in::<L>(Build::detect(), p, group, cmds, dists)
+}
+
+/// [`step_group`] in the build `build` (panics if this CPU cannot run it).
+fn step_group_in<const L: usize>(
+    build: Build,
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    assert!(build.runs_here(), "this CPU cannot run the {} build", build.name());
+    // The kernel's variant, each compiled on its own: the stroke timing shared by all lanes
+    // or each lane's own, one or two stroke angles per lane, hover or relative airflow.
+    let shared = cmds.iter().all(|c| c.omega == cmds[0].omega && c.split == cmds[0].split);
+    let two_phases = cmds.iter().any(|c| c.split[0] != c.split[1]);
+    let relative = p.airflow == Airflow::Relative;
+    let run = match (shared, two_phases, relative) {
+        (true, false, false) => step_variant::<L, true, false, false>,
+        (true, true, false) => step_variant::<L, true, true, false>,
+        (true, false, true) => step_variant::<L, true, false, true>,
+        (true, true, true) => step_variant::<L, true, true, true>,
+        (false, false, false) => step_variant::<L, false, false, false>,
+        (false, true, false) => step_variant::<L, false, true, false>,
+        (false, false, true) => step_variant::<L, false, false, true>,
+        (false, true, true) => step_variant::<L, false, true, true>,
+    };
+    run(build, p, group, cmds, dists)
+}
+
+/// [`step_group`] in one variant and one build, which this CPU runs ([`step_group_in`]).
+fn step_variant<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
+    build: Build,
+    p: &Params,
+    group: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+) {
+    match build {
+        // SAFETY: the CPU has the features that `step_group_avx512` was compiled for
+        // (`step_group_in` checked).
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx512 => unsafe { step_group_avx512::<L>(p, group, cmds, dists) },
-        // SAFETY: `detect` found the features that `step_group_avx2` was compiled for.
+        Build::Avx512 => unsafe { step_group_avx512::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists) },
+        // SAFETY: the CPU has the features that `step_group_avx2` was compiled for.
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx2 => unsafe { step_group_avx2::<L>(p, group, cmds, dists) },
-        _ => step_group_portable::<L>(p, group, cmds, dists),
+        Build::Avx2 => unsafe { step_group_avx2::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists) },
+        _ => step_group_portable::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-fn step_group_avx512<const L: usize>(
+fn step_group_avx512<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     p: &Params,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
-    step_group_impl::<L, true>(p, group, cmds, dists)
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step_group_avx2<const L: usize>(
+fn step_group_avx2<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     p: &Params,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
-    step_group_impl::<L, true>(p, group, cmds, dists)
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
 }
 
 /// The build for any CPU. (On CPUs without FMA, `mul_add` would be a slow library call, so
 /// this build keeps multiplications and additions apart.)
-fn step_group_portable<const L: usize>(
+fn step_group_portable<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     p: &Params,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
-    step_group_impl::<L, false>(p, group, cmds, dists)
+    step_group_impl::<L, false, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
+}
+
+/// The ETDRK4 coefficients ([`super::Etd`]) of each lane's current substep, laid out as
+/// the state, component by component and lane by lane, so that the combinations of the
+/// stages are plain loops over contiguous memory.
+struct Coefficients<const L: usize> {
+    e: State<L>,
+    e_half: State<L>,
+    q: State<L>,
+    f1: State<L>,
+    f2: State<L>,
+    f3: State<L>,
+}
+
+impl<const L: usize> Coefficients<L> {
+    /// Sets lane `l`'s coefficients to those of a substep of `h` (s).
+    fn set(&mut self, p: &Params, l: usize, h: f64) {
+        for (i, k) in super::etd_coefficients(p, h).iter().enumerate() {
+            (self.e[i][l], self.e_half[i][l], self.q[i][l]) = (k.e, k.e_half, k.q);
+            (self.f1[i][l], self.f2[i][l], self.f3[i][l]) = (k.f1, k.f2, k.f3);
+        }
+    }
+}
+
+/// out = k1 x1 + k2 x2, element by element.
+#[inline(always)]
+fn combine<const L: usize>(out: &mut State<L>, k1: &State<L>, x1: &State<L>, k2: &State<L>, x2: &State<L>) {
+    let out = out.as_flattened_mut();
+    let (k1, x1, k2, x2) = (k1.as_flattened(), x1.as_flattened(), k2.as_flattened(), x2.as_flattened());
+    for j in 0..out.len() {
+        out[j] = k1[j] * x1[j] + k2[j] * x2[j];
+    }
+}
+
+/// Where each lane is in its cycle: the piece of its [`CyclePlan`] and the substep within
+/// it, with what that piece fixes (lane by lane, and for each wing its half-stroke).
+struct Timing<const L: usize> {
+    piece: [usize; L],
+    substep: [u32; L],
+    /// The piece's start (s from the start of the cycle) and substep length (s).
+    t0: [f64; L],
+    h: [f64; L],
+    /// Each wing's half-stroke ([`HalfStroke`], field by field), the sign s of its stroke
+    /// and the time at which it started (s), `[RIGHT, LEFT]`.
+    amplitude: [[f64; L]; 2],
+    bias: [[f64; L]; 2],
+    omega_h: [[f64; L]; 2],
+    phase: [[f64; L]; 2],
+    sign: [[f64; L]; 2],
+    half_start: [[f64; L]; 2],
+    etd: Coefficients<L>,
+}
+
+impl<const L: usize> Timing<L> {
+    fn new() -> Self {
+        let (lanes, wings, zeros) = ([0.0; L], [[0.0; L]; 2], [[0.0; L]; N]);
+        Timing {
+            piece: [0; L],
+            substep: [0; L],
+            t0: lanes,
+            h: lanes,
+            amplitude: wings,
+            bias: wings,
+            omega_h: wings,
+            phase: wings,
+            sign: wings,
+            half_start: wings,
+            etd: Coefficients { e: zeros, e_half: zeros, q: zeros, f1: zeros, f2: zeros, f3: zeros },
+        }
+    }
+
+    /// Lane `l` starts `piece`.
+    fn enter(&mut self, p: &Params, l: usize, piece: &Piece) {
+        (self.t0[l], self.h[l], self.substep[l]) = (piece.t0, piece.h, 0);
+        for side in 0..2 {
+            let ph = &piece.phases[side];
+            let half = ph.stroke.half(ph.half);
+            (self.amplitude[side][l], self.bias[side][l]) = (half.amplitude, half.bias);
+            (self.omega_h[side][l], self.phase[side][l]) = (half.omega_h, half.phase);
+            (self.sign[side][l], self.half_start[side][l]) = (ph.half.sign(), ph.half_start);
+        }
+        self.etd.set(p, l, piece.h);
+    }
+
+    /// The stroke kinematics of every lane at its own time `t` (s from its cycle's start):
+    /// the first lane's alone when all lanes share the timing (`SHARED`), the right wing's
+    /// alone when the wings share it (not `TWO_PHASES`).
+    #[inline(always)]
+    fn kinematics<const FMA: bool, const SHARED: bool, const TWO_PHASES: bool>(
+        &self,
+        t: &[f64; L],
+        out: &mut Kinematics<L>,
+    ) {
+        let lanes = if SHARED { 1 } else { L };
+        for side in 0..if TWO_PHASES { 2 } else { 1 } {
+            for l in 0..lanes {
+                let half = HalfStroke {
+                    amplitude: self.amplitude[side][l],
+                    bias: self.bias[side][l],
+                    omega_h: self.omega_h[side][l],
+                    phase: self.phase[side][l],
+                };
+                let k = half.kinematics_with(t[l] - self.half_start[side][l], sin_cos::<FMA>);
+                (out.phi[side][l], out.dphi[side][l], out.ddphi[side][l]) = (k.phi, k.dphi, k.ddphi);
+            }
+        }
+        if !TWO_PHASES {
+            (out.phi[LEFT], out.dphi[LEFT], out.ddphi[LEFT]) = (out.phi[RIGHT], out.dphi[RIGHT], out.ddphi[RIGHT]);
+        }
+    }
 }
 
 #[inline(always)]
-fn step_group_impl<const L: usize, const FMA: bool>(
+fn step_group_impl<
+    const L: usize,
+    const FMA: bool,
+    const SHARED: bool,
+    const TWO_PHASES: bool,
+    const RELATIVE: bool,
+>(
     p: &Params,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) {
     debug_assert!(!group.is_empty() && group.len() <= L && cmds.len() == group.len() && dists.len() == group.len());
+    // Unused lanes repeat the last vehicle, so they compute finite numbers.
+    let lane = |l: usize| l.min(group.len() - 1);
     let mut y: State<L> = [[0.0; L]; N];
     for l in 0..L {
-        // Unused lanes repeat the last vehicle, so they compute finite numbers.
-        let row = super::pack(&group[l.min(group.len() - 1)]);
+        let row = super::pack(&group[lane(l)]);
         for k in 0..N {
             y[k][l] = row[k];
         }
     }
     let inputs = Inputs::<L>::new(cmds, dists);
-    let cmd = &cmds[0];
-    let stroke = Stroke { amplitude: p.stroke_amplitude, omega: cmd.omega, split: cmd.split[0], bias: 0.0 };
-    let period = stroke.period();
-    let reversal = stroke.half_duration(Half::Back);
-    let lambda = [p.b_omega / p.j_roll, p.b_omega / p.j_pitch, p.b_omega / p.j_yaw];
-    let substeps = f64::from(p.substeps_per_cycle);
+    let ctx = Ctx::new(p);
+    let plans: [CyclePlan; L] = std::array::from_fn(|l| CyclePlan::new(p, &cmds[lane(l)]));
+    let substeps: [u32; L] = plans.map(|plan| plan.substeps());
+    let total = substeps.iter().copied().max().unwrap_or(0);
+    let mut timing = Timing::<L>::new();
+    let zero = Kinematics { phi: [[0.0; L]; 2], dphi: [[0.0; L]; 2], ddphi: [[0.0; L]; 2] };
+    let (mut k0, mut k1, mut k2) = (zero, zero, zero);
     let (mut nu, mut na, mut nb, mut nc) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
     let (mut a, mut b, mut c) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
     let (mut pu, mut pa, mut pb, mut pc) = ([[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2]);
-    for (half, t0, t1) in [(Half::Back, 0.0, reversal), (Half::Fore, reversal, period)] {
-        if t1 <= t0 {
-            continue;
+    let mut held = y;
+    for step in 0..total {
+        // Lanes that start a piece take its timing; their first stage is evaluated afresh.
+        let mut fresh = false;
+        for l in 0..L {
+            let (piece, plan) = (timing.piece[l], &plans[l]);
+            if step == 0 {
+                timing.enter(p, l, &plan.pieces[0]);
+                fresh = true;
+            } else if timing.substep[l] == plan.pieces[piece].n && piece + 1 < plan.len {
+                timing.piece[l] = piece + 1;
+                timing.enter(p, l, &plan.pieces[piece + 1]);
+                fresh = true;
+            }
         }
-        let ctx = Ctx::new(p, half);
-        let n = ((substeps * (t1 - t0) / period).round() as u32).max(1);
-        let h = (t1 - t0) / f64::from(n);
-        let mut etd = [Etd::new(0.0, h); N];
-        for k in 0..3 {
-            etd[OMEGA + k] = Etd::new(lambda[k], h);
+        let t: [f64; L] = std::array::from_fn(|l| timing.t0[l] + f64::from(timing.substep[l]) * timing.h[l]);
+        if fresh {
+            // The end of one substep is the start of the next: its kinematics are reused,
+            // except where a piece starts.
+            let mut start = zero;
+            timing.kinematics::<FMA, SHARED, TWO_PHASES>(&t, &mut start);
+            for l in (0..L).filter(|&l| timing.substep[l] == 0) {
+                for side in 0..2 {
+                    (k0.phi[side][l], k0.dphi[side][l], k0.ddphi[side][l]) =
+                        (start.phi[side][l], start.dphi[side][l], start.ddphi[side][l]);
+                }
+            }
         }
-        // The lane-independent part of each stage: the stroke kinematics at its time.
-        let stage = |t: f64| stroke.kinematics_with(half, t - t0, sin_cos::<FMA>);
-        let mut s0 = stage(t0);
-        for j in 0..n {
-            let t = t0 + f64::from(j) * h;
-            // The end of one substep is the start of the next: its kinematics are reused.
-            let (s1, s2) = (stage(t + 0.5 * h), stage(t + h));
-            rates::<L, FMA>(&ctx, &inputs, s0, &y, &mut nu, &mut pu);
-            for i in 0..N {
-                for l in 0..L {
-                    a[i][l] = etd[i].e_half * y[i][l] + etd[i].q * nu[i][l];
-                }
+        let mid: [f64; L] = std::array::from_fn(|l| t[l] + 0.5 * timing.h[l]);
+        let end: [f64; L] = std::array::from_fn(|l| t[l] + timing.h[l]);
+        timing.kinematics::<FMA, SHARED, TWO_PHASES>(&mid, &mut k1);
+        timing.kinematics::<FMA, SHARED, TWO_PHASES>(&end, &mut k2);
+        // Lanes whose cycle is done sit this substep out.
+        let idle = substeps.iter().any(|&n| n <= step);
+        if idle {
+            held = y;
+        }
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k0, &timing.sign, &y, &mut nu, &mut pu);
+        combine(&mut a, &timing.etd.e_half, &y, &timing.etd.q, &nu);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, &timing.sign, &a, &mut na, &mut pa);
+        combine(&mut b, &timing.etd.e_half, &y, &timing.etd.q, &na);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, &timing.sign, &b, &mut nb, &mut pb);
+        {
+            let (c, e_half, a, q) =
+                (c.as_flattened_mut(), timing.etd.e_half.as_flattened(), a.as_flattened(), timing.etd.q.as_flattened());
+            let (nu, nb) = (nu.as_flattened(), nb.as_flattened());
+            for j in 0..c.len() {
+                c[j] = e_half[j] * a[j] + q[j] * (2.0 * nb[j] - nu[j]);
             }
-            rates::<L, FMA>(&ctx, &inputs, s1, &a, &mut na, &mut pa);
-            for i in 0..N {
-                for l in 0..L {
-                    b[i][l] = etd[i].e_half * y[i][l] + etd[i].q * na[i][l];
-                }
+        }
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k2, &timing.sign, &c, &mut nc, &mut pc);
+        {
+            let k = &timing.etd;
+            let (e, f1, f2, f3) = (k.e.as_flattened(), k.f1.as_flattened(), k.f2.as_flattened(), k.f3.as_flattened());
+            let (nu, na, nb, nc) = (nu.as_flattened(), na.as_flattened(), nb.as_flattened(), nc.as_flattened());
+            let y = y.as_flattened_mut();
+            for j in 0..y.len() {
+                y[j] = e[j] * y[j] + f1[j] * nu[j] + 2.0 * f2[j] * (na[j] + nb[j]) + f3[j] * nc[j];
             }
-            rates::<L, FMA>(&ctx, &inputs, s1, &b, &mut nb, &mut pb);
-            for i in 0..N {
-                for l in 0..L {
-                    c[i][l] = etd[i].e_half * a[i][l] + etd[i].q * (2.0 * nb[i][l] - nu[i][l]);
-                }
-            }
-            rates::<L, FMA>(&ctx, &inputs, s2, &c, &mut nc, &mut pc);
-            for i in 0..N {
-                let k = &etd[i];
-                for l in 0..L {
-                    y[i][l] = k.e * y[i][l] + k.f1 * nu[i][l] + 2.0 * k.f2 * (na[i][l] + nb[i][l]) + k.f3 * nc[i][l];
-                }
-            }
-            // §4: the stroke power counts by magnitude, integrated across its sign changes.
-            for side in 0..2 {
-                for l in 0..L {
-                    y[E_STROKE][l] += h * abs_simpson(pu[side][l], 0.5 * (pa[side][l] + pb[side][l]), pc[side][l]);
-                }
-            }
+        }
+        // §4: the stroke power counts by magnitude, integrated across its sign changes.
+        for side in 0..2 {
             for l in 0..L {
-                let norm = (y[QUAT][l] * y[QUAT][l]
-                    + y[QUAT + 1][l] * y[QUAT + 1][l]
-                    + y[QUAT + 2][l] * y[QUAT + 2][l]
-                    + y[QUAT + 3][l] * y[QUAT + 3][l])
-                    .sqrt();
-                for q in &mut y[QUAT..QUAT + 4] {
-                    q[l] /= norm;
+                y[E_STROKE][l] +=
+                    timing.h[l] * abs_simpson(pu[side][l], 0.5 * (pa[side][l] + pb[side][l]), pc[side][l]);
+            }
+        }
+        for l in 0..L {
+            let norm = (y[QUAT][l] * y[QUAT][l]
+                + y[QUAT + 1][l] * y[QUAT + 1][l]
+                + y[QUAT + 2][l] * y[QUAT + 2][l]
+                + y[QUAT + 3][l] * y[QUAT + 3][l])
+                .sqrt();
+            for q in &mut y[QUAT..QUAT + 4] {
+                q[l] /= norm;
+            }
+        }
+        if idle {
+            for l in (0..L).filter(|&l| substeps[l] <= step) {
+                for k in 0..N {
+                    y[k][l] = held[k][l];
                 }
             }
-            s0 = s2;
+        }
+        k0 = k2;
+        for n in &mut timing.substep {
+            *n += 1;
         }
     }
     for (l, state) in group.iter_mut().enumerate() {
@@ -551,7 +834,7 @@ fn step_group_impl<const L: usize, const FMA: bool>(
         for k in 0..N {
             row[k] = y[k][l];
         }
-        super::finish_cycle(state, &row, period);
+        super::finish_cycle(state, &row, plans[l].period);
     }
 }
 
@@ -562,9 +845,12 @@ mod tests {
     use super::*;
     use crate::trim::trim;
 
+    /// A vehicle model and a group of vehicles, with their commands and disturbances.
+    type Case = (Params, Vec<VehicleState>, Vec<CycleCommand>, Vec<Disturbance>);
+
     /// Eight vehicles off the hover orbit, each with a command and a disturbance of its own,
     /// all with one stroke timing.
-    fn group(omega_ratio: f64, split: f64) -> (Params, Vec<VehicleState>, Vec<CycleCommand>, Vec<Disturbance>) {
+    fn group(omega_ratio: f64, split: f64) -> Case {
         let p = Params::default();
         let k = trim(&p).unwrap().k_op;
         let start = VehicleState::hovering(&p, k).unwrap();
@@ -588,17 +874,30 @@ mod tests {
         (p, states, cmds, dists)
     }
 
+    /// Every variant of the kernel: shared timing, per-lane timing with unequal splits, and
+    /// both in relative airflow.
+    fn variants() -> Vec<Case> {
+        let shared = group(0.97, 0.55);
+        let mut own = group(1.0, 0.5);
+        for (i, cmd) in own.2.iter_mut().enumerate() {
+            (cmd.omega, cmd.split) = (cmd.omega * (0.95 + 0.02 * i as f64), [0.5 - 0.01 * i as f64, 0.45]);
+        }
+        let relative = |(p, s, c, d)| (Params { airflow: Airflow::Relative, ..p }, s, c, d);
+        vec![shared.clone(), own.clone(), relative(shared), relative(own)]
+    }
+
     #[test]
     fn the_portable_build_agrees_with_the_one_this_cpu_runs() {
-        let (p, states, cmds, dists) = group(0.97, 0.55);
-        let (mut native, mut portable) = (states.clone(), states);
-        for _ in 0..5 {
-            step_group::<LANES>(&p, &mut native, &cmds, &dists);
-            step_group_portable::<LANES>(&p, &mut portable, &cmds, &dists);
-        }
-        for (a, b) in native.iter().zip(&portable) {
-            for (x, y) in a.to_array().iter().zip(b.to_array()) {
-                assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3), "{x} {y}");
+        for (p, states, cmds, dists) in variants() {
+            let (mut native, mut portable) = (states.clone(), states);
+            for _ in 0..5 {
+                step_group::<LANES>(&p, &mut native, &cmds, &dists);
+                step_group_in::<LANES>(Build::Portable, &p, &mut portable, &cmds, &dists);
+            }
+            for (a, b) in native.iter().zip(&portable) {
+                for (x, y) in a.to_array().iter().zip(b.to_array()) {
+                    assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-3), "{:?}: {x} {y}", p.airflow);
+                }
             }
         }
     }
@@ -609,15 +908,12 @@ mod tests {
         if Build::detect() != Build::Avx512 {
             return; // this CPU can run only one of them
         }
-        let (p, states, cmds, dists) = group(1.0, 0.5);
-        let (mut wide, mut narrow) = (states.clone(), states);
-        // SAFETY: the CPU has AVX-512 (checked above), and with it AVX2 and FMA.
-        #[allow(unsafe_code)]
-        unsafe {
-            step_group_avx512::<LANES>(&p, &mut wide, &cmds, &dists);
-            step_group_avx2::<LANES>(&p, &mut narrow, &cmds, &dists);
+        for (p, states, cmds, dists) in variants() {
+            let (mut wide, mut narrow) = (states.clone(), states);
+            step_group_in::<LANES>(Build::Avx512, &p, &mut wide, &cmds, &dists);
+            step_group_in::<LANES>(Build::Avx2, &p, &mut narrow, &cmds, &dists);
+            assert_eq!(wide, narrow);
         }
-        assert_eq!(wide, narrow);
     }
 
     #[test]
