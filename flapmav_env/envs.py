@@ -129,6 +129,7 @@ max_error_m            2.0                m     A tracking error beyond this los
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, MutableMapping
 from typing import Any
 
 import gymnasium as gym
@@ -221,16 +222,79 @@ def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, se
     return _core.BatchEnv(num_envs, config, params=params, flight=flight_config(gains), autoreset=autoreset)
 
 
-def info_dicts(table: np.ndarray, ended: np.ndarray) -> list[dict[str, Any]]:
-    """One info dict per row of an info table (n x len(INFO_FIELDS)), with Python values:
-    the step fields, and the episode fields too where ``ended``. Built column by column in
-    bulk, not value by value."""
-    columns = [table[:, _INFO_INDEX[name]].astype(_NUMPY_TYPE[INFO_KIND[name]]).tolist() for name in INFO_FIELDS]
-    step = [columns[_INFO_INDEX[name]] for name in STEP_FIELDS]
-    infos = [dict(zip(STEP_FIELDS, values)) for values in zip(*step)]
-    for i in np.flatnonzero(ended):
-        infos[i].update((name, columns[_INFO_INDEX[name]][i]) for name in EPISODE_FIELDS)
-    return infos
+_PYTHON_TYPE: dict[str, Any] = {"float": float, "bool": bool, "int": int}
+#: Where each field sits in a row of the info table, for a step that ended an episode
+#: (True: the episode's fields too) and for one that did not.
+_FIELD_INDEX = {
+    ended: {name: (_INFO_INDEX[name], _PYTHON_TYPE[INFO_KIND[name]]) for name in (INFO_FIELDS if ended else STEP_FIELDS)}
+    for ended in (False, True)
+}
+
+
+class StepInfo(MutableMapping[str, Any]):
+    """One sub-environment's info for one step, as a mapping that reads its row of the
+    step's info table when a key is looked up: the step fields, and the episode fields
+    too if the episode ended. SB3 wants one info per sub-environment per step, and most are
+    never read, so none is built until it is. Writing to it turns it into a plain dict
+    inside; ``dict(info)`` is a plain dict of Python values."""
+
+    __slots__ = ("_row", "_fields", "_data")
+
+    def __init__(self, row: np.ndarray, ended: bool):
+        self._row = row  # the caller's snapshot: the next step does not change it
+        self._fields = _FIELD_INDEX[ended]
+        self._data: dict[str, Any] | None = None
+
+    def _value(self, name: str) -> Any:
+        index, kind = self._fields[name]
+        return kind(self._row[index])
+
+    def _dict(self) -> dict[str, Any]:
+        if self._data is None:
+            self._data = {name: self._value(name) for name in self._fields}
+        return self._data
+
+    def __getitem__(self, key: str) -> Any:
+        if self._data is not None:
+            return self._data[key]
+        if key not in self._fields:
+            raise KeyError(key)
+        return self._value(key)
+
+    def get(self, key: str, default: Any = None) -> Any:  # without raising KeyError, which is slow
+        if self._data is not None:
+            return self._data.get(key, default)
+        return self._value(key) if key in self._fields else default
+
+    def __contains__(self, key: object) -> bool:
+        return key in (self._fields if self._data is None else self._data)
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self._dict()[key] = value
+
+    def __delitem__(self, key: str) -> None:
+        del self._dict()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._fields if self._data is None else self._data)
+
+    def __len__(self) -> int:
+        return len(self._fields if self._data is None else self._data)
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of the same entries (what ``dict.copy`` gives)."""
+        return dict(self._dict())
+
+    def __repr__(self) -> str:
+        return repr(self._dict())
+
+
+def step_infos(table: np.ndarray, ended: np.ndarray) -> list[StepInfo]:
+    """One :class:`StepInfo` per row of an info table (n x len(INFO_FIELDS)), over a copy
+    of it, with the episode fields where ``ended``."""
+    snapshot = table.copy()
+    flags = ended.tolist()
+    return [StepInfo(snapshot[i], flags[i]) for i in range(len(flags))]
 
 
 def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -264,7 +328,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float32).reshape(1, -1)
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
         ended = bool(self._terminated[0] or self._truncated[0])
-        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), info_dicts(self._info[:1], np.array([ended]))[0]
+        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info[0], ended))
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""
@@ -343,19 +407,19 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        was_done = self._done.copy()
+        stepped = ~self._done
         self.step_arrays(actions)
         ended = self._terminated | self._truncated
+        any_ended = np.count_nonzero(ended) > 0
         infos: dict[str, Any] = {}
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            stepped = ~was_done
-            self._done = ended.copy()
-            self._add_columns(infos, self._info, stepped, ended & stepped)
+            self._done = ended
+            self._add_columns(infos, self._info, stepped, ended & stepped if any_ended else None)
         else:
             # SAME_STEP: an ended sub-environment was reset already; its step info moves
             # into final_info, as SyncVectorEnv does.
-            self._add_columns(infos, self._info, ~ended, np.zeros_like(ended))
-            if ended.any():
+            self._add_columns(infos, self._info, ~ended, None)
+            if any_ended:
                 final_obs = np.full(self.num_envs, None, dtype=object)
                 for i in np.flatnonzero(ended):
                     final_obs[i] = self._final_obs[i].copy()
@@ -365,13 +429,14 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return self._out(self._obs), self._reward.copy(), self._terminated.copy(), self._truncated.copy(), infos
 
     @staticmethod
-    def _add_columns(infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray) -> None:
+    def _add_columns(infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray | None) -> None:
         # One copy of the whole table per mask; each key gets a row of it. The masks
-        # ("_name") are one read-only array shared by the keys they belong to.
+        # ("_name") are one read-only array shared by the keys they belong to. No mask, or
+        # one that selects nothing, adds no keys.
         for fields, which in ((STEP_FIELDS, mask), (EPISODE_FIELDS, episode_mask)):
-            if not which.any():
+            if which is None or (count := np.count_nonzero(which)) == 0:
                 continue
-            columns = info.T.copy() if which.all() else np.where(which, info.T, 0.0)
+            columns = info.T.copy() if count == len(which) else np.where(which, info.T, 0.0)
             shared_mask = which.copy()
             shared_mask.flags.writeable = False
             for name in fields:

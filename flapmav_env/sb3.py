@@ -21,7 +21,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from .envs import ENV_VERSION, FlapMavVectorEnv, info_dicts
+from .envs import ENV_VERSION, FlapMavVectorEnv, step_infos
 
 
 def _task_of(env_id: str) -> str:
@@ -61,10 +61,10 @@ class FlapMavVecEnv(VecEnv):
         self._actions = None
         terminated, truncated = venv._terminated, venv._truncated
         dones = terminated | truncated
-        # One info dict per sub-environment (SB3 wants a list), built in bulk from the Rust
-        # info table; only the ones that ended get their episode's figures and last
-        # observation.
-        infos = info_dicts(venv._info, dones)
+        # One info per sub-environment (SB3 wants a list), each read from the Rust info
+        # table only when looked up; the ones that ended get their episode's figures and
+        # last observation.
+        infos: list[Any] = step_infos(venv._info, dones)
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = venv._final_obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])

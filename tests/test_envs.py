@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import flapmav_env as fm
 from flapmav_env.config import default_env_config
-from flapmav_env.envs import TASKS, FlapMavVectorEnv
+from flapmav_env.envs import INFO_FIELDS, STEP_FIELDS, TASKS, FlapMavVectorEnv, step_infos
 from flapmav_env.flight import fly
 from flapmav_env.policies import BaselinePolicy
 
@@ -91,19 +91,43 @@ def test_reset_is_reproducible_per_seed_and_varies_without_one():
     assert not np.array_equal(d, c)
 
 
+def _run_vector_env(threads, n=70, steps=8):
+    v = FlapMavVectorEnv("RandomWaypoints", n, threads=threads, gust_force_N=1e-3)
+    v.reset(seed=5)
+    out = []
+    for k in range(steps):
+        o, r, *_ = v.step(np.full((n, 5), 0.1 * np.sin(k), dtype=np.float32))
+        out.append((o, r))
+    return out
+
+
 def test_thread_count_never_changes_the_numbers():
-    n = 70  # more than one thread takes (32 environments), so that two threads split them
+    # 70 environments: several lane groups per thread, and a partial one.
+    for (o1, r1), (o2, r2), (o3, r3) in zip(_run_vector_env(1), _run_vector_env(2), _run_vector_env(3)):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(o1, o3)
 
-    def run(threads):
-        v = FlapMavVectorEnv("RandomWaypoints", n, threads=threads, gust_force_N=1e-3)
-        v.reset(seed=5)
-        out = []
-        for k in range(8):
-            o, r, *_ = v.step(np.full((n, 5), 0.1 * np.sin(k), dtype=np.float32))
-            out.append((o, r))
-        return out
 
-    for (o1, r1), (o2, r2) in zip(run(1), run(2)):
+def _child_run(queue):
+    queue.put(_run_vector_env(2, steps=3))
+
+
+def test_a_forked_process_gets_its_own_worker_threads():
+    import multiprocessing
+
+    parent = _run_vector_env(2, steps=3)  # the parent's pool is running now
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_child_run, args=(queue,))
+    child.start()
+    try:
+        result = queue.get(timeout=60)  # the parent's threads are not in the child: no hang
+    finally:
+        child.join(timeout=10)
+        if child.is_alive():
+            child.kill()
+    for (o1, r1), (o2, r2) in zip(parent, result):
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
 
@@ -202,6 +226,27 @@ def test_info_keys_and_types_come_from_the_core_table():
     _, _, _, tr, info = env.step(np.zeros(5, np.float32))
     assert tr and list(info) == [f["name"] for f in fm._core.INFO_FIELDS]
     assert type(info["lost_control"]) is bool and type(info["episode_steps"]) is int
+
+
+def test_a_step_info_reads_its_row_lazily_and_acts_as_a_dict():
+    table = np.arange(2 * len(INFO_FIELDS), dtype=float).reshape(2, -1)
+    table[:, INFO_FIELDS.index("lost_control")] = [0.0, 1.0]
+    infos = step_infos(table, np.array([False, True]))
+    table[:] = -1.0  # a snapshot: the next step does not change the infos
+    step, ended = infos
+    assert list(step) == list(STEP_FIELDS) and list(ended) == list(INFO_FIELDS)
+    assert step["time_s"] == float(INFO_FIELDS.index("time_s")) and type(step["time_s"]) is float
+    assert step["lost_control"] is False and ended["lost_control"] is True
+    assert type(ended["episode_steps"]) is int and "episode_steps" not in step
+    assert step.get("episode") is None and step.get("episode", 3) == 3
+    with pytest.raises(KeyError):
+        step["episode_energy_J"]
+    copy = step.copy()
+    assert type(copy) is dict and copy == dict(step) == step
+    step["terminal_observation"] = "x"  # writable, as SB3's wrappers need
+    assert step["terminal_observation"] == "x" and len(step) == len(STEP_FIELDS) + 1
+    del step["time_s"]
+    assert "time_s" not in step and "time_s" in copy
 
 
 def test_the_old_argument_names_still_work_with_a_warning():

@@ -24,6 +24,8 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
     for _ in range(5):
         obs, rew, dones, infos = env.step(a)
         ref = [s.step(a[i]) for i, s in enumerate(single)]
+        for i in range(3):  # every step's info, not only the last
+            assert {k: v for k, v in infos[i].items() if k not in ("terminal_observation", "TimeLimit.truncated")} == ref[i][4]
     assert dones.all()
     for i in range(3):
         np.testing.assert_array_equal(infos[i]["terminal_observation"], ref[i][0])

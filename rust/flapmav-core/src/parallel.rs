@@ -1,17 +1,112 @@
-//! The one parallel helper of the crate: a batch cut into contiguous parts, one scoped
-//! thread per part. Every batch operation (stroke averages, vehicle stepping, the RL batch)
-//! goes through [`map_parts`]; each row of a batch is independent of the others, so the
-//! results do not depend on the thread count.
+//! The one parallel helper of the crate: a batch cut into contiguous parts, run on a pool
+//! of worker threads that lives as long as the process. Every batch operation (stroke
+//! averages, vehicle stepping, the RL batch) goes through [`map_parts`]; each row of a batch
+//! is independent of the others, so the results do not depend on the thread count.
+//!
+//! The pool is started on first use with one thread fewer than the cores (the calling
+//! thread takes a part too), so that a call costs a wake-up, not a thread spawn: at a batch
+//! of 16 a spawn would cost as much as the physics. A process forked after the pool started
+//! (multiprocessing's fork) gets a pool of its own on its first call.
 
-use std::sync::OnceLock;
+use std::collections::VecDeque;
+use std::panic::{self, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, OnceLock};
 
 /// The number of threads to use for a request of `requested` (0: all cores). The core
 /// count is read once: asking the system costs file reads (cgroup limits) on every call.
 pub fn thread_count(requested: usize) -> usize {
-    static CORES: OnceLock<usize> = OnceLock::new();
     match requested {
-        0 => *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get())),
+        0 => cores(),
         t => t,
+    }
+}
+
+fn cores() -> usize {
+    static CORES: OnceLock<usize> = OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
+}
+
+/// A unit of work for the pool. Its borrows are erased to `'static` by [`map_parts`],
+/// which does not return before every job it queued has finished.
+type Job = Box<dyn FnOnce() + Send + 'static>;
+
+/// The worker threads and their queue.
+struct Pool {
+    queue: Mutex<VecDeque<Job>>,
+    ready: Condvar,
+    /// Jobs queued and not yet taken, read by workers that spin before they sleep.
+    pending: AtomicUsize,
+}
+
+/// How long an idle worker polls the queue before it sleeps. A step loop calls again
+/// within tens of microseconds, and waking a sleeping thread took some 90 us on this
+/// machine's VM (a batch of 16 stepped in 208 us without polling, 115 us with it).
+const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
+
+thread_local! {
+    /// Whether this thread is one of the pool's: a part run there that calls
+    /// [`map_parts`] again runs its parts itself rather than wait on its own pool.
+    static IN_POOL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+impl Pool {
+    fn start(workers: usize) -> Arc<Self> {
+        let pool =
+            Arc::new(Pool { queue: Mutex::new(VecDeque::new()), ready: Condvar::new(), pending: AtomicUsize::new(0) });
+        for i in 0..workers {
+            let pool = Arc::clone(&pool);
+            std::thread::Builder::new()
+                .name(format!("flapmav-{i}"))
+                .spawn(move || {
+                    IN_POOL.with(|p| p.set(true));
+                    loop {
+                        let job = pool.take();
+                        job();
+                    }
+                })
+                .expect("failed to start a worker thread");
+        }
+        pool
+    }
+
+    /// The process's pool (a new one after a fork: the parent's threads are not in the child).
+    fn get() -> Arc<Self> {
+        static POOL: Mutex<Option<(u32, Arc<Pool>)>> = Mutex::new(None);
+        let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+        let pid = std::process::id();
+        match &*pool {
+            Some((owner, p)) if *owner == pid => Arc::clone(p),
+            _ => {
+                let p = Pool::start(cores().saturating_sub(1).max(1));
+                *pool = Some((pid, Arc::clone(&p)));
+                p
+            }
+        }
+    }
+
+    fn push(&self, jobs: Vec<Job>) {
+        let n = jobs.len();
+        self.queue.lock().unwrap_or_else(|e| e.into_inner()).extend(jobs);
+        self.pending.fetch_add(n, Ordering::Release);
+        self.ready.notify_all();
+    }
+
+    fn take(&self) -> Job {
+        let idle = std::time::Instant::now();
+        while self.pending.load(Ordering::Acquire) == 0 && idle.elapsed() < SPIN {
+            for _ in 0..64 {
+                std::hint::spin_loop();
+            }
+        }
+        let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            if let Some(job) = queue.pop_front() {
+                self.pending.fetch_sub(1, Ordering::Release);
+                return job;
+            }
+            queue = self.ready.wait(queue).unwrap_or_else(|e| e.into_inner());
+        }
     }
 }
 
@@ -54,9 +149,9 @@ impl<A: Split, B: Split> Split for (A, B) {
 }
 
 /// Cuts `work` into at most `threads` (0: all cores) contiguous parts, each a whole
-/// multiple of `align` rows but the last, runs `f` on every part, one scoped thread per
-/// part (on this thread when there is only one), and returns the results in row order.
-/// A panic in `f` is propagated.
+/// multiple of `align` rows but the last, runs `f` on every part, the first on this thread
+/// and the others on the pool, and returns the results in row order. A panic in `f` is
+/// propagated once every part has finished.
 pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: impl Fn(S) -> R + Sync) -> Vec<R> {
     let align = align.max(1);
     let part = (work.rows().div_ceil(align).div_ceil(thread_count(threads)) * align).max(1);
@@ -68,14 +163,81 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
         rest = tail;
     }
     parts.push(rest);
-    if parts.len() == 1 {
+    if parts.len() == 1 || IN_POOL.with(|p| p.get()) {
         return parts.into_iter().map(f).collect();
     }
+    let mut parts = parts.into_iter();
+    let first = parts.next().expect("at least one part");
     let f = &f;
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = parts.into_iter().map(|p| scope.spawn(move || f(p))).collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-    })
+    let queued = parts.len();
+    // Each job stores its result in its slot and then counts itself done: its last act.
+    let slots: Arc<Mutex<Vec<Option<std::thread::Result<R>>>>> =
+        Arc::new(Mutex::new((0..queued).map(|_| None).collect()));
+    let latch = Arc::new(Latch::new(queued));
+    let jobs: Vec<Job> = parts
+        .enumerate()
+        .map(|(i, part)| {
+            let (slots, latch) = (Arc::clone(&slots), Arc::clone(&latch));
+            let job: Box<dyn FnOnce() + Send + '_> = Box::new(move || {
+                let result = panic::catch_unwind(AssertUnwindSafe(|| f(part)));
+                slots.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(result);
+                latch.count_down();
+            });
+            // SAFETY: the job borrows `f` and its part of `work`, which outlive this call.
+            // The call does not return (nor unwind) before every job has counted itself
+            // done, after its last use of them; what a job drops later (its handles on the
+            // latch and the slots, emptied by then) borrows nothing.
+            #[allow(unsafe_code)]
+            unsafe {
+                std::mem::transmute::<Box<dyn FnOnce() + Send + '_>, Job>(job)
+            }
+        })
+        .collect();
+    Pool::get().push(jobs);
+    let mine = panic::catch_unwind(AssertUnwindSafe(|| f(first)));
+    latch.wait();
+    let theirs = std::mem::take(&mut *slots.lock().unwrap_or_else(|e| e.into_inner()));
+    std::iter::once(Some(mine))
+        .chain(theirs)
+        .map(|r| match r.expect("every part reported") {
+            Ok(value) => value,
+            Err(payload) => panic::resume_unwind(payload),
+        })
+        .collect()
+}
+
+/// A count of jobs still running, which the caller waits on: polling first (the parts of a
+/// batch end within microseconds of each other), then asleep.
+struct Latch {
+    left: AtomicUsize,
+    lock: Mutex<()>,
+    done: Condvar,
+}
+
+impl Latch {
+    fn new(jobs: usize) -> Self {
+        Latch { left: AtomicUsize::new(jobs), lock: Mutex::new(()), done: Condvar::new() }
+    }
+
+    fn count_down(&self) {
+        if self.left.fetch_sub(1, Ordering::AcqRel) == 1 {
+            let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+            self.done.notify_all();
+        }
+    }
+
+    fn wait(&self) {
+        let start = std::time::Instant::now();
+        while self.left.load(Ordering::Acquire) > 0 && start.elapsed() < SPIN {
+            for _ in 0..64 {
+                std::hint::spin_loop();
+            }
+        }
+        let mut guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        while self.left.load(Ordering::Acquire) > 0 {
+            guard = self.done.wait(guard).unwrap_or_else(|e| e.into_inner());
+        }
+    }
 }
 
 #[cfg(test)]
@@ -95,6 +257,32 @@ mod tests {
             assert!(parts[..parts.len() - 1].iter().all(|&n| n % align == 0), "{parts:?}");
             assert_eq!(data, (0..rows).map(|x| 2 * x).collect::<Vec<_>>());
         }
+    }
+
+    #[test]
+    fn a_panic_in_a_part_reaches_the_caller_after_every_part_has_run() {
+        // Four parts of 16 rows; the second, which a worker runs, fails.
+        let mut rows: Vec<(usize, bool)> = (0..64).map(|i| (i, false)).collect();
+        let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+            map_parts(&mut rows[..], 4, 1, |part: &mut [(usize, bool)]| {
+                part.iter_mut().for_each(|row| row.1 = true);
+                assert!(part[0].0 != 16, "a part failed");
+            })
+        }));
+        assert!(caught.is_err());
+        assert!(rows.iter().all(|row| row.1), "every part ran before the panic was passed on");
+        // The pool still works.
+        let sums = map_parts(&mut rows[..], 2, 1, |part: &mut [(usize, bool)]| part.iter().map(|r| r.0).sum::<usize>());
+        assert_eq!(sums.iter().sum::<usize>(), (0..64).sum::<usize>());
+    }
+
+    #[test]
+    fn a_part_may_call_map_parts_again() {
+        let mut data: Vec<usize> = (0..40).collect();
+        let sums = map_parts(&mut data[..], 2, 1, |p: &mut [usize]| {
+            map_parts(&mut p[..], 2, 1, |q: &mut [usize]| q.iter().sum::<usize>()).iter().sum::<usize>()
+        });
+        assert_eq!(sums.iter().sum::<usize>(), (0..40).sum::<usize>());
     }
 
     #[test]

@@ -22,12 +22,11 @@ use crate::wing::ImpedanceCommand;
 
 use super::config::{Autoreset, EnvConfig, Task};
 
-/// A thread steps whole multiples of this many environments. Threads are started per step,
-/// and below this, starting one costs more than it saves: 16 environments took 140 us per
-/// step on one thread and 246 us on two (this machine, `make_vec` at 70 substeps). A
-/// multiple of the lane width, so that lane groups stay whole. The numbers do not depend on
-/// how the batch is split (tested).
-const ENVS_PER_THREAD: usize = 32;
+/// A thread steps whole multiples of this many environments: one lane group, so that groups
+/// stay whole and a batch of 16 already uses two threads (the pool's threads wait for work,
+/// so a part costs a wake-up, not a thread start). The numbers do not depend on how the
+/// batch is split (tested).
+const ENVS_PER_THREAD: usize = 8;
 use super::reward::{self, StepInfo};
 use super::spaces::{self, OBS_DIM};
 

@@ -282,7 +282,11 @@ pub(crate) fn command_of(
     a: &[f32],
 ) -> Result<CycleCommand, Error> {
     for (j, &x) in a.iter().enumerate() {
-        check_field(&format!("{j}"), f64::from(x), Range::Closed(-1.0, 1.0), "1")?;
+        let x = f64::from(x);
+        // The message is formatted only for a value at fault (NaN fails `contains`).
+        if !(-1.0..=1.0).contains(&x) {
+            check_field(&j.to_string(), x, Range::Closed(-1.0, 1.0), "1")?;
+        }
     }
     let hover = ImpedanceCommand { krot: k_op, psi0: 0.0 };
     let mut cmd = CycleCommand { omega: p.stroke_omega, split: [0.5; 2], impedance: [hover; 2], bias: 0.0 };

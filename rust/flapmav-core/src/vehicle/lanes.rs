@@ -24,8 +24,8 @@
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
 use super::{
-    CycleCommand, CyclePlan, Disturbance, Piece, VehicleState, BIAS, E_IMP, E_STROKE, LEFT, N, OMEGA, POS, QUAT, RIGHT,
-    VEL, WING,
+    CycleCommand, CyclePlan, Disturbance, Etd, Piece, VehicleState, BIAS, E_IMP, E_STROKE, LEFT, N, OMEGA, POS, QUAT,
+    RIGHT, VEL, WING,
 };
 use crate::energy::abs_simpson;
 use crate::params::{Airflow, Params};
@@ -609,9 +609,9 @@ struct Coefficients<const L: usize> {
 }
 
 impl<const L: usize> Coefficients<L> {
-    /// Sets lane `l`'s coefficients to those of a substep of `h` (s).
-    fn set(&mut self, p: &Params, l: usize, h: f64) {
-        for (i, k) in super::etd_coefficients(p, h).iter().enumerate() {
+    /// Sets lane `l`'s coefficients to `etd`.
+    fn set(&mut self, l: usize, etd: &[Etd; N]) {
+        for (i, k) in etd.iter().enumerate() {
             (self.e[i][l], self.e_half[i][l], self.q[i][l]) = (k.e, k.e_half, k.q);
             (self.f1[i][l], self.f2[i][l], self.f3[i][l]) = (k.f1, k.f2, k.f3);
         }
@@ -645,6 +645,9 @@ struct Timing<const L: usize> {
     sign: [[f64; L]; 2],
     half_start: [[f64; L]; 2],
     etd: Coefficients<L>,
+    /// The coefficients last worked out, and their substep (s): the lanes of a group
+    /// mostly share them.
+    last_etd: Option<(f64, [Etd; N])>,
 }
 
 impl<const L: usize> Timing<L> {
@@ -662,6 +665,7 @@ impl<const L: usize> Timing<L> {
             sign: wings,
             half_start: wings,
             etd: Coefficients { e: zeros, e_half: zeros, q: zeros, f1: zeros, f2: zeros, f3: zeros },
+            last_etd: None,
         }
     }
 
@@ -675,7 +679,12 @@ impl<const L: usize> Timing<L> {
             (self.omega_h[side][l], self.phase[side][l]) = (half.omega_h, half.phase);
             (self.sign[side][l], self.half_start[side][l]) = (ph.half.sign(), ph.half_start);
         }
-        self.etd.set(p, l, piece.h);
+        let etd = match self.last_etd {
+            Some((h, etd)) if h == piece.h => etd,
+            _ => super::etd_coefficients(p, piece.h),
+        };
+        self.last_etd = Some((piece.h, etd));
+        self.etd.set(l, &etd);
     }
 
     /// The stroke kinematics of every lane at its own time `t` (s from its cycle's start):
