@@ -1,6 +1,6 @@
 """Gymnasium environments of the flapping-wing vehicle, backed by the Rust batch.
 
-Each task is registered as ``FlapMAV-<Task>-v1`` (Hover, Square, Line, Circle,
+Each task is registered as ``FlapMAV-<Task>-v2`` (Hover, Square, Line, Circle,
 TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
@@ -147,7 +147,7 @@ ENV_VERSION: int = _core.ENV_VERSION
 
 
 def env_id_of(task: str) -> str:
-    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v1"``."""
+    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v2"``."""
     return f"FlapMAV-{task}-v{ENV_VERSION}"
 
 

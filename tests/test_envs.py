@@ -23,7 +23,7 @@ def test_check_env_passes(task):
 
 
 def test_scfm_actuation_passes_check_env():
-    env = gym.make("FlapMAV-Square-v1", actuation="scfm")
+    env = gym.make("FlapMAV-Square-v2", actuation="scfm")
     assert env.action_space.shape == (4,)
     with pytest.warns(UserWarning, match="infinity"):
         check_env(env.unwrapped, skip_render_check=True)
@@ -32,9 +32,9 @@ def test_scfm_actuation_passes_check_env():
 def test_make_vec_is_native_and_steps_256_like_256_single_envs():
     n, steps = 256, 30
     kwargs = dict(duration_s=0.4, gust_force_N=2e-3, disturbance_torque_Nm=1e-6)  # 10-step episodes
-    vec = gym.make_vec("FlapMAV-RandomWaypoints-v1", num_envs=n, **kwargs)
+    vec = gym.make_vec("FlapMAV-RandomWaypoints-v2", num_envs=n, **kwargs)
     assert isinstance(vec, FlapMavVectorEnv)
-    singles = [gym.make("FlapMAV-RandomWaypoints-v1", **kwargs) for _ in range(n)]
+    singles = [gym.make("FlapMAV-RandomWaypoints-v2", **kwargs) for _ in range(n)]
     rng = np.random.default_rng(7)
     obs_v, _ = vec.reset(seed=100)
     obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
@@ -205,7 +205,7 @@ def test_every_task_is_registered_at_the_classes():
         spec = gym.spec(fm.env_id_of(task))
         assert spec.entry_point == "flapmav_env.envs:FlapMavEnv" and spec.kwargs == {"task": task}
         assert spec.vector_entry_point == "flapmav_env.envs:FlapMavVectorEnv"
-    assert isinstance(gym.make("FlapMAV-Line-v1").unwrapped, fm.FlapMavEnv)
+    assert isinstance(gym.make("FlapMAV-Line-v2").unwrapped, fm.FlapMavEnv)
 
 
 def test_the_docstring_tables_are_made_from_the_core_layouts():

@@ -14,7 +14,7 @@ from flapmav_env.sb3 import FlapMavVecEnv  # noqa: E402
 
 
 def test_terminal_observation_and_time_limit_as_sb3_expects():
-    env = FlapMavVecEnv("FlapMAV-Hover-v1", 3, duration_s=0.2)
+    env = FlapMavVecEnv("FlapMAV-Hover-v2", 3, duration_s=0.2)
     single = [fm.FlapMavEnv("Hover", duration_s=0.2) for _ in range(3)]
     env.seed(9)
     obs = env.reset()
@@ -33,7 +33,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
         assert infos[i]["episode_energy_J"] == ref[i][4]["episode_energy_J"]
         assert rew[i] == pytest.approx(ref[i][1], rel=1e-6)
     # A lost-control ending is not a time limit.
-    crash = FlapMavVecEnv("FlapMAV-Hover-v1", 1, max_error_m=0.02)
+    crash = FlapMavVecEnv("FlapMAV-Hover-v2", 1, max_error_m=0.02)
     crash.reset()
     for _ in range(100):
         _, _, d, infos = crash.step(np.ones((1, 5), dtype=np.float32))
@@ -43,7 +43,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
 
 
 def test_works_under_vecmonitor_and_vecnormalize():
-    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v1", 2, duration_s=0.2)))
+    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v2", 2, duration_s=0.2)))
     obs = env.reset()
     assert obs.shape == (2, fm._core.OBS_DIM) and np.isfinite(obs).all()
     for _ in range(5):

@@ -9,7 +9,7 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
   airflow, stepped in Rust (:func:`flapmav_env._core.time_step_batch`, timed inside Rust), for
   batch sizes 1 to 4096, on 1 thread and on all cores; and at batch 1024 on all cores for
   every substep setting.
-- ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v1", num_envs=B).step`` with random
+- ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v<N>", num_envs=B).step`` with random
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
   ``python-vec-scfm`` is the same with ``actuation="scfm"`` (every vehicle its own stroke
   frequency and splits), ``python-vec-relative`` with ``airflow = "relative"``.
@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..envs import env_id_of
 from ..tables import cpu_model, write_csv
 from .numpy_ref import NumpyVehicles
 
@@ -161,11 +162,11 @@ def python_vec(batch: int, impl: str = "python-vec") -> Meter:
     if sb3:
         from ..sb3 import FlapMavVecEnv
 
-        env: Any = FlapMavVecEnv("FlapMAV-Hover-v1", batch, **kwargs)
+        env: Any = FlapMavVecEnv(env_id_of("Hover"), batch, **kwargs)
         env.reset()
         dim = int(np.prod(env.action_space.shape or (1,)))
     else:
-        env = gym.make_vec("FlapMAV-Hover-v1", num_envs=batch, **kwargs)
+        env = gym.make_vec(env_id_of("Hover"), num_envs=batch, **kwargs)
         env.reset(seed=0)
         dim = int(np.prod(env.single_action_space.shape or (1,)))
     rng = np.random.default_rng(0)

@@ -33,10 +33,17 @@ type Job = Box<dyn FnOnce() + Send + 'static>;
 
 /// The worker threads and their queue.
 struct Pool {
-    queue: Mutex<VecDeque<Job>>,
+    queue: Mutex<Queue>,
     ready: Condvar,
     /// Jobs queued and not yet taken, read by workers that spin before they sleep.
     pending: AtomicUsize,
+}
+
+/// The jobs waiting for a worker, and how many workers sleep (a job for workers that poll
+/// needs no wake-up call).
+struct Queue {
+    jobs: VecDeque<Job>,
+    sleeping: usize,
 }
 
 /// How long an idle worker polls the queue before it sleeps. A step loop calls again
@@ -52,8 +59,11 @@ thread_local! {
 
 impl Pool {
     fn start(workers: usize) -> Arc<Self> {
-        let pool =
-            Arc::new(Pool { queue: Mutex::new(VecDeque::new()), ready: Condvar::new(), pending: AtomicUsize::new(0) });
+        let pool = Arc::new(Pool {
+            queue: Mutex::new(Queue { jobs: VecDeque::new(), sleeping: 0 }),
+            ready: Condvar::new(),
+            pending: AtomicUsize::new(0),
+        });
         for i in 0..workers {
             let pool = Arc::clone(&pool);
             std::thread::Builder::new()
@@ -87,9 +97,12 @@ impl Pool {
 
     fn push(&self, jobs: Vec<Job>) {
         let n = jobs.len();
-        self.queue.lock().unwrap_or_else(|e| e.into_inner()).extend(jobs);
+        let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
+        queue.jobs.extend(jobs);
         self.pending.fetch_add(n, Ordering::Release);
-        self.ready.notify_all();
+        if queue.sleeping > 0 {
+            self.ready.notify_all();
+        }
     }
 
     fn take(&self) -> Job {
@@ -101,11 +114,13 @@ impl Pool {
         }
         let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
         loop {
-            if let Some(job) = queue.pop_front() {
+            if let Some(job) = queue.jobs.pop_front() {
                 self.pending.fetch_sub(1, Ordering::Release);
                 return job;
             }
+            queue.sleeping += 1;
             queue = self.ready.wait(queue).unwrap_or_else(|e| e.into_inner());
+            queue.sleeping -= 1;
         }
     }
 }
@@ -210,18 +225,18 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
 /// batch end within microseconds of each other), then asleep.
 struct Latch {
     left: AtomicUsize,
-    lock: Mutex<()>,
+    /// Whether the caller sleeps (the last job then wakes it).
+    sleeping: Mutex<bool>,
     done: Condvar,
 }
 
 impl Latch {
     fn new(jobs: usize) -> Self {
-        Latch { left: AtomicUsize::new(jobs), lock: Mutex::new(()), done: Condvar::new() }
+        Latch { left: AtomicUsize::new(jobs), sleeping: Mutex::new(false), done: Condvar::new() }
     }
 
     fn count_down(&self) {
-        if self.left.fetch_sub(1, Ordering::AcqRel) == 1 {
-            let _guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        if self.left.fetch_sub(1, Ordering::AcqRel) == 1 && *self.sleeping.lock().unwrap_or_else(|e| e.into_inner()) {
             self.done.notify_all();
         }
     }
@@ -233,9 +248,10 @@ impl Latch {
                 std::hint::spin_loop();
             }
         }
-        let mut guard = self.lock.lock().unwrap_or_else(|e| e.into_inner());
+        let mut sleeping = self.sleeping.lock().unwrap_or_else(|e| e.into_inner());
         while self.left.load(Ordering::Acquire) > 0 {
-            guard = self.done.wait(guard).unwrap_or_else(|e| e.into_inner());
+            *sleeping = true;
+            sleeping = self.done.wait(sleeping).unwrap_or_else(|e| e.into_inner());
         }
     }
 }

@@ -26,7 +26,11 @@ pub enum Actuation {
 ///   actions come from the pitch reference, force feed-forward and steering of
 ///   `control`; every episode ends exactly on its duration; the Turn task; the stroke
 ///   power integrated across its sign changes, and 70 substeps per cycle by default.
-pub const ENV_VERSION: u32 = 1;
+/// - v2: the SCFM actuation, relative airflow and unequal splits run on the lane kernel
+///   (per-vehicle stroke timing), no longer on the plain stepper: their numbers change by
+///   rounding (about 1e-14 relative in the rewards). The default impedance actuation in
+///   hover airflow returns the same bits as v1.
+pub const ENV_VERSION: u32 = 2;
 
 /// Which reference the episodes fly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
