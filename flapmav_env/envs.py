@@ -238,16 +238,16 @@ class StepInfo(MutableMapping[str, Any]):
     never read, so none is built until it is. Writing to it turns it into a plain dict
     inside; ``dict(info)`` is a plain dict of Python values."""
 
-    __slots__ = ("_row", "_fields", "_data")
+    __slots__ = ("_table", "_row", "_fields", "_data")
 
-    def __init__(self, row: np.ndarray, ended: bool):
-        self._row = row  # the caller's snapshot: the next step does not change it
+    def __init__(self, table: np.ndarray, row: int, ended: bool):
+        self._table, self._row = table, row  # the caller's snapshot: the next step does not change it
         self._fields = _FIELD_INDEX[ended]
         self._data: dict[str, Any] | None = None
 
     def _value(self, name: str) -> Any:
         index, kind = self._fields[name]
-        return kind(self._row[index])
+        return kind(self._table[self._row, index])
 
     def _dict(self) -> dict[str, Any]:
         if self._data is None:
@@ -293,8 +293,7 @@ def step_infos(table: np.ndarray, ended: np.ndarray) -> list[StepInfo]:
     """One :class:`StepInfo` per row of an info table (n x len(INFO_FIELDS)), over a copy
     of it, with the episode fields where ``ended``."""
     snapshot = table.copy()
-    flags = ended.tolist()
-    return [StepInfo(snapshot[i], flags[i]) for i in range(len(flags))]
+    return [StepInfo(snapshot, i, flag) for i, flag in enumerate(ended.tolist())]
 
 
 def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -328,7 +327,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         a = np.asarray(action, dtype=np.float32).reshape(1, -1)
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
         ended = bool(self._terminated[0] or self._truncated[0])
-        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info[0], ended))
+        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info, 0, ended))
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""

@@ -67,6 +67,10 @@ TARGET_CYCLES_PER_S = 1e5
 ERROR_CEILING = 1e-4
 TARGET_NUMPY_RATIO = 30.0
 TARGET_PYTHON_US = 100.0
+#: The throughput issue's target for the core: cycles per second at TARGET_BATCH on all
+#: cores with lift, thrust and stroke power all within ACCURATE_ERROR.
+TARGET_ACCURATE_CYCLES_PER_S = 2.5e5
+ACCURATE_ERROR = 1e-5
 COLUMNS = (
     "implementation",
     "threads",
@@ -320,7 +324,8 @@ def markdown(rows: list[dict[str, Any]], peak: dict[int, float], default: int) -
 
 
 def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
-    """The three throughput targets of issue 5, checked against the rows."""
+    """The throughput targets for the core, checked against the rows: issue 5's three and
+    the throughput issue's accurate rate."""
     out = ["| target | measured | met |", "|---|---|---|"]
     at_batch = [
         r for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH) if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
@@ -339,6 +344,18 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
                 f"| ≥ {TARGET_NUMPY_RATIO:.0f}x NumPy at the same batch and substeps "
                 f"| {x:,.1f}x at batch {TARGET_BATCH}, {best['substeps']} substeps | {_yes(x >= TARGET_NUMPY_RATIO)} |"
             )
+    accurate = [
+        r
+        for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH)
+        if max(r["lift_rel_error"], r["thrust_rel_error"], r["stroke_power_rel_error"]) <= ACCURATE_ERROR
+    ]
+    if accurate:
+        best = max(accurate, key=lambda r: r["cycles_per_s"])
+        out.append(
+            f"| ≥ {TARGET_ACCURATE_CYCLES_PER_S:,.0f} cycles/s at batch {TARGET_BATCH} on {cores} cores, lift, thrust and stroke-power "
+            f"errors all ≤ {ACCURATE_ERROR:.0e} | {best['cycles_per_s']:,.0f} at {best['substeps']} substeps "
+            f"| {_yes(best['cycles_per_s'] >= TARGET_ACCURATE_CYCLES_PER_S)} |"
+        )
     single = pick(rows, "python-vec", batch=1)
     if single:
         us = 1e6 / single[0]["cycles_per_s"]

@@ -49,3 +49,6 @@ def test_pick_and_the_markdown_tables():
     assert "| 1024 | 160 | 25.0x | 50.0x |" in md
     assert "| 100,000 at 160 substeps (error 2.0e-07) | yes |" in md
     assert "| 50.0 µs at 160 substeps | yes |" in md
+    assert "stroke-power errors all ≤ 1e-05 | 100,000 at 160 substeps | **no** |" in md
+    rows[1]["stroke_power_rel_error"] = 2e-5  # no row is accurate enough: no such line
+    assert "stroke-power errors all" not in markdown(rows, {1: 100.0, 2: 200.0}, 160)

@@ -46,10 +46,13 @@ struct Queue {
     sleeping: usize,
 }
 
-/// How long an idle worker polls the queue before it sleeps. A step loop calls again
-/// within tens of microseconds, and waking a sleeping thread took some 90 us on this
-/// machine's VM (a batch of 16 stepped in 208 us without polling, 115 us with it).
-const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
+/// How long an idle worker (or a caller waiting for its workers) polls before it sleeps.
+/// Waking a sleeping thread took some 90 us on this machine's VM, as long as stepping 16
+/// vehicles, while a training loop calls again within a millisecond (SB3 PPO's policy
+/// forward included): polling for 2 ms cut the environment's share of PPO's wall time from
+/// 12.5 % to 9 % with the committed hover config (0.2 ms of polling). An idle pool costs
+/// nothing after that.
+const SPIN: std::time::Duration = std::time::Duration::from_millis(2);
 
 thread_local! {
     /// Whether this thread is one of the pool's: a part run there that calls
