@@ -33,6 +33,8 @@ type Job = Box<dyn FnOnce() + Send + 'static>;
 
 /// The worker threads and their queue.
 struct Pool {
+    /// The threads that started (none if the system refused them all).
+    workers: AtomicUsize,
     queue: Mutex<Queue>,
     ready: Condvar,
     /// Jobs queued and not yet taken, read by workers that spin before they sleep.
@@ -61,24 +63,27 @@ thread_local! {
 }
 
 impl Pool {
+    /// Starts up to `workers` threads; one that the system refuses is left out (with none,
+    /// the callers run every part themselves).
     fn start(workers: usize) -> Arc<Self> {
         let pool = Arc::new(Pool {
+            workers: AtomicUsize::new(0),
             queue: Mutex::new(Queue { jobs: VecDeque::new(), sleeping: 0 }),
             ready: Condvar::new(),
             pending: AtomicUsize::new(0),
         });
         for i in 0..workers {
-            let pool = Arc::clone(&pool);
-            std::thread::Builder::new()
-                .name(format!("flapmav-{i}"))
-                .spawn(move || {
-                    IN_POOL.with(|p| p.set(true));
-                    loop {
-                        let job = pool.take();
-                        job();
-                    }
-                })
-                .expect("failed to start a worker thread");
+            let worker = Arc::clone(&pool);
+            let started = std::thread::Builder::new().name(format!("flapmav-{i}")).spawn(move || {
+                IN_POOL.with(|p| p.set(true));
+                loop {
+                    let job = worker.take();
+                    job();
+                }
+            });
+            if started.is_ok() {
+                pool.workers.fetch_add(1, Ordering::Relaxed);
+            }
         }
         pool
     }
@@ -184,6 +189,10 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
     if parts.len() == 1 || IN_POOL.with(|p| p.get()) {
         return parts.into_iter().map(f).collect();
     }
+    let pool = Pool::get();
+    if pool.workers.load(Ordering::Relaxed) == 0 {
+        return parts.into_iter().map(f).collect();
+    }
     let mut parts = parts.into_iter();
     let first = parts.next().expect("at least one part");
     let f = &f;
@@ -211,7 +220,7 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
             }
         })
         .collect();
-    Pool::get().push(jobs);
+    pool.push(jobs);
     let mine = panic::catch_unwind(AssertUnwindSafe(|| f(first)));
     latch.wait();
     let theirs = std::mem::take(&mut *slots.lock().unwrap_or_else(|e| e.into_inner()));

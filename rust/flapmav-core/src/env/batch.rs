@@ -333,8 +333,8 @@ impl BatchEnv {
 
     /// Steps one thread's part of the batch (`commands[j]` is None for a slot that only
     /// resets, under NEXT_STEP). The vehicles move together, cycle by cycle, through
-    /// [`step_each`], which takes neighbours with the same stroke timing in lane groups (a
-    /// vehicle's numbers do not depend on its neighbours); then each slot scores its step.
+    /// [`step_each`], which takes neighbours in lane groups of eight (a vehicle's numbers do
+    /// not depend on its neighbours); then each slot scores its step.
     fn step_part(&self, slots: &mut [Slot], commands: &[Option<CycleCommand>], out: StepOut<'_>) -> Result<(), Error> {
         let cfg = &self.cfg;
         let n = slots.len();

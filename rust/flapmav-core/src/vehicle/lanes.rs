@@ -618,13 +618,40 @@ impl<const L: usize> Coefficients<L> {
     }
 }
 
-/// out = k1 x1 + k2 x2, element by element.
-#[inline(always)]
-fn combine<const L: usize>(out: &mut State<L>, k1: &State<L>, x1: &State<L>, k2: &State<L>, x2: &State<L>) {
-    let out = out.as_flattened_mut();
-    let (k1, x1, k2, x2) = (k1.as_flattened(), x1.as_flattened(), k2.as_flattened(), x2.as_flattened());
-    for j in 0..out.len() {
-        out[j] = k1[j] * x1[j] + k2[j] * x2[j];
+impl<const L: usize> Coefficients<L> {
+    // The stages of ETDRK4 (Cox & Matthews 2002; see `super::etd_rk4_step`), element by
+    // element over the flattened state.
+
+    /// out = e^{Lh/2} x + q n: the first and second stages.
+    #[inline(always)]
+    fn half_step(&self, out: &mut State<L>, x: &State<L>, n: &State<L>) {
+        let (out, e_half, q) = (out.as_flattened_mut(), self.e_half.as_flattened(), self.q.as_flattened());
+        let (x, n) = (x.as_flattened(), n.as_flattened());
+        for j in 0..out.len() {
+            out[j] = e_half[j] * x[j] + q[j] * n[j];
+        }
+    }
+
+    /// out = e^{Lh/2} a + q (2 n_b - n_u): the third stage.
+    #[inline(always)]
+    fn third_stage(&self, out: &mut State<L>, a: &State<L>, nb: &State<L>, nu: &State<L>) {
+        let (out, e_half, q) = (out.as_flattened_mut(), self.e_half.as_flattened(), self.q.as_flattened());
+        let (a, nb, nu) = (a.as_flattened(), nb.as_flattened(), nu.as_flattened());
+        for j in 0..out.len() {
+            out[j] = e_half[j] * a[j] + q[j] * (2.0 * nb[j] - nu[j]);
+        }
+    }
+
+    /// y <- e^{Lh} y + f1 n_u + 2 f2 (n_a + n_b) + f3 n_c: the step.
+    #[inline(always)]
+    fn step(&self, y: &mut State<L>, [nu, na, nb, nc]: [&State<L>; 4]) {
+        let (e, f1, f2, f3) =
+            (self.e.as_flattened(), self.f1.as_flattened(), self.f2.as_flattened(), self.f3.as_flattened());
+        let (nu, na, nb, nc) = (nu.as_flattened(), na.as_flattened(), nb.as_flattened(), nc.as_flattened());
+        let y = y.as_flattened_mut();
+        for j in 0..y.len() {
+            y[j] = e[j] * y[j] + f1[j] * nu[j] + 2.0 * f2[j] * (na[j] + nb[j]) + f3[j] * nc[j];
+        }
     }
 }
 
@@ -715,6 +742,9 @@ impl<const L: usize> Timing<L> {
     }
 }
 
+/// The kernel: one cycle of the group, substep by substep, all lanes at once (see
+/// [`step_group`]). Where a lane starts a piece of its cycle plan it takes the piece's
+/// timing and coefficients; once its cycle is done it sits the remaining substeps out.
 #[inline(always)]
 fn step_group_impl<
     const L: usize,
@@ -786,29 +816,15 @@ fn step_group_impl<
         if idle {
             held = y;
         }
-        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k0, &timing.sign, &y, &mut nu, &mut pu);
-        combine(&mut a, &timing.etd.e_half, &y, &timing.etd.q, &nu);
-        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, &timing.sign, &a, &mut na, &mut pa);
-        combine(&mut b, &timing.etd.e_half, &y, &timing.etd.q, &na);
-        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, &timing.sign, &b, &mut nb, &mut pb);
-        {
-            let (c, e_half, a, q) =
-                (c.as_flattened_mut(), timing.etd.e_half.as_flattened(), a.as_flattened(), timing.etd.q.as_flattened());
-            let (nu, nb) = (nu.as_flattened(), nb.as_flattened());
-            for j in 0..c.len() {
-                c[j] = e_half[j] * a[j] + q[j] * (2.0 * nb[j] - nu[j]);
-            }
-        }
-        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k2, &timing.sign, &c, &mut nc, &mut pc);
-        {
-            let k = &timing.etd;
-            let (e, f1, f2, f3) = (k.e.as_flattened(), k.f1.as_flattened(), k.f2.as_flattened(), k.f3.as_flattened());
-            let (nu, na, nb, nc) = (nu.as_flattened(), na.as_flattened(), nb.as_flattened(), nc.as_flattened());
-            let y = y.as_flattened_mut();
-            for j in 0..y.len() {
-                y[j] = e[j] * y[j] + f1[j] * nu[j] + 2.0 * f2[j] * (na[j] + nb[j]) + f3[j] * nc[j];
-            }
-        }
+        let (sign, etd) = (&timing.sign, &timing.etd);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k0, sign, &y, &mut nu, &mut pu);
+        etd.half_step(&mut a, &y, &nu);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, sign, &a, &mut na, &mut pa);
+        etd.half_step(&mut b, &y, &na);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k1, sign, &b, &mut nb, &mut pb);
+        etd.third_stage(&mut c, &a, &nb, &nu);
+        rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k2, sign, &c, &mut nc, &mut pc);
+        etd.step(&mut y, [&nu, &na, &nb, &nc]);
         // §4: the stroke power counts by magnitude, integrated across its sign changes.
         for side in 0..2 {
             for l in 0..L {
