@@ -4,7 +4,10 @@ Each task is registered as ``FlapMAV-<Task>-v2`` (Hover, Square, Line, Circle,
 TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
-single environments and one vector of N step alike, observation for observation.
+single environments and one vector of N step alike, observation for observation. Both
+take ``render_mode`` (None, ``"rgb_array"`` or ``"human"``; the frames are
+:mod:`flapmav_env.render`'s). A process that has not imported this package makes them by
+their module id, ``"flapmav_env:FlapMAV-Hover-v2"``.
 
 Observation (float32; world axes unless said), from the core's layout
 (``flapmav_env._core.OBS_FIELDS``):
@@ -128,7 +131,10 @@ max_error_m            2.0                m     A tracking error beyond this los
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import sys
 from collections.abc import Iterator, MutableMapping
 from typing import Any
 
@@ -138,6 +144,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
+from .render import Pose, Renderer, tile
 from .config import EnvConfig, default_env_config, env_config, flight_config, rst_table  # noqa: F401 (default_env_config: its old home)
 
 TASKS: tuple[str, ...] = tuple(_core.TASKS)
@@ -296,6 +303,52 @@ def step_infos(table: np.ndarray, ended: np.ndarray) -> list[StepInfo]:
     return [StepInfo(snapshot, i, flag) for i, flag in enumerate(ended.tolist())]
 
 
+RENDER_MODES = ("rgb_array", "human")
+
+
+def _render_mode(render_mode: str | None) -> str | None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode = {render_mode!r} is not one of None, {', '.join(map(repr, RENDER_MODES))}")
+    if render_mode == "human" and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ValueError("render_mode = 'human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; use 'rgb_array'")
+    return render_mode
+
+
+def _render_fps(params: _core.Params | None, config: EnvConfig) -> float:
+    """Frames per second of wall time in real time: one frame per step of cycles_per_step stroke cycles."""
+    p = params if params is not None else _core.Params()
+    return p.stroke_omega / (2 * math.pi) / config.cycles_per_step
+
+
+class _Window:
+    """A matplotlib window that shows frames, for render_mode="human"."""
+
+    def __init__(self, fps: float):
+        import matplotlib.pyplot as plt
+
+        self._plt, self._fps = plt, fps
+        self._image: Any = None
+
+    def show(self, frame: np.ndarray) -> None:
+        if self._image is None:
+            fig = self._plt.figure("flapmav")
+            self._image = fig.add_axes((0, 0, 1, 1)).imshow(frame)
+            fig.axes[0].set_axis_off()
+            self._plt.show(block=False)
+        else:
+            self._image.set_data(frame)
+        self._plt.pause(1.0 / self._fps)
+
+
+def _actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``actions`` as a contiguous float32 array of exactly ``shape`` (no reshaping: an array
+    of the right size and the wrong shape is an error, not reinterpreted)."""
+    a = np.ascontiguousarray(actions, dtype=np.float32)
+    if a.shape != shape:
+        raise ValueError(f"actions have shape {a.shape}, expected {shape}")
+    return a
+
+
 def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     obs = gym.spaces.Box(-np.inf, np.inf, shape=(batch.obs_dim,), dtype=np.float32)
     act = gym.spaces.Box(-1.0, 1.0, shape=(batch.action_dim,), dtype=np.float32)
@@ -305,11 +358,23 @@ def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     """One flapping-wing vehicle flying a task. See the module docs for spaces and reward."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 25}
 
-    def __init__(self, task: str = "Hover", *, params: _core.Params | None = None, gains: Any = None, **config: Any):
+    def __init__(
+        self,
+        task: str = "Hover",
+        *,
+        render_mode: str | None = None,
+        params: _core.Params | None = None,
+        gains: Any = None,
+        **config: Any,
+    ):
         self.task = task
+        self.render_mode = _render_mode(render_mode)
         self._batch = _batch(task, 1, "disabled", params, gains, config)
+        self.metadata = {**self.metadata, "render_fps": _render_fps(params, self._batch.config)}
+        self._renderer = Renderer(params) if render_mode else None
+        self._window: _Window | None = None
         self.observation_space, self.action_space = _spaces(self._batch)
         self._obs = np.zeros((1, self._batch.obs_dim), dtype=np.float32)
         self._final_obs = np.zeros_like(self._obs)
@@ -317,17 +382,53 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         self._terminated = np.zeros(1, dtype=bool)
         self._truncated = np.zeros(1, dtype=bool)
         self._info = np.zeros((1, len(INFO_FIELDS)))
+        self._closed = False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if self._closed:
+            raise RuntimeError("reset() after close(): make a new environment")
         super().reset(seed=seed)
         self._batch.reset([seed], self._obs)
+        if self._renderer is not None:
+            self._renderer.clear()
+            self._after_step()
         return self._obs[0].copy(), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float32).reshape(1, -1)
+        if self._closed:
+            raise RuntimeError("step() after close(): make a new environment")
+        a = _actions(action, (self._batch.action_dim,)).reshape(1, -1)
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
+        if self._renderer is not None:
+            self._after_step()
         ended = bool(self._terminated[0] or self._truncated[0])
         return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info, 0, ended))
+
+    def _after_step(self) -> None:
+        # The path of the frames, and the window of the "human" mode.
+        assert self._renderer is not None
+        state = json.loads(self._batch.state_json(0))
+        self._pose = Pose.of_state(state, np.asarray(state["position"]) - self._obs[0, :3])
+        self._renderer.record(self._pose)
+        if self.render_mode == "human":
+            self.render()
+
+    def render(self) -> np.ndarray | None:
+        """The current frame (:mod:`flapmav_env.render`) as an RGB array under
+        ``render_mode="rgb_array"``; under ``"human"`` it is shown in a window (each step
+        does that itself); with no render mode, None."""
+        if self._renderer is None:
+            return None
+        frame = self._renderer.frame(self._pose)
+        if self.render_mode == "human":
+            if self._window is None:
+                self._window = _Window(self.metadata["render_fps"])
+            self._window.show(frame)
+            return None
+        return frame
+
+    def close(self) -> None:
+        self._closed = True
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""
@@ -339,14 +440,17 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
 class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     """N vehicles stepped together in Rust (GIL released), writing into preallocated arrays.
 
-    ``autoreset_mode`` is NEXT_STEP (Gymnasium's default) or SAME_STEP (then ``info`` holds
-    ``final_obs`` and ``final_info`` for the sub-environments that ended). ``reset(seed=s)``
-    seeds sub-environment i with s + i, as ``SyncVectorEnv`` does. ``threads`` (0: all
+    ``autoreset_mode`` is NEXT_STEP (Gymnasium's default), SAME_STEP (then ``info`` holds
+    ``final_obs`` and ``final_info`` for the sub-environments that ended) or DISABLED (a
+    sub-environment whose episode ended must be reset, with
+    ``reset(options={"reset_mask": mask})``, before it is stepped again). ``reset(seed=s)``
+    seeds sub-environment i with s + i, as ``SyncVectorEnv`` does; with a ``reset_mask``
+    only the masked ones are reset (and seeded), and the others keep their episodes. ``threads`` (0: all
     cores) never changes the numbers. ``copy=False`` returns the internal observation array
     itself, which the next step overwrites.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": 25}
 
     def __init__(
         self,
@@ -354,6 +458,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         num_envs: int = 1,
         *,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
         threads: int = 0,
         copy: bool = True,
         params: _core.Params | None = None,
@@ -361,8 +466,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         **config: Any,
     ):
         mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise ValueError(f"autoreset_mode = {mode} is not one of NEXT_STEP, SAME_STEP")
+        self.render_mode = _render_mode(render_mode)
         if num_envs < 1:
             raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, inf)")
         self.task = task
@@ -371,8 +475,12 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.copy = copy
         self.autoreset_mode = mode
         self.metadata = {**self.metadata, "autoreset_mode": mode}
-        autoreset = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step"}[mode]
+        autoreset = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}[mode]
         self._batch = _batch(task, num_envs, autoreset, params, gains, config)
+        self.metadata["render_fps"] = _render_fps(params, self._batch.config)
+        self._renderers = [Renderer(params) for _ in range(num_envs)] if render_mode else []
+        self._poses: list[Pose] = []
+        self._window: _Window | None = None
         self.single_observation_space, self.single_action_space = _spaces(self._batch)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -386,24 +494,45 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._done = np.ones(n, dtype=bool)  # for NEXT_STEP: which ended on the last step
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if self.closed:
+            raise RuntimeError("reset() after close(): make a new environment")
+        n = self.num_envs
         if isinstance(seed, int):
-            seeds: list[int | None] = [seed + i for i in range(self.num_envs)]
+            seeds: list[int | None] = [seed + i for i in range(n)]
+            self._np_random_seed = seed
         elif seed is None:
-            seeds = [None] * self.num_envs
+            seeds = [None] * n
         else:
             seeds = list(seed)
-        if isinstance(seed, int):
-            self._np_random_seed = seed
-        self._batch.reset(seeds, self._obs)
-        self._done[:] = False
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int, None or a list of num_envs = {n} seeds, got a list of {len(seeds)}")
+        mask = (options or {}).get("reset_mask")
+        if mask is None:
+            self._batch.reset(seeds, self._obs)
+            self._done[:] = False
+        else:
+            mask = np.asarray(mask)
+            if mask.dtype != np.bool_ or mask.shape != (n,):
+                raise ValueError(f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}")
+            for j in np.flatnonzero(mask).tolist():
+                self._batch.reset_one(j, seeds[j], self._obs[j])
+            self._done[mask] = False
+        if self._renderers:
+            for j in range(n) if mask is None else np.flatnonzero(mask).tolist():
+                self._renderers[j].clear()
+            self._after_step()
         return self._out(self._obs), {}
 
     def step_arrays(self, actions: np.ndarray) -> None:
         """Steps the batch into the internal arrays (observations, rewards, flags, the info
         table and the final observations) and builds nothing else: the fast path under
         :meth:`step` and the SB3 adapter. The arrays are overwritten by the next step."""
-        a = np.ascontiguousarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        if self.closed:
+            raise RuntimeError("step() after close(): make a new environment")
+        a = _actions(actions, (self.num_envs, self._batch.action_dim))
         self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
+        if self._renderers:
+            self._after_step()
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         stepped = ~self._done
@@ -411,7 +540,9 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         ended = self._terminated | self._truncated
         any_ended = np.count_nonzero(ended) > 0
         infos: dict[str, Any] = {}
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+        if self.autoreset_mode != AutoresetMode.SAME_STEP:
+            # NEXT_STEP: a sub-environment that ended on the last step was reset by this
+            # one, and has no step info; under DISABLED every one was stepped.
             self._done = ended
             self._add_columns(infos, self._info, stepped, ended & stepped if any_ended else None)
         else:
@@ -443,6 +574,36 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 if INFO_KIND[name] != "float":
                     column = column.astype(_NUMPY_TYPE[INFO_KIND[name]])
                 infos[name], infos[f"_{name}"] = column, shared_mask
+
+    def _after_step(self) -> None:
+        states = [json.loads(self._batch.state_json(i)) for i in range(self.num_envs)]
+        self._poses = [Pose.of_state(s, np.asarray(s["position"]) - self._obs[i, :3]) for i, s in enumerate(states)]
+        for renderer, pose in zip(self._renderers, self._poses):
+            renderer.record(pose)
+        if self.render_mode == "human":
+            self.render()
+
+    def frames(self, indices: list[int] | None = None) -> list[np.ndarray]:
+        """The frame of each sub-environment (of those in ``indices``), drawn by
+        :mod:`flapmav_env.render`; empty without a render mode."""
+        if not self._renderers:
+            return []
+        chosen = range(self.num_envs) if indices is None else indices
+        return [self._renderers[i].frame(self._poses[i]) for i in chosen]
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Under ``render_mode="rgb_array"``, one frame per sub-environment, as
+        ``SyncVectorEnv`` gives them; under ``"human"``, the frames tiled in one window
+        (each step does that itself); with no render mode, None."""
+        if not self._renderers:
+            return None
+        frames = self.frames()
+        if self.render_mode == "human":
+            if self._window is None:
+                self._window = _Window(self.metadata["render_fps"])
+            self._window.show(tile(frames))
+            return None
+        return tuple(frames)
 
     def _out(self, obs: np.ndarray) -> np.ndarray:
         return obs.copy() if self.copy else obs

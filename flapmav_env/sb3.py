@@ -5,7 +5,11 @@
 observation is already the next episode's first, and ``infos[i]`` holds
 ``terminal_observation`` (the last observation of the episode that ended) and
 ``TimeLimit.truncated`` (True when the episode was cut by the end of the maneuver rather
-than by losing control). It works under ``VecMonitor`` and ``VecNormalize``.
+than by losing control). It works under ``VecMonitor``, ``VecNormalize`` and
+``VecVideoRecorder`` (``render_mode="rgb_array"``). ``env_method`` calls the methods of
+one sub-environment (``reset``, ``baseline_action``, ``render``) on the chosen indices
+alone; ``set_attr`` keeps attributes per sub-environment, except the settings of the Rust
+batch, which all share.
 
 Requires the ``train`` extra (``pip install -e .[train]``).
 """
@@ -35,11 +39,16 @@ def _task_of(env_id: str) -> str:
 class FlapMavVecEnv(VecEnv):
     """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v2"``)."""
 
-    def __init__(self, env_id: str, num_envs: int, *, threads: int = 0, **env_kwargs: Any):
+    def __init__(self, env_id: str, num_envs: int, *, render_mode: str | None = None, threads: int = 0, **env_kwargs: Any):
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs)
-        self.venv = FlapMavVectorEnv(_task_of(env_id), num_envs, autoreset_mode=AutoresetMode.SAME_STEP, threads=threads, **env_kwargs)
-        self.render_mode = None
+        self.venv = FlapMavVectorEnv(
+            _task_of(env_id), num_envs, autoreset_mode=AutoresetMode.SAME_STEP, render_mode=render_mode, threads=threads, **env_kwargs
+        )
+        self.spec = gym.spec(env_id)  # VecMonitor logs its id
+        self.render_mode = render_mode
+        # Attributes set on some sub-environments only (set_attr with indices).
+        self._own_attrs: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
 
@@ -51,7 +60,7 @@ class FlapMavVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        self._actions = np.asarray(actions, dtype=np.float32)
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
@@ -73,26 +82,49 @@ class FlapMavVecEnv(VecEnv):
     def close(self) -> None:
         self.venv.close()
 
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        """One frame per sub-environment (``render_mode="rgb_array"``); SB3's ``render``
+        tiles them."""
+        return self.venv.frames()
+
     def _indices(self, indices: VecEnvIndices) -> Sequence[int]:
         if indices is None:
             return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return list(indices)
+        chosen = [indices] if isinstance(indices, int) else list(indices)
+        for i in chosen:
+            if not 0 <= i < self.num_envs:
+                raise IndexError(f"indices: {i} is outside the allowed range [0, {self.num_envs})")
+        return chosen
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        # The sub-environments share their settings: one value serves each index.
-        value = getattr(self, attr_name) if attr_name == "render_mode" else getattr(self.venv, attr_name)
-        return [value for _ in self._indices(indices)]
+        """Each sub-environment's ``attr_name``: its own value if ``set_attr`` gave it one,
+        else the setting that all of them share."""
+        shared = self if attr_name == "render_mode" else self.venv
+        return [self._own_attrs[i][attr_name] if attr_name in self._own_attrs[i] else getattr(shared, attr_name) for i in self._indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        if indices is not None and len(self._indices(indices)) != self.num_envs:
-            raise ValueError("the sub-environments share their settings; set_attr applies to all of them")
-        setattr(self.venv, attr_name, value)
+        """Sets ``attr_name`` on the chosen sub-environments. A setting of the Rust batch
+        (one for all of them) can only be set on all; any other attribute is kept per
+        sub-environment."""
+        chosen = self._indices(indices)
+        if hasattr(self.venv, attr_name):
+            if len(set(chosen)) != self.num_envs:
+                raise ValueError(f"{attr_name} is shared by all {self.num_envs} sub-environments; set it with indices=None")
+            setattr(self.venv, attr_name, value)
+            return
+        for i in chosen:
+            self._own_attrs[i][attr_name] = value
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
-        method = getattr(self.venv, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._indices(indices)]
+        """Calls a method of the single-environment API (``reset``, ``baseline_action``) on
+        each chosen sub-environment alone."""
+        results = []
+        for i in self._indices(indices):
+            method = getattr(_SubEnv(self, i), method_name, None)
+            if method is None:
+                raise AttributeError(f"{method_name!r} is not a method of one sub-environment (those are: {', '.join(_SubEnv.METHODS)})")
+            results.append(method(*method_args, **method_kwargs))
+        return results
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._indices(indices)]
@@ -100,3 +132,32 @@ class FlapMavVecEnv(VecEnv):
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The actions of the hand-tuned baseline ("mim" or "scfm") on raw observations."""
         return self.venv.baseline_actions(controller, obs)
+
+
+class _SubEnv:
+    """Sub-environment ``i`` of a :class:`FlapMavVecEnv`, with the methods of the single
+    environment that act on it alone."""
+
+    METHODS = ("reset", "baseline_action", "render")
+
+    def __init__(self, env: FlapMavVecEnv, i: int):
+        self._env, self._i = env, i
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets this sub-environment only (seeded with ``seed``); the others keep their episodes."""
+        venv, n = self._env.venv, self._env.num_envs
+        mask = np.zeros(n, dtype=bool)
+        mask[self._i] = True
+        seeds: list[int | None] = [None] * n
+        seeds[self._i] = seed
+        obs, _ = venv.reset(seed=seeds, options={**(options or {}), "reset_mask": mask})
+        return obs[self._i].copy(), {}
+
+    def render(self) -> np.ndarray | None:
+        """This sub-environment's frame (None without a render mode)."""
+        frames = self._env.venv.frames([self._i])
+        return frames[0] if frames else None
+
+    def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
+        """The action the hand-tuned baseline ("mim" or "scfm") takes on this sub-environment's ``obs``."""
+        return self._env.venv.baseline_actions(controller, np.asarray(obs, dtype=np.float32).reshape(1, -1))[0]

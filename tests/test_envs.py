@@ -271,3 +271,105 @@ def test_every_episode_lasts_exactly_its_duration(controller, actuation):
     assert truncated and not terminated
     assert info["time_s"] == pytest.approx(1.23, abs=1e-9)
     assert steps == math.ceil(1.23 / 0.04 - 1e-9) or actuation == "scfm"
+
+
+def test_render_mode_is_accepted_and_rgb_array_frames_are_drawn():
+    for mode in (None, "rgb_array"):
+        env = gym.make("FlapMAV-Hover-v2", render_mode=mode)
+        env.reset(seed=0)
+        env.step(np.zeros(5, np.float32))
+        frame = env.render()
+        if mode is None:
+            assert frame is None
+        else:
+            assert frame.shape == (360, 640, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    assert gym.make("FlapMAV-Hover-v2").metadata["render_fps"] == pytest.approx(25.0)
+    with pytest.raises(ValueError, match="render_mode = 'video'"):
+        fm.FlapMavEnv("Hover", render_mode="video")
+    vec = gym.make_vec("FlapMAV-Hover-v2", num_envs=3, render_mode="rgb_array")
+    vec.reset(seed=0)
+    frames = vec.render()
+    assert isinstance(frames, tuple) and len(frames) == 3 and frames[0].shape == (360, 640, 3)
+
+
+def test_record_video_writes_a_playable_file(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make("FlapMAV-Hover-v2", render_mode="rgb_array", duration_s=0.4), str(tmp_path / "videos"), disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, te, tr, _ = env.step(np.zeros(5, np.float32))
+        done = te or tr
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+    from moviepy import VideoFileClip
+
+    clip = VideoFileClip(str(videos[0]))
+    assert clip.duration == pytest.approx(0.4, abs=0.1) and clip.size == [640, 360]
+    clip.close()
+
+
+def test_reset_mask_resets_only_the_masked_sub_environments_as_sync_vector_env_does():
+    n = 3
+    kwargs = dict(duration_s=0.4, gust_force_N=1e-3)
+    native = FlapMavVectorEnv("Hover", n, autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)
+    sync = gym.vector.SyncVectorEnv([lambda: fm.FlapMavEnv("Hover", **kwargs) for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+    for env in (native, sync):
+        env.reset(seed=4)
+    actions = np.full((n, 5), 0.05, np.float32)
+    for _ in range(3):
+        a, b = native.step(actions), sync.step(actions)
+        np.testing.assert_array_equal(a[0], b[0])
+    mask = np.array([True, False, True])
+    obs_a, _ = native.reset(seed=10, options={"reset_mask": mask})
+    obs_b, _ = sync.reset(seed=10, options={"reset_mask": mask})
+    np.testing.assert_array_equal(obs_a, obs_b)
+    for _ in range(7):  # through the episodes' ends
+        a, b = native.step(actions), sync.step(actions)
+        for x, y in zip(a[:4], b[:4]):
+            np.testing.assert_array_equal(x, y)
+        if (a[2] | a[3]).all():
+            break
+    with pytest.raises(ValueError, match="ended"):
+        native.step(actions)  # DISABLED: an ended episode must be reset first
+    with pytest.raises(ValueError, match="reset_mask must be a bool array of shape"):
+        native.reset(options={"reset_mask": [1, 0, 1]})
+
+
+def test_wrongly_shaped_actions_and_seed_lists_are_errors_not_reinterpreted():
+    vec = FlapMavVectorEnv("Hover", 2)
+    vec.reset(seed=0)
+    for shape in ((5, 2), (10,), (2, 4)):
+        with pytest.raises(ValueError, match=r"actions have shape .* expected \(2, 5\)"):
+            vec.step(np.zeros(shape, np.float32))
+    with pytest.raises(ValueError, match="list of num_envs = 2 seeds, got a list of 3"):
+        vec.reset(seed=[1, 2, 3])
+    single = fm.FlapMavEnv("Hover")
+    single.reset(seed=0)
+    with pytest.raises(ValueError, match=r"expected \(5,\)"):
+        single.step(np.zeros((1, 5), np.float32))
+
+
+def test_an_environment_refuses_to_step_after_close():
+    vec = FlapMavVectorEnv("Hover", 2)
+    vec.reset(seed=0)
+    vec.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        vec.step(np.zeros((2, 5), np.float32))
+    single = fm.FlapMavEnv("Hover")
+    single.reset(seed=0)
+    single.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        single.step(np.zeros(5, np.float32))
+
+
+def test_a_process_that_never_imported_the_package_makes_the_env_by_its_module_id():
+    import subprocess
+    import sys
+
+    code = "import gymnasium as gym; e = gym.make('flapmav_env:FlapMAV-Hover-v2'); print(e.reset(seed=0)[0].shape)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert out.stdout.strip() == "(35,)"

@@ -55,3 +55,59 @@ def test_works_under_vecmonitor_and_vecnormalize():
 def test_only_flapmav_environments_are_accepted():
     with pytest.raises(ValueError, match="is not a flapmav environment"):
         FlapMavVecEnv("CartPole-v1", 1)
+
+
+def test_make_vec_env_works_in_process_and_in_subprocesses():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    dummy = make_vec_env("FlapMAV-Hover-v2", n_envs=4, vec_env_cls=DummyVecEnv, seed=0)
+    # A subprocess imports nothing of the parent's: the module id imports the package there.
+    subproc = make_vec_env("flapmav_env:FlapMAV-Hover-v2", n_envs=4, vec_env_cls=SubprocVecEnv, seed=0)
+    try:
+        np.testing.assert_array_equal(dummy.reset(), subproc.reset())
+        a = np.zeros((4, 5), np.float32)
+        np.testing.assert_array_equal(dummy.step(a)[0], subproc.step(a)[0])
+    finally:
+        subproc.close()
+        dummy.close()
+
+
+def test_per_index_calls_act_on_those_sub_environments_alone():
+    env = FlapMavVecEnv("FlapMAV-Hover-v2", 3)
+    env.seed(1)
+    first = env.reset()
+    for _ in range(3):
+        moved, *_ = env.step(np.full((3, 5), 0.1, np.float32))
+    obs, _ = env.env_method("reset", indices=[1], seed=2)[0]
+    after, *_ = env.step(np.zeros((3, 5), np.float32))
+    single = fm.FlapMavEnv("Hover")
+    np.testing.assert_array_equal(obs, single.reset(seed=2)[0])
+    np.testing.assert_array_equal(after[1], single.step(np.zeros(5, np.float32))[0])
+    assert not np.array_equal(after[0], first[0])  # the others kept their episodes
+    action = env.env_method("baseline_action", "mim", after[2], indices=2)[0]
+    np.testing.assert_array_equal(action, env.baseline_actions("mim", after)[2])
+    for i in range(3):  # SB3's own custom-call pattern
+        env.set_attr("current_step", i, indices=i)
+    assert env.get_attr("current_step") == [0, 1, 2]
+    env.set_attr("current_step", 12, indices=[0, 2])
+    assert env.get_attr("current_step", indices=[0, 2]) == [12, 12]
+    with pytest.raises(ValueError, match="shared by all 3 sub-environments"):
+        env.set_attr("threads", 1, indices=0)
+    with pytest.raises(AttributeError, match="not a method of one sub-environment"):
+        env.env_method("step", np.zeros(5))
+    assert env.spec.id == "FlapMAV-Hover-v2"
+
+
+def test_vec_video_recorder_records_the_tiled_frames(tmp_path):
+    pytest.importorskip("moviepy")
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+
+    env = VecVideoRecorder(FlapMavVecEnv("FlapMAV-Hover-v2", 2, render_mode="rgb_array"), str(tmp_path / "videos"),
+                           record_video_trigger=lambda step: step == 0, video_length=5)
+    env.reset()
+    for _ in range(6):
+        env.step(np.zeros((2, 5), np.float32))
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
