@@ -55,9 +55,10 @@ policies: build-train  ## Train the published PPO policies (hover, takeoff-desce
 	     training/runs/$$task/progress.csv training/policies/$$task/ ; \
 	done
 
-evaluation: build-train  ## Score the committed policies and the baselines; refresh the README
+evaluation: build-train  ## Score the committed policies and the baselines (videos into $(OUT)/videos); refresh the README
 	$(VENV)/bin/flapmav evaluate --policy training/policies/hover --policy training/policies/takeoff_descent \
-	  --seeds 0 1 2 3 4 --out training/results/evaluation --quiet
+	  --seeds 0 1 2 3 4 --out training/results/evaluation --video $(OUT)/videos --quiet
+	cp $(OUT)/videos/takeoffdescent_side_by_side.gif training/results/evaluation/
 	$(PY) training/plot_learning.py training/policies/hover training/policies/takeoff_descent \
 	  --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py

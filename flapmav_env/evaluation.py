@@ -9,7 +9,10 @@ and agent, the mean over seeds of the episode energy (MODEL.md §4), the mean po
 and maximum tracking error, the lost-control rate, and the number of seeds.
 
 ``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds 0 1 2 3 4] --out DIR`` runs it;
-scoring learned policies needs the ``train`` extra.
+scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records the
+first seed's episode of every run (``<maneuver>_<agent>.mp4``, a frame per step, drawn by
+:mod:`flapmav_env.render`), and for each learned policy an animation of it beside MIM on
+its own maneuver (``<maneuver>_side_by_side.gif``); videos need the ``video`` extra.
 """
 
 from __future__ import annotations
@@ -90,11 +93,15 @@ def learned_agent(folder: Path) -> Agent:
 EVAL_ENV = {"max_error_m": 1e6}
 
 
-def score(agent: Agent, task: str, seeds: Sequence[int]) -> dict[str, Any]:
-    """One episode per seed of ``task`` flown by ``agent``; the row of the table."""
-    env = FlapMavVectorEnv(task, len(seeds), autoreset_mode="SameStep", **{**EVAL_ENV, **agent.env_kwargs})
+def score(agent: Agent, task: str, seeds: Sequence[int], frames: list[np.ndarray] | None = None) -> dict[str, Any]:
+    """One episode per seed of ``task`` flown by ``agent``; the row of the table. If
+    ``frames`` is a list, the first seed's episode is drawn into it, a frame per step."""
+    render = {} if frames is None else {"render_mode": "rgb_array"}
+    env = FlapMavVectorEnv(task, len(seeds), autoreset_mode="SameStep", **{**EVAL_ENV, **agent.env_kwargs, **render})
     act = agent.make_act(env)
     obs, _ = env.reset(seed=list(seeds))
+    if frames is not None:
+        frames.extend(env.frames([0]))
     n = len(seeds)
     done = np.zeros(n, dtype=bool)
     energy, rms, duration = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -107,6 +114,8 @@ def score(agent: Agent, task: str, seeds: Sequence[int]) -> dict[str, Any]:
             step_live = live & info["_tracking_error_m"]
             max_err[step_live] = np.maximum(max_err[step_live], info["tracking_error_m"][step_live])
         ended = (terminated | truncated) & live
+        if frames is not None and live[0] and not ended[0]:  # (an ended episode was reset already)
+            frames.extend(env.frames([0]))
         if ended.any():
             fin = info["final_info"]
             for i in np.flatnonzero(ended):
@@ -130,20 +139,44 @@ def score(agent: Agent, task: str, seeds: Sequence[int]) -> dict[str, Any]:
     }
 
 
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name.lower()).strip("-").replace("--", "-")
+
+
 def evaluate(
     policies: Sequence[Path],
     seeds: Sequence[int],
     out: Path | None = None,
     tasks: Sequence[str] = MANEUVER_TASKS,
     progress: bool = True,
+    video: Path | None = None,
 ) -> list[dict[str, Any]]:
     """Scores every learned policy and both baselines on ``tasks``; writes
-    ``evaluation.csv`` and ``evaluation.md`` into ``out`` if given."""
+    ``evaluation.csv`` and ``evaluation.md`` into ``out`` if given, and the videos into
+    ``video`` if given (see the module docs)."""
     from tqdm import tqdm
 
-    agents = [learned_agent(p) for p in policies] + [baseline_agent("mim"), baseline_agent("scfm")]
+    from . import render
+
+    learned = [learned_agent(p) for p in policies]
+    agents = learned + [baseline_agent("mim"), baseline_agent("scfm")]
     jobs = [(t, a) for t in tasks for a in agents]
-    rows = [score(a, t, seeds) for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress)]
+    rows, films = [], {}
+    for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress):
+        frames: list[np.ndarray] | None = None if video is None else []
+        rows.append(score(a, t, seeds, frames))
+        if frames:
+            films[t, a.name] = frames
+    if video is not None:
+        video.mkdir(parents=True, exist_ok=True)
+        fps = FlapMavVectorEnv(tasks[0], 1).metadata["render_fps"]
+        for (t, name), frames in films.items():
+            render.video(frames, str(video / f"{_slug(t)}_{_slug(name)}.mp4"), fps)
+        for agent in learned:
+            own = agent.name[len("PPO (") : -1]
+            if (own, agent.name) in films and (own, "MIM") in films:
+                pair = {agent.name: films[own, agent.name], "MIM": films[own, "MIM"]}
+                render.side_by_side(pair, str(video / f"{_slug(own)}_side_by_side.gif"), fps)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_csv(out / "evaluation.csv", rows, COLUMNS)

@@ -227,6 +227,18 @@ def _rotation_xyz(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return rx @ ry @ rz
 
 
+def history_frames(history: Mapping[str, Any], params: _core.Params | None = None, size: tuple[int, int] = DEFAULT_SIZE) -> list[np.ndarray]:
+    """One frame per row of a flight's history (:func:`flapmav_env.flight.fly`: a row per
+    stroke cycle), with the path so far."""
+    renderer = Renderer(params, size)
+    frames = []
+    for k in range(len(history["t_s"])):
+        pose = Pose.of_history(history, k)
+        renderer.record(pose)
+        frames.append(renderer.frame(pose))
+    return frames
+
+
 def video(frames: list[np.ndarray], path: str, fps: float) -> None:
     """Writes ``frames`` as a video file (MP4 or GIF by the suffix of ``path``), through
     moviepy (the ``video`` extra)."""
@@ -240,6 +252,30 @@ def video(frames: list[np.ndarray], path: str, fps: float) -> None:
     else:
         clip.write_videofile(path, fps=fps, logger=None)
     clip.close()
+
+
+#: The animation for the README: its frames' scale, its length (s) and its frame rate.
+ANIMATION_SCALE = 0.5
+ANIMATION_S = 4.0
+ANIMATION_FPS = 12.5
+
+
+def side_by_side(flights: dict[str, list[np.ndarray]], path: str, fps: float) -> None:
+    """Flights of one maneuver side by side, each under its name, as a small GIF: the first
+    ANIMATION_S of wall time, at ANIMATION_FPS and ANIMATION_SCALE (a few hundred kB). A
+    shorter flight holds its last frame."""
+    n = min(max(len(f) for f in flights.values()), int(ANIMATION_S * fps))
+    step = max(1, round(fps / ANIMATION_FPS))
+    frames = []
+    for k in range(0, n, step):
+        halves = []
+        for name, film in flights.items():
+            f = Image.fromarray(film[min(k, len(film) - 1)])
+            small = f.resize((int(f.width * ANIMATION_SCALE), int(f.height * ANIMATION_SCALE)))
+            ImageDraw.Draw(small).text((4, small.height - 14), name, fill=_REFERENCE)
+            halves.append(np.asarray(small))
+        frames.append(np.concatenate(halves, axis=1))
+    video(frames, path, fps / step)
 
 
 def tile(frames: list[np.ndarray], columns: int | None = None) -> np.ndarray:

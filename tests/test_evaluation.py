@@ -33,6 +33,16 @@ def test_evaluate_writes_the_csv_and_the_markdown_of_its_rows(tmp_path):
     assert MANEUVER_TASKS == ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
 
 
+def test_recording_the_first_seed_changes_no_number_and_writes_a_video_per_run(tmp_path):
+    pytest.importorskip("moviepy")
+    frames = []
+    assert score(baseline_agent("mim"), "Hover", [0, 1], frames) == score(baseline_agent("mim"), "Hover", [0, 1])
+    # The reset and the 1 s episode's 25 steps but the last, whose state the same-step reset replaced.
+    assert len(frames) == 25
+    evaluate([], [0], tmp_path / "eval", tasks=("Hover",), progress=False, video=tmp_path / "video")
+    assert sorted(p.name for p in (tmp_path / "video").iterdir()) == ["hover_mim.mp4", "hover_scfm.mp4"]
+
+
 def test_the_markdown_table():
     row = {"maneuver": "Hover", "agent": "MIM", "seeds": 5, "energy_J": 2.2244, "energy_std_J": 0.0123, "duration_s": 0.95,
            "mean_power_W": 2.2, "rms_error_m": 0.00612, "max_error_m": 0.0101, "lost_control_rate": 0.2}

@@ -53,3 +53,18 @@ def test_tile_lays_frames_out_in_a_grid():
     assert (out[:2, :3] == 0).all() and (out[:2, 3:] == 1).all() and (out[2:, :3] == 2).all() and (out[2:, 3:] == 255).all()
     with pytest.raises(ValueError):
         tile([])
+
+
+def test_side_by_side_writes_a_small_labelled_animation(tmp_path):
+    pytest.importorskip("moviepy")
+    from PIL import Image
+
+    from flapmav_env.render import side_by_side
+
+    r = Renderer()
+    pose = _pose()
+    a = [r.frame(dataclasses.replace(pose, bias=0.02 * k)) for k in range(10)]
+    b = [r.frame(dataclasses.replace(pose, bias=-0.02 * k)) for k in range(6)]  # shorter: holds its last frame
+    side_by_side({"PPO": a, "MIM": b}, str(tmp_path / "x.gif"), fps=25.0)
+    gif = Image.open(tmp_path / "x.gif")
+    assert gif.size == (640, 180) and gif.n_frames >= 2

@@ -58,6 +58,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+def _video_path(text: str) -> Path:
+    path = Path(text)
+    if path.suffix.lower() not in (".mp4", ".gif"):
+        raise argparse.ArgumentTypeError(f"--video = {text!r}: the file must end in .mp4 or .gif")
+    return path
+
+
 def _finite(text: str) -> float:
     """A float flag that refuses NaN and infinities up front."""
     value = float(text)
@@ -110,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     fl.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     fl.add_argument("--csv", type=Path, metavar="FILE", help="write the time history")
     fl.add_argument("--plot", type=Path, metavar="FILE.png", help="write the thesis's panels")
+    fl.add_argument("--video", type=_video_path, metavar="FILE.mp4", help="write a video of the flight, a frame per stroke cycle (.mp4 or .gif; needs moviepy)")
     fl.add_argument("--json", action="store_true", help="print one JSON object")
 
     b = add("bench", cmd_bench, "Fly every maneuver with both controllers: energy tables and plots.")
@@ -151,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR", help="a folder written by training/train_ppo.py (repeatable)")
     ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], metavar="S", help="episode seeds (default 0 1 2 3 4)")
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
+    ev.add_argument("--video", type=Path, metavar="DIR", help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 

@@ -11,6 +11,6 @@ from ..evaluation import evaluate
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     out = Path(args.out)
-    evaluate(args.policy, args.seeds, out, progress=not args.quiet)
+    evaluate(args.policy, args.seeds, out, progress=not args.quiet, video=args.video)
     print((out / "evaluation.md").read_text(), end="")
     print(f"wrote {out}/evaluation.csv and .md")

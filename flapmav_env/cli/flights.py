@@ -19,6 +19,7 @@ the output folder:
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -41,16 +42,23 @@ from ..flight import (
 )
 from ..plots.bench import plot_energy_bars
 from ..plots.flight import plot_flight
+from ..render import history_frames, video
 from ..tables import write_csv
 from .common import load_params, print_result
 
 
 def cmd_fly(args: argparse.Namespace) -> None:
-    flight = fly(args.controller, args.maneuver, duration_s=args.duration, params=load_params(args.config), gains=args.gains)
+    params = load_params(args.config)
+    flight = fly(args.controller, args.maneuver, duration_s=args.duration, params=params, gains=args.gains)
     if args.csv:
         flight.write_csv(args.csv)
     if args.plot:
         plot_flight(flight, args.plot)
+    if args.video:
+        # One frame per stroke cycle, in real time.
+        p = params if params is not None else _core.Params()
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        video(history_frames(flight.history, p), str(args.video), fps=p.stroke_omega / (2 * math.pi))
     print_result(flight.report(), args.json)
 
 

@@ -41,10 +41,21 @@ def test_waypoint_files(tmp_path, suffix, text, cli):
     (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
     (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration_s = -1.0 s is outside"),
     (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
+    (["--controller", "mim", "--maneuver", "hover", "--video", "f.avi"], "--video = 'f.avi': the file must end in .mp4 or .gif"),
 ])
 def test_fly_bad_input_is_one_line_and_exit_2(args, needle, cli):
     r = cli("fly", *args, check=False)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+
+
+def test_fly_writes_a_video_a_frame_per_cycle(tmp_path, cli):
+    pytest.importorskip("moviepy")
+    from moviepy import VideoFileClip
+
+    cli("fly", "--controller", "mim", "--maneuver", "hover", "--duration", "0.6", "--video", str(tmp_path / "v" / "hover.mp4"))
+    clip = VideoFileClip(str(tmp_path / "v" / "hover.mp4"))
+    assert clip.fps == 25 and clip.duration == pytest.approx(0.6, abs=0.05) and list(clip.size) == [640, 360]
+    clip.close()
 
 
 def test_bench_writes_tables_and_plots_without_nan(tmp_path):
