@@ -1,13 +1,13 @@
 """Gymnasium environments of the flapping-wing vehicle, backed by the Rust batch.
 
-Each task is registered as ``FlapMAV-<Task>-v2`` (Hover, Square, Line, Circle,
+Each task is registered as ``FlapMAV-<Task>-v3`` (Hover, Square, Line, Circle,
 TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
 single environments and one vector of N step alike, observation for observation. Both
 take ``render_mode`` (None, ``"rgb_array"`` or ``"human"``; the frames are
 :mod:`flapmav_env.render`'s). A process that has not imported this package makes them by
-their module id, ``"flapmav_env:FlapMAV-Hover-v2"``.
+their module id, ``"flapmav_env:FlapMAV-Hover-v3"``.
 
 Observation (float32; world axes unless said), from the core's layout
 (``flapmav_env._core.OBS_FIELDS``):
@@ -27,32 +27,33 @@ index  name                   meaning                                           
 26-34  preview_m              reference preview p_ref(t + tau) - p_ref(t), for the three tau of preview_s  m
 =====  =====================  ===========================================================================  =====
 
-Action (float32 in [-1, 1], mapped linearly onto the control ranges of MODEL.md §2.4 and
-§6; the ranges shown are those of the default vehicle and flight config), from the core's
+Action (float32 in [-1, 1], mapped onto the control ranges of MODEL.md §2.4 and §6 with 0
+on hover, linearly on each side of it; the ranges shown are those of the default vehicle
+and flight config), from the core's
 layout (``BatchEnv.action_fields()``). With ``actuation="impedance"`` (the default) the
 stroke stays nominal:
 
-=====  ============  ==============================  ==============  ===================  =================
-index  name          meaning                         unit            at -1                at +1
-=====  ============  ==============================  ==============  ===================  =================
-0      log10_krot_r  log10(k_rot) of the right wing  log10(N*m/rad)  -2.69897             -1.69897
-1      log10_krot_l  log10(k_rot) of the left wing   log10(N*m/rad)  -2.69897             -1.69897
-2      psi0_r        psi0 of the right wing          rad             -0.349066 (-20 deg)  0.349066 (20 deg)
-3      psi0_l        psi0 of the left wing           rad             -0.349066 (-20 deg)  0.349066 (20 deg)
-4      bias          stroke bias beta_phi            rad             -0.261799 (-15 deg)  0.261799 (15 deg)
-=====  ============  ==============================  ==============  ===================  =================
+=====  ============  ==============================  ==============  ===================  =========  =================
+index  name          meaning                         unit            at -1                at 0       at +1
+=====  ============  ==============================  ==============  ===================  =========  =================
+0      log10_krot_r  log10(k_rot) of the right wing  log10(N*m/rad)  -2.69897             -2.38328   -1.69897
+1      log10_krot_l  log10(k_rot) of the left wing   log10(N*m/rad)  -2.69897             -2.38328   -1.69897
+2      psi0_r        psi0 of the right wing          rad             -0.349066 (-20 deg)  0 (0 deg)  0.349066 (20 deg)
+3      psi0_l        psi0 of the left wing           rad             -0.349066 (-20 deg)  0 (0 deg)  0.349066 (20 deg)
+4      bias          stroke bias beta_phi            rad             -0.261799 (-15 deg)  0 (0 deg)  0.261799 (15 deg)
+=====  ============  ==============================  ==============  ===================  =========  =================
 
 With ``actuation="scfm"``, k_rot = k_op and psi0 = 0; omega is shared by both wings so that
 they stay in phase:
 
-=====  =======  ============================================  =====  ===================  =================
-index  name     meaning                                       unit   at -1                at +1
-=====  =======  ============================================  =====  ===================  =================
-0      omega    stroke angular frequency, both wings          rad/s  89.8495              179.071
-1      split_r  split-cycle fraction delta of the right wing  1      0.4                  0.6
-2      split_l  split-cycle fraction delta of the left wing   1      0.4                  0.6
-3      bias     stroke bias beta_phi                          rad    -0.261799 (-15 deg)  0.261799 (15 deg)
-=====  =======  ============================================  =====  ===================  =================
+=====  =======  ============================================  =====  ===================  =========  =================
+index  name     meaning                                       unit   at -1                at 0       at +1
+=====  =======  ============================================  =====  ===================  =========  =================
+0      omega    stroke angular frequency, both wings          rad/s  89.8495              157.08     179.071
+1      split_r  split-cycle fraction delta of the right wing  1      0.4                  0.5        0.6
+2      split_l  split-cycle fraction delta of the left wing   1      0.4                  0.5        0.6
+3      bias     stroke bias beta_phi                          rad    -0.261799 (-15 deg)  0 (0 deg)  0.261799 (15 deg)
+=====  =======  ============================================  =====  ===================  =========  =================
 
 The commands reach the wings through the 10 Hz filters inside the cycle. An action
 outside [-1, 1], or not finite, is an error (no silent clipping).
@@ -154,7 +155,7 @@ ENV_VERSION: int = _core.ENV_VERSION
 
 
 def env_id_of(task: str) -> str:
-    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v2"``."""
+    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v3"``."""
     return f"FlapMAV-{task}-v{ENV_VERSION}"
 
 
@@ -198,17 +199,17 @@ def arguments_table() -> str:
 
 def action_table(actuation: str) -> str:
     """The action layout of ``actuation`` as a table: index, name, meaning, unit, and the
-    commands that -1 and +1 give on the default vehicle and flight config."""
+    commands that -1, 0 (hover) and +1 give on the default vehicle and flight config."""
 
     def show(x: float, unit: str) -> str:
         return f"{x:.6g} ({math.degrees(x):.6g} deg)" if unit == "rad" else f"{x:.6g}"
 
     batch = _core.BatchEnv(1, EnvConfig(actuation=actuation), params=None, flight=None, autoreset="disabled")
     rows = [
-        (str(i), f["name"], f["doc"], f["unit"], show(f["low"], f["unit"]), show(f["high"], f["unit"]))
+        (str(i), f["name"], f["doc"], f["unit"], show(f["low"], f["unit"]), show(f["hover"], f["unit"]), show(f["high"], f["unit"]))
         for i, f in enumerate(batch.action_fields())
     ]
-    return rst_table(("index", "name", "meaning", "unit", "at -1", "at +1"), rows)
+    return rst_table(("index", "name", "meaning", "unit", "at -1", "at 0", "at +1"), rows)
 
 
 def docstring_tables() -> dict[str, str]:

@@ -84,8 +84,8 @@ impl PyBatchEnv {
         PyEnvConfig(self.inner.config().clone())
     }
 
-    /// The action layout: per value its name, unit, doc, and the commanded `low` and `high`
-    /// that -1 and +1 map onto.
+    /// The action layout: per value its name, unit, doc, and the commanded `low`, `hover`
+    /// and `high` that -1, 0 and +1 map onto.
     fn action_fields<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         let (p, f) = (self.inner.params(), self.inner.flight());
         self.inner
@@ -94,8 +94,8 @@ impl PyBatchEnv {
             .fields()
             .iter()
             .map(|a| {
-                let (low, high) = a.bounds(p, f);
-                conv::py_dict!(py, "name" => a.name(), "unit" => a.unit(), "doc" => a.doc(), "low" => low, "high" => high)
+                let (low, hover, high) = a.range(p, f, self.inner.k_op()).map_err(to_py)?;
+                conv::py_dict!(py, "name" => a.name(), "unit" => a.unit(), "doc" => a.doc(), "low" => low, "hover" => hover, "high" => high)
             })
             .collect()
     }

@@ -147,6 +147,10 @@ impl BatchEnv {
             return Err(Error::Invalid("num_envs = 0 must be at least 1".into()));
         }
         let k_op = trim(&params)?.k_op;
+        // Every action's zero (hover) must lie inside its range.
+        for field in cfg.actuation.fields() {
+            field.range(&params, &flight, k_op)?;
+        }
         let hover =
             WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: Stroke::nominal(&params) };
         let p_hover = 2.0 * stroke_average(&params, &hover)?.stroke_power_W;
@@ -264,8 +268,8 @@ impl BatchEnv {
     }
 
     /// The normalised action that gives `cmd` (the inverse of [`BatchEnv::command_of`]).
-    pub fn action_of(&self, cmd: &CycleCommand, action: &mut [f32]) {
-        spaces::action_of(&self.params, &self.flight, self.cfg.actuation, cmd, action)
+    pub fn action_of(&self, cmd: &CycleCommand, action: &mut [f32]) -> Result<(), Error> {
+        spaces::action_of(&self.params, &self.flight, self.cfg.actuation, self.k_op, cmd, action)
     }
 
     /// The baseline controller `name` ("mim" or "scfm") trimmed for this batch's vehicle.
@@ -286,7 +290,7 @@ impl BatchEnv {
         }
         for (o, a) in obs.chunks(OBS_DIM).zip(actions.chunks_mut(dim)) {
             let cmd = controller.command_from(&spaces::control_input(o));
-            self.action_of(&cmd, a);
+            self.action_of(&cmd, a)?;
         }
         Ok(())
     }

@@ -30,7 +30,11 @@ pub enum Actuation {
 ///   (per-vehicle stroke timing), no longer on the plain stepper: their numbers change by
 ///   rounding (about 1e-14 relative in the rewards). The default impedance actuation in
 ///   hover airflow returns the same bits as v1.
-pub const ENV_VERSION: u32 = 2;
+/// - v3: the zero action is hover (k_op, psi0 = 0, beta_phi = 0, the nominal stroke): the
+///   action map is linear on each side of 0, onto [low, hover] and [hover, high] (it mapped
+///   0 onto the middle of each range, 6.3e-3 N*m/rad for k_rot); `tracking_error_m` in the
+///   info is |p - p_ref| itself, no longer capped at `max_error_m` (the reward still is).
+pub const ENV_VERSION: u32 = 3;
 
 /// Which reference the episodes fly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

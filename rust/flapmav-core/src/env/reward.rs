@@ -27,7 +27,7 @@ pub struct StepInfo {
     pub reward_energy: f64,
     /// Energy of the step (J), §4.
     pub energy_J: f64,
-    /// |p - p_ref| at the end of the step, at most max_error_m (m).
+    /// |p - p_ref| at the end of the step (m).
     pub tracking_error_m: f64,
     /// Flight time at the end of the step (s).
     pub time_s: f64,
@@ -107,14 +107,7 @@ pub const INFO_FIELDS: [InfoField; 11] = [
     ),
     field("reward_energy", "1", Kind::Float, false, "-w_energy E_step / (P_hover dt)", |i| i.reward_energy),
     field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)", |i| i.energy_J),
-    field(
-        "tracking_error_m",
-        "m",
-        Kind::Float,
-        false,
-        "|p - p_ref| at the end of the step, at most max_error_m",
-        |i| i.tracking_error_m,
-    ),
+    field("tracking_error_m", "m", Kind::Float, false, "|p - p_ref| at the end of the step", |i| i.tracking_error_m),
     field("time_s", "s", Kind::Float, false, "flight time at the end of the step", |i| i.time_s),
     field("lost_control", "1", Kind::Bool, false, "whether the step lost control", |i| {
         f64::from(u8::from(i.lost_control))
@@ -174,12 +167,13 @@ pub(crate) fn score(
 ) -> StepInfo {
     let dt = state.time - before.0;
     let r = maneuver.reference(state.time);
-    let error = (state.position - r.position).norm().min(cfg.max_error_m);
+    let error = (state.position - r.position).norm();
     let error_rate = (state.mean_velocity - r.velocity).norm().min(100.0);
     let energy = state.energy.total() - before.1;
     StepInfo {
         reward_alive: if lost { 0.0 } else { cfg.w_alive },
-        reward_position: -cfg.w_position * -(-error / cfg.position_scale_m).exp_m1(),
+        // The penalty saturates: an error beyond max_error_m ends the episode anyway.
+        reward_position: -cfg.w_position * -(-error.min(cfg.max_error_m) / cfg.position_scale_m).exp_m1(),
         reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
         reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (p_hover * dt) } else { 0.0 },
         energy_J: energy,

@@ -152,7 +152,10 @@ pub(crate) fn control_input(o: &[f32]) -> ControlInput {
     }
 }
 
-/// One value of an action: the command it sets and the range that [-1, 1] maps onto.
+/// One value of an action: the command it sets and the range that [-1, 1] maps onto, with
+/// 0 on the hover command (k_op, psi0 = 0, beta_phi = 0, the nominal stroke), so that the
+/// zero action hovers. The map is linear on each side of 0: [-1, 0] onto [low, hover] and
+/// [0, 1] onto [hover, high].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ActionField {
     /// log10(k_rot) of a wing, over [log10 krot_min, log10 krot_max] (§2.4).
@@ -240,6 +243,31 @@ impl ActionField {
         }
     }
 
+    /// The commanded value that 0 maps onto: hover, for the vehicle trimmed at `k_op`.
+    pub fn hover(self, p: &Params, k_op: f64) -> f64 {
+        match self {
+            ActionField::Log10Krot(_) => k_op.log10(),
+            ActionField::Psi0(_) | ActionField::Bias => 0.0,
+            ActionField::Omega => p.stroke_omega,
+            ActionField::Split(_) => p.stroke_split,
+        }
+    }
+
+    /// [`ActionField::bounds`] with [`ActionField::hover`] between them: low, hover, high.
+    /// Fails, naming the field, if hover is not strictly inside (the map would fold).
+    pub fn range(self, p: &Params, flight: &FlightConfig, k_op: f64) -> Result<(f64, f64, f64), Error> {
+        let ((lo, hi), mid) = (self.bounds(p, flight), self.hover(p, k_op));
+        if lo < mid && mid < hi {
+            Ok((lo, mid, hi))
+        } else {
+            Err(Error::Invalid(format!(
+                "action {}: its hover value {mid} is not inside its range ({lo}, {hi}) {}; widen the range",
+                self.name(),
+                self.unit()
+            )))
+        }
+    }
+
     fn get(self, c: &CycleCommand) -> f64 {
         match self {
             ActionField::Log10Krot(w) => c.impedance[w].krot.log10(),
@@ -261,14 +289,22 @@ impl ActionField {
     }
 }
 
-/// Maps x in [-1, 1] onto [lo, hi].
-fn scale(x: f64, (lo, hi): (f64, f64)) -> f64 {
-    lo + 0.5 * (x + 1.0) * (hi - lo)
+/// Maps x in [-1, 1] onto [lo, hi], 0 onto mid.
+fn scale(x: f64, (lo, mid, hi): (f64, f64, f64)) -> f64 {
+    if x < 0.0 {
+        mid + x * (mid - lo)
+    } else {
+        mid + x * (hi - mid)
+    }
 }
 
-/// Maps y in [lo, hi] onto [-1, 1].
-fn unscale(y: f64, (lo, hi): (f64, f64)) -> f64 {
-    2.0 * (y - lo) / (hi - lo) - 1.0
+/// Maps y in [lo, hi] onto [-1, 1], mid onto 0 (the inverse of [`scale`]).
+fn unscale(y: f64, (lo, mid, hi): (f64, f64, f64)) -> f64 {
+    if y < mid {
+        (y - mid) / (mid - lo)
+    } else {
+        (y - mid) / (hi - mid)
+    }
 }
 
 /// The cycle command that the action `a` means (checked: finite, within [-1, 1]). What the
@@ -289,18 +325,26 @@ pub(crate) fn command_of(
         }
     }
     let hover = ImpedanceCommand { krot: k_op, psi0: 0.0 };
-    let mut cmd = CycleCommand { omega: p.stroke_omega, split: [0.5; 2], impedance: [hover; 2], bias: 0.0 };
+    let mut cmd = CycleCommand { omega: p.stroke_omega, split: [p.stroke_split; 2], impedance: [hover; 2], bias: 0.0 };
     for (field, &x) in actuation.fields().iter().zip(a) {
-        field.set(&mut cmd, scale(f64::from(x), field.bounds(p, flight)));
+        field.set(&mut cmd, scale(f64::from(x), field.range(p, flight, k_op)?));
     }
     Ok(cmd)
 }
 
 /// The normalised action that gives `cmd` (the inverse of [`command_of`]), clipped to [-1, 1].
-pub(crate) fn action_of(p: &Params, flight: &FlightConfig, actuation: Actuation, cmd: &CycleCommand, a: &mut [f32]) {
+pub(crate) fn action_of(
+    p: &Params,
+    flight: &FlightConfig,
+    actuation: Actuation,
+    k_op: f64,
+    cmd: &CycleCommand,
+    a: &mut [f32],
+) -> Result<(), Error> {
     for (field, out) in actuation.fields().iter().zip(a) {
-        *out = unscale(field.get(cmd), field.bounds(p, flight)).clamp(-1.0, 1.0) as f32;
+        *out = unscale(field.get(cmd), field.range(p, flight, k_op)?).clamp(-1.0, 1.0) as f32;
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -314,14 +358,37 @@ mod tests {
     }
 
     #[test]
+    fn the_zero_action_is_the_hover_command() {
+        let (p, f) = (Params::default(), FlightConfig::default());
+        let k_op = crate::trim::trim(&p).unwrap().k_op;
+        let imp = command_of(&p, &f, Actuation::Impedance, k_op, &[0.0; 5]).unwrap();
+        assert_eq!(imp, CycleCommand::symmetric(k_op, 0.0, p.stroke_omega, p.stroke_split, 0.0));
+        let scfm = command_of(&p, &f, Actuation::Scfm, k_op, &[0.0; 4]).unwrap();
+        assert_eq!(scfm, imp);
+        let mut a = [1.0f32; 5];
+        action_of(&p, &f, Actuation::Impedance, k_op, &imp, &mut a).unwrap();
+        assert_eq!(a, [0.0; 5]);
+        // A hover value outside its range is refused, with the field's name.
+        let narrow =
+            FlightConfig { scfm: crate::control::ScfmGains { omega_max: 0.5 * p.stroke_omega, ..f.scfm }, ..f };
+        let err = command_of(&p, &narrow, Actuation::Scfm, k_op, &[0.0; 4]).unwrap_err().to_string();
+        assert!(err.contains("action omega") && err.contains("not inside its range"), "{err}");
+    }
+
+    #[test]
     fn actions_map_onto_the_control_ranges_and_back() {
         let (p, f) = (Params::default(), FlightConfig::default());
         let c = command_of(&p, &f, Actuation::Impedance, 4e-3, &[-1.0, 1.0, -1.0, 1.0, 0.0]).unwrap();
         assert!((c.impedance[0].krot - p.krot_min).abs() < 1e-12 && (c.impedance[1].krot - p.krot_max).abs() < 1e-12);
         assert!((c.impedance[0].psi0 + p.psi0_max).abs() < 1e-12 && c.bias == 0.0);
         let mut a = [0.0f32; 5];
-        action_of(&p, &f, Actuation::Impedance, &c, &mut a);
+        action_of(&p, &f, Actuation::Impedance, 4e-3, &c, &mut a).unwrap();
         assert!(a.iter().zip([-1.0, 1.0, -1.0, 1.0, 0.0]).all(|(x, y)| (x - y).abs() < 1e-6));
+        // Half way on either side of 0 is half way to the bound, in log10(k_rot).
+        let half = command_of(&p, &f, Actuation::Impedance, 4e-3, &[-0.5, 0.5, 0.0, 0.0, 0.0]).unwrap();
+        let mid = |bound: f64| 10f64.powf(0.5 * (bound.log10() + 4e-3f64.log10()));
+        assert!((half.impedance[0].krot / mid(p.krot_min) - 1.0).abs() < 1e-12);
+        assert!((half.impedance[1].krot / mid(p.krot_max) - 1.0).abs() < 1e-12);
         let s = command_of(&p, &f, Actuation::Scfm, 4e-3, &[1.0, -1.0, 1.0, 0.0]).unwrap();
         assert_eq!(
             (s.omega, s.split, s.impedance[0].krot),
