@@ -359,7 +359,7 @@ def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     """One flapping-wing vehicle flying a task. See the module docs for spaces and reward."""
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 25}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
 
     def __init__(
         self,
@@ -391,7 +391,6 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         self._batch.reset([seed], self._obs)
         if self._renderer is not None:
-            self._renderer.clear()
             self._after_step()
         return self._obs[0].copy(), {}
 
@@ -451,7 +450,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     itself, which the next step overwrites.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": 25}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
 
     def __init__(
         self,
@@ -519,8 +518,6 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 self._batch.reset_one(j, seeds[j], self._obs[j])
             self._done[mask] = False
         if self._renderers:
-            for j in range(n) if mask is None else np.flatnonzero(mask).tolist():
-                self._renderers[j].clear()
             self._after_step()
         return self._out(self._obs), {}
 

@@ -113,12 +113,11 @@ class Renderer:
         self.size = (width, height)
         self._path: deque[tuple[float, float]] = deque(maxlen=TRAIL)
 
-    def clear(self) -> None:
-        """Forgets the path (a new episode)."""
-        self._path.clear()
-
     def record(self, pose: Pose) -> None:
-        """Adds the vehicle's position to its path."""
+        """Adds the vehicle's position to its path; a pose at time 0 (a new episode or
+        flight) starts a new path."""
+        if pose.time_s == 0.0:
+            self._path.clear()
         self._path.append((float(pose.position_m[0]), float(pose.position_m[2])))
 
     def frame(self, pose: Pose) -> np.ndarray:

@@ -68,3 +68,13 @@ def test_side_by_side_writes_a_small_labelled_animation(tmp_path):
     side_by_side({"PPO": a, "MIM": b}, str(tmp_path / "x.gif"), fps=25.0)
     gif = Image.open(tmp_path / "x.gif")
     assert gif.size == (640, 180) and gif.n_frames >= 2
+
+
+def test_a_pose_at_time_zero_starts_a_new_path():
+    r, pose = Renderer(), _pose()
+    later = dataclasses.replace(pose, time_s=0.04, position_m=pose.position_m + 0.01)
+    for p in (pose, later, later):
+        r.record(p)
+    assert len(r._path) == 3
+    r.record(pose)  # a new episode
+    assert len(r._path) == 1
