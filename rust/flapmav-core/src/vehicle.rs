@@ -19,7 +19,7 @@
 //!   ten times finer step under an asymmetric disturbance.
 //! - Two implementations of one cycle: [`step_cycle_plain`], the reference (nalgebra, libm,
 //!   every case), and the lane kernel of `vehicle/lanes.rs` (structure of arrays, polynomial kernels,
-//!   vectorised over vehicles), which [`step_cycle`], [`step_each`] and [`step_batch`] take
+//!   vectorised over vehicles), which [`step_cycle`], [`step_each`], [`step_each_part`] and [`step_batch`] take
 //!   for every whole cycle: any stroke timing per vehicle and per wing, hover or relative
 //!   airflow. Tests hold the two within 1e-12.
 //! - Stroke bias (§2.1, §6): the commanded bias passes through the same 10 Hz low-pass as
@@ -493,7 +493,9 @@ impl Etd {
             let (mut c1, mut c2, mut c3) = (0.0, 0.0, 0.0);
             let mut zn = 1.0; // z^n
             let mut inv_fact = [1.0 / 6.0, 0.5, 1.0, 1.0]; // 1/(n+3)!, 1/(n+2)!, 1/(n+1)!, (unused)
-            for n in 0..24 {
+                                                           // At z = 0 (the undamped components) every term after the first adds exactly 0.
+            let terms = if z == 0.0 { 1 } else { 24 };
+            for n in 0..terms {
                 let (a3, a2, a1) = (inv_fact[0], inv_fact[1], inv_fact[2]);
                 // Coefficient of z^(n+3) in g1 = -4 - z + e^z (4 - 3z + z^2), g2 = 2 + z + e^z (z - 2),
                 // g3 = -4 - 3z - z^2 + e^z (4 - z); m = n + 3.
@@ -647,9 +649,13 @@ struct Piece {
 /// proportion to its length, `p.substeps_per_cycle` in all (at least one per piece).
 #[derive(Clone, Copy)]
 struct CyclePlan {
+    /// The cycle's period, and where the plan stops (the period, or less for a part of
+    /// the cycle: [`CyclePlan::until`]) (s).
     period: f64,
-    /// The pieces in order: three, or two when the splits are equal (`len`).
-    pieces: [Piece; 3],
+    stop: f64,
+    /// The pieces in order (`len` of them): three, or two when the splits are equal, and
+    /// one more when a part of the cycle ends inside a substep.
+    pieces: [Piece; 4],
     len: usize,
 }
 
@@ -668,7 +674,7 @@ impl CyclePlan {
             h: 0.0,
             phases: [WingPhase { stroke: strokes[0], half: Half::Back, half_start: 0.0 }; 2],
         };
-        let mut plan = CyclePlan { period, pieces: [first; 3], len: 0 };
+        let mut plan = CyclePlan { period, stop: period, pieces: [first; 4], len: 0 };
         for seg in cuts.windows(2) {
             let (t0, t1) = (seg[0], seg[1]);
             if t1 <= t0 {
@@ -687,6 +693,31 @@ impl CyclePlan {
             plan.len += 1;
         }
         plan
+    }
+
+    /// The plan of the cycle's first `stop` seconds (`stop` in (0, period)): its substeps up
+    /// to that instant, the one they straddle shortened to end on it (a piece of its own).
+    fn until(self, stop: f64) -> Self {
+        let mut part = CyclePlan { stop, len: 0, ..self };
+        for piece in self.pieces() {
+            for j in 0..piece.n {
+                let t = piece.t0 + f64::from(j) * piece.h;
+                if t + piece.h > stop {
+                    if j > 0 {
+                        part.pieces[part.len] = Piece { n: j, ..*piece };
+                        part.len += 1;
+                    }
+                    if stop > t {
+                        part.pieces[part.len] = Piece { t0: t, n: 1, h: stop - t, ..*piece };
+                        part.len += 1;
+                    }
+                    return part;
+                }
+            }
+            part.pieces[part.len] = *piece;
+            part.len += 1;
+        }
+        part
     }
 
     fn pieces(&self) -> &[Piece] {
@@ -716,28 +747,21 @@ fn integrate_plain(
     fraction: Option<f64>,
 ) -> Result<(), Error> {
     cmd.validate()?;
-    let plan = CyclePlan::new(p, cmd);
-    // A whole cycle takes the plain path below, untouched.
-    let fraction = fraction.filter(|&f| f < 1.0);
-    let stop = fraction.map_or(plan.period, |f| f * plan.period);
+    let mut plan = CyclePlan::new(p, cmd);
+    // A whole cycle takes the plan untouched.
+    if let Some(f) = fraction.filter(|&f| f < 1.0) {
+        plan = plan.until(f * plan.period);
+    }
     let mut y = pack(state);
     let targets = cmd.impedance.each_ref().map(FilterTarget::from);
-    'pieces: for piece in plan.pieces() {
+    for piece in plan.pieces() {
         let ctx = Context { p, cmd, dist, phases: piece.phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
         let (h, etd) = (piece.h, etd_coefficients(p, piece.h));
         for j in 0..piece.n {
-            let t = piece.t0 + f64::from(j) * h;
-            if fraction.is_some() && t + h > stop {
-                // The last substep, cut to end on `stop`.
-                if stop > t {
-                    etd_rk4_step(&ctx, &mut y, t, stop - t, &etd_coefficients(p, stop - t));
-                }
-                break 'pieces;
-            }
-            etd_rk4_step(&ctx, &mut y, t, h, &etd);
+            etd_rk4_step(&ctx, &mut y, piece.t0 + f64::from(j) * h, h, &etd);
         }
     }
-    finish_cycle(state, &y, stop);
+    finish_cycle(state, &y, plan.stop);
     Ok(())
 }
 
@@ -762,24 +786,40 @@ pub fn step_each(
     cmds: &[CycleCommand],
     dists: &[Disturbance],
 ) -> Result<(), Error> {
-    if cmds.len() != states.len() || dists.len() != states.len() {
+    step_each_part(p, states, cmds, dists, &vec![1.0; states.len()])
+}
+
+/// [`step_each`], each vehicle for its own `fractions[i]` (in (0, 1]) of its cycle, as
+/// [`step_part_of_cycle`] does it by the plain stepper: the RL batch, whose episodes end
+/// on their durations, mid-cycle where the stroke frequency does not divide them.
+pub fn step_each_part(
+    p: &Params,
+    states: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+    fractions: &[f64],
+) -> Result<(), Error> {
+    if cmds.len() != states.len() || dists.len() != states.len() || fractions.len() != states.len() {
         return Err(Error::Invalid(format!(
-            "step_each needs one command and one disturbance per vehicle: {} states, {} commands, {} disturbances",
+            "step_each needs one command, one disturbance and one fraction per vehicle: {} states, {} commands, {} disturbances, {} fractions",
             states.len(),
             cmds.len(),
-            dists.len()
+            dists.len(),
+            fractions.len()
         )));
     }
     cmds.iter().try_for_each(CycleCommand::validate)?;
+    for &f in fractions {
+        check_field("fraction", f, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
+    }
     // Runs of up to eight neighbours step together; a short run, one vehicle at a time.
-    for (group, (cmds, dists)) in
-        states.chunks_mut(lanes::LANES).zip(cmds.chunks(lanes::LANES).zip(dists.chunks(lanes::LANES)))
-    {
+    let chunks = cmds.chunks(lanes::LANES).zip(dists.chunks(lanes::LANES)).zip(fractions.chunks(lanes::LANES));
+    for (group, ((cmds, dists), fractions)) in states.chunks_mut(lanes::LANES).zip(chunks) {
         if group.len() >= lanes::MIN_GROUP {
-            lanes::step_group::<{ lanes::LANES }>(p, group, cmds, dists);
+            lanes::step_group::<{ lanes::LANES }>(p, group, cmds, dists, fractions);
         } else {
             for j in 0..group.len() {
-                lanes::step_group::<1>(p, &mut group[j..=j], &cmds[j..=j], &dists[j..=j]);
+                lanes::step_group::<1>(p, &mut group[j..=j], &cmds[j..=j], &dists[j..=j], &fractions[j..=j]);
             }
         }
     }

@@ -2,7 +2,7 @@
 //! within 1e-12 (shared or per-vehicle stroke timing, hover or relative airflow), and the
 //! same bits whatever the grouping, the batch slice or the thread count.
 
-use flapmav_core::vehicle::{step_batch, step_cycle_plain, step_each, Stepper};
+use flapmav_core::vehicle::{step_batch, step_cycle_plain, step_each, step_each_part, step_part_of_cycle, Stepper};
 use flapmav_core::{trim, Airflow, CycleCommand, Disturbance, Params, VehicleState};
 use nalgebra::Vector3;
 
@@ -156,4 +156,24 @@ fn step_batch_does_not_depend_on_the_batch_size_or_threads() {
     for (a, b) in plain.iter().zip(&one) {
         assert_close(a, b, 1e-12);
     }
+}
+
+#[test]
+fn parts_of_cycles_on_the_lane_path_equal_the_plain_stepper_and_do_not_depend_on_the_group() {
+    let (p, k, states) = batch(11);
+    let (cmds, dists) = scfm_like(&p, k, states.len());
+    // Whole cycles, parts that end inside a substep, and one on a reversal's neighbourhood.
+    let fractions: Vec<f64> = (0..states.len()).map(|i| [1.0, 0.37, 0.999, 0.5, 0.01][i % 5]).collect();
+    let mut fast = states.clone();
+    step_each_part(&p, &mut fast, &cmds, &dists, &fractions).unwrap();
+    for i in 0..states.len() {
+        let mut plain = states[i].clone();
+        step_part_of_cycle(&p, &mut plain, &cmds[i], &dists[i], fractions[i]).unwrap();
+        assert_close(&plain, &fast[i], 1e-12);
+        let mut alone = states[i].clone();
+        step_each_part(&p, std::slice::from_mut(&mut alone), &cmds[i..=i], &dists[i..=i], &fractions[i..=i]).unwrap();
+        assert_eq!(alone, fast[i], "vehicle {i}");
+    }
+    let err = step_each_part(&p, &mut fast, &cmds, &dists, &vec![1.5; states.len()]).unwrap_err().to_string();
+    assert!(err.contains("fraction = 1.5"), "{err}");
 }

@@ -17,7 +17,7 @@ use crate::parallel::{map_parts, Split};
 use crate::params::Params;
 use crate::stroke::Stroke;
 use crate::trim::trim;
-use crate::vehicle::{step_each, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState};
+use crate::vehicle::{step_each_part, CycleCommand, CyclePart, Disturbance, VehicleState};
 use crate::wing::ImpedanceCommand;
 
 use super::config::{Autoreset, EnvConfig, Task};
@@ -337,59 +337,51 @@ impl BatchEnv {
 
     /// Steps one thread's part of the batch (`commands[j]` is None for a slot that only
     /// resets, under NEXT_STEP). The vehicles move together, cycle by cycle, through
-    /// [`step_each`], which takes neighbours in lane groups of eight (a vehicle's numbers do
-    /// not depend on its neighbours); then each slot scores its step.
+    /// [`step_each_part`], which takes neighbours in lane groups of eight (a vehicle's numbers
+    /// do not depend on its neighbours), the last cycle of an episode cut short on its
+    /// duration; then each slot scores its step.
     fn step_part(&self, slots: &mut [Slot], commands: &[Option<CycleCommand>], out: StepOut<'_>) -> Result<(), Error> {
         let cfg = &self.cfg;
         let n = slots.len();
         let before: Vec<(f64, f64)> = slots.iter().map(|s| (s.state.time, s.state.energy.total())).collect();
         let mut lost = vec![false; n];
         let (mut active, mut next, mut cmds, mut dists) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut partial = Vec::new();
+        let mut fractions = Vec::new();
         for _ in 0..cfg.cycles_per_step {
             active.clear();
             cmds.clear();
             dists.clear();
-            partial.clear();
+            fractions.clear();
             for (j, slot) in slots.iter_mut().enumerate() {
                 let Some(command) = commands[j].filter(|_| !lost[j]) else { continue };
                 // An episode ends on its duration: the cycle that straddles it is cut short
                 // there, and no cycle starts after it.
                 let part =
                     CyclePart::until(&self.params, &command, slot.state.time, reward::end_time(cfg, &slot.maneuver));
-                if part == CyclePart::Done {
-                    continue;
-                }
+                let fraction = match part {
+                    CyclePart::Done => continue,
+                    CyclePart::Whole => 1.0,
+                    CyclePart::Part(fraction) => fraction,
+                };
                 let gust = normal3(&mut slot.rng, cfg.gust_force_N);
-                let dist = Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque };
-                if let CyclePart::Part(fraction) = part {
-                    partial.push((j, command, dist, fraction));
-                    continue;
-                }
-                dists.push(dist);
+                dists.push(Disturbance { force: slot.steady.force + gust, torque: slot.steady.torque });
                 cmds.push(command);
+                fractions.push(fraction);
                 next.push(slot.state.clone());
                 active.push(j);
             }
-            if active.is_empty() && partial.is_empty() {
+            if active.is_empty() {
                 break;
             }
-            step_each(&self.params, &mut next, &cmds, &dists)?;
+            step_each_part(&self.params, &mut next, &cmds, &dists, &fractions)?;
             // Each vehicle moved takes its new state, and whether it lost control there.
-            let mut settle = |slot: &mut Slot, j: usize, next: VehicleState| {
+            for (&j, next) in active.iter().zip(next.drain(..)) {
+                let slot = &mut slots[j];
                 lost[j] = reward::lost_control(cfg, &self.flight.limits, &next, &slot.maneuver);
                 // A non-finite state is not kept: the episode ends on the last finite one.
                 if next.is_finite() {
                     slot.state = next;
                 }
-            };
-            for (&j, next) in active.iter().zip(next.drain(..)) {
-                settle(&mut slots[j], j, next);
-            }
-            for &(j, command, dist, fraction) in &partial {
-                let mut s = slots[j].state.clone();
-                step_part_of_cycle(&self.params, &mut s, &command, &dist, fraction)?;
-                settle(&mut slots[j], j, s);
             }
         }
         for (j, slot) in slots.iter_mut().enumerate() {

@@ -33,7 +33,9 @@ pub enum Actuation {
 /// - v3: the zero action is hover (k_op, psi0 = 0, beta_phi = 0, the nominal stroke): the
 ///   action map is linear on each side of 0, onto [low, hover] and [hover, high] (it mapped
 ///   0 onto the middle of each range, 6.3e-3 N*m/rad for k_rot); `tracking_error_m` in the
-///   info is |p - p_ref| itself, no longer capped at `max_error_m` (the reward still is).
+///   info is |p - p_ref| itself, no longer capped at `max_error_m` (the reward still is);
+///   the cut-short last cycle of an episode runs on the lane kernel too (a change by
+///   rounding where the stroke frequency does not divide the duration, as under SCFM).
 pub const ENV_VERSION: u32 = 3;
 
 /// Which reference the episodes fly.

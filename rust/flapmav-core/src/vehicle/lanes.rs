@@ -510,8 +510,9 @@ pub(super) fn step_group<const L: usize>(
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
-    step_group_in::<L>(Build::detect(), p, group, cmds, dists)
+    step_group_in::<L>(Build::detect(), p, group, cmds, dists, fractions)
 }
 
 /// [`step_group`] in the build `build` (panics if this CPU cannot run it).
@@ -521,11 +522,13 @@ fn step_group_in<const L: usize>(
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
     assert!(build.runs_here(), "this CPU cannot run the {} build", build.name());
     // The kernel's variant, each compiled on its own: the stroke timing shared by all lanes
     // or each lane's own, one or two stroke angles per lane, hover or relative airflow.
-    let shared = cmds.iter().all(|c| c.omega == cmds[0].omega && c.split == cmds[0].split);
+    let shared = cmds.iter().all(|c| c.omega == cmds[0].omega && c.split == cmds[0].split)
+        && fractions.iter().all(|&f| f == fractions[0]);
     let two_phases = cmds.iter().any(|c| c.split[0] != c.split[1]);
     let relative = p.airflow == Airflow::Relative;
     let run = match (shared, two_phases, relative) {
@@ -538,7 +541,7 @@ fn step_group_in<const L: usize>(
         (false, false, true) => step_variant::<L, false, false, true>,
         (false, true, true) => step_variant::<L, false, true, true>,
     };
-    run(build, p, group, cmds, dists)
+    run(build, p, group, cmds, dists, fractions)
 }
 
 /// [`step_group`] in one variant and one build, which this CPU runs ([`step_group_in`]).
@@ -548,18 +551,21 @@ fn step_variant<const L: usize, const SHARED: bool, const TWO_PHASES: bool, cons
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
     match build {
         // SAFETY: the CPU has the features that `step_group_avx512` was compiled for
         // (`step_group_in` checked).
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx512 => unsafe { step_group_avx512::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists) },
+        Build::Avx512 => unsafe {
+            step_group_avx512::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
+        },
         // SAFETY: the CPU has the features that `step_group_avx2` was compiled for.
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx2 => unsafe { step_group_avx2::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists) },
-        _ => step_group_portable::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists),
+        Build::Avx2 => unsafe { step_group_avx2::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions) },
+        _ => step_group_portable::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions),
     }
 }
 
@@ -570,8 +576,9 @@ fn step_group_avx512<const L: usize, const SHARED: bool, const TWO_PHASES: bool,
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
-    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -581,8 +588,9 @@ fn step_group_avx2<const L: usize, const SHARED: bool, const TWO_PHASES: bool, c
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
-    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
 }
 
 /// The build for any CPU. (On CPUs without FMA, `mul_add` would be a slow library call, so
@@ -592,8 +600,9 @@ fn step_group_portable<const L: usize, const SHARED: bool, const TWO_PHASES: boo
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
-    step_group_impl::<L, false, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists)
+    step_group_impl::<L, false, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
 }
 
 /// The ETDRK4 coefficients ([`super::Etd`]) of each lane's current substep, laid out as
@@ -740,6 +749,26 @@ impl<const L: usize> Timing<L> {
             (out.phi[LEFT], out.dphi[LEFT], out.ddphi[LEFT]) = (out.phi[RIGHT], out.dphi[RIGHT], out.ddphi[RIGHT]);
         }
     }
+
+    /// [`Timing::kinematics`] for lane `l` alone, at its time `t` (s).
+    #[inline(always)]
+    fn lane_kinematics<const FMA: bool, const TWO_PHASES: bool>(&self, l: usize, t: f64, out: &mut Kinematics<L>) {
+        for side in 0..2 {
+            if side == LEFT && !TWO_PHASES {
+                (out.phi[LEFT][l], out.dphi[LEFT][l], out.ddphi[LEFT][l]) =
+                    (out.phi[RIGHT][l], out.dphi[RIGHT][l], out.ddphi[RIGHT][l]);
+                continue;
+            }
+            let half = HalfStroke {
+                amplitude: self.amplitude[side][l],
+                bias: self.bias[side][l],
+                omega_h: self.omega_h[side][l],
+                phase: self.phase[side][l],
+            };
+            let k = half.kinematics_with(t - self.half_start[side][l], sin_cos::<FMA>);
+            (out.phi[side][l], out.dphi[side][l], out.ddphi[side][l]) = (k.phi, k.dphi, k.ddphi);
+        }
+    }
 }
 
 /// The kernel: one cycle of the group, substep by substep, all lanes at once (see
@@ -757,8 +786,10 @@ fn step_group_impl<
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
+    fractions: &[f64],
 ) {
     debug_assert!(!group.is_empty() && group.len() <= L && cmds.len() == group.len() && dists.len() == group.len());
+    debug_assert!(fractions.len() == group.len() && fractions.iter().all(|&f| f > 0.0 && f <= 1.0));
     // Unused lanes repeat the last vehicle, so they compute finite numbers.
     let lane = |l: usize| l.min(group.len() - 1);
     let mut y: State<L> = [[0.0; L]; N];
@@ -770,7 +801,14 @@ fn step_group_impl<
     }
     let inputs = Inputs::<L>::new(cmds, dists);
     let ctx = Ctx::new(p);
-    let plans: [CyclePlan; L] = std::array::from_fn(|l| CyclePlan::new(p, &cmds[lane(l)]));
+    let plans: [CyclePlan; L] = std::array::from_fn(|l| {
+        let (plan, fraction) = (CyclePlan::new(p, &cmds[lane(l)]), fractions[lane(l)]);
+        if fraction < 1.0 {
+            plan.until(fraction * plan.period)
+        } else {
+            plan
+        }
+    });
     let substeps: [u32; L] = plans.map(|plan| plan.substeps());
     let total = substeps.iter().copied().max().unwrap_or(0);
     let mut timing = Timing::<L>::new();
@@ -798,12 +836,11 @@ fn step_group_impl<
         if fresh {
             // The end of one substep is the start of the next: its kinematics are reused,
             // except where a piece starts.
-            let mut start = zero;
-            timing.kinematics::<FMA, SHARED, TWO_PHASES>(&t, &mut start);
-            for l in (0..L).filter(|&l| timing.substep[l] == 0) {
-                for side in 0..2 {
-                    (k0.phi[side][l], k0.dphi[side][l], k0.ddphi[side][l]) =
-                        (start.phi[side][l], start.dphi[side][l], start.ddphi[side][l]);
+            if SHARED {
+                timing.kinematics::<FMA, SHARED, TWO_PHASES>(&t, &mut k0);
+            } else {
+                for l in (0..L).filter(|&l| timing.substep[l] == 0) {
+                    timing.lane_kinematics::<FMA, TWO_PHASES>(l, t[l], &mut k0);
                 }
             }
         }
@@ -859,7 +896,7 @@ fn step_group_impl<
         for k in 0..N {
             row[k] = y[k][l];
         }
-        super::finish_cycle(state, &row, plans[l].period);
+        super::finish_cycle(state, &row, plans[l].stop);
     }
 }
 
@@ -916,8 +953,8 @@ mod tests {
         for (p, states, cmds, dists) in variants() {
             let (mut native, mut portable) = (states.clone(), states);
             for _ in 0..5 {
-                step_group::<LANES>(&p, &mut native, &cmds, &dists);
-                step_group_in::<LANES>(Build::Portable, &p, &mut portable, &cmds, &dists);
+                step_group::<LANES>(&p, &mut native, &cmds, &dists, &[1.0; LANES]);
+                step_group_in::<LANES>(Build::Portable, &p, &mut portable, &cmds, &dists, &[1.0; LANES]);
             }
             for (a, b) in native.iter().zip(&portable) {
                 for (x, y) in a.to_array().iter().zip(b.to_array()) {
@@ -935,8 +972,8 @@ mod tests {
         }
         for (p, states, cmds, dists) in variants() {
             let (mut wide, mut narrow) = (states.clone(), states);
-            step_group_in::<LANES>(Build::Avx512, &p, &mut wide, &cmds, &dists);
-            step_group_in::<LANES>(Build::Avx2, &p, &mut narrow, &cmds, &dists);
+            step_group_in::<LANES>(Build::Avx512, &p, &mut wide, &cmds, &dists, &[1.0; LANES]);
+            step_group_in::<LANES>(Build::Avx2, &p, &mut narrow, &cmds, &dists, &[1.0; LANES]);
             assert_eq!(wide, narrow);
         }
     }
