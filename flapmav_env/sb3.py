@@ -116,15 +116,11 @@ class FlapMavVecEnv(VecEnv):
             self._own_attrs[i][attr_name] = value
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
-        """Calls a method of the single-environment API (``reset``, ``baseline_action``) on
-        each chosen sub-environment alone."""
-        results = []
-        for i in self._indices(indices):
-            method = getattr(_SubEnv(self, i), method_name, None)
-            if method is None:
-                raise AttributeError(f"{method_name!r} is not a method of one sub-environment (those are: {', '.join(_SubEnv.METHODS)})")
-            results.append(method(*method_args, **method_kwargs))
-        return results
+        """Calls a method of the single-environment API (``reset``, ``baseline_action``,
+        ``render``) on each chosen sub-environment alone."""
+        if method_name not in _SubEnv.METHODS:
+            raise AttributeError(f"{method_name!r} is not a method of one sub-environment (those are: {', '.join(_SubEnv.METHODS)})")
+        return [getattr(_SubEnv(self, i), method_name)(*method_args, **method_kwargs) for i in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._indices(indices)]
