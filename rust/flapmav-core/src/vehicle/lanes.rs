@@ -491,8 +491,19 @@ fn relative_force<const FMA: bool>(
     (s, zero(along_t), zero(along_z), zero(normal))
 }
 
-/// One stroke cycle for up to `L` vehicles, each under its own command and disturbance, as
-/// [`super::step_cycle_plain`] does it for each. The caller has validated the commands.
+/// What one call of the kernel steps: the vehicle model, up to `L` vehicles, and each one's
+/// command, disturbance and fraction of its cycle (in (0, 1]).
+struct Group<'a> {
+    p: &'a Params,
+    group: &'a mut [VehicleState],
+    cmds: &'a [CycleCommand],
+    dists: &'a [Disturbance],
+    fractions: &'a [f64],
+}
+
+/// One stroke cycle (or `fractions[i]` of one) for up to `L` vehicles, each under its own
+/// command and disturbance, as [`super::step_cycle_plain`] and [`super::step_part_of_cycle`]
+/// do it for each. The caller has validated the commands and the fractions.
 ///
 /// Each lane follows its own [`CyclePlan`]: its own stroke frequency and splits, cut at its
 /// own reversals. The lanes advance one substep together; a lane whose cycle has fewer
@@ -541,68 +552,44 @@ fn step_group_in<const L: usize>(
         (false, false, true) => step_variant::<L, false, false, true>,
         (false, true, true) => step_variant::<L, false, true, true>,
     };
-    run(build, p, group, cmds, dists, fractions)
+    run(build, Group { p, group, cmds, dists, fractions })
 }
 
 /// [`step_group`] in one variant and one build, which this CPU runs ([`step_group_in`]).
 fn step_variant<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
     build: Build,
-    p: &Params,
-    group: &mut [VehicleState],
-    cmds: &[CycleCommand],
-    dists: &[Disturbance],
-    fractions: &[f64],
+    g: Group<'_>,
 ) {
     match build {
         // SAFETY: the CPU has the features that `step_group_avx512` was compiled for
         // (`step_group_in` checked).
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx512 => unsafe {
-            step_group_avx512::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
-        },
+        Build::Avx512 => unsafe { step_group_avx512::<L, SHARED, TWO_PHASES, RELATIVE>(g) },
         // SAFETY: the CPU has the features that `step_group_avx2` was compiled for.
         #[cfg(target_arch = "x86_64")]
         #[allow(unsafe_code)]
-        Build::Avx2 => unsafe { step_group_avx2::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions) },
-        _ => step_group_portable::<L, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions),
+        Build::Avx2 => unsafe { step_group_avx2::<L, SHARED, TWO_PHASES, RELATIVE>(g) },
+        _ => step_group_portable::<L, SHARED, TWO_PHASES, RELATIVE>(g),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx2,fma")]
-fn step_group_avx512<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
-    p: &Params,
-    group: &mut [VehicleState],
-    cmds: &[CycleCommand],
-    dists: &[Disturbance],
-    fractions: &[f64],
-) {
-    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
+fn step_group_avx512<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(g: Group<'_>) {
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(g)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step_group_avx2<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
-    p: &Params,
-    group: &mut [VehicleState],
-    cmds: &[CycleCommand],
-    dists: &[Disturbance],
-    fractions: &[f64],
-) {
-    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
+fn step_group_avx2<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(g: Group<'_>) {
+    step_group_impl::<L, true, SHARED, TWO_PHASES, RELATIVE>(g)
 }
 
 /// The build for any CPU. (On CPUs without FMA, `mul_add` would be a slow library call, so
 /// this build keeps multiplications and additions apart.)
-fn step_group_portable<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
-    p: &Params,
-    group: &mut [VehicleState],
-    cmds: &[CycleCommand],
-    dists: &[Disturbance],
-    fractions: &[f64],
-) {
-    step_group_impl::<L, false, SHARED, TWO_PHASES, RELATIVE>(p, group, cmds, dists, fractions)
+fn step_group_portable<const L: usize, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(g: Group<'_>) {
+    step_group_impl::<L, false, SHARED, TWO_PHASES, RELATIVE>(g)
 }
 
 /// The ETDRK4 coefficients ([`super::Etd`]) of each lane's current substep, laid out as
@@ -782,12 +769,9 @@ fn step_group_impl<
     const TWO_PHASES: bool,
     const RELATIVE: bool,
 >(
-    p: &Params,
-    group: &mut [VehicleState],
-    cmds: &[CycleCommand],
-    dists: &[Disturbance],
-    fractions: &[f64],
+    g: Group<'_>,
 ) {
+    let Group { p, group, cmds, dists, fractions } = g;
     debug_assert!(!group.is_empty() && group.len() <= L && cmds.len() == group.len() && dists.len() == group.len());
     debug_assert!(fractions.len() == group.len() && fractions.iter().all(|&f| f > 0.0 && f <= 1.0));
     // Unused lanes repeat the last vehicle, so they compute finite numbers.
