@@ -195,6 +195,8 @@ class EnvConfig:
     w_alive: float
     w_position: float
     position_scale_m: float
+    w_precision: float
+    precision_scale_m: float
     w_velocity: float
     velocity_scale_mps: float
     w_energy: float

@@ -118,5 +118,5 @@ def ppo_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any
             node = node.setdefault(section, {})
         node[leaf] = value
     if "env_id" not in cfg:
-        raise ValueError(f'{path}: the config must name env_id (e.g. env_id = "FlapMAV-Hover-v3")')
+        raise ValueError(f'{path}: the config must name env_id (e.g. env_id = "FlapMAV-Hover-v4")')
     return cfg

@@ -1,13 +1,18 @@
 """Gymnasium environments of the flapping-wing vehicle, backed by the Rust batch.
 
-Each task is registered as ``FlapMAV-<Task>-v3`` (Hover, Square, Line, Circle,
+Each task is registered as ``FlapMAV-<Task>-v4`` (Hover, Square, Line, Circle,
 TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
 single environments and one vector of N step alike, observation for observation. Both
 take ``render_mode`` (None, ``"rgb_array"`` or ``"human"``; the frames are
 :mod:`flapmav_env.render`'s). A process that has not imported this package makes them by
-their module id, ``"flapmav_env:FlapMAV-Hover-v3"``.
+their module id, ``"flapmav_env:FlapMAV-Hover-v4"``.
+
+RandomWaypoints, the task of the generalist policies, draws a new reference every episode
+(``random_path`` in the core's ``env::batch``): three episodes in four a 3-D path through 3
+to 5 waypoints up to 1.5 m away along X and Y (so that it needs turns) and up to 1.5 m
+high, one in four a dash into forward flight at 2 to 10 m/s.
 
 Observation (float32; world axes unless said), from the core's layout
 (``flapmav_env._core.OBS_FIELDS``):
@@ -60,18 +65,22 @@ outside [-1, 1], or not finite, is an error (no silent clipping).
 
 Reward per step, every term reported in ``info`` under its name::
 
-    reward = w_alive                                                  (reward_alive; 0 when control is lost)
-           - w_position * (1 - exp(-|p - p_ref| / position_scale_m))  (reward_position)
-           - w_velocity * (1 - exp(-|v - v_ref| / velocity_scale_mps)) (reward_velocity)
-           - w_energy * E_step / (P_hover * dt)                       (reward_energy)
+    reward = w_alive                                                   (reward_alive; 0 when control is lost)
+           - w_position  * (1 - exp(-e / position_scale_m))            (reward_position: both kernels,
+           - w_precision * (1 - exp(-e / precision_scale_m))            e = min(|p - p_ref|, max_error_m))
+           - w_velocity  * (1 - exp(-|v - v_ref| / velocity_scale_mps)) (reward_velocity)
+           - w_energy * (E_step / (P_hover * dt) - 1)                  (reward_energy)
 
-The weights and scales are arguments (below). The tracking penalties are bounded, so with
-the default weights a step under control is always worth more than none, and an agent never
-gains by ending an episode early.
+The weights and scales are arguments (below). The position term has two kernels: the coarse
+one (25 cm) pulls the vehicle back from afar, the fine one (2 cm) makes centimetres count: a
+1 cm error costs 0.24 a step, as much as 12 % more power at the default ``w_energy``. The
+tracking penalties are bounded (by 1.7 with the defaults), and the energy term counts only
+the energy above hover's, so a step under control is worth more than none unless it spends
+far more than hover power, and an agent does not gain by ending an episode early.
 
 E_step (``energy_J``) is the energy of the step from the energy model of MODEL.md §4, the
 same as the benchmark tables'; P_hover is the hover power of both wings at k_op, so the
-energy term is about ``w_energy`` while hovering. The step that ends an episode also
+energy term is 0 while hovering. The step that ends an episode also
 reports ``episode_energy_J``, ``episode_rms_error_m`` and ``episode_steps``.
 
 An episode **terminates** when control is lost: the vehicle tilts past the flight config's
@@ -91,7 +100,7 @@ argument               default            unit  meaning
 =====================  =================  ====  ============================================================
 task                   'Hover'            1     The task: which reference the episodes fly. Allowed: one of
                                                 "Hover", "Square", "Line", "Circle", "TakeoffDescent",
-                                                "Forward", "RandomWaypoints".
+                                                "Forward", "Turn", "RandomWaypoints".
 actuation              'impedance'        1     What the action commands: "impedance" (k_rot, psi0,
                                                 beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
                                                 of "impedance", "scfm".
@@ -102,11 +111,15 @@ w_alive                2.0                1     Reward for each step under contr
 w_position             1.0                1     Largest penalty of the position error. Allowed: [0, inf).
 position_scale_m       0.25               m     Position error at which its penalty reaches 63 % of
                                                 w_position. Allowed: (0, inf).
+w_precision            0.5                1     Largest penalty of the fine position kernel, which makes
+                                                centimetres count. Allowed: [0, inf).
+precision_scale_m      0.02               m     Position error at which the fine kernel's penalty reaches 63
+                                                % of w_precision. Allowed: (0, inf).
 w_velocity             0.2                1     Largest penalty of the velocity error. Allowed: [0, inf).
 velocity_scale_mps     1.0                m/s   Velocity error at which its penalty reaches 63 % of
                                                 w_velocity. Allowed: (0, inf).
-w_energy               0.5                1     Reward weight of the energy, per unit of hover energy of the
-                                                step. Allowed: [0, inf).
+w_energy               2.0                1     Reward weight of the energy above hover's, per unit of hover
+                                                energy of the step. Allowed: [0, inf).
 init_position_m        0.02               m     Initial position offset, uniform in +-this along X and Z.
                                                 Allowed: [0, inf).
 init_velocity_mps      0.05               m/s   Initial velocity offset, uniform in +-this along X and Z.
@@ -155,7 +168,7 @@ ENV_VERSION: int = _core.ENV_VERSION
 
 
 def env_id_of(task: str) -> str:
-    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v3"``."""
+    """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v4"``."""
     return f"FlapMAV-{task}-v{ENV_VERSION}"
 
 

@@ -37,7 +37,7 @@ def _task_of(env_id: str) -> str:
 
 
 class FlapMavVecEnv(VecEnv):
-    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v3"``)."""
+    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v4"``)."""
 
     def __init__(self, env_id: str, num_envs: int, *, render_mode: str | None = None, threads: int = 0, **env_kwargs: Any):
         self.env_id = env_id

@@ -96,7 +96,7 @@ def test_a_ppo_config_is_the_file_over_the_defaults_with_overrides(tmp_path):
     from flapmav_env.config import PPO_DEFAULTS, ppo_config
 
     path = tmp_path / "c.toml"
-    path.write_text('env_id = "FlapMAV-Hover-v3"\nnum_envs = 4\n[ppo]\nn_steps = 64\n')
+    path.write_text('env_id = "FlapMAV-Hover-v4"\nnum_envs = 4\n[ppo]\nn_steps = 64\n')
     cfg = ppo_config(path, ["ppo.learning_rate=1e-4", "env.duration_s=2.0"])
     assert cfg["num_envs"] == 4 and cfg["ppo"] == {"n_steps": 64, "learning_rate": 1e-4}
     assert cfg["env"] == {"duration_s": 2.0} and cfg["normalize"] == PPO_DEFAULTS["normalize"]

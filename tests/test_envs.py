@@ -23,7 +23,7 @@ def test_check_env_passes(task):
 
 
 def test_scfm_actuation_passes_check_env():
-    env = gym.make("FlapMAV-Square-v3", actuation="scfm")
+    env = gym.make("FlapMAV-Square-v4", actuation="scfm")
     assert env.action_space.shape == (4,)
     with pytest.warns(UserWarning, match="infinity"):
         check_env(env.unwrapped, skip_render_check=True)
@@ -32,9 +32,9 @@ def test_scfm_actuation_passes_check_env():
 def test_make_vec_is_native_and_steps_256_like_256_single_envs():
     n, steps = 256, 30
     kwargs = dict(duration_s=0.4, gust_force_N=2e-3, disturbance_torque_Nm=1e-6)  # 10-step episodes
-    vec = gym.make_vec("FlapMAV-RandomWaypoints-v3", num_envs=n, **kwargs)
+    vec = gym.make_vec("FlapMAV-RandomWaypoints-v4", num_envs=n, **kwargs)
     assert isinstance(vec, FlapMavVectorEnv)
-    singles = [gym.make("FlapMAV-RandomWaypoints-v3", **kwargs) for _ in range(n)]
+    singles = [gym.make("FlapMAV-RandomWaypoints-v4", **kwargs) for _ in range(n)]
     rng = np.random.default_rng(7)
     obs_v, _ = vec.reset(seed=100)
     obs_s = np.stack([e.reset(seed=100 + i)[0] for i, e in enumerate(singles)])
@@ -205,7 +205,7 @@ def test_every_task_is_registered_at_the_classes():
         spec = gym.spec(fm.env_id_of(task))
         assert spec.entry_point == "flapmav_env.envs:FlapMavEnv" and spec.kwargs == {"task": task}
         assert spec.vector_entry_point == "flapmav_env.envs:FlapMavVectorEnv"
-    assert isinstance(gym.make("FlapMAV-Line-v3").unwrapped, fm.FlapMavEnv)
+    assert isinstance(gym.make("FlapMAV-Line-v4").unwrapped, fm.FlapMavEnv)
 
 
 def test_the_docstring_tables_are_made_from_the_core_layouts():
@@ -275,7 +275,7 @@ def test_every_episode_lasts_exactly_its_duration(controller, actuation):
 
 def test_render_mode_is_accepted_and_rgb_array_frames_are_drawn():
     for mode in (None, "rgb_array"):
-        env = gym.make("FlapMAV-Hover-v3", render_mode=mode)
+        env = gym.make("FlapMAV-Hover-v4", render_mode=mode)
         env.reset(seed=0)
         env.step(np.zeros(5, np.float32))
         frame = env.render()
@@ -283,10 +283,10 @@ def test_render_mode_is_accepted_and_rgb_array_frames_are_drawn():
             assert frame is None
         else:
             assert frame.shape == (360, 640, 3) and frame.dtype == np.uint8 and frame.std() > 0
-    assert gym.make("FlapMAV-Hover-v3").metadata["render_fps"] == pytest.approx(25.0)
+    assert gym.make("FlapMAV-Hover-v4").metadata["render_fps"] == pytest.approx(25.0)
     with pytest.raises(ValueError, match="render_mode = 'video'"):
         fm.FlapMavEnv("Hover", render_mode="video")
-    vec = gym.make_vec("FlapMAV-Hover-v3", num_envs=3, render_mode="rgb_array")
+    vec = gym.make_vec("FlapMAV-Hover-v4", num_envs=3, render_mode="rgb_array")
     vec.reset(seed=0)
     frames = vec.render()
     assert isinstance(frames, tuple) and len(frames) == 3 and frames[0].shape == (360, 640, 3)
@@ -296,7 +296,7 @@ def test_record_video_writes_a_playable_file(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make("FlapMAV-Hover-v3", render_mode="rgb_array", duration_s=0.4), str(tmp_path / "videos"), disable_logger=True)
+    env = RecordVideo(gym.make("FlapMAV-Hover-v4", render_mode="rgb_array", duration_s=0.4), str(tmp_path / "videos"), disable_logger=True)
     env.reset(seed=0)
     done = False
     while not done:
@@ -370,7 +370,7 @@ def test_a_process_that_never_imported_the_package_makes_the_env_by_its_module_i
     import subprocess
     import sys
 
-    code = "import gymnasium as gym; e = gym.make('flapmav_env:FlapMAV-Hover-v3'); print(e.reset(seed=0)[0].shape)"
+    code = "import gymnasium as gym; e = gym.make('flapmav_env:FlapMAV-Hover-v4'); print(e.reset(seed=0)[0].shape)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert out.stdout.strip() == "(35,)"
 

@@ -14,7 +14,7 @@ from flapmav_env.sb3 import FlapMavVecEnv  # noqa: E402
 
 
 def test_terminal_observation_and_time_limit_as_sb3_expects():
-    env = FlapMavVecEnv("FlapMAV-Hover-v3", 3, duration_s=0.2)
+    env = FlapMavVecEnv("FlapMAV-Hover-v4", 3, duration_s=0.2)
     single = [fm.FlapMavEnv("Hover", duration_s=0.2) for _ in range(3)]
     env.seed(9)
     obs = env.reset()
@@ -33,7 +33,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
         assert infos[i]["episode_energy_J"] == ref[i][4]["episode_energy_J"]
         assert rew[i] == pytest.approx(ref[i][1], rel=1e-6)
     # A lost-control ending is not a time limit.
-    crash = FlapMavVecEnv("FlapMAV-Hover-v3", 1, max_error_m=0.02)
+    crash = FlapMavVecEnv("FlapMAV-Hover-v4", 1, max_error_m=0.02)
     crash.reset()
     for _ in range(100):
         _, _, d, infos = crash.step(np.ones((1, 5), dtype=np.float32))
@@ -43,7 +43,7 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
 
 
 def test_works_under_vecmonitor_and_vecnormalize():
-    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v3", 2, duration_s=0.2)))
+    env = VecNormalize(VecMonitor(FlapMavVecEnv("FlapMAV-Hover-v4", 2, duration_s=0.2)))
     obs = env.reset()
     assert obs.shape == (2, fm._core.OBS_DIM) and np.isfinite(obs).all()
     for _ in range(5):
@@ -61,9 +61,9 @@ def test_make_vec_env_works_in_process_and_in_subprocesses():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    dummy = make_vec_env("FlapMAV-Hover-v3", n_envs=4, vec_env_cls=DummyVecEnv, seed=0)
+    dummy = make_vec_env("FlapMAV-Hover-v4", n_envs=4, vec_env_cls=DummyVecEnv, seed=0)
     # A subprocess imports nothing of the parent's: the module id imports the package there.
-    subproc = make_vec_env("flapmav_env:FlapMAV-Hover-v3", n_envs=4, vec_env_cls=SubprocVecEnv, seed=0)
+    subproc = make_vec_env("flapmav_env:FlapMAV-Hover-v4", n_envs=4, vec_env_cls=SubprocVecEnv, seed=0)
     try:
         np.testing.assert_array_equal(dummy.reset(), subproc.reset())
         a = np.zeros((4, 5), np.float32)
@@ -74,7 +74,7 @@ def test_make_vec_env_works_in_process_and_in_subprocesses():
 
 
 def test_per_index_calls_act_on_those_sub_environments_alone():
-    env = FlapMavVecEnv("FlapMAV-Hover-v3", 3)
+    env = FlapMavVecEnv("FlapMAV-Hover-v4", 3)
     env.seed(1)
     first = env.reset()
     for _ in range(3):
@@ -96,14 +96,14 @@ def test_per_index_calls_act_on_those_sub_environments_alone():
         env.set_attr("threads", 1, indices=0)
     with pytest.raises(AttributeError, match="not a method of one sub-environment"):
         env.env_method("step", np.zeros(5))
-    assert env.spec.id == "FlapMAV-Hover-v3"
+    assert env.spec.id == "FlapMAV-Hover-v4"
 
 
 def test_vec_video_recorder_records_the_tiled_frames(tmp_path):
     pytest.importorskip("moviepy")
     from stable_baselines3.common.vec_env import VecVideoRecorder
 
-    env = VecVideoRecorder(FlapMavVecEnv("FlapMAV-Hover-v3", 2, render_mode="rgb_array"), str(tmp_path / "videos"),
+    env = VecVideoRecorder(FlapMavVecEnv("FlapMAV-Hover-v4", 2, render_mode="rgb_array"), str(tmp_path / "videos"),
                            record_video_trigger=lambda step: step == 0, video_length=5)
     env.reset()
     for _ in range(6):

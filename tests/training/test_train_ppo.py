@@ -37,7 +37,7 @@ def test_ppo_smoke_trains_finitely_and_checkpoints_round_trip(tmp_path, run_trai
     assert model.num_timesteps == 2048
     model.save(str(tmp_path / "again.zip"))
     again = PPO.load(str(tmp_path / "again.zip"))
-    venv = VecNormalize.load(str(stats), FlapMavVecEnv("FlapMAV-Hover-v3", 1))
+    venv = VecNormalize.load(str(stats), FlapMavVecEnv("FlapMAV-Hover-v4", 1))
     venv.training = False
     obs = venv.reset()
     a = model.predict(obs, deterministic=True)[0]

@@ -233,7 +233,7 @@ impl Maneuver {
             }),
             // 6. Forward flight: accelerate to a sustained 10 m/s at constant height. MODEL.md
             //    says about 15 s; 25 s shows the steady state (speed, height and pitch settled).
-            "forward" => (25.0, vec![Segment::Cruise { t0: 1.0, t1: 7.0, start: Vector3::zeros(), speed: 10.0 }]),
+            "forward" => return Ok(Self::cruise("forward", 1.0, 7.0, 10.0, 25.0)),
             // 7. A turn: hover 1 s, then to a point 2 m to the left (world +Y, 90 deg off the
             //    heading) by t = 5 s, and hold it until t = 10 s. Flying it needs steering.
             "turn" => (
@@ -248,6 +248,13 @@ impl Maneuver {
             }
         };
         Ok(Maneuver { name: name.to_owned(), duration, segments })
+    }
+
+    /// Forward flight: hover at the origin until `t0`, then along +X, the speed rising to
+    /// `speed_mps` by `t1` with a minimum-jerk profile and held until `duration`.
+    pub fn cruise(name: &str, t0: f64, t1: f64, speed_mps: f64, duration: f64) -> Self {
+        let segments = vec![Segment::Cruise { t0, t1, start: Vector3::zeros(), speed: speed_mps }];
+        Maneuver { name: name.to_owned(), duration, segments }
     }
 
     /// Rest-to-rest minimum-jerk moves through `waypoints` (times strictly increasing, the

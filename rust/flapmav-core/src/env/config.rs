@@ -36,7 +36,13 @@ pub enum Actuation {
 ///   info is |p - p_ref| itself, no longer capped at `max_error_m` (the reward still is);
 ///   the cut-short last cycle of an episode runs on the lane kernel too (a change by
 ///   rounding where the stroke frequency does not divide the duration, as under SCFM).
-pub const ENV_VERSION: u32 = 3;
+/// - v4: the reward's position term has a second, fine kernel (`w_precision`,
+///   `precision_scale_m` = 2 cm): a centimetre of error costs 0.24 a step, as much as 12 %
+///   more power at the new default `w_energy` = 2 (it cost 0.04, next to an energy term of
+///   0.5); the energy term counts the energy above hover's (0 while hovering), so that a
+///   large energy weight does not make ending an episode early pay; RandomWaypoints flies 3-D paths that need turns (Y no
+///   longer 0) and, one episode in four, a dash: forward flight to 2-10 m/s.
+pub const ENV_VERSION: u32 = 4;
 
 /// Which reference the episodes fly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -151,7 +157,7 @@ field_table! {
     pub struct EnvConfig, table ENV_FIELDS;
     /// The task: which reference the episodes fly.
     task: Task = Task::Hover, "1",
-        Range::OneOf("\"Hover\", \"Square\", \"Line\", \"Circle\", \"TakeoffDescent\", \"Forward\", \"RandomWaypoints\"");
+        Range::OneOf("\"Hover\", \"Square\", \"Line\", \"Circle\", \"TakeoffDescent\", \"Forward\", \"Turn\", \"RandomWaypoints\"");
     /// What the action commands: "impedance" (k_rot, psi0, beta_phi) or "scfm" (omega, delta, beta_phi).
     actuation: Actuation = Actuation::Impedance, "1", Range::OneOf("\"impedance\", \"scfm\"");
     /// Stroke cycles per step: one action is held this long.
@@ -164,12 +170,16 @@ field_table! {
     w_position: f64 = 1.0, "1", Range::NonNegative;
     /// Position error at which its penalty reaches 63 % of w_position.
     position_scale_m: f64 = 0.25, "m", Range::Positive;
+    /// Largest penalty of the fine position kernel, which makes centimetres count.
+    w_precision: f64 = 0.5, "1", Range::NonNegative;
+    /// Position error at which the fine kernel's penalty reaches 63 % of w_precision.
+    precision_scale_m: f64 = 0.02, "m", Range::Positive;
     /// Largest penalty of the velocity error.
     w_velocity: f64 = 0.2, "1", Range::NonNegative;
     /// Velocity error at which its penalty reaches 63 % of w_velocity.
     velocity_scale_mps: f64 = 1.0, "m/s", Range::Positive;
-    /// Reward weight of the energy, per unit of hover energy of the step.
-    w_energy: f64 = 0.5, "1", Range::NonNegative;
+    /// Reward weight of the energy above hover's, per unit of hover energy of the step.
+    w_energy: f64 = 2.0, "1", Range::NonNegative;
     /// Initial position offset, uniform in +-this along X and Z.
     init_position_m: f64 = 0.02, "m", Range::NonNegative;
     /// Initial velocity offset, uniform in +-this along X and Z.

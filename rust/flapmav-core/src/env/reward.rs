@@ -19,11 +19,12 @@ use super::config::EnvConfig;
 pub struct StepInfo {
     /// w_alive, or 0 on the step that loses control.
     pub reward_alive: f64,
-    /// -w_position (1 - exp(-|p - p_ref| / position_scale_m)).
+    /// -w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m)),
+    /// e = min(|p - p_ref|, max_error_m).
     pub reward_position: f64,
     /// -w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)).
     pub reward_velocity: f64,
-    /// -w_energy E_step / (P_hover dt).
+    /// -w_energy (E_step / (P_hover dt) - 1): the energy above hover's.
     pub reward_energy: f64,
     /// Energy of the step (J), §4.
     pub energy_J: f64,
@@ -94,9 +95,14 @@ const fn field(
 /// The fields of [`StepInfo`], in the order of [`StepInfo::values`].
 pub const INFO_FIELDS: [InfoField; 11] = [
     field("reward_alive", "1", Kind::Float, false, "w_alive, or 0 on the step that loses control", |i| i.reward_alive),
-    field("reward_position", "1", Kind::Float, false, "-w_position (1 - exp(-|p - p_ref| / position_scale_m))", |i| {
-        i.reward_position
-    }),
+    field(
+        "reward_position",
+        "1",
+        Kind::Float,
+        false,
+        "-w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m)), e = min(|p - p_ref|, max_error_m)",
+        |i| i.reward_position,
+    ),
     field(
         "reward_velocity",
         "1",
@@ -105,7 +111,7 @@ pub const INFO_FIELDS: [InfoField; 11] = [
         "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))",
         |i| i.reward_velocity,
     ),
-    field("reward_energy", "1", Kind::Float, false, "-w_energy E_step / (P_hover dt)", |i| i.reward_energy),
+    field("reward_energy", "1", Kind::Float, false, "-w_energy (E_step / (P_hover dt) - 1)", |i| i.reward_energy),
     field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)", |i| i.energy_J),
     field("tracking_error_m", "m", Kind::Float, false, "|p - p_ref| at the end of the step", |i| i.tracking_error_m),
     field("time_s", "s", Kind::Float, false, "flight time at the end of the step", |i| i.time_s),
@@ -172,10 +178,17 @@ pub(crate) fn score(
     let energy = state.energy.total() - before.1;
     StepInfo {
         reward_alive: if lost { 0.0 } else { cfg.w_alive },
-        // The penalty saturates: an error beyond max_error_m ends the episode anyway.
-        reward_position: -cfg.w_position * -(-error.min(cfg.max_error_m) / cfg.position_scale_m).exp_m1(),
+        // Two kernels: the coarse one pulls back from afar, the fine one makes centimetres
+        // count. Both saturate: an error beyond max_error_m ends the episode anyway.
+        reward_position: {
+            let e = error.min(cfg.max_error_m);
+            cfg.w_position * (-e / cfg.position_scale_m).exp_m1()
+                + cfg.w_precision * (-e / cfg.precision_scale_m).exp_m1()
+        },
         reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),
-        reward_energy: if dt > 0.0 { -cfg.w_energy * energy / (p_hover * dt) } else { 0.0 },
+        // Above hover's, so that the term is 0 while hovering and a large weight does not make
+        // an early end pay (a step under control is worth w_alive less bounded penalties).
+        reward_energy: if dt > 0.0 { -cfg.w_energy * (energy / (p_hover * dt) - 1.0) } else { 0.0 },
         energy_J: energy,
         tracking_error_m: error,
         time_s: state.time,
@@ -209,5 +222,27 @@ mod tests {
         assert_eq!(keys, INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect::<Vec<_>>());
         let info = StepInfo { episode_steps: 7, lost_control: true, ..StepInfo::default() };
         assert_eq!((info.values()[7], info.values()[9]), (1.0, 7.0));
+    }
+
+    #[test]
+    fn a_centimetre_counts_and_hovering_costs_no_energy_reward() {
+        let cfg = EnvConfig::default();
+        let maneuver = Maneuver::builtin("hover").unwrap();
+        let p_hover = 2.0;
+        let at = |dx: f64, energy: f64| {
+            let p = Params::default();
+            let mut s = VehicleState::hovering(&p, crate::trim::trim(&p).unwrap().k_op).unwrap();
+            s.time = 0.04;
+            s.position.x = dx;
+            s.energy = crate::vehicle::Energy { stroke: energy, impedance: 0.0 };
+            score(&cfg, p_hover, (0.0, 0.0), &s, &maneuver, false)
+        };
+        // The position penalty's slope at 0 is w_position / 0.25 + w_precision / 0.02 = 29 per m.
+        let one_cm = -at(0.01, 0.0).reward_position;
+        assert!((0.2..0.3).contains(&one_cm), "1 cm costs {one_cm}");
+        assert!(-at(2.5, 0.0).reward_position <= cfg.w_position + cfg.w_precision);
+        assert!(at(0.0, p_hover * 0.04).reward_energy.abs() < 1e-12, "hover power costs nothing");
+        let more = -at(0.0, 1.1 * p_hover * 0.04).reward_energy;
+        assert!((more - 0.1 * cfg.w_energy).abs() < 1e-12, "10 % more power costs {more}");
     }
 }
