@@ -46,21 +46,15 @@ throughput: build-train  ## Measure throughput and profile PPO (a few minutes) i
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
 	$(PY) training/update_readme.py
 
-SEED ?= 0
-policies: build-train  ## Train the published PPO policies (hover, takeoff-descent) into training/policies/
-	for task in hover takeoff_descent; do \
-	  $(PY) training/train_ppo.py --config training/configs/$$task.toml --seed $(SEED) --out training/runs/$$task --quiet && \
-	  mkdir -p training/policies/$$task && \
-	  cp training/runs/$$task/model.zip training/runs/$$task/vecnormalize.pkl training/runs/$$task/train_meta.json \
-	     training/runs/$$task/progress.csv training/policies/$$task/ ; \
-	done
+JOBS ?= 2
+policies: build-train  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) into training/policies/study/
+	$(PY) training/train_study.py --out training/policies/study --jobs $(JOBS)
 
-evaluation: build-train  ## Score the committed policies and the baselines (videos into $(OUT)/videos); refresh the README
-	$(VENV)/bin/flapmav evaluate --policy training/policies/hover --policy training/policies/takeoff_descent \
-	  --seeds 0 1 2 3 4 --out training/results/evaluation --video $(OUT)/videos --quiet
-	cp $(OUT)/videos/takeoffdescent_side_by_side.gif training/results/evaluation/
-	$(PY) training/plot_learning.py training/policies/hover training/policies/takeoff_descent \
-	  --out training/results/evaluation/learning_curves.png
+evaluation: build-train  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
+	$(VENV)/bin/flapmav evaluate --policy training/policies/study --seeds 0 1 2 3 4 --out training/results/evaluation \
+	  --video $(OUT)/videos --side-by-side Square --quiet
+	cp $(OUT)/videos/square_ppo-mim-w2_vs_mim.gif training/results/evaluation/
+	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 
 test: build-train test-rust test-python  ## Set up (train extra included), then run cargo test and pytest

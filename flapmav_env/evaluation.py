@@ -1,18 +1,30 @@
 """Score learned policies and the MIM and SCFM baselines on every maneuver, over seeds.
 
 Every agent flies every maneuver task through the same environment code
-(:class:`flapmav_env.envs.FlapMavVectorEnv`, one sub-environment per seed, randomised
-initial states): a learned policy (a folder written by training/train_ppo.py, with its
-``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json``) and the hand-tuned baselines
-acting through :class:`flapmav_env.policies.BaselinePolicy`. The table holds, per maneuver
-and agent, the mean over seeds of the episode energy (MODEL.md §4), the mean power, the RMS
-and maximum tracking error, the lost-control rate, and the number of seeds.
+(:class:`flapmav_env.envs.FlapMavVectorEnv`, one sub-environment per evaluation seed,
+randomised initial states): a learned policy (a folder written by training/train_ppo.py,
+with its ``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json``) and the hand-tuned
+baselines acting through :class:`flapmav_env.policies.BaselinePolicy` (:func:`baseline_agents`:
+MIM and SCFM as the thesis steers, and MIM with its roll loop, ``MIM+roll``). A row of
+:func:`score` holds, for one maneuver and agent, the mean over the evaluation seeds of the
+episode energy (MODEL.md §4), the mean power, the RMS and maximum tracking error and the
+lost-control rate, and the per-seed energies and RMS errors;
+:mod:`flapmav_env.aggregate` turns the rows of policies trained alike but for their seed
+into means with confidence intervals over the training seeds.
+
+A folder given to :func:`policy_folders` is a policy, a group of policies (a folder of
+``seed<S>/`` policies, as training/train_study.py writes) or a study (a folder of groups).
+A policy is named by what it flies and its energy weight: ``PPO-MIM w2`` is a policy that
+commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 2 on
+RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
+was trained on Hover.
 
 ``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds 0 1 2 3 4] --out DIR`` runs it;
-scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records the
-first seed's episode of every run (``<maneuver>_<agent>.mp4``, a frame per step, drawn by
-:mod:`flapmav_env.render`), and for each learned policy an animation of it beside MIM on
-its own maneuver (``<maneuver>_side_by_side.gif``); videos need the ``video`` extra.
+scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
+the first evaluation seed's episode of every run of the baselines and of each group's first
+policy (``<maneuver>_<agent>.mp4``, a frame per step, drawn by :mod:`flapmav_env.render`),
+and an animation of that policy beside MIM on the ``--side-by-side`` maneuver
+(``<maneuver>_<agent>_vs_mim.gif``); videos need the ``video`` extra.
 """
 
 from __future__ import annotations
@@ -26,7 +38,9 @@ from typing import Any
 
 import numpy as np
 
+from .config import EnvConfig
 from .envs import FlapMavVectorEnv, task_of
+from .flight import with_roll_loop
 from .policies import ACTUATION, BaselinePolicy
 from .tables import write_csv
 
@@ -34,6 +48,7 @@ MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forwar
 COLUMNS = (
     "maneuver",
     "agent",
+    "training_seed",
     "seeds",
     "energy_J",
     "energy_std_J",
@@ -49,19 +64,48 @@ Act = Callable[[np.ndarray], np.ndarray]
 
 @dataclass
 class Agent:
-    """Something that acts: a name, its environment settings and an act(obs) function."""
+    """Something that acts: a name, its environment settings, an act(obs) function, and for
+    a learned policy the seed it was trained with (policies of one name differ only in it)."""
 
     name: str
     env_kwargs: dict[str, Any]
     make_act: Callable[[FlapMavVectorEnv], Act]
+    training_seed: int | None = None
 
 
-def baseline_agent(controller: str) -> Agent:
+def baseline_agent(controller: str, roll_loop: bool = False) -> Agent:
+    """A hand-tuned controller, with the shipped gains: as the thesis steers, or for MIM with
+    the roll loop of :data:`flapmav_env.flight.ROLL_LOOP` too (``MIM+roll``)."""
+
     def make(env: FlapMavVectorEnv) -> Act:
         policy = BaselinePolicy(controller, env)
         return lambda obs: policy.predict(obs)[0]
 
-    return Agent(controller.upper(), {"actuation": ACTUATION[controller]}, make)
+    kwargs: dict[str, Any] = {"actuation": ACTUATION[controller]}
+    if roll_loop:
+        if controller != "mim":
+            raise ValueError(f"roll_loop is MIM's; controller = {controller!r}")
+        kwargs["gains"] = with_roll_loop()
+    return Agent(controller.upper() + ("+roll" if roll_loop else ""), kwargs, make)
+
+
+#: The hand-tuned agents every evaluation scores: MIM and SCFM as the thesis steers, and
+#: MIM with its roll loop (the best hand-tuned flier of the turn).
+def baseline_agents() -> list[Agent]:
+    return [baseline_agent("mim"), baseline_agent("mim", roll_loop=True), baseline_agent("scfm")]
+
+
+def policy_name(meta: dict[str, Any]) -> str:
+    """The name of a policy from its ``train_meta.json`` (see the module docs)."""
+    env_cfg = meta["config"].get("env", {})
+    actuation = env_cfg.get("actuation", _DEFAULTS["actuation"])
+    controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
+    task = task_of(meta["env_id"])
+    own = "" if task == "RandomWaypoints" else f" ({task})"
+    return f"PPO-{controller} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
+
+
+_DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}
 
 
 def learned_agent(folder: Path) -> Agent:
@@ -79,12 +123,32 @@ def learned_agent(folder: Path) -> Agent:
     # Only what changes the meaning of observations and actions is kept: the maneuver,
     # its length and the reward weights are the evaluation's own.
     kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s") if k in env_cfg}
-    task = task_of(meta["env_id"])
 
     def make(env: FlapMavVectorEnv) -> Act:
         return lambda obs: model.predict(norm.normalize_obs(obs), deterministic=True)[0]
 
-    return Agent(f"PPO ({task})", kwargs, make)
+    return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
+
+
+def policy_folders(path: Path) -> list[Path]:
+    """The policies in ``path``: itself if it is one, else those of its ``seed<S>`` folders
+    (a group), else those of its groups (a study), in the order of the study's
+    ``study.json`` where there is one, else by name. Seeds go in numeric order."""
+
+    def seeds(group: Path) -> list[Path]:
+        found = [d for d in group.glob("seed*") if (d / "train_meta.json").exists() and d.name[4:].isdigit()]
+        return sorted(found, key=lambda d: int(d.name[4:]))
+
+    if (path / "train_meta.json").exists():
+        return [path]
+    if seeds(path):
+        return seeds(path)
+    order = json.loads((path / "study.json").read_text())["groups"] if (path / "study.json").exists() else {}
+    rank = {name: i for i, name in enumerate(order)}
+    groups = sorted((d for d in path.iterdir() if d.is_dir() and seeds(d)), key=lambda d: (rank.get(d.name, len(rank)), d.name))
+    if not groups:
+        raise ValueError(f"{path} holds no policy (a train_meta.json), no seed<S>/ policies and no groups of them")
+    return [p for g in groups for p in seeds(g)]
 
 
 # Lost control as in ``flapmav bench``: tilt, flight box or a non-finite state, but not the
@@ -128,6 +192,7 @@ def score(agent: Agent, task: str, seeds: Sequence[int], frames: list[np.ndarray
     return {
         "maneuver": task,
         "agent": agent.name,
+        "training_seed": agent.training_seed,
         "seeds": n,
         "energy_J": float(energy.mean()),
         "energy_std_J": float(energy.std()),
@@ -136,6 +201,9 @@ def score(agent: Agent, task: str, seeds: Sequence[int], frames: list[np.ndarray
         "rms_error_m": float(rms.mean()),
         "max_error_m": float(max_err.mean()),
         "lost_control_rate": float(lost.mean()),
+        "energy_per_seed_J": energy.tolist(),
+        "rms_per_seed_m": rms.tolist(),
+        "lost_per_seed": lost.tolist(),
     }
 
 
@@ -150,54 +218,44 @@ def evaluate(
     tasks: Sequence[str] = MANEUVER_TASKS,
     progress: bool = True,
     video: Path | None = None,
+    side_by_side: str = "Square",
 ) -> list[dict[str, Any]]:
-    """Scores every learned policy and both baselines on ``tasks``; writes
-    ``evaluation.csv`` and ``evaluation.md`` into ``out`` if given, and the videos into
-    ``video`` if given (see the module docs)."""
+    """Scores every policy in ``policies`` (each a policy, a group or a study:
+    :func:`policy_folders`) and the :func:`baseline_agents` on ``tasks``, over the evaluation ``seeds``;
+    returns the rows of :func:`score`. If ``out`` is given, writes there ``runs.csv`` (those
+    rows), ``evaluation.csv`` (:func:`flapmav_env.aggregate.aggregate`) and the tables of
+    :mod:`flapmav_env.aggregate`: ``evaluation.md``, ``pareto.md`` and ``actuation.md``. If
+    ``video`` is given, writes the videos there (see the module docs)."""
     from tqdm import tqdm
 
-    from . import render
+    from . import aggregate, render
 
-    learned = [learned_agent(p) for p in policies]
-    agents = learned + [baseline_agent("mim"), baseline_agent("scfm")]
+    if side_by_side not in tasks:
+        raise ValueError(f"side_by_side = {side_by_side!r} is not one of the evaluated tasks {', '.join(tasks)}")
+    learned = [learned_agent(p) for path in policies for p in policy_folders(path)]
+    agents = learned + baseline_agents()
+    filmed = {a.name: a for a in reversed(agents)}  # each name's first agent
     jobs = [(t, a) for t in tasks for a in agents]
     rows, films = [], {}
     for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress):
-        frames: list[np.ndarray] | None = None if video is None else []
+        frames: list[np.ndarray] | None = [] if video is not None and filmed[a.name] is a else None
         rows.append(score(a, t, seeds, frames))
         if frames:
             films[t, a.name] = frames
     if video is not None:
         video.mkdir(parents=True, exist_ok=True)
-        fps = FlapMavVectorEnv(tasks[0], 1).metadata["render_fps"]
+        fps = FlapMavVectorEnv.metadata["render_fps"]  # the default vehicle's stroke frequency
         for (t, name), frames in films.items():
             render.video(frames, str(video / f"{_slug(t)}_{_slug(name)}.mp4"), fps)
-        for agent in learned:
-            own = agent.name[len("PPO (") : -1]
-            if (own, agent.name) in films and (own, "MIM") in films:
-                pair = {agent.name: films[own, agent.name], "MIM": films[own, "MIM"]}
-                render.side_by_side(pair, str(video / f"{_slug(own)}_side_by_side.gif"), fps)
+        for name in dict.fromkeys(a.name for a in learned):
+            pair = {name: films[side_by_side, name], "MIM": films[side_by_side, "MIM"]}
+            render.side_by_side(pair, str(video / f"{_slug(side_by_side)}_{_slug(name)}_vs_mim.gif"), fps)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        write_csv(out / "evaluation.csv", rows, COLUMNS)
-        (out / "evaluation.md").write_text(markdown_table(rows))
+        write_csv(out / "runs.csv", rows, COLUMNS)
+        agg = aggregate.aggregate(rows)
+        write_csv(out / "evaluation.csv", agg, aggregate.COLUMNS)
+        (out / "evaluation.md").write_text(aggregate.markdown_table(agg))
+        (out / "pareto.md").write_text(aggregate.pareto_table(agg))
+        (out / "actuation.md").write_text(aggregate.actuation_table(agg))
     return rows
-
-
-def markdown_table(rows: list[dict[str, Any]]) -> str:
-    lines = [
-        "| maneuver | agent | seeds | time (s) | energy (J) | mean power (W) | RMS error (m) | max error (m) | lost control |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['maneuver']} | {r['agent']} | {r['seeds']} | {r['duration_s']:.3f} "
-            f"| {r['energy_J']:.3f} ± {r['energy_std_J']:.3f} | {r['mean_power_W']:.3f} | {r['rms_error_m']:.4f} "
-            f"| {r['max_error_m']:.4f} | {r['lost_control_rate'] * 100:.0f} % |"
-        )
-    lines += [
-        "",
-        "An episode that keeps control lasts exactly the maneuver's duration; the time column is the mean over "
-        "the seeds, shorter where control was lost.",
-    ]
-    return "\n".join(lines) + "\n"

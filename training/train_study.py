@@ -13,7 +13,8 @@
   are copied into ``<out>/<group>/seed<S>/``. A run whose copy is there with its full step
   count is skipped, and an interrupted one resumes from its last checkpoint, so running the
   command again continues the study.
-- ``<out>/study.json`` records the groups, the seeds, the jobs and the study's wall time.
+- ``<out>/study.json`` records the groups, the seeds, the jobs, and the wall time and count
+  of the runs trained, summed over the commands that continued the study.
 
 One machine only: sweeps across machines belong on Ray Tune, not here.
 """
@@ -115,16 +116,18 @@ def main(argv: list[str] | None = None) -> int:
     with ThreadPoolExecutor(args.jobs) as pool:
         codes = list(pool.map(run, todo))
     wall = time.time() - t0
+    record = args.out / "study.json"
+    before = json.loads(record.read_text()) if record.exists() else {"wall_time_s": 0.0, "runs_trained": 0}
     study = {
         "groups": {g.name: {"config": g.config, "overrides": list(g.overrides)} for g in groups},
         "seeds": args.seeds,
         "jobs": args.jobs,
-        "wall_time_s": wall,
-        "runs_trained": len(todo),
+        "wall_time_s": before["wall_time_s"] + wall,
+        "runs_trained": before["runs_trained"] + len(todo),
     }
     args.out.mkdir(parents=True, exist_ok=True)
     if todo:
-        (args.out / "study.json").write_text(json.dumps(study, indent=2) + "\n")
+        record.write_text(json.dumps(study, indent=2) + "\n")
     failed = sum(c != 0 for c in codes)
     print(f"trained {len(todo) - failed} runs in {wall / 60:.1f} min" + (f"; {failed} failed" if failed else ""))
     return 1 if failed else 0

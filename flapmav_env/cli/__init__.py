@@ -153,13 +153,15 @@ def build_parser() -> argparse.ArgumentParser:
     ev = add(
         "evaluate",
         cmd_evaluate,
-        "Score saved PPO policies (needs the train extra) and both baselines on every maneuver, over seeds.",
+        "Score saved PPO policies (needs the train extra) and the hand-tuned baselines on every maneuver, over seeds.",
         config=False,
     )
-    ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR", help="a folder written by training/train_ppo.py (repeatable)")
+    ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR",
+                    help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable)")
     ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], metavar="S", help="episode seeds (default 0 1 2 3 4)")
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
     ev.add_argument("--video", type=Path, metavar="DIR", help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy")
+    ev.add_argument("--side-by-side", default="Square", metavar="TASK", help="the maneuver of the policy-beside-MIM animations (default Square)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 

@@ -1,22 +1,39 @@
-"""The picture of training: learning curves of saved policies, one panel each
-(training/plot_learning.py draws them from the policies' ``progress.csv``)."""
+"""The picture of training: learning curves of saved policies, one panel per group of
+policies trained alike but for their seed (training/plot_learning.py computes the curves
+from the policies' ``progress.csv``)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from . import pyplot
 
 
-def plot_learning_curves(curves: Sequence[tuple[str, Sequence[float], Sequence[float]]], path: Path) -> Path:
-    """One panel per curve ``(title, environment steps, mean episode return)``, side by side."""
+@dataclass
+class Curve:
+    """A group's learning curve: the mean episode return over its seeds at each step, and
+    the band drawn around it (for one seed, the band is the curve)."""
+
+    title: str
+    steps: Sequence[float]
+    mean: Sequence[float]
+    low: Sequence[float]
+    high: Sequence[float]
+    seeds: int
+
+
+def plot_learning_curves(curves: Sequence[Curve], path: Path, band: str = "95 % bootstrap CI of the mean") -> Path:
+    """One panel per curve, side by side: the mean with its band (named by ``band``)."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, len(curves), figsize=(6 * len(curves), 4), constrained_layout=True, squeeze=False)
-    for ax, (title, steps, reward) in zip(axes[0], curves):
-        ax.plot(steps, reward)
-        ax.set(xlabel="environment steps", ylabel="mean episode return", title=title)
+    fig, axes = plt.subplots(1, len(curves), figsize=(4.5 * len(curves), 3.8), constrained_layout=True, squeeze=False)
+    for ax, c in zip(axes[0], curves):
+        ax.fill_between(c.steps, c.low, c.high, alpha=0.3, lw=0, label=band if c.seeds > 1 else None)
+        ax.plot(c.steps, c.mean, label=f"mean of {c.seeds} seed{'s' if c.seeds > 1 else ''}")
+        ax.set(xlabel="environment steps", ylabel="mean episode return", title=c.title)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -1,5 +1,5 @@
 """``flapmav evaluate`` (flapmav_env.cli.evaluate), run as a user runs it, on a freshly trained
-policy and on the published ones.
+policy and on the published study.
 
 These need the ``train`` extra (torch, stable-baselines3); `make test` installs it."""
 
@@ -23,21 +23,22 @@ def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path, run_train):
         capture_output=True, text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    with (tmp_path / "eval" / "evaluation.csv").open() as fh:
+    with (tmp_path / "eval" / "runs.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert {row["agent"] for row in rows} == {"PPO (Hover)", "MIM", "SCFM"}
-    assert len(rows) == 21 and all(row["seeds"] == "2" for row in rows)
-    assert "nan" not in (tmp_path / "eval" / "evaluation.csv").read_text().lower()
+    assert {row["agent"] for row in rows} == {"PPO-MIM w2 (Hover)", "MIM", "MIM+roll", "SCFM"}
+    assert len(rows) == 28 and all(row["seeds"] == "2" for row in rows)
+    for name in ("runs.csv", "evaluation.csv", "evaluation.md", "pareto.md", "actuation.md"):
+        assert "nan" not in (tmp_path / "eval" / name).read_text().lower(), name
+    assert (tmp_path / "eval" / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committed_policies(tmp_path):
-    policies = ROOT / "training" / "policies"
-    published = ROOT / "training" / "results" / "evaluation" / "evaluation.md"
+def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committed_study(tmp_path):
+    published = ROOT / "training" / "results" / "evaluation"
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(policies / "hover"),
-         "--policy", str(policies / "takeoff_descent"), "--seeds", "0", "1", "2", "3", "4",
-         "--out", str(tmp_path), "--quiet"],
+        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(ROOT / "training" / "policies" / "study"),
+         "--seeds", "0", "1", "2", "3", "4", "--out", str(tmp_path), "--quiet"],
         capture_output=True, text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    assert (tmp_path / "evaluation.md").read_text() == published.read_text()
+    for name in ("evaluation.md", "pareto.md", "actuation.md", "evaluation.csv", "runs.csv"):
+        assert (tmp_path / name).read_text() == (published / name).read_text(), name

@@ -1,0 +1,71 @@
+"""The energy-tracking Pareto front (``flapmav evaluate``): per maneuver, energy against RMS
+tracking error of every agent, with the 95 % intervals of :mod:`flapmav_env.aggregate`.
+Learned policies of one actuation are joined in the order of their energy weight; the
+baselines are single points."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import pyplot
+
+_NAME = re.compile(r"PPO-(?P<actuation>[A-Z]+) w(?P<w>[0-9.e+-]+)(?P<rest>.*)")
+_STYLE = {"MIM": ("tab:blue", "s"), "MIM+roll": ("tab:cyan", "^"), "SCFM": ("tab:orange", "D")}
+
+
+def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
+    """One panel per maneuver of ``agg`` (rows of :func:`flapmav_env.aggregate.aggregate`).
+    A hollow marker: the agent lost control in some episode (its energy is of shorter
+    flights)."""
+    plt = pyplot()
+    maneuvers = list(dict.fromkeys(r["maneuver"] for r in agg))
+    cols = 4
+    nrows = math.ceil(len(maneuvers) / cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.6 * nrows), constrained_layout=True, squeeze=False)
+    for ax, maneuver in zip(axes.flat, maneuvers):
+        rows = [r for r in agg if r["maneuver"] == maneuver]
+        lines: dict[tuple[str, str], list[tuple[float, dict[str, Any]]]] = {}
+        for r in rows:
+            m = _NAME.fullmatch(r["agent"])
+            if r["training_seeds"] and m:
+                lines.setdefault((m["actuation"], m["rest"]), []).append((float(m["w"]), r))
+        for (actuation, rest), points in lines.items():
+            points.sort(key=lambda p: p[0])
+            color = _STYLE.get(actuation, ("tab:green", "o"))[0]
+            xs = [r["rms_error_m"] * 100 for _, r in points]
+            ys = [r["energy_J"] for _, r in points]
+            ax.plot(xs, ys, "-", color=color, alpha=0.5, lw=1)
+            for w, r in points:
+                _point(ax, r, color, "o", None)
+                ax.annotate(f"w{w:g}", (r["rms_error_m"] * 100, r["energy_J"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.plot([], [], "o-", color=color, label=f"PPO-{actuation}{rest} (w_energy)")
+        for r in rows:
+            if not r["training_seeds"]:
+                color, marker = _STYLE.get(r["agent"], ("black", "x"))
+                _point(ax, r, "black", marker, f"{r['agent']} (hand-tuned)", face=color)
+        ax.set_xscale("log")
+        ax.set(title=maneuver, xlabel="RMS tracking error (cm)", ylabel="energy (J)")
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes.flat[len(maneuvers):]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    spare = axes.flat[len(maneuvers)] if len(maneuvers) < axes.size else axes.flat[0]
+    spare.legend(handles, labels, loc="center", fontsize=9)
+    fig.suptitle("Energy against tracking error, 95 % intervals (learned: over training seeds)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _point(ax: Any, r: dict[str, Any], color: str, marker: str, label: str | None, face: str | None = None) -> None:
+    x, y = r["rms_error_m"] * 100, r["energy_J"]
+    xerr = [[x - r["rms_ci_low_m"] * 100], [r["rms_ci_high_m"] * 100 - x]]
+    yerr = [[y - r["energy_ci_low_J"]], [r["energy_ci_high_J"] - y]]
+    lost = r["lost_control_rate"] > 0
+    ax.errorbar([x], [y], xerr=xerr, yerr=yerr, fmt=marker, color=color, ms=6, capsize=2, label=label,
+                mfc="none" if lost else (face or color), mec=face or color)
