@@ -51,7 +51,7 @@ policies: build-train  ## Train the published study (5 groups x 5 seeds of PPO, 
 	$(PY) training/train_study.py --out training/policies/study --jobs $(JOBS)
 
 evaluation: build-train  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
-	$(VENV)/bin/flapmav evaluate --policy training/policies/study --seeds 0 1 2 3 4 --out training/results/evaluation \
+	$(VENV)/bin/flapmav evaluate --policy training/policies/study --out training/results/evaluation \
 	  --video $(OUT)/videos --side-by-side Square --quiet
 	cp $(OUT)/videos/square_ppo-mim-w2_vs_mim.gif training/results/evaluation/
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png

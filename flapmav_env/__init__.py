@@ -6,9 +6,9 @@ front. Units are SI and angles radians. A reported quantity's name carries its u
 (``psi0_deg``). The specification is MODEL.md; see the README.
 
 The package is layered: the library (``config``, ``envs``, ``sb3``, ``policies``,
-``flight``, ``sweep``, ``evaluation``, ``tables``) computes and returns data; the commands
-(``cli``) write it and draw it with the pictures (``plots``); the benchmark
-(``benchmark``) measures throughput.
+``flight``, ``sweep``, ``evaluation``, ``stats``, ``aggregate``, ``tables``) computes and
+returns data; the commands (``cli``) write it and draw it with the pictures (``plots``);
+the benchmark (``benchmark``) measures throughput.
 """
 
 from ._core import (

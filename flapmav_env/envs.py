@@ -167,6 +167,13 @@ TASKS: tuple[str, ...] = tuple(_core.TASKS)
 ENV_VERSION: int = _core.ENV_VERSION
 
 
+def _pose(batch: Any, obs: np.ndarray, i: int) -> Pose:
+    """Sub-environment ``i``'s pose for the frames: its state, and the reference where the
+    observed position error puts it."""
+    state = json.loads(batch.state_json(i))
+    return Pose.of_state(state, np.asarray(state["position"]) - obs[i, :3])
+
+
 def env_id_of(task: str) -> str:
     """The registered id of ``task``'s environment, e.g. ``"FlapMAV-Hover-v4"``."""
     return f"FlapMAV-{task}-v{ENV_VERSION}"
@@ -420,8 +427,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def _after_step(self) -> None:
         # The path of the frames, and the window of the "human" mode.
         assert self._renderer is not None
-        state = json.loads(self._batch.state_json(0))
-        self._pose = Pose.of_state(state, np.asarray(state["position"]) - self._obs[0, :3])
+        self._pose = _pose(self._batch, self._obs, 0)
         self._renderer.record(self._pose)
         if self.render_mode == "human":
             self.render()
@@ -587,8 +593,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 infos[name], infos[f"_{name}"] = column, shared_mask
 
     def _after_step(self) -> None:
-        states = [json.loads(self._batch.state_json(i)) for i in range(self.num_envs)]
-        self._poses = [Pose.of_state(s, np.asarray(s["position"]) - self._obs[i, :3]) for i, s in enumerate(states)]
+        self._poses = [_pose(self._batch, self._obs, i) for i in range(self.num_envs)]
         for renderer, pose in zip(self._renderers, self._poses):
             renderer.record(pose)
         if self.render_mode == "human":

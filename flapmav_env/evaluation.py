@@ -19,7 +19,7 @@ commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 
 RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
 was trained on Hover.
 
-``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds 0 1 2 3 4] --out DIR`` runs it;
+``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds S ...] --out DIR`` runs it;
 scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
 the first evaluation seed's episode of every run of the baselines and of each group's first
 policy (``<maneuver>_<agent>.mp4``, a frame per step, drawn by :mod:`flapmav_env.render`),
@@ -60,6 +60,11 @@ COLUMNS = (
 )
 
 Act = Callable[[np.ndarray], np.ndarray]
+
+#: The evaluation's episode seeds by default: apart from every training run's (training
+#: seed s seeds its sub-environment i with s + i, and the study's seeds are 0 to 4, with
+#: 16 sub-environments each).
+EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
 
 
 @dataclass

@@ -393,3 +393,28 @@ def test_the_info_reports_the_tracking_error_uncapped():
         if terminated:
             break
     assert terminated and info["lost_control"] and info["tracking_error_m"] > 0.02
+
+
+@pytest.mark.filterwarnings("ignore:FigureCanvasAgg is non-interactive")
+def test_the_human_mode_needs_a_display_and_shows_each_step_in_a_window(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(ValueError, match="render_mode = 'human' needs a display"):
+        gym.make("FlapMAV-Hover-v4", render_mode="human")
+    # With a display, the window is matplotlib's; the Agg backend stands in for a screen here.
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.setenv("DISPLAY", ":0")
+    env = gym.make("FlapMAV-Hover-v4", render_mode="human", duration_s=0.2)
+    env.reset(seed=0)
+    env.step(np.zeros(5, np.float32))
+    image = plt.figure("flapmav").axes[0].images[0].get_array()
+    assert image.ndim == 3 and image.shape[2] == 3
+    first = np.array(image)
+    env.step(np.zeros(5, np.float32))
+    assert not np.array_equal(first, plt.figure("flapmav").axes[0].images[0].get_array()), "each step shows its frame"
+    env.close()
+    plt.close("all")

@@ -1,7 +1,7 @@
 """Score saved policies and the MIM and SCFM baselines on every maneuver (see
 flapmav_env.evaluation); the same as ``flapmav evaluate``.
 
-    python training/evaluate.py --policy training/policies/hover --seeds 0 1 2 3 4 --out training/results/evaluation
+    python training/evaluate.py --policy training/policies/study --seeds 0 1 2 3 4 --out training/results/evaluation
 """
 
 import sys

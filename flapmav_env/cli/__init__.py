@@ -26,6 +26,7 @@ from pathlib import Path
 
 from .. import _core
 from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
+from ..evaluation import EVAL_SEEDS
 from ..flight import CONTROLLERS, MANEUVERS
 from ..sweep import SweepGrid
 from .common import CliError
@@ -158,7 +159,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR",
                     help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable)")
-    ev.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4], metavar="S", help="episode seeds (default 0 1 2 3 4)")
+    ev.add_argument("--seeds", type=int, nargs="+", default=list(EVAL_SEEDS), metavar="S",
+                    help=f"episode seeds (default {' '.join(map(str, EVAL_SEEDS))}, apart from the training runs')")
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
     ev.add_argument("--video", type=Path, metavar="DIR", help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy")
     ev.add_argument("--side-by-side", default="Square", metavar="TASK", help="the maneuver of the policy-beside-MIM animations (default Square)")

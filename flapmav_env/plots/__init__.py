@@ -2,8 +2,10 @@
 
 One module per subject: :mod:`.flight` (a flight's panels), :mod:`.bench` (energy per
 maneuver), :mod:`.sweep` (the force sweep), :mod:`.throughput` (the throughput
-benchmark) and :mod:`.learning` (learning curves). They draw data computed elsewhere
-(:mod:`flapmav_env.flight`, :mod:`flapmav_env.sweep`, :mod:`flapmav_env.benchmark`); only
+benchmark), :mod:`.learning` (learning curves) and :mod:`.pareto` (energy against tracking
+error of learned and hand-tuned agents). They draw data computed elsewhere
+(:mod:`flapmav_env.flight`, :mod:`flapmav_env.sweep`, :mod:`flapmav_env.benchmark`,
+:mod:`flapmav_env.aggregate`); only
 the commands (:mod:`flapmav_env.cli`, training/plot_learning.py) call them.
 """
 

@@ -36,7 +36,7 @@ def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committe
     published = ROOT / "training" / "results" / "evaluation"
     r = subprocess.run(
         [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(ROOT / "training" / "policies" / "study"),
-         "--seeds", "0", "1", "2", "3", "4", "--out", str(tmp_path), "--quiet"],
+         "--out", str(tmp_path), "--quiet"],
         capture_output=True, text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
