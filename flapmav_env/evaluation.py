@@ -94,10 +94,13 @@ def baseline_agent(controller: str, roll_loop: bool = False) -> Agent:
     return Agent(controller.upper() + ("+roll" if roll_loop else ""), kwargs, make)
 
 
-#: The hand-tuned agents every evaluation scores: MIM and SCFM as the thesis steers, and
-#: MIM with its roll loop (the best hand-tuned flier of the turn).
 def baseline_agents() -> list[Agent]:
+    """The hand-tuned agents every evaluation scores: MIM and SCFM as the thesis steers, and
+    MIM with its roll loop (the best hand-tuned flier of the turn)."""
     return [baseline_agent("mim"), baseline_agent("mim", roll_loop=True), baseline_agent("scfm")]
+
+
+_DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}
 
 
 def policy_name(meta: dict[str, Any]) -> str:
@@ -108,9 +111,6 @@ def policy_name(meta: dict[str, Any]) -> str:
     task = task_of(meta["env_id"])
     own = "" if task == "RandomWaypoints" else f" ({task})"
     return f"PPO-{controller} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
-
-
-_DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}
 
 
 def learned_agent(folder: Path) -> Agent:
