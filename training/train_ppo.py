@@ -10,7 +10,10 @@
 - Checkpoints (``checkpoints/model_<steps>_steps.zip``) are written every
   ``checkpoint_every`` steps, each with its VecNormalize statistics beside it
   (``model_vecnormalize_<steps>_steps.pkl``). After an interruption, ``--resume`` continues from
-  the newest checkpoint with the step counter, the optimizer and the normalisation intact.
+  the newest checkpoint with the step counter, the optimizer and the normalisation intact,
+  and its ``progress.csv`` keeps the rows logged before the checkpoint. (The random
+  generators are seeded again on resuming, so a resumed run does not repeat, bit for bit,
+  the one that was interrupted.)
 - Logs: ``progress.csv`` and tensorboard event files in the output folder, and a progress bar.
 - At the end: ``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json`` (seed, steps,
   wall time, hardware, versions, the resolved config).
@@ -21,6 +24,7 @@ Requires the ``train`` extra: ``pip install -e .[train]``.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import platform
@@ -69,6 +73,23 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     return model, stats
 
 
+def _progress_rows(path: Path, upto: int | None) -> list[dict[str, str]]:
+    """The rows of an SB3 ``progress.csv`` (up to ``upto`` environment steps, if given)."""
+    if not path.exists():
+        return []
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return [r for r in rows if upto is None or int(float(r["time/total_timesteps"])) <= upto]
+
+
+def _write_progress(path: Path, rows: list[dict[str, str]]) -> None:
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, restval="")
+        w.writeheader()
+        w.writerows(rows)
+
+
 def versions() -> dict[str, str]:
     import gymnasium
     import stable_baselines3
@@ -110,6 +131,8 @@ def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: boo
         model = PPO.load(str(model_path), env=env, seed=seed)
         done = model.num_timesteps
         print(f"resuming from {model_path} at {done} steps")
+    # SB3's CSV log starts a new file; a resumed run keeps the rows up to its checkpoint.
+    before = _progress_rows(out / "progress.csv", done) if start is not None else []
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
 
     class Progress(BaseCallback):
@@ -132,6 +155,9 @@ def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: boo
     wall = time.time() - t0 + previous.get("wall_time_s", 0.0) if start is not None else time.time() - t0
     model.save(str(out / "model.zip"))
     env.save(str(out / "vecnormalize.pkl"))
+    if before:
+        model.logger.close()
+        _write_progress(out / "progress.csv", before + _progress_rows(out / "progress.csv", None))
     meta = {
         "env_id": cfg["env_id"],
         "seed": seed,

@@ -31,6 +31,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from flapmav_env.config import ppo_config
+
 HERE = Path(__file__).resolve().parent
 #: The energy weights of the Pareto front (``w_energy`` of the environments).
 ENERGY_WEIGHTS = (0.5, 2.0, 8.0, 32.0)
@@ -59,13 +61,14 @@ STUDY: tuple[Group, ...] = (
 )
 
 
-def done(folder: Path) -> bool:
-    """Whether ``folder`` holds a finished run (its metadata's steps reach its config's)."""
+def done(folder: Path, group: Group, timesteps: int | None) -> bool:
+    """Whether ``folder`` holds a finished run of ``group``: its steps reach what the group's
+    config asks for now (or ``timesteps``), so that a config given more steps trains again."""
     meta = folder / "train_meta.json"
-    if not meta.exists():
+    if not meta.exists() or not all((folder / f).exists() for f in SAVED):
         return False
-    m = json.loads(meta.read_text())
-    return m["timesteps"] >= m["config"]["total_timesteps"] and all((folder / f).exists() for f in SAVED)
+    wanted = timesteps if timesteps is not None else ppo_config(HERE / "configs" / group.config, group.overrides)["total_timesteps"]
+    return json.loads(meta.read_text())["timesteps"] >= wanted
 
 
 def command(group: Group, seed: int, runs: Path, timesteps: int | None) -> list[str]:
@@ -93,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"--groups {' '.join(unknown)}: not in the study ({', '.join(names)})")
     groups = [g for g in STUDY if not args.groups or g.name in args.groups]
-    todo = [(g, s) for s in args.seeds for g in groups if not done(args.out / g.name / f"seed{s}")]
+    todo = [(g, s) for s in args.seeds for g in groups if not done(args.out / g.name / f"seed{s}", g, args.timesteps)]
     print(f"{len(todo)} of {len(groups) * len(args.seeds)} runs to train, {args.jobs} at a time", flush=True)
     t0 = time.time()
 
