@@ -79,8 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.policies:
         if (path / "study.json").exists():
             study = json.loads((path / "study.json").read_text())
-            lines += ["", f"The study ({path.name}: {study['runs_trained']} runs, {study['jobs']} at a time) took "
-                      f"{study['wall_time_s'] / 60:.0f} min of wall time."]
+            lines += ["", f"Training `{path}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
+                      f"{study['runs_trained']} runs, {study['jobs']} at a time, counting any that a config given more "
+                      "steps later trained again."]
     plot_learning_curves(curves, args.out)
     (args.out.parent / "training.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out} and {args.out.parent / 'training.md'}")

@@ -52,4 +52,5 @@ def test_resume_continues_the_step_count(tmp_path, run_train):
     assert json.loads((tmp_path / "train_meta.json").read_text())["timesteps"] == 2048
     with (tmp_path / "progress.csv").open() as fh:
         steps = [int(float(row["time/total_timesteps"])) for row in csv.DictReader(fh)]
-    assert steps[-1] == 2048
+    # The log keeps the first run's rows: the learning curve starts at the start.
+    assert steps == sorted(steps) and steps[0] <= 512 and steps[-1] == 2048
