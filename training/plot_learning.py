@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     curves = []
     for name, runs in groups.items():
         metas = [r["meta"] for r in runs]
-        curves.append(group_curve(f"{name} on {metas[0]['env_id']}", [r["curve"] for r in runs]))
+        curves.append(group_curve(name, [r["curve"] for r in runs]))
         walls = [m["wall_time_s"] / 60 for m in metas]
         steps = sorted({m["timesteps"] for m in metas})
         v = metas[0]["versions"]
