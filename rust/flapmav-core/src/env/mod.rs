@@ -20,14 +20,17 @@
 //!
 //! Reward per step, each term reported:
 //!
-//! `w_alive - w_position (1 - exp(-|p - p_ref| / position_scale_m))
-//! - w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)) - w_energy E_step / (P_hover dt)`
+//! `w_alive - w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m))
+//! - w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)) - w_energy (E_step / (P_hover dt) - 1)`,
+//! e = min(|p - p_ref|, max_error_m),
 //!
 //! with E_step the energy of the step from the energy model of §4 (the benchmark tables'
-//! cost) and P_hover the hover power of both wings at k_op, so the energy term is about
-//! w_energy while hovering. The tracking penalties are bounded, and the defaults keep a step
-//! under control worth more than nothing (2 - 1 - 0.2 - 0.5 x 1.2 > 0): an agent never gains
-//! by ending an episode early.
+//! cost) and P_hover the hover power of both wings at k_op, so the energy term is 0 while
+//! hovering. The coarse position kernel (25 cm) pulls the vehicle back from afar, the fine one
+//! (2 cm) makes a centimetre cost 0.24 a step. The tracking penalties are bounded (by 1.7 with
+//! the defaults) and the energy term counts only the energy above hover's, so with the
+//! defaults a step under control is worth more than nothing unless it spends 15 % more than
+//! hover power ((2 - 1.7) / 2): an agent does not gain by ending an episode early.
 //!
 //! Episodes terminate when control is lost (tilt, flight box, a non-finite state, or a
 //! tracking error over `max_error_m`) and truncate at the end of the maneuver.
