@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.policies:
         if (path / "study.json").exists():
             study = json.loads((path / "study.json").read_text())
-            lines += ["", f"Training `{path}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
+            lines += ["", f"Training the study `{path.name}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
                       f"{study['runs_trained']} runs, {study['jobs']} at a time, counting any that a config given more "
                       "steps later trained again."]
     plot_learning_curves(curves, args.out)
