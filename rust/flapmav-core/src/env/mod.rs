@@ -20,9 +20,12 @@
 //!
 //! Reward per step, each term reported:
 //!
-//! `w_alive - w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m))
-//! - w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps)) - w_energy (E_step / (P_hover dt) - 1)`,
-//! e = min(|p - p_ref|, max_error_m),
+//! ```text
+//! w_alive - w_position  (1 - exp(-e / position_scale_m))
+//!         - w_precision (1 - exp(-e / precision_scale_m))
+//!         - w_velocity  (1 - exp(-|v - v_ref| / velocity_scale_mps))
+//!         - w_energy    (E_step / (P_hover dt) - 1),      e = min(|p - p_ref|, max_error_m),
+//! ```
 //!
 //! with E_step the energy of the step from the energy model of §4 (the benchmark tables'
 //! cost) and P_hover the hover power of both wings at k_op, so the energy term is 0 while
