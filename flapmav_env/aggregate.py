@@ -85,7 +85,7 @@ def aggregate(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 "rms_ci_high_m": r_hi,
                 "rms_iqm_m": iqm(rms),
                 "mean_power_W": float(np.mean([r["mean_power_W"] for r in rs])),
-                "max_error_m": float(max(r["max_error_m"] for r in rs)),
+                "max_error_m": float(np.mean([r["max_error_m"] for r in rs])),
                 "lost_control_rate": sum(r["lost_control_rate"] * r["seeds"] for r in rs) / episodes,
                 "_energies": energy,  # the values the interval is over (not a column)
             }
@@ -163,8 +163,8 @@ def markdown_table(agg: Sequence[dict[str, Any]]) -> str:
         "",
         "Runs: training seeds × evaluation seeds for a learned policy, whose interval is over its training seeds (each "
         "the mean of its evaluation seeds); evaluation seeds for a baseline, whose interval is over them. Intervals: "
-        "95 % percentile bootstrap of the mean; IQM: the interquartile mean. Max error: the largest of any episode. An "
-        "episode that loses control is shorter, and so is its energy.",
+        "95 % percentile bootstrap of the mean; IQM: the interquartile mean. Max error: each episode's largest, "
+        "averaged over the episodes. An episode that loses control is shorter, and so is its energy.",
     ]
     return "\n".join(lines) + "\n"
 

@@ -29,6 +29,7 @@ def test_learned_agents_are_aggregated_over_training_seeds_and_baselines_over_ev
     assert [(r["maneuver"], r["agent"]) for r in agg][:4] == [("Hover", a) for a in ("MIM", "SCFM", "PPO-MIM w2", "PPO-SCFM w2")]
     learned = agg[2]
     assert learned["training_seeds"] == 3 and learned["energy_J"] == pytest.approx(1.9)
+    assert learned["max_error_m"] == pytest.approx(0.01), "the mean of the episodes' largest errors"
     assert learned["energy_ci_low_J"] < 1.9 < learned["energy_ci_high_J"] and learned["energy_iqm_J"] == pytest.approx(1.9)
     assert agg[0]["training_seeds"] == 0 and agg[0]["energy_ci_low_J"] < 2.0 < agg[0]["energy_ci_high_J"]
     assert set(COLUMNS) <= set(agg[0])
