@@ -120,18 +120,19 @@ def main(argv: list[str] | None = None) -> int:
         codes = list(pool.map(run, todo))
     wall = time.time() - t0
     record = args.out / "study.json"
-    before = json.loads(record.read_text()) if record.exists() else {"wall_time_s": 0.0, "runs_trained": 0}
-    study = {
-        "groups": {g.name: {"config": g.config, "overrides": list(g.overrides)} for g in groups},
-        "seeds": args.seeds,
+    before = json.loads(record.read_text()) if record.exists() else {"groups": {}, "seeds": [], "wall_time_s": 0.0, "runs_trained": 0}
+    failed = sum(c != 0 for c in codes)
+    trained = [g.name for g in groups]
+    study = {  # what every command that trained into --out did, together
+        "groups": {g.name: {"config": g.config, "overrides": list(g.overrides)} for g in STUDY if g.name in trained or g.name in before["groups"]},
+        "seeds": sorted(set(before["seeds"]) | set(args.seeds)),
         "jobs": args.jobs,
         "wall_time_s": before["wall_time_s"] + wall,
-        "runs_trained": before["runs_trained"] + len(todo),
+        "runs_trained": before["runs_trained"] + len(todo) - failed,
     }
     args.out.mkdir(parents=True, exist_ok=True)
     if todo:
         record.write_text(json.dumps(study, indent=2) + "\n")
-    failed = sum(c != 0 for c in codes)
     print(f"trained {len(todo) - failed} runs in {wall / 60:.1f} min" + (f"; {failed} failed" if failed else ""))
     return 1 if failed else 0
 

@@ -35,6 +35,11 @@ def test_the_study_trains_every_group_once_and_skips_what_is_done(tmp_path):
     again = study(tmp_path)
     assert again.returncode == 0 and "0 of 2 runs to train" in again.stdout
     assert json.loads((tmp_path / "pol" / "study.json").read_text()) == record
+    # A command that trains one more group adds it to the record, keeping the others.
+    more = study(tmp_path, "--groups", "mim_w2")
+    assert more.returncode == 0 and "1 of 1 runs to train" in more.stdout
+    record = json.loads((tmp_path / "pol" / "study.json").read_text())
+    assert list(record["groups"]) == ["mim_w0.5", "mim_w2", "scfm_w2"] and record["runs_trained"] == 3
 
 
 def test_the_study_is_four_energy_weights_and_the_scfm_generalist():
