@@ -5,7 +5,7 @@ front. Units are SI and angles radians. A reported quantity's name carries its u
 (``lift_N``, ``energy_J``), and so does any name in a unit that is not SI radians
 (``psi0_deg``). The specification is MODEL.md; see the README.
 
-The package is layered: the library (``config``, ``envs``, ``sb3``, ``policies``,
+The package is layered: the library (``config``, ``envs``, ``sb3``, ``rllib``, ``policies``,
 ``flight``, ``sweep``, ``evaluation``, ``stats``, ``aggregate``, ``tables``) computes and
 returns data; the commands (``cli``) write it and draw it with the pictures (``plots``);
 the benchmark (``benchmark``) measures throughput.
