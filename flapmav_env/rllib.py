@@ -53,10 +53,13 @@ class RunnerVectorEnv(FlapMavVectorEnv):
         super().__init__(task, num_envs, **kwargs)
         self.worker_index = worker_index
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         if isinstance(seed, (int, np.integer)):
             # RLlib hands runner w the seed s + w; the stream key is (s + w, w, i), unique per vehicle.
-            return super().reset(seed=runner_seeds(int(seed), self.worker_index, self.num_envs), options=options)
+            seeds: list[int | None] = list(runner_seeds(int(seed), self.worker_index, self.num_envs))
+            return super().reset(seed=seeds, options=options)
         return super().reset(seed=seed, options=options)
 
 
