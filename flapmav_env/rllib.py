@@ -69,9 +69,8 @@ def make_runner_env(config: Mapping[str, Any]) -> RunnerVectorEnv:
     argument), with ``num_envs`` from RLlib; the runner's ``worker_index`` is read from it
     (an attribute of ``EnvContext``) or from the key of that name."""
     settings = dict(config)
-    worker = getattr(config, "worker_index", settings.pop("worker_index", 0))
-    settings.pop("worker_index", None)
-    for key in ("num_workers", "remote", "vector_index"):  # EnvContext's own keys, if any
+    worker = getattr(config, "worker_index", settings.get("worker_index", 0))
+    for key in ("worker_index", "num_workers", "remote", "vector_index"):  # EnvContext's own, if any
         settings.pop(key, None)
     task = settings.pop("task", "Hover")
     num_envs = settings.pop("num_envs", 1)
