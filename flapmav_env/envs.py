@@ -432,7 +432,8 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode == "human":
             self.render()
 
-    def render(self) -> np.ndarray | None:
+    # gymnasium 1.2 (which Ray pins) types frames as an unbound TypeVar, RenderFrame.
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
         """The current frame (:mod:`flapmav_env.render`) as an RGB array under
         ``render_mode="rgb_array"``; under ``"human"`` it is shown in a window (each step
         does that itself); with no render mode, None."""
@@ -607,7 +608,7 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         chosen = range(self.num_envs) if indices is None else indices
         return [self._renderers[i].frame(self._poses[i]) for i in chosen]
 
-    def render(self) -> tuple[np.ndarray, ...] | None:
+    def render(self) -> tuple[np.ndarray, ...] | None:  # type: ignore[override]
         """Under ``render_mode="rgb_array"``, one frame per sub-environment, as
         ``SyncVectorEnv`` gives them; under ``"human"``, the frames tiled in one window
         (each step does that itself); with no render mode, None."""

@@ -109,30 +109,46 @@ def policy_name(meta: dict[str, Any]) -> str:
     actuation = env_cfg.get("actuation", _DEFAULTS["actuation"])
     controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
     task = task_of(meta["env_id"])
-    own = "" if task == "RandomWaypoints" else f" ({task})"
+    notes = [task] if task != "RandomWaypoints" else []
+    if meta.get("trainer") == "rllib":
+        notes.append("RLlib")
+    own = f" ({', '.join(notes)})" if notes else ""
     return f"PPO-{controller} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
 
 
 def learned_agent(folder: Path) -> Agent:
-    """A PPO policy saved by training/train_ppo.py (needs the ``train`` extra)."""
+    """A PPO policy saved by training/train_ppo.py (SB3: needs the ``train`` extra) or by
+    training/train_rllib.py (``"trainer": "rllib"`` in its ``train_meta.json``: needs the
+    ``scale`` extra too)."""
     import torch
-    from stable_baselines3 import PPO
 
     torch.set_num_threads(1)  # the same arithmetic on every machine and run
     meta = json.loads((folder / "train_meta.json").read_text())
-    with (folder / "vecnormalize.pkl").open("rb") as fh:
-        norm = pickle.load(fh)
-    norm.training = False
-    model = PPO.load(str(folder / "model.zip"), device="cpu")
     env_cfg = meta["config"].get("env", {})
     # Only what changes the meaning of observations and actions is kept: the maneuver,
     # its length and the reward weights are the evaluation's own.
     kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s") if k in env_cfg}
+    if meta.get("trainer") == "rllib":
+        from .rllib import RLlibPolicy
 
-    def make(env: FlapMavVectorEnv) -> Act:
+        policy = RLlibPolicy(folder / "checkpoint")
+
+        def make(env: FlapMavVectorEnv) -> Act:
+            return lambda obs: policy.predict(obs)[0]
+
+        return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
+
+    from stable_baselines3 import PPO
+
+    with (folder / "vecnormalize.pkl").open("rb") as fh:
+        norm = pickle.load(fh)
+    norm.training = False
+    model = PPO.load(str(folder / "model.zip"), device="cpu")
+
+    def make_sb3(env: FlapMavVectorEnv) -> Act:
         return lambda obs: model.predict(norm.normalize_obs(obs), deterministic=True)[0]
 
-    return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
+    return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]))
 
 
 def policy_folders(path: Path) -> list[Path]:

@@ -19,16 +19,34 @@ with ``seed + i`` (as ``SyncVectorEnv`` does), so runners 0 and 1 would share al
 but one. :class:`RunnerVectorEnv` instead seeds sub-environment i of runner w from
 ``numpy.random.SeedSequence(seed, spawn_key=(w, i))``: a distinct 64-bit stream for every
 (seed, runner, vehicle), the same on every machine (:func:`runner_seeds`).
+
+**Training.** :func:`algorithm_config` turns a PPO config of ``training/configs/`` (the
+file ``training/train_ppo.py`` reads for SB3) into RLlib's ``PPOConfig``, key by key
+(:data:`SB3_TO_RLLIB`), with SB3's own defaults where the file is silent, so that both
+trainers learn the same problem. ``training/train_rllib.py`` runs it.
+
+**Evaluation.** :class:`RLlibPolicy` loads a checkpoint's module and observation filter
+and acts deterministically, with SB3's ``predict`` signature, so that ``flapmav evaluate``
+scores an RLlib policy as it scores an SB3 one.
+
+Everything that needs Ray imports it inside the function (the ``scale`` extra).
 """
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium.vector import VectorWrapper
+from gymnasium.wrappers.utils import RunningMeanStd
 
-from .envs import FlapMavVectorEnv
+from .envs import FlapMavVectorEnv, task_of
+
+#: The name the creator is registered under (``config.environment(ENV_NAME, ...)``).
+ENV_NAME = "flapmav"
 
 
 def runner_seeds(seed: int, worker_index: int, num_envs: int) -> list[int]:
@@ -63,15 +81,228 @@ class RunnerVectorEnv(FlapMavVectorEnv):
         return super().reset(seed=seed, options=options)
 
 
-def make_runner_env(config: Mapping[str, Any]) -> RunnerVectorEnv:
+class ScaledReward(VectorWrapper):
+    """SB3's ``VecNormalize(norm_reward=True)`` rule inside an env runner: each reward is
+    divided by the running standard deviation of its vehicle's discounted return (reset
+    when the episode ends) and clipped to ±``clip``. The raw reward stays in
+    ``info["raw_reward"]``, so that the logged returns are in the environment's units
+    (:func:`log_raw_return`). Each runner keeps its own statistics; they scale the learning
+    signal only, never what is evaluated."""
+
+    def __init__(self, env: FlapMavVectorEnv, gamma: float, clip: float = 10.0, epsilon: float = 1e-8):
+        super().__init__(env)
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma = {gamma} must be in (0, 1]")
+        if not clip > 0.0:
+            raise ValueError(f"clip = {clip} must be > 0")
+        self.gamma, self.clip, self.epsilon = gamma, clip, epsilon
+        self.returns = np.zeros(env.num_envs)
+        self.resetting = np.zeros(env.num_envs, dtype=bool)
+        self.return_rms = RunningMeanStd(shape=())
+
+    def step(self, actions: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        self.returns = self.returns * self.gamma + reward
+        # Under NEXT_STEP autoreset the step after an episode's end is its reset (reward 0),
+        # a step SB3's vector envs do not have: it does not enter the statistics.
+        live = ~self.resetting
+        if live.any():
+            self.return_rms.update(self.returns[live])
+        scaled = np.clip(reward / np.sqrt(self.return_rms.var + self.epsilon), -self.clip, self.clip)
+        self.resetting = terminated | truncated
+        self.returns[self.resetting] = 0.0
+        info = {**info, "raw_reward": np.asarray(reward, dtype=np.float64), "_raw_reward": np.ones(self.num_envs, dtype=bool)}
+        return obs, scaled.astype(reward.dtype), terminated, truncated, info
+
+
+def make_runner_env(config: Mapping[str, Any]) -> FlapMavVectorEnv | ScaledReward:
     """The creator to register with ``ray.tune.register_env``. ``config`` is RLlib's
     ``EnvContext``: the ``env_config`` (``task``, default "Hover", and any environment
     argument), with ``num_envs`` from RLlib; the runner's ``worker_index`` is read from it
-    (an attribute of ``EnvContext``) or from the key of that name."""
+    (an attribute of ``EnvContext``) or from the key of that name. A ``scale_reward`` entry
+    (``{"gamma": ..., "clip": ...}``) wraps the env in :class:`ScaledReward`."""
     settings = dict(config)
     worker = getattr(config, "worker_index", settings.get("worker_index", 0))
     for key in ("worker_index", "num_workers", "remote", "vector_index"):  # EnvContext's own, if any
         settings.pop(key, None)
     task = settings.pop("task", "Hover")
     num_envs = settings.pop("num_envs", 1)
-    return RunnerVectorEnv(task, num_envs, worker_index=worker, **settings)
+    scale = settings.pop("scale_reward", None)
+    env = RunnerVectorEnv(task, num_envs, worker_index=worker, **settings)
+    return ScaledReward(env, **scale) if scale else env
+
+
+def log_raw_return(*, episode: Any, metrics_logger: Any = None, **_: Any) -> None:
+    """RLlib's ``on_episode_end`` callback: logs the episode's return in the environment's
+    units (the sum of ``info["raw_reward"]``) as ``episode_return_raw``, when the rewards
+    were scaled (:class:`ScaledReward`)."""
+    raw = [i["raw_reward"] for i in episode.get_infos() if "raw_reward" in i]
+    if raw and metrics_logger is not None:
+        metrics_logger.log_value("episode_return_raw", float(np.sum(raw)), reduce="mean", window=100)
+
+
+#: RLlib's PPO settings for the keys of a config's ``[ppo]`` section (SB3's names).
+#: ``policy_kwargs`` (``net_arch``, ``log_std_init``) become the model config.
+SB3_TO_RLLIB: dict[str, str] = {
+    "learning_rate": "lr",
+    "batch_size": "minibatch_size",
+    "n_epochs": "num_epochs",
+    "gamma": "gamma",
+    "gae_lambda": "lambda_",
+    "clip_range": "clip_param",
+    "ent_coef": "entropy_coeff",
+    "vf_coef": "vf_loss_coeff",
+    "max_grad_norm": "grad_clip",
+}
+_PPO_KEYS = {*SB3_TO_RLLIB, "n_steps", "policy_kwargs"}
+
+
+def sb3_ppo_defaults() -> dict[str, Any]:
+    """SB3's PPO defaults for the keys RLlib is given (read from SB3 itself)."""
+    from stable_baselines3 import PPO
+
+    return {k: p.default for k, p in inspect.signature(PPO.__init__).parameters.items() if k in _PPO_KEYS}
+
+
+def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0) -> Any:
+    """RLlib's ``PPOConfig`` for a PPO config (:func:`flapmav_env.config.ppo_config`).
+
+    - The ``num_envs`` vehicles are split evenly over the env runners (the local one when
+      ``num_env_runners`` is 0); one iteration collects ``n_steps`` steps of each, as an SB3
+      rollout does.
+    - The MLPs are SB3's: ``net_arch`` hidden layers, tanh, separate policy and value nets,
+      a state-independent log-std started at ``log_std_init`` (:func:`init_log_std`).
+    - ``[normalize]``: observations through RLlib's ``MeanStdFilter`` (``clip_obs``),
+      rewards through :class:`ScaledReward` (SB3's rule), and no KL penalty or value
+      clipping (SB3 has neither).
+    """
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.rllib.connectors.env_to_module import MeanStdFilter
+    from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
+    from ray.tune.registry import register_env
+
+    unknown = sorted(set(cfg["ppo"]) - _PPO_KEYS)
+    if unknown:
+        raise ValueError(f"[ppo] {', '.join(unknown)}: not mapped to RLlib (known: {', '.join(sorted(_PPO_KEYS))})")
+    if num_env_runners < 0:
+        raise ValueError(f"num_env_runners = {num_env_runners} must be >= 0")
+    runners = max(1, num_env_runners)
+    if cfg["num_envs"] % runners:
+        raise ValueError(f"num_envs = {cfg['num_envs']} must be a multiple of num_env_runners = {num_env_runners}")
+    ppo = {**sb3_ppo_defaults(), **cfg["ppo"]}
+    ppo.pop("policy_kwargs", None)
+    policy = _policy(cfg)
+    norm = cfg["normalize"]
+    env_config: dict[str, Any] = {"task": task_of(cfg["env_id"]), **cfg["env"]}
+    if norm.get("norm_reward", True):
+        env_config["scale_reward"] = {"gamma": ppo["gamma"], "clip": norm.get("clip_reward", 10.0)}
+    clip_obs = norm.get("clip_obs", 10.0)
+    connector = (lambda env=None, spaces=None, device=None: MeanStdFilter(clip_by_value=clip_obs)) if norm.get("norm_obs", True) else None
+    register_env(ENV_NAME, make_runner_env)
+    n_steps = ppo.pop("n_steps")
+    return (
+        PPOConfig()
+        .environment(ENV_NAME, env_config=env_config)
+        .env_runners(
+            num_env_runners=num_env_runners,
+            num_envs_per_env_runner=cfg["num_envs"] // runners,
+            gym_env_vectorize_mode="vector_entry_point",
+            rollout_fragment_length=n_steps,
+            env_to_module_connector=connector,
+        )
+        .training(
+            train_batch_size_per_learner=n_steps * cfg["num_envs"],
+            use_kl_loss=False,
+            vf_clip_param=float("inf"),
+            grad_clip_by="global_norm",
+            **{SB3_TO_RLLIB[k]: v for k, v in ppo.items()},
+        )
+        .rl_module(
+            model_config=DefaultModelConfig(
+                fcnet_hiddens=list(policy["net_arch"]), fcnet_activation="tanh", vf_share_layers=False, free_log_std=True
+            )
+        )
+        .callbacks(on_episode_end=log_raw_return)
+        .debugging(seed=seed)
+    )
+
+
+def _policy(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    # SB3's MlpPolicy for PPO: two hidden layers of 64 and log_std_init 0 unless told.
+    return {"net_arch": [64, 64], "log_std_init": 0.0, **(cfg["ppo"].get("policy_kwargs") or {})}
+
+
+def build_algorithm(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0) -> Any:
+    """The PPO ``Algorithm`` of :func:`algorithm_config`, its log-std started at the
+    config's ``log_std_init`` (:func:`init_log_std`). Ray must be initialised."""
+    algo = algorithm_config(cfg, seed, num_env_runners).build_algo()
+    init_log_std(algo, _policy(cfg)["log_std_init"])
+    return algo
+
+
+def init_log_std(algo: Any, value: float) -> None:
+    """Starts the policy's log-std at ``value`` (SB3's ``log_std_init``; RLlib starts it at
+    0), in the learner and in every env runner."""
+    import torch
+
+    def fill(learner: Any) -> None:
+        with torch.no_grad():
+            learner.module["default_policy"].pi.log_std.fill_(value)
+
+    algo.learner_group.foreach_learner(fill)
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group, inference_only=True)
+
+
+def node_ids(algo: Any) -> list[str]:
+    """The Ray node of each env runner (the local one first)."""
+    import ray
+
+    return list(algo.env_runner_group.foreach_env_runner(lambda _: ray.get_runtime_context().get_node_id()))
+
+
+class RLlibPolicy:
+    """A policy saved by ``training/train_rllib.py`` (an RLlib checkpoint folder), acting
+    deterministically (the mean of its Gaussian) on raw observations, with SB3's
+    ``predict`` signature: the observation filter's frozen statistics, the module, then
+    RLlib's own mapping of the module's [-1, 1] output onto the action bounds."""
+
+    def __init__(self, checkpoint: Path):
+        import torch
+        from ray.rllib.connectors.env_to_module import MeanStdFilter
+        from ray.rllib.core.rl_module.rl_module import RLModule
+        from ray.rllib.utils.filter import RunningStat
+
+        torch.set_num_threads(1)  # the same arithmetic on every machine and run
+        self.module = RLModule.from_checkpoint(checkpoint / "learner_group" / "learner" / "rl_module" / "default_policy")
+        self.filter: dict[str, Any] | None = None
+        path = checkpoint / "env_runner" / "env_to_module_connector" / "MeanStdFilter"
+        if path.exists():
+            connector = MeanStdFilter()
+            connector.input_observation_space = self.module.observation_space  # the filter's shape
+            connector.restore_from_path(path)
+            states: dict[Any, Any] = connector.get_state()
+            state = states[None]  # a single agent's filter is keyed None
+            stats = RunningStat.from_state(state["running_stats"][0])
+            self.filter = {"mean": stats.mean, "std": stats.std, "clip": state["clip_by_value"]}
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        """The observations as the module saw them in training (RLlib's ``MeanStdFilter``)."""
+        from ray.rllib.utils.numpy import SMALL_NUMBER
+
+        if self.filter is None:
+            return obs
+        x = (obs - self.filter["mean"]) / (self.filter["std"] + SMALL_NUMBER)
+        return np.clip(x, -self.filter["clip"], self.filter["clip"]).astype(obs.dtype) if self.filter["clip"] else x.astype(obs.dtype)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        import torch
+        from ray.rllib.utils.spaces.space_utils import unsquash_action
+
+        obs = np.asarray(observation, dtype=np.float32)
+        batch = obs[None] if obs.ndim == 1 else obs
+        with torch.no_grad():
+            out = self.module.forward_inference({"obs": torch.from_numpy(self.normalize(batch))})
+            dist = self.module.get_inference_action_dist_cls().from_logits(out["action_dist_inputs"])
+            raw = np.asarray((dist.to_deterministic() if deterministic else dist).sample())
+        actions = np.stack([unsquash_action(a, self.module.action_space) for a in raw]).astype(np.float32)
+        return (actions[0] if obs.ndim == 1 else actions), None

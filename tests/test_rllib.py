@@ -52,3 +52,46 @@ def test_the_creator_takes_a_plain_dict_too():
     assert env.num_envs == 2 and env.worker_index == 1 and env.single_observation_space.shape == (35,)
     with pytest.raises(ValueError, match="unknown environment argument"):
         make_runner_env({"num_envs": 2, "w_energi": 1.0})
+
+
+def test_scaled_rewards_follow_sb3s_vecnormalize():
+    # The same vehicles, seeds and actions through SB3's VecNormalize (rewards only) and
+    # through ScaledReward: the same scaled rewards, and the raw ones kept in info.
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from flapmav_env.rllib import ScaledReward
+    from flapmav_env.sb3 import FlapMavVecEnv
+
+    assert sb3
+    seeds = [11, 12, 13]
+    ours = ScaledReward(FlapMavVectorEnv("Hover", 3), gamma=0.9, clip=2.0)
+    plain = FlapMavVectorEnv("Hover", 3)
+    theirs = VecNormalize(FlapMavVecEnv("FlapMAV-Hover-v4", 3), norm_obs=False, norm_reward=True, gamma=0.9, clip_reward=2.0)
+    theirs.seed(seeds[0])  # sub-environment i gets seeds[0] + i
+    ours.reset(seed=seeds)
+    plain.reset(seed=seeds)
+    theirs.reset()
+    rng = np.random.default_rng(0)
+    steps = 0
+    while True:  # until the first episode ends (then NEXT_STEP and SB3's autoreset part ways)
+        a = rng.uniform(-0.3, 0.3, (3, 5)).astype(np.float32)
+        _, r, term, trunc, info = ours.step(a)
+        _, raw, *_ = plain.step(a)
+        _, expected, *_ = theirs.step(a)
+        np.testing.assert_allclose(r, expected, rtol=1e-5, atol=1e-7)
+        np.testing.assert_array_equal(info["raw_reward"], raw)
+        steps += 1
+        if (term | trunc).any():
+            break
+    assert steps >= 10 and np.abs(r).max() <= 2.0 and not np.allclose(r, raw)
+    with pytest.raises(ValueError, match="gamma = 1.5"):
+        ScaledReward(FlapMavVectorEnv("Hover", 1), gamma=1.5)
+
+
+def test_the_creator_scales_rewards_when_asked():
+    from flapmav_env.rllib import ScaledReward
+
+    env = make_runner_env({"num_envs": 2, "scale_reward": {"gamma": 0.99, "clip": 10.0}})
+    assert isinstance(env, ScaledReward) and env.single_action_space.shape == (5,)
+    assert env.metadata["autoreset_mode"].name == "NEXT_STEP"
