@@ -11,7 +11,7 @@ OUT    ?= results
 FIGURES ?= ../shared/THESIS_FIGURES.md
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train demo results throughput policies evaluation test test-rust test-python lint clean
+.PHONY: help venv build build-train build-scale demo results throughput policies evaluation test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -30,6 +30,9 @@ build: venv  ## Build the extension and install the package (with test extras) i
 build-train: venv  ## The same, with the train extra (torch, stable-baselines3: several GB)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train
 
+build-scale: venv  ## The same, with the scale extra too (Ray RLlib and Tune: under 1 GB)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train,scale
+
 demo: build  ## Set up, print the hover trim, write the force sweep and fly the benchmark into $(OUT)/
 	$(VENV)/bin/flapmav trim
 	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
@@ -46,9 +49,8 @@ throughput: build-train  ## Measure throughput and profile PPO (a few minutes) i
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
 	$(PY) training/update_readme.py
 
-JOBS ?= 2
-policies: build-train  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) into training/policies/study/
-	$(PY) training/train_study.py --out training/policies/study --jobs $(JOBS)
+policies: build-scale  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) with Ray Tune into training/policies/study/
+	$(PY) training/tune_sweep.py training/sweeps/study.toml --out training/policies/study --no-evaluate
 
 evaluation: build-train  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
 	$(VENV)/bin/flapmav evaluate --policy training/policies/study --out training/results/evaluation \
@@ -57,7 +59,7 @@ evaluation: build-train  ## Score the study and the baselines (videos into $(OUT
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 
-test: build-train test-rust test-python  ## Set up (train extra included), then run cargo test and pytest
+test: build-scale test-rust test-python  ## Set up (train and scale extras included), then run cargo test and pytest
 
 test-rust:
 	cargo test --release

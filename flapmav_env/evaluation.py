@@ -13,7 +13,7 @@ lost-control rate, and the per-seed energies and RMS errors;
 into means with confidence intervals over the training seeds.
 
 A folder given to :func:`policy_folders` is a policy, a group of policies (a folder of
-``seed<S>/`` policies, as training/train_study.py writes) or a study (a folder of groups).
+``seed<S>/`` policies, as training/tune_sweep.py writes) or a study (a folder of groups).
 A policy is named by what it flies and its energy weight: ``PPO-MIM w2`` is a policy that
 commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 2 on
 RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and

@@ -79,8 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     for path in args.policies:
         if (path / "study.json").exists():
             study = json.loads((path / "study.json").read_text())
+            at_a_time = f", {study['jobs']} at a time" if "jobs" in study else ""  # (Tune's studies: as CPUs allow)
             lines += ["", f"Training the study `{path.name}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
-                      f"{study['runs_trained']} runs, {study['jobs']} at a time, counting any that a config given more "
+                      f"{study['runs_trained']} runs{at_a_time}, counting any that a config given more "
                       "steps later trained again."]
     plot_learning_curves(curves, args.out)
     (args.out.parent / "training.md").write_text("\n".join(lines) + "\n")

@@ -32,6 +32,7 @@ import re
 import sys
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -109,7 +110,18 @@ def hardware() -> str:
     return f"{cpu_model()}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}"
 
 
-def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: bool = True) -> dict[str, Any]:
+def train(
+    cfg: dict[str, Any],
+    seed: int,
+    out: Path,
+    resume: bool,
+    progress: bool = True,
+    on_checkpoint: Callable[[int, list[dict[str, str]]], None] | None = None,
+) -> dict[str, Any]:
+    """Trains (or continues, with ``resume``) a run into ``out``; returns its
+    ``train_meta.json``. ``on_checkpoint(steps, rows)`` is called after each checkpoint is
+    written, with the rows of the learning curve so far (a Tune trial reports it:
+    training/tune_sweep.py)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
@@ -148,10 +160,16 @@ def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, progress: boo
 
     every = max(1, cfg["checkpoint_every"] // cfg["num_envs"])
     checkpoints = CheckpointCallback(every, str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
+
+    class Report(BaseCallback):
+        def _on_step(self) -> bool:
+            if on_checkpoint is not None and self.n_calls % every == 0:  # as CheckpointCallback saves
+                on_checkpoint(self.model.num_timesteps, before + _progress_rows(out / "progress.csv", None))
+            return True
     remaining = max(0, cfg["total_timesteps"] - done)
     t0 = time.time()
     previous = json.loads((out / "train_meta.json").read_text()) if (resume and (out / "train_meta.json").exists()) else {}
-    model.learn(remaining, callback=CallbackList([checkpoints, Progress()]), reset_num_timesteps=start is None)
+    model.learn(remaining, callback=CallbackList([checkpoints, Report(), Progress()]), reset_num_timesteps=start is None)
     wall = time.time() - t0 + previous.get("wall_time_s", 0.0) if start is not None else time.time() - t0
     model.save(str(out / "model.zip"))
     env.save(str(out / "vecnormalize.pkl"))

@@ -36,6 +36,7 @@ import math
 import shutil
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -110,9 +111,18 @@ def latest_checkpoint(out: Path) -> tuple[Path, dict[str, Any]] | None:
     return None
 
 
-def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, env_runners: int = 0, progress: bool = True) -> dict[str, Any]:
+def train(
+    cfg: dict[str, Any],
+    seed: int,
+    out: Path,
+    resume: bool,
+    env_runners: int = 0,
+    progress: bool = True,
+    on_checkpoint: Callable[[int, list[dict[str, str]]], None] | None = None,
+) -> dict[str, Any]:
     """Trains (or continues) a run into ``out``; returns its ``train_meta.json``. Ray must
-    be initialised (:func:`main` does it)."""
+    be initialised (:func:`main` does it). ``on_checkpoint(steps, rows)`` is called after
+    each checkpoint is written, with the learning curve so far (as in train_ppo.py)."""
     import ray
     import torch
     from tqdm import tqdm
@@ -141,6 +151,8 @@ def train(cfg: dict[str, Any], seed: int, out: Path, resume: bool, env_runners: 
             bar.update(steps - bar.n)
             if steps >= next_save or steps >= total:
                 save(algo, out, steps, previous_wall + time.time() - t0)
+                if on_checkpoint is not None:
+                    on_checkpoint(steps, rows)
                 next_save = (steps // every + 1) * every
     nodes = rllib.node_ids(algo)
     algo.stop()
