@@ -304,5 +304,7 @@ class RLlibPolicy:
             out = self.module.forward_inference({"obs": torch.from_numpy(self.normalize(batch))})
             dist = self.module.get_inference_action_dist_cls().from_logits(out["action_dist_inputs"])
             raw = np.asarray((dist.to_deterministic() if deterministic else dist).sample())
-        actions = np.stack([unsquash_action(a, self.module.action_space) for a in raw]).astype(np.float32)
+        space = self.module.action_space
+        assert space is not None, "a module restored from a checkpoint knows its action space"
+        actions = np.stack([unsquash_action(a, space) for a in raw]).astype(np.float32)
         return (actions[0] if obs.ndim == 1 else actions), None
