@@ -175,7 +175,9 @@ def trainable(sweep: Sweep) -> Any:
     return tune.with_resources(trial, tune.PlacementGroupFactory(bundles))
 
 
-def run_sweep(sweep: Sweep, out: Path, storage: Path | str, name: str, resume: bool, timesteps: int | None = None) -> list[Any]:
+def run_sweep(
+    sweep: Sweep, out: Path, storage: Path | str, name: str, resume: bool, timesteps: int | None = None, max_concurrent: int = 0
+) -> list[Any]:
     """Runs (or resumes) the sweep's Tune experiment and copies each finished run's policy
     into ``out``; returns Tune's results (one per trial). Ray must be initialised."""
     from ray import tune
@@ -196,7 +198,9 @@ def run_sweep(sweep: Sweep, out: Path, storage: Path | str, name: str, resume: b
         tuner = tune.Tuner(
             trainable(sweep),
             param_space={"run": tune.grid_search(runs)},
-            tune_config=tune.TuneConfig(trial_name_creator=_trial_name, trial_dirname_creator=_trial_name),
+            tune_config=tune.TuneConfig(
+                max_concurrent_trials=max_concurrent or None, trial_name_creator=_trial_name, trial_dirname_creator=_trial_name
+            ),
             run_config=tune.RunConfig(
                 name=name,
                 storage_path=str(storage),
@@ -233,6 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", action="store_true", help="restore the interrupted experiment; finished trials are kept")
     parser.add_argument("--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one")
     parser.add_argument("--timesteps", type=int, help="override every run's total_timesteps (for a quick look)")
+    parser.add_argument("--max-concurrent", type=int, default=0, help="trials at a time (default: as many as the CPUs allow)")
     parser.add_argument("--results", type=Path, help="the evaluation's tables (default: <out>/evaluation)")
     parser.add_argument("--no-evaluate", action="store_true", help="train only")
     parser.add_argument("--tasks", nargs="+", help="evaluate on these maneuvers only (default: all)")
@@ -243,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
         sweep = load_sweep(args.sweep)
     except ValueError as e:
         parser.error(str(e))
+    if args.max_concurrent < 0:
+        parser.error(f"--max-concurrent = {args.max_concurrent} must be >= 0 (0: as the CPUs allow)")
     if args.timesteps is not None and args.timesteps < 1:
         parser.error(f"--timesteps = {args.timesteps} must be at least 1")
     from flapmav_env.evaluation import MANEUVER_TASKS
@@ -256,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     ray.init(address=args.address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": str(HERE)}})
     t0 = time.time()
     try:
-        results = run_sweep(sweep, args.out, args.storage.resolve(), args.name or args.sweep.stem, args.resume, args.timesteps)
+        results = run_sweep(sweep, args.out, args.storage.resolve(), args.name or args.sweep.stem, args.resume, args.timesteps, args.max_concurrent)
     except ValueError as e:
         raise SystemExit(str(e)) from None
     finally:

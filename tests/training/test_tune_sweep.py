@@ -1,0 +1,120 @@
+"""training/tune_sweep.py: sweep files, and a local Tune sweep interrupted and resumed
+without rerunning its finished trial. (The sweep on a cluster, with the combined table:
+tests/training/test_cluster.py.)"""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "training"))
+
+import tune_sweep  # noqa: E402
+
+
+def test_the_study_file_is_the_published_study():
+    sweep = tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml")
+    assert sweep.trainer == "sb3" and sweep.seeds == (0, 1, 2, 3, 4)
+    assert [g.name for g in sweep.groups] == ["mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"]
+    assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
+    # The overrides the published runs were trained with (training/policies/study/study.json),
+    # then one environment thread each.
+    published = json.loads((ROOT / "training" / "policies" / "study" / "study.json").read_text())["groups"]
+    assert {g.name: list(g.overrides) for g in sweep.groups} == {n: [*g["overrides"], "env.threads=1"] for n, g in published.items()}
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ('trainer = "ppo"\n[[group]]\nconfig = "hover.toml"', "trainer = 'ppo' is not one of sb3, rllib"),
+        ('seeds = [-1]\n[[group]]\nconfig = "hover.toml"', r"seeds = \[-1\] must be whole numbers >= 0"),
+        ('[[group]]\nconfig = "nope.toml"', "group 1: config = 'nope.toml' is not a file"),
+        ('env_runners = 2\n[[group]]\nconfig = "hover.toml"', "env_runners = 2 is RLlib's"),
+        ('[[group]]\nname = "same"\nconfig = "hover.toml"\ngrid = { "env.w_energy" = [1.0, 2.0] }', "repeat"),
+        ('[[group]]\nconfig = "hover.toml"\ngrid = { "ppo.n_steps" = ["x"] }', ""),
+        ("seeds = [0]", "no \\[\\[group\\]\\]"),
+        ('trainers = "sb3"', "unknown key\\(s\\) trainers"),
+    ],
+)
+def test_bad_sweep_files_are_named(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    if message:
+        with pytest.raises(ValueError, match=message):
+            tune_sweep.load_sweep(path)
+    else:  # a value the config takes as it is (TOML): the run would say what is wrong
+        assert tune_sweep.load_sweep(path).groups[0].overrides == ('ppo.n_steps="x"',)
+
+
+def test_grid_points_become_named_groups(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('trainer = "rllib"\nenv_runners = 1\noverrides = ["num_envs=4"]\n[[group]]\nconfig = "hover.toml"\n'
+                    'grid = { "env.w_energy" = [0.5, 2.0], "env.actuation" = ["impedance", "scfm"] }\n')
+    sweep = tune_sweep.load_sweep(path)
+    assert sweep.trainer == "rllib" and sweep.env_runners == 1
+    assert [g.name for g in sweep.groups] == [
+        "hover_w_energy0.5_actuationimpedance", "hover_w_energy0.5_actuationscfm", "hover_w_energy2_actuationimpedance", "hover_w_energy2_actuationscfm",
+    ]
+    assert sweep.groups[1].overrides == ("env.w_energy=0.5", 'env.actuation="scfm"', "num_envs=4")
+
+
+SWEEP = """
+trainer = "sb3"
+seeds = [0]
+overrides = ["env.threads=1", "num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1", "checkpoint_every=256"]
+[[group]]
+name = "hover_{total_timesteps}"
+config = "hover.toml"
+grid = { total_timesteps = [512, 12288] }
+"""
+
+
+def _results(storage, trial):
+    path = storage / "two" / trial / "result.json"
+    return [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+
+
+def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
+    pytest.importorskip("ray")
+    pytest.importorskip("stable_baselines3")
+    (tmp_path / "two.toml").write_text(SWEEP)
+    storage, out = tmp_path / "tune", tmp_path / "pol"
+    cmd = [sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "two.toml"), "--out", str(out),
+           "--storage", str(storage), "--no-evaluate", "--max-concurrent", "1", "--quiet"]
+    log = (tmp_path / "first.log").open("w")
+    first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.time() + 240
+        # Interrupt once the short trial has finished and the long one has checkpointed.
+        while time.time() < deadline and not (
+            any(r.get("done") for r in _results(storage, "hover_512_seed0")) and len(_results(storage, "hover_12288_seed0")) >= 2
+        ):
+            assert first.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
+            time.sleep(0.2)
+        first.send_signal(signal.SIGINT)
+        first.wait(timeout=120)
+    finally:
+        if first.poll() is None:
+            first.kill()
+            first.wait()
+    finished = (storage / "two" / "hover_512_seed0" / "result.json").read_text()
+    interrupted = _results(storage, "hover_12288_seed0")
+    assert interrupted and not interrupted[-1]["done"], "the long trial was cut short"
+    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    # The finished trial was not run again; the other continued from its checkpoint.
+    assert (storage / "two" / "hover_512_seed0" / "result.json").read_text() == finished
+    # (It may repeat the steps after its last persisted checkpoint, never go back to the start.)
+    steps = [r["timesteps"] for r in _results(storage, "hover_12288_seed0")]
+    assert steps == sorted(steps) and steps.count(256) == 1 and steps[-1] == 12288, steps
+    assert len(steps) > len(interrupted)
+    for group, total in (("hover_512", 512), ("hover_12288", 12288)):
+        meta = json.loads((out / group / "seed0" / "train_meta.json").read_text())
+        assert meta["timesteps"] == total and (out / group / "seed0" / "model.zip").exists()
+    study = json.loads((out / "study.json").read_text())
+    assert list(study["groups"]) == ["hover_512", "hover_12288"] and study["trainer"] == "sb3"
