@@ -8,6 +8,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot (:mod:`.flights`).
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
+- ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 
@@ -35,7 +36,7 @@ from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
 from .sweep import cmd_sweep
 from .thesis import cmd_thesis
-from .throughput import cmd_bench_throughput
+from .throughput import cmd_bench_scale, cmd_bench_throughput
 
 __all__ = ["CliError", "build_parser", "main"]
 
@@ -150,6 +151,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="environment counts profiled besides the config's own (default 64 256)",
     )
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    sc = add(
+        "bench-scale",
+        cmd_bench_scale,
+        "Environment steps per second of RLlib (0, 1, 2 env runners) and SB3 on one training config (needs the train and scale extras).",
+        config=False,
+    )
+    sc.add_argument("--ppo-config", required=True, type=Path, metavar="FILE", help="a training config (training/configs/*.toml)")
+    sc.add_argument("--out", default="results/scale", metavar="DIR", help="output folder (default results/scale)")
+    sc.add_argument("--env-runners", type=int, nargs="+", default=[0, 1, 2], metavar="N", help="RLlib's remote env runners, one case each (default 0 1 2)")
+    sc.add_argument("--iterations", type=int, default=3, metavar="N", help="timed iterations per case, after one warm-up (default 3)")
 
     ev = add(
         "evaluate",

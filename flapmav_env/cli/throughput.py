@@ -1,4 +1,7 @@
-"""``flapmav bench-throughput``: the measurement (:mod:`flapmav_env.benchmark.throughput`,
+"""``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 ... env runners against SB3 on one
+training config (:mod:`flapmav_env.benchmark.scale`: ``scale.csv`` and ``scale.md``).
+
+``flapmav bench-throughput``: the measurement (:mod:`flapmav_env.benchmark.throughput`,
 which writes ``throughput.csv`` and ``throughput.md``), then ``throughput.png``
 (:mod:`flapmav_env.plots.throughput`); with ``--ppo-config``, the PPO profile
 (:mod:`flapmav_env.benchmark.ppo_profile`: ``ppo_profile.csv`` and ``ppo_profile.md``)."""
@@ -8,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..benchmark import ppo_profile
+from ..benchmark import ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
 from ..config import ppo_config
 from ..tables import write_csv
@@ -49,3 +52,29 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         (out / "ppo_profile.md").write_text(ppo_profile.markdown(profiles, TARGET_ENV_SHARE))
         print((out / "ppo_profile.md").read_text(), end="")
         print(f"wrote {out}/ppo_profile.csv and .md")
+
+
+def cmd_bench_scale(args: argparse.Namespace) -> None:
+    if args.iterations < 1:
+        raise CliError(f"--iterations = {args.iterations} is outside the allowed range [1, inf)")
+    if any(n < 0 for n in args.env_runners):
+        raise CliError(f"--env-runners = {args.env_runners} must all be in the allowed range [0, inf)")
+    try:
+        import ray
+    except ImportError:
+        raise CliError("bench-scale needs the scale extra (pip install -e .[train,scale])") from None
+    try:
+        cfg = ppo_config(args.ppo_config)
+    except (OSError, ValueError) as e:
+        raise CliError(f"--ppo-config = {str(args.ppo_config)!r}: {e}") from None
+    out = Path(args.out)
+    ray.init(include_dashboard=False, log_to_driver=False)
+    try:
+        rows = [scale.rllib(cfg, n, args.iterations) for n in args.env_runners]
+    finally:
+        ray.shutdown()
+    rows.append(scale.sb3(cfg, args.iterations))
+    write_csv(out / "scale.csv", rows, scale.COLUMNS)
+    (out / "scale.md").write_text(scale.markdown(rows, cfg["env_id"]))
+    print((out / "scale.md").read_text(), end="")
+    print(f"wrote {out}/scale.csv and .md")
