@@ -1,6 +1,7 @@
-"""RLlib's side of the environments: a creator for ``ray.tune.register_env`` that builds
-the native vector env inside each env runner, with seeds that never overlap across runners.
-It does not import Ray: RLlib imports it.
+"""RLlib's side of flapmav: a creator for ``ray.tune.register_env`` that builds the native
+vector env inside each env runner, with seeds that never overlap across runners; the PPO
+config from a training config; and the trained policy for the evaluation. Importing it
+does not import Ray (the env runners import it; the functions that need Ray import it).
 
 RLlib's new API stack (checked on 2.61) builds a runner's environments with
 ``gym.make_vec(name, num_envs=N, vectorization_mode=...)``. With
@@ -164,6 +165,13 @@ def sb3_ppo_defaults() -> dict[str, Any]:
     return {k: p.default for k, p in inspect.signature(PPO.__init__).parameters.items() if k in _PPO_KEYS}
 
 
+def sb3_normalize_defaults() -> dict[str, Any]:
+    """SB3's ``VecNormalize`` defaults (its own discount for the return statistics, not PPO's)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return {k: p.default for k, p in inspect.signature(VecNormalize.__init__).parameters.items() if p.default is not inspect.Parameter.empty}
+
+
 def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0) -> Any:
     """RLlib's ``PPOConfig`` for a PPO config (:func:`flapmav_env.config.ppo_config`).
 
@@ -192,12 +200,12 @@ def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0
     ppo = {**sb3_ppo_defaults(), **cfg["ppo"]}
     ppo.pop("policy_kwargs", None)
     policy = _policy(cfg)
-    norm = cfg["normalize"]
+    norm = {**sb3_normalize_defaults(), **cfg["normalize"]}
     env_config: dict[str, Any] = {"task": task_of(cfg["env_id"]), **cfg["env"]}
-    if norm.get("norm_reward", True):
-        env_config["scale_reward"] = {"gamma": ppo["gamma"], "clip": norm.get("clip_reward", 10.0)}
-    clip_obs = norm.get("clip_obs", 10.0)
-    connector = (lambda env=None, spaces=None, device=None: MeanStdFilter(clip_by_value=clip_obs)) if norm.get("norm_obs", True) else None
+    if norm["norm_reward"]:
+        env_config["scale_reward"] = {"gamma": norm["gamma"], "clip": norm["clip_reward"], "epsilon": norm["epsilon"]}
+    clip_obs = norm["clip_obs"]
+    connector = (lambda env=None, spaces=None, device=None: MeanStdFilter(clip_by_value=clip_obs)) if norm["norm_obs"] else None
     register_env(ENV_NAME, make_runner_env)
     n_steps = ppo.pop("n_steps")
     return (
