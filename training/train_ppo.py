@@ -190,22 +190,33 @@ def train(
     return meta
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments every trainer of training/ takes (this one and train_rllib.py)."""
     parser.add_argument("--config", type=Path, required=True, help="training/configs/<task>.toml")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, required=True, help="output folder (logs, checkpoints, model)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (logs, checkpoints, the policy)")
     parser.add_argument("--timesteps", type=int, help="override total_timesteps")
     parser.add_argument("--num-envs", type=int, help="override num_envs")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256")
     parser.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    args = parser.parse_args(argv)
+
+
+def config_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The config the arguments of :func:`add_arguments` ask for."""
     cfg = load_config(args.config, args.set)
     if args.timesteps is not None:
         cfg["total_timesteps"] = args.timesteps
     if args.num_envs is not None:
         cfg["num_envs"] = args.num_envs
+    return cfg
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    cfg = config_of(args)
     meta = train(cfg, args.seed, args.out, args.resume, progress=not args.quiet)
     print(f"trained {meta['timesteps']} steps in {meta['wall_time_s']:.0f} s; wrote {args.out}/model.zip")
     return 0

@@ -40,7 +40,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from train_ppo import _progress_rows, _write_progress, hardware, load_config, versions
+from train_ppo import _progress_rows, _write_progress, add_arguments, config_of, hardware, load_config, versions
 
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env import rllib
@@ -175,24 +175,13 @@ def train(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--config", type=Path, required=True, help="training/configs/<task>.toml")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, required=True, help="output folder (log, checkpoint, train_meta.json)")
-    parser.add_argument("--timesteps", type=int, help="override total_timesteps")
-    parser.add_argument("--num-envs", type=int, help="override num_envs (all runners together)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256")
+    add_arguments(parser)
     parser.add_argument("--env-runners", type=int, default=0, help="Ray actors that sample (0: sample in this process)")
     parser.add_argument("--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one")
-    parser.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     if args.env_runners < 0:
         parser.error(f"--env-runners = {args.env_runners} must be >= 0")
-    cfg = load_config(args.config, args.set)
-    if args.timesteps is not None:
-        cfg["total_timesteps"] = args.timesteps
-    if args.num_envs is not None:
-        cfg["num_envs"] = args.num_envs
+    cfg = config_of(args)
     import ray
 
     ray.init(address=args.address, include_dashboard=False, log_to_driver=False)

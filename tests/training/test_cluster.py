@@ -16,20 +16,13 @@ from pathlib import Path
 
 import pytest
 
+from tests.training.small import sweep_file
+
 pytest.importorskip("ray")
 pytest.importorskip("stable_baselines3")
 
 HERE = Path(__file__).resolve().parent
-SWEEP = """
-trainer = "sb3"
-seeds = [0]
-overrides = ["env.threads=1", "num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1", "checkpoint_every=256"]
-[[group]]
-name = "hover_w{env.w_energy}"
-config = "hover.toml"
-grid = { "env.w_energy" = [1.0, 4.0] }
-"""
-
+SWEEP = sweep_file("hover_w{env.w_energy}", '"env.w_energy" = [1.0, 4.0]')
 
 def _can_unshare() -> bool:
     if shutil.which("unshare") is None or shutil.which("ip") is None:

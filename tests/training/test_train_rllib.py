@@ -23,8 +23,9 @@ import train_rllib  # noqa: E402
 
 from flapmav_env import FlapMavVectorEnv, rllib  # noqa: E402
 from flapmav_env.evaluation import learned_agent, score  # noqa: E402
+from tests.training.small import OVERRIDES  # noqa: E402
 
-SMALL = ["num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=2", "checkpoint_every=256"]
+SMALL = [*OVERRIDES, "ppo.n_epochs=2"]
 CONFIG = ROOT / "training" / "configs" / "hover.toml"
 
 

@@ -16,6 +16,8 @@ sys.path.insert(0, str(ROOT / "training"))
 
 import tune_sweep  # noqa: E402
 
+from tests.training.small import sweep_file  # noqa: E402
+
 
 def test_the_study_file_is_the_published_study():
     sweep = tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml")
@@ -63,16 +65,7 @@ def test_grid_points_become_named_groups(tmp_path):
     assert sweep.groups[1].overrides == ("env.w_energy=0.5", 'env.actuation="scfm"', "num_envs=4")
 
 
-SWEEP = """
-trainer = "sb3"
-seeds = [0]
-overrides = ["env.threads=1", "num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1", "checkpoint_every=256"]
-[[group]]
-name = "hover_{total_timesteps}"
-config = "hover.toml"
-grid = { total_timesteps = [512, 12288] }
-"""
-
+SWEEP = sweep_file("hover_{total_timesteps}", "total_timesteps = [512, 12288]")
 
 def _results(storage, trial):
     path = storage / "two" / trial / "result.json"
