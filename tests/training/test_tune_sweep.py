@@ -111,3 +111,19 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path
         assert meta["timesteps"] == total and (out / group / "seed0" / "model.zip").exists()
     study = json.loads((out / "study.json").read_text())
     assert list(study["groups"]) == ["hover_512", "hover_12288"] and study["trainer"] == "sb3"
+
+
+def test_a_sweep_trains_with_rllib_too(tmp_path):
+    pytest.importorskip("ray")
+    pytest.importorskip("stable_baselines3")
+    text = sweep_file("hover_rllib", '"env.w_energy" = [2.0]').replace('trainer = "sb3"', 'trainer = "rllib"\nenv_runners = 1')
+    (tmp_path / "r.toml").write_text(text)
+    r = subprocess.run([sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "r.toml"), "--out", str(tmp_path / "pol"),
+                        "--storage", str(tmp_path / "tune"), "--timesteps", "512", "--tasks", "Hover", "--eval-seeds", "1000", "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    policy = tmp_path / "pol" / "hover_rllib" / "seed0"
+    meta = json.loads((policy / "train_meta.json").read_text())
+    assert meta["trainer"] == "rllib" and meta["env_runners"] == 1 and len(meta["env_runner_nodes"]) == 2
+    assert (policy / "checkpoint" / "learner_group").is_dir()
+    assert "| Hover | PPO-MIM w2 (Hover, RLlib) | 1 × 1 |" in (tmp_path / "pol" / "evaluation" / "evaluation.md").read_text()
