@@ -27,7 +27,7 @@ from pathlib import Path
 
 from .. import _core
 from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
-from ..evaluation import EVAL_SEEDS
+from ..evaluation import EVAL_SEEDS, MANEUVER_TASKS
 from ..flight import CONTROLLERS, MANEUVERS
 from ..sweep import SweepGrid
 from .common import CliError
@@ -176,6 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
     ev.add_argument("--video", type=Path, metavar="DIR", help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy")
     ev.add_argument("--side-by-side", default="Square", metavar="TASK", help="the maneuver of the policy-beside-MIM animations (default Square)")
+    ev.add_argument("--tasks", nargs="+", metavar="TASK", help=f"only these maneuvers (default: all, {' '.join(MANEUVER_TASKS)})")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 

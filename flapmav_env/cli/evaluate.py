@@ -9,13 +9,19 @@ import argparse
 from pathlib import Path
 
 from ..aggregate import aggregate
-from ..evaluation import evaluate
+from ..evaluation import MANEUVER_TASKS, evaluate
+from .common import CliError
 from ..plots.pareto import plot_pareto
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     out = Path(args.out)
-    rows = evaluate(args.policy, args.seeds, out, progress=not args.quiet, video=args.video, side_by_side=args.side_by_side)
+    tasks = tuple(args.tasks or MANEUVER_TASKS)
+    unknown = [t for t in tasks if t not in MANEUVER_TASKS]
+    if unknown:
+        raise CliError(f"--tasks = {' '.join(unknown)} is not among the maneuvers {', '.join(MANEUVER_TASKS)}")
+    side = args.side_by_side if args.side_by_side in tasks or args.video is not None else tasks[0]
+    rows = evaluate(args.policy, args.seeds, out, tasks=tasks, progress=not args.quiet, video=args.video, side_by_side=side)
     plot_pareto(aggregate(rows), out / "pareto.png")
     print((out / "evaluation.md").read_text(), end="")
     print(f"wrote {out}/runs.csv, evaluation.csv, evaluation.md, pareto.md, actuation.md and pareto.png")

@@ -42,3 +42,13 @@ def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committe
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("evaluation.md", "pareto.md", "actuation.md", "evaluation.csv", "runs.csv"):
         assert (tmp_path / name).read_text() == (published / name).read_text(), name
+
+
+def test_tasks_narrow_the_evaluation_and_bad_ones_are_named(tmp_path, capsys):
+    from flapmav_env.cli import main
+
+    assert main(["evaluate", "--tasks", "Hovr", "--out", str(tmp_path)]) == 2
+    assert "--tasks = Hovr is not among the maneuvers Hover, Square" in capsys.readouterr().err
+    assert main(["evaluate", "--tasks", "Hover", "Turn", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
+    rows = (tmp_path / "runs.csv").read_text().splitlines()[1:]
+    assert sorted({r.split(",")[0] for r in rows}) == ["Hover", "Turn"] and len(rows) == 2 * 3  # the three baselines
