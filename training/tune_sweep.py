@@ -8,17 +8,18 @@ together, into one table with means and confidence intervals over the seeds.
 
 - A sweep file (training/sweeps/*.toml) names the ``trainer`` ("sb3": training/train_ppo.py,
   or "rllib": training/train_rllib.py, with ``env_runners`` Ray actors each), the ``seeds``,
-  ``overrides`` for every run, and ``[[group]]`` tables: a config of training/configs/ and a
+  ``overrides`` for every run, and ``[[group]]`` tables: a config of training/configs/, a
   ``grid`` of override keys to lists of values (reward weights, the actuation, vehicle
-  parameters: any ``--set`` key). Each point of a grid is a group, named by the group's
-  ``name`` template (``"mim_w{env.w_energy}"``).
+  parameters: any ``--set`` key), and a ``trainer`` (and ``env_runners``) of its own if it
+  differs from the file's. Each point of a grid is a group, named by the group's ``name``
+  template (``"mim_w{env.w_energy}"``).
 - Each (group, seed) is a Tune trial, in seed order (every group's seed 0 first), as many at
   a time as the cluster's CPUs allow: one CPU per SB3 trial, 1 + ``env_runners`` per RLlib one.
 - Every checkpoint of a run is reported to Tune (``storage`` / ``name``), so ``--resume``
   restores the experiment: finished trials are not rerun, an interrupted one continues from
   its last checkpoint.
 - Each finished run's policy goes to ``<out>/<group>/seed<S>/`` (what ``flapmav evaluate``
-  reads), and ``<out>/study.json`` records the groups, seeds, trainer and wall time.
+  reads), and ``<out>/study.json`` records the groups (with their trainers), seeds and wall time.
 - Then, unless ``--no-evaluate``, every policy and the baselines are scored on every
   maneuver (:func:`flapmav_env.evaluation.evaluate`) into ``--results`` (default
   ``<out>/evaluation``): ``evaluation.md``, the table of means and 95 % intervals over seeds,
@@ -58,14 +59,26 @@ class Group:
     name: str
     config: str  # a file of training/configs/
     overrides: tuple[str, ...]
+    trainer: str = "sb3"
+    env_runners: int = 0  # RLlib's remote env runners per run
 
 
 @dataclass(frozen=True)
 class Sweep:
-    trainer: str
     seeds: tuple[int, ...]
     groups: tuple[Group, ...]
-    env_runners: int = 0
+
+
+def _trainer(where: str, table: dict[str, Any], default: tuple[str, int]) -> tuple[str, int]:
+    trainer = table.get("trainer", default[0])
+    if trainer not in TRAINERS:
+        raise ValueError(f"{where}: trainer = {trainer!r} is not one of {', '.join(TRAINERS)}")
+    env_runners = table.get("env_runners", default[1] if trainer == default[0] else 0)
+    if not isinstance(env_runners, int) or env_runners < 0:
+        raise ValueError(f"{where}: env_runners = {env_runners!r} must be a whole number >= 0")
+    if trainer == "sb3" and env_runners:
+        raise ValueError(f"{where}: env_runners = {env_runners} is RLlib's; trainer = 'sb3'")
+    return trainer, env_runners
 
 
 def _value(v: Any) -> str:
@@ -78,20 +91,16 @@ def load_sweep(path: Path) -> Sweep:
     unknown = sorted(set(raw) - {"trainer", "seeds", "overrides", "group", "env_runners"})
     if unknown:
         raise ValueError(f"{path}: unknown key(s) {', '.join(unknown)} (trainer, seeds, overrides, env_runners, [[group]])")
-    trainer = raw.get("trainer", "sb3")
-    if trainer not in TRAINERS:
-        raise ValueError(f"{path}: trainer = {trainer!r} is not one of {', '.join(TRAINERS)}")
+    default = _trainer(str(path), raw, ("sb3", 0))
     seeds = tuple(raw.get("seeds", [0]))
     if not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise ValueError(f"{path}: seeds = {list(seeds)} must be whole numbers >= 0")
-    env_runners = raw.get("env_runners", 0)
-    if trainer == "sb3" and env_runners:
-        raise ValueError(f"{path}: env_runners = {env_runners} is RLlib's; trainer = 'sb3'")
     common = tuple(raw.get("overrides", []))
     groups = []
     for i, g in enumerate(raw.get("group", [])):
         if "config" not in g or not (HERE / "configs" / g["config"]).exists():
             raise ValueError(f"{path}: group {i + 1}: config = {g.get('config')!r} is not a file of {HERE / 'configs'}")
+        trainer = _trainer(f"{path}: group {i + 1}", g, default)
         grid = g.get("grid", {})
         keys = list(grid)
         for values in itertools.product(*(grid[k] for k in keys)):
@@ -100,7 +109,7 @@ def load_sweep(path: Path) -> Sweep:
             for k, v in point.items():
                 name = name.replace("{" + k + "}", _value(v))
             overrides = (*(f"{k}={json.dumps(v)}" for k, v in point.items()), *g.get("overrides", []), *common)
-            groups.append(Group(name, g["config"], overrides))
+            groups.append(Group(name, g["config"], overrides, *trainer))
     if not groups:
         raise ValueError(f"{path}: no [[group]]")
     names = [g.name for g in groups]
@@ -108,7 +117,7 @@ def load_sweep(path: Path) -> Sweep:
         raise ValueError(f"{path}: group names {names} repeat: give each [[group]] a name template with its grid keys")
     for g in groups:
         ppo_config(HERE / "configs" / g.config, g.overrides)  # every override is a valid config
-    return Sweep(trainer, seeds, tuple(groups), env_runners)
+    return Sweep(seeds, tuple(groups))
 
 
 def trial(settings: dict[str, Any]) -> None:
@@ -134,9 +143,9 @@ def trial(settings: dict[str, Any]) -> None:
         stage = Path(tempfile.mkdtemp(prefix="flapmav-ckpt-"))
         _write_progress(stage / "progress.csv", rows)
         if final is not None:
-            for f in SAVED[settings["trainer"]]:
+            for f in SAVED[group.trainer]:
                 (shutil.copytree if (run / f).is_dir() else shutil.copy2)(run / f, stage / f)  # type: ignore[operator]
-        elif settings["trainer"] == "sb3":
+        elif group.trainer == "sb3":
             from train_ppo import latest_checkpoint
 
             found = latest_checkpoint(run)
@@ -153,14 +162,14 @@ def trial(settings: dict[str, Any]) -> None:
         tune.report(metrics, checkpoint=tune.Checkpoint.from_directory(str(stage)))
         shutil.rmtree(stage, ignore_errors=True)
 
-    if settings["trainer"] == "sb3":
+    if group.trainer == "sb3":
         import train_ppo
 
         meta = train_ppo.train(cfg, settings["seed"], run, start is not None, progress=False, on_checkpoint=report)
     else:
         import train_rllib
 
-        meta = train_rllib.train(cfg, settings["seed"], run, start is not None, settings["env_runners"], progress=False, on_checkpoint=report)
+        meta = train_rllib.train(cfg, settings["seed"], run, start is not None, group.env_runners, progress=False, on_checkpoint=report)
     from train_ppo import _progress_rows
 
     report(meta["timesteps"], _progress_rows(run / "progress.csv", None), final=meta)
@@ -171,8 +180,10 @@ def trainable(sweep: Sweep) -> Any:
     """The Tune trainable of ``sweep``, with its resources per trial."""
     from ray import tune
 
-    bundles = [{"CPU": 1}] + [{"CPU": 1}] * (sweep.env_runners if sweep.trainer == "rllib" else 0)
-    return tune.with_resources(trial, tune.PlacementGroupFactory(bundles))
+    def resources(settings: dict[str, Any]) -> Any:  # the trial, then one CPU per env runner
+        return tune.PlacementGroupFactory([{"CPU": 1}] * (1 + _unwrap(settings)["group"]["env_runners"]))
+
+    return tune.with_resources(trial, resources)
 
 
 def run_sweep(
@@ -191,7 +202,7 @@ def run_sweep(
         if tune.Tuner.can_restore(path):
             raise ValueError(f"a Tune experiment exists at {path}: pass --resume to continue it, or another --name")
         runs = [
-            {"group": g.__dict__ | {"overrides": list(g.overrides)}, "seed": s, "trainer": sweep.trainer, "env_runners": sweep.env_runners, "timesteps": timesteps}
+            {"group": g.__dict__ | {"overrides": list(g.overrides)}, "seed": s, "timesteps": timesteps}
             for s in sweep.seeds
             for g in sweep.groups
         ]
@@ -273,9 +284,8 @@ def main(argv: list[str] | None = None) -> int:
     record = args.out / "study.json"
     before = json.loads(record.read_text()) if record.exists() and args.resume else {"wall_time_s": 0.0}
     study = {
-        "groups": {g.name: {"config": g.config, "overrides": list(g.overrides)} for g in sweep.groups},
+        "groups": {g.name: {"config": g.config, "overrides": list(g.overrides), "trainer": g.trainer} for g in sweep.groups},
         "seeds": list(sweep.seeds),
-        "trainer": sweep.trainer,
         "sweep": args.sweep.name,
         "wall_time_s": before["wall_time_s"] + wall,
         "runs_trained": len(results) - len(failed),

@@ -21,7 +21,7 @@ from tests.training.small import sweep_file  # noqa: E402
 
 def test_the_study_file_is_the_published_study():
     sweep = tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml")
-    assert sweep.trainer == "sb3" and sweep.seeds == (0, 1, 2, 3, 4)
+    assert {g.trainer for g in sweep.groups} == {"sb3"} and sweep.seeds == (0, 1, 2, 3, 4)
     assert [g.name for g in sweep.groups] == ["mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
     # The overrides the published runs were trained with (training/policies/study/study.json),
@@ -37,6 +37,7 @@ def test_the_study_file_is_the_published_study():
         ('seeds = [-1]\n[[group]]\nconfig = "hover.toml"', r"seeds = \[-1\] must be whole numbers >= 0"),
         ('[[group]]\nconfig = "nope.toml"', "group 1: config = 'nope.toml' is not a file"),
         ('env_runners = 2\n[[group]]\nconfig = "hover.toml"', "env_runners = 2 is RLlib's"),
+        ('[[group]]\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = -1', "group 1: env_runners = -1 must be a whole number >= 0"),
         ('[[group]]\nname = "same"\nconfig = "hover.toml"\ngrid = { "env.w_energy" = [1.0, 2.0] }', "repeat"),
         ('[[group]]\nconfig = "hover.toml"\ngrid = { "ppo.n_steps" = ["x"] }', ""),
         ("seeds = [0]", "no \\[\\[group\\]\\]"),
@@ -58,7 +59,7 @@ def test_grid_points_become_named_groups(tmp_path):
     path.write_text('trainer = "rllib"\nenv_runners = 1\noverrides = ["num_envs=4"]\n[[group]]\nconfig = "hover.toml"\n'
                     'grid = { "env.w_energy" = [0.5, 2.0], "env.actuation" = ["impedance", "scfm"] }\n')
     sweep = tune_sweep.load_sweep(path)
-    assert sweep.trainer == "rllib" and sweep.env_runners == 1
+    assert all(g.trainer == "rllib" and g.env_runners == 1 for g in sweep.groups)
     assert [g.name for g in sweep.groups] == [
         "hover_w_energy0.5_actuationimpedance", "hover_w_energy0.5_actuationscfm", "hover_w_energy2_actuationimpedance", "hover_w_energy2_actuationscfm",
     ]
@@ -110,7 +111,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path
         meta = json.loads((out / group / "seed0" / "train_meta.json").read_text())
         assert meta["timesteps"] == total and (out / group / "seed0" / "model.zip").exists()
     study = json.loads((out / "study.json").read_text())
-    assert list(study["groups"]) == ["hover_512", "hover_12288"] and study["trainer"] == "sb3"
+    assert list(study["groups"]) == ["hover_512", "hover_12288"] and study["groups"]["hover_512"]["trainer"] == "sb3"
 
 
 def test_a_sweep_trains_with_rllib_too(tmp_path):
@@ -127,3 +128,10 @@ def test_a_sweep_trains_with_rllib_too(tmp_path):
     assert meta["trainer"] == "rllib" and meta["env_runners"] == 1 and len(meta["env_runner_nodes"]) == 2
     assert (policy / "checkpoint" / "learner_group").is_dir()
     assert "| Hover | PPO-MIM w2 (Hover, RLlib) | 1 × 1 |" in (tmp_path / "pol" / "evaluation" / "evaluation.md").read_text()
+
+
+def test_groups_may_have_trainers_of_their_own(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[[group]]\nname = "a"\nconfig = "hover.toml"\n[[group]]\nname = "b"\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = 2\n')
+    a, b = tune_sweep.load_sweep(path).groups
+    assert (a.trainer, a.env_runners, b.trainer, b.env_runners) == ("sb3", 0, "rllib", 2)
