@@ -11,7 +11,7 @@ OUT    ?= results
 FIGURES ?= ../shared/THESIS_FIGURES.md
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train build-scale demo results throughput scale policies evaluation test test-rust test-python lint clean
+.PHONY: help venv build build-train build-scale demo results throughput scale trainers policies evaluation test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -51,6 +51,11 @@ throughput: build-train  ## Measure throughput and profile PPO (a few minutes) i
 
 scale: build-scale  ## RLlib's sampling (0, 1, 2 env runners) against SB3 on the hover config (a minute) into training/results/scale; refresh the README
 	$(VENV)/bin/flapmav bench-scale --ppo-config training/configs/hover.toml --out training/results/scale
+	$(PY) training/update_readme.py
+
+trainers: build-scale  ## SB3 against RLlib on the hover config (3 seeds each, about half an hour on 2 cores) with Ray Tune, scored on Hover; refresh the README
+	$(PY) training/tune_sweep.py training/sweeps/trainers.toml --out training/policies/trainers \
+	  --tasks Hover --results training/results/trainers --quiet
 	$(PY) training/update_readme.py
 
 policies: build-scale  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) with Ray Tune into training/policies/study/

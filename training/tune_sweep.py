@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -271,7 +272,8 @@ def main(argv: list[str] | None = None) -> int:
     import ray
 
     # The trials import the trainers, training/'s scripts, on every node.
-    ray.init(address=args.address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": str(HERE)}})
+    path = os.pathsep.join(p for p in (str(HERE), os.environ.get("PYTHONPATH", "")) if p)
+    ray.init(address=args.address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
     t0 = time.time()
     try:
         results = run_sweep(sweep, args.out, args.storage.resolve(), args.name or args.sweep.stem, args.resume, args.timesteps, args.max_concurrent)
