@@ -56,6 +56,7 @@ scale: build-scale  ## RLlib's sampling (0, 1, 2 env runners) against SB3 on the
 trainers: build-scale  ## SB3 against RLlib on the hover config (3 seeds each, about half an hour on 2 cores) with Ray Tune, scored on Hover; refresh the README
 	$(PY) training/tune_sweep.py training/sweeps/trainers.toml --out training/policies/trainers \
 	  --tasks Hover --results training/results/trainers --quiet
+	$(PY) training/plot_learning.py training/policies/trainers --out training/results/trainers/learning_curves.png
 	$(PY) training/update_readme.py
 
 policies: build-scale  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) with Ray Tune into training/policies/study/

@@ -6,7 +6,8 @@
 Each argument is a policy, a group of ``seed<S>/`` policies or a study of groups
 (:func:`flapmav_env.evaluation.policy_folders`); policies of one name
 (:func:`flapmav_env.evaluation.policy_name`) form one curve. Reads each policy's
-``progress.csv`` (SB3's CSV log) and ``train_meta.json`` (written by train_ppo.py). Writes
+``progress.csv`` (SB3's CSV log, or train_rllib.py's with SB3's column names) and
+``train_meta.json`` (written by train_ppo.py or train_rllib.py). Writes
 the plot (drawn by :mod:`flapmav_env.plots.learning`): per group the mean episode return
 over its seeds, interpolated onto common steps, with its 95 % bootstrap band. Beside it,
 ``training.md``: per group the environment, seeds, steps, wall time, hardware and versions,
@@ -74,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(
             f"| {name} | {metas[0]['env_id']} | {', '.join(str(m['seed']) for m in metas)} "
             f"| {', '.join(f'{s:,}' for s in steps)} | {np.mean(walls):.1f} min ({min(walls):.1f}-{max(walls):.1f}) "
-            f"| {metas[0]['hardware']} | torch {v['torch']}, SB3 {v['stable_baselines3']}, gymnasium {v['gymnasium']} |"
+            f"| {metas[0]['hardware']} | torch {v['torch']}, SB3 {v['stable_baselines3']}, gymnasium {v['gymnasium']}"
+            + (f", Ray {v['ray']} |" if "ray" in v else " |")
         )
     for path in args.policies:
         if (path / "study.json").exists():
