@@ -183,6 +183,8 @@ def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0
     - ``[normalize]``: observations through RLlib's ``MeanStdFilter`` (``clip_obs``),
       rewards through :class:`ScaledReward` (SB3's rule), and no KL penalty or value
       clipping (SB3 has neither).
+    - What stays RLlib's own: advantages are standardised over the whole batch (SB3: per
+      minibatch), and the episodes are cut into RLlib's fragments.
     """
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.connectors.env_to_module import MeanStdFilter
