@@ -123,7 +123,7 @@ def load_sweep(path: Path) -> Sweep:
 
 def trial(settings: dict[str, Any]) -> None:
     """One Tune trial: a run of ``settings["group"]`` with ``settings["seed"]``, by the
-    sweep's trainer, reporting every checkpoint; resumes from Tune's checkpoint if any."""
+    group's trainer, reporting every checkpoint; resumes from Tune's checkpoint if any."""
     import ray
     from ray import tune
 
@@ -145,15 +145,18 @@ def trial(settings: dict[str, Any]) -> None:
         _write_progress(stage / "progress.csv", rows)
         if final is not None:
             for f in SAVED[group.trainer]:
-                (shutil.copytree if (run / f).is_dir() else shutil.copy2)(run / f, stage / f)  # type: ignore[operator]
+                if (run / f).is_dir():
+                    shutil.copytree(run / f, stage / f)
+                else:
+                    shutil.copy2(run / f, stage / f)
         elif group.trainer == "sb3":
             from train_ppo import latest_checkpoint
 
             found = latest_checkpoint(run)
             assert found is not None
             (stage / "checkpoints").mkdir()
-            for f in found:
-                shutil.copy2(f, stage / "checkpoints" / f.name)
+            for saved in found:
+                shutil.copy2(saved, stage / "checkpoints" / saved.name)
         else:
             shutil.copytree(run / "checkpoint", stage / "checkpoint")
         last = rows[-1] if rows else {}
@@ -177,8 +180,8 @@ def trial(settings: dict[str, Any]) -> None:
     shutil.rmtree(run, ignore_errors=True)
 
 
-def trainable(sweep: Sweep) -> Any:
-    """The Tune trainable of ``sweep``, with its resources per trial."""
+def trainable() -> Any:
+    """The Tune trainable: :func:`trial`, with its resources from its group."""
     from ray import tune
 
     def resources(settings: dict[str, Any]) -> Any:  # the trial, then one CPU per env runner
@@ -198,7 +201,7 @@ def run_sweep(
     if resume:
         if not tune.Tuner.can_restore(path):
             raise ValueError(f"--resume: no Tune experiment to restore at {path}")
-        tuner = tune.Tuner.restore(path, trainable(sweep), resume_errored=True)
+        tuner = tune.Tuner.restore(path, trainable(), resume_errored=True)
     else:
         if tune.Tuner.can_restore(path):
             raise ValueError(f"a Tune experiment exists at {path}: pass --resume to continue it, or another --name")
@@ -208,7 +211,7 @@ def run_sweep(
             for g in sweep.groups
         ]
         tuner = tune.Tuner(
-            trainable(sweep),
+            trainable(),
             param_space={"run": tune.grid_search(runs)},
             tune_config=tune.TuneConfig(
                 max_concurrent_trials=max_concurrent or None, trial_name_creator=_trial_name, trial_dirname_creator=_trial_name
@@ -223,8 +226,8 @@ def run_sweep(
     grid = tuner.fit()
     results = [grid[i] for i in range(len(grid))]
     for r in results:
-        if r.error is None and r.checkpoint is not None and r.metrics.get("done"):
-            settings = r.config["run"]
+        if r.error is None and r.checkpoint is not None and (r.metrics or {}).get("done"):
+            settings = _unwrap(r.config or {})
             dest = out / settings["group"]["name"] / f"seed{settings['seed']}"
             shutil.rmtree(dest, ignore_errors=True)
             r.checkpoint.to_directory(str(dest))
