@@ -11,9 +11,10 @@ as training/train_ppo.py.
   vehicles in one Rust call (0, the default, samples in this process). ``--address`` joins a
   running Ray cluster (``auto``, or ``host:port``); without it a local Ray is started.
 - Seeded by ``--seed``: RLlib's torch and runner seeds, and every vehicle of every runner from
-  its own stream (:func:`flapmav_env.rllib.runner_seeds`). Sampling across runners is
-  asynchronous to the learner only in time, not in data, but RLlib does not promise the same
-  bits across runs, so a rerun is close, not identical.
+  its own stream (:func:`flapmav_env.rllib.runner_seeds`). Sampling in this process (no env
+  runners), a rerun gives the same bits, whatever the environment's thread count (checked on
+  the hover config, seed 0, 2M steps: this script and a Tune trial of it with another thread
+  count trained the same policy). With remote env runners that was not checked.
 - Every ``checkpoint_every`` environment steps, and at the end, RLlib's checkpoint is written
   to ``checkpoint/`` (the previous one is kept until the new one is complete). ``--resume``
   continues from it with the step counter, the optimizer, the observation filter and the
