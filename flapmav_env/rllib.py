@@ -86,7 +86,8 @@ class ScaledReward(VectorWrapper):
     """SB3's ``VecNormalize(norm_reward=True)`` rule inside an env runner: each reward is
     divided by the running standard deviation of its vehicle's discounted return (reset
     when the episode ends) and clipped to ±``clip``. The raw reward stays in
-    ``info["raw_reward"]``, so that the logged returns are in the environment's units
+    ``info["raw_reward"]``, and the step that ends an episode carries its whole raw return in
+    ``info["episode_raw_return"]``, so that the logged returns are in the environment's units
     (:func:`log_raw_return`). Each runner keeps its own statistics; they scale the learning
     signal only, never what is evaluated."""
 
@@ -98,6 +99,7 @@ class ScaledReward(VectorWrapper):
             raise ValueError(f"clip = {clip} must be > 0")
         self.gamma, self.clip, self.epsilon = gamma, clip, epsilon
         self.returns = np.zeros(env.num_envs)
+        self.raw_returns = np.zeros(env.num_envs)
         self.resetting = np.zeros(env.num_envs, dtype=bool)
         self.return_rms = RunningMeanStd(shape=())
 
@@ -110,9 +112,18 @@ class ScaledReward(VectorWrapper):
         if live.any():
             self.return_rms.update(self.returns[live])
         scaled = np.clip(reward / np.sqrt(self.return_rms.var + self.epsilon), -self.clip, self.clip)
-        self.resetting = terminated | truncated
-        self.returns[self.resetting] = 0.0
-        info = {**info, "raw_reward": np.asarray(reward, dtype=np.float64), "_raw_reward": np.ones(self.num_envs, dtype=bool)}
+        self.raw_returns += reward
+        ended = terminated | truncated
+        info = {
+            **info,
+            "raw_reward": np.asarray(reward, dtype=np.float64),
+            "_raw_reward": np.ones(self.num_envs, dtype=bool),
+            "episode_raw_return": np.where(ended, self.raw_returns, 0.0),
+            "_episode_raw_return": ended.copy(),
+        }
+        self.resetting = ended
+        self.returns[ended] = 0.0
+        self.raw_returns[ended] = 0.0
         return obs, scaled.astype(reward.dtype), terminated, truncated, info
 
 
@@ -135,11 +146,13 @@ def make_runner_env(config: Mapping[str, Any]) -> FlapMavVectorEnv | ScaledRewar
 
 def log_raw_return(*, episode: Any, metrics_logger: Any = None, **_: Any) -> None:
     """RLlib's ``on_episode_end`` callback: logs the episode's return in the environment's
-    units (the sum of ``info["raw_reward"]``) as ``episode_return_raw``, when the rewards
-    were scaled (:class:`ScaledReward`)."""
-    raw = [i["raw_reward"] for i in episode.get_infos() if "raw_reward" in i]
-    if raw and metrics_logger is not None:
-        metrics_logger.log_value("episode_return_raw", float(np.sum(raw)), reduce="mean", window=100)
+    units as ``episode_return_raw``, when the rewards were scaled (:class:`ScaledReward`).
+    It is read from the last step's info, since RLlib hands the callback only the episode's
+    last chunk (the steps since the last sample), not the whole episode."""
+    infos = episode.get_infos()
+    last = infos[-1] if len(infos) else {}
+    if "episode_raw_return" in last and metrics_logger is not None:
+        metrics_logger.log_value("episode_return_raw", float(last["episode_raw_return"]), reduce="mean", window=100)
 
 
 #: RLlib's PPO settings for the keys of a config's ``[ppo]`` section (SB3's names).

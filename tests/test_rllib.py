@@ -95,3 +95,36 @@ def test_the_creator_scales_rewards_when_asked():
     env = make_runner_env({"num_envs": 2, "scale_reward": {"gamma": 0.99, "clip": 10.0}})
     assert isinstance(env, ScaledReward) and env.single_action_space.shape == (5,)
     assert env.metadata["autoreset_mode"].name == "NEXT_STEP"
+
+
+def test_the_raw_return_of_a_whole_episode_is_logged_at_its_end():
+    # RLlib hands on_episode_end only the episode's last chunk: the whole raw return must be
+    # in the last step's info.
+    from flapmav_env.rllib import ScaledReward, log_raw_return
+
+    env = ScaledReward(FlapMavVectorEnv("Hover", 2, duration_s=0.2), gamma=0.99)
+    plain = FlapMavVectorEnv("Hover", 2, duration_s=0.2)
+    env.reset(seed=[3, 4])
+    plain.reset(seed=[3, 4])
+    total, infos = np.zeros(2), []
+    while True:
+        a = np.zeros((2, 5), dtype=np.float32)
+        _, _, term, trunc, info = env.step(a)
+        total += plain.step(a)[1]
+        infos.append({k: v[0] for k, v in info.items() if not k.startswith("_") and info["_" + k][0]})
+        if term[0] or trunc[0]:
+            break
+    assert infos[-1]["episode_raw_return"] == pytest.approx(total[0], rel=1e-12)
+    assert all("episode_raw_return" not in i for i in infos[:-1])
+
+    class Episode:  # the last chunk only, as RLlib gives it
+        def get_infos(self):
+            return infos[-3:]
+
+    class Logger:
+        def log_value(self, key, value, **kwargs):
+            self.logged = (key, value)
+
+    logger = Logger()
+    log_raw_return(episode=Episode(), metrics_logger=logger)
+    assert logger.logged == ("episode_return_raw", pytest.approx(total[0], rel=1e-12))

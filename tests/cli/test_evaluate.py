@@ -52,3 +52,17 @@ def test_tasks_narrow_the_evaluation_and_bad_ones_are_named(tmp_path, capsys):
     assert main(["evaluate", "--tasks", "Hover", "Turn", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     rows = (tmp_path / "runs.csv").read_text().splitlines()[1:]
     assert sorted({r.split(",")[0] for r in rows}) == ["Hover", "Turn"] and len(rows) == 2 * 3  # the three baselines
+
+
+def test_the_published_trainer_comparison_is_what_flapmav_evaluate_gives(tmp_path):
+    # make trainers: SB3 and RLlib policies of the hover config, scored on Hover.
+    pytest.importorskip("ray")
+    published = ROOT / "training" / "results" / "trainers"
+    r = subprocess.run(
+        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(ROOT / "training" / "policies" / "trainers"),
+         "--tasks", "Hover", "--out", str(tmp_path), "--quiet"],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr[-2000:]
+    for name in ("evaluation.md", "evaluation.csv", "runs.csv"):
+        assert (tmp_path / name).read_text() == (published / name).read_text(), name

@@ -12,15 +12,17 @@ sys.path.insert(0, str(ROOT / "training"))
 import plot_learning  # noqa: E402
 
 
-def test_the_published_training_table_is_what_the_script_writes(tmp_path):
+@pytest.mark.parametrize("policies, results", [("study", "evaluation"), ("trainers", "trainers")])
+def test_the_published_training_table_is_what_the_script_writes(tmp_path, policies, results):
+    # The study (SB3) and SB3 against RLlib (make trainers), whose RLlib logs have SB3's columns.
     out = tmp_path / "learning_curves.png"
     r = subprocess.run(
-        [sys.executable, str(ROOT / "training" / "plot_learning.py"), str(ROOT / "training" / "policies" / "study"), "--out", str(out)],
+        [sys.executable, str(ROOT / "training" / "plot_learning.py"), str(ROOT / "training" / "policies" / policies), "--out", str(out)],
         capture_output=True, text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    published = ROOT / "training" / "results" / "evaluation" / "training.md"
+    published = ROOT / "training" / "results" / results / "training.md"
     assert (tmp_path / "training.md").read_text() == published.read_text()
 
 
