@@ -90,7 +90,8 @@ produces a non-finite state, or strays more than ``max_error_m`` from the refere
 that straddles the end is cut short there. ``info`` holds the fields of ``flapmav_env._core.INFO_FIELDS``.
 
 Keyword arguments (all optional), from the core's field table (``EnvConfig.fields()``),
-plus ``params`` (a :class:`flapmav_env.Params`) and ``gains`` (a flight config file, dict
+plus ``params`` (a :class:`flapmav_env.Params`, or a dict of its fields, as a training
+config's ``[env.params]`` table gives it) and ``gains`` (a flight config file, dict
 or :class:`flapmav_env.config.FlightConfig`). The arguments ``duration``,
 ``disturbance_force``, ``gust_force`` and ``disturbance_torque`` were renamed when their
 names took their units; the old names still work, with a ``DeprecationWarning``:
@@ -149,7 +150,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Iterator, MutableMapping
+from collections.abc import Iterator, Mapping, MutableMapping
 from typing import Any
 
 import gymnasium as gym
@@ -335,6 +336,11 @@ def _render_mode(render_mode: str | None) -> str | None:
     return render_mode
 
 
+def _params(params: _core.Params | Mapping[str, Any] | None) -> _core.Params | None:
+    """The vehicle: a :class:`Params`, or one made from a dict of its fields."""
+    return _core.Params(**params) if isinstance(params, Mapping) else params
+
+
 def _render_fps(params: _core.Params | None, config: EnvConfig) -> float:
     """Frames per second of wall time in real time: one frame per step of cycles_per_step stroke cycles."""
     p = params if params is not None else _core.Params()
@@ -386,10 +392,11 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         task: str = "Hover",
         *,
         render_mode: str | None = None,
-        params: _core.Params | None = None,
+        params: _core.Params | Mapping[str, Any] | None = None,
         gains: Any = None,
         **config: Any,
     ):
+        params = _params(params)
         self.task = task
         self.render_mode = _render_mode(render_mode)
         self._batch = _batch(task, 1, "disabled", params, gains, config)
@@ -481,10 +488,11 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         render_mode: str | None = None,
         threads: int = 0,
         copy: bool = True,
-        params: _core.Params | None = None,
+        params: _core.Params | Mapping[str, Any] | None = None,
         gains: Any = None,
         **config: Any,
     ):
+        params = _params(params)
         mode = AutoresetMode(autoreset_mode)
         self.render_mode = _render_mode(render_mode)
         if num_envs < 1:

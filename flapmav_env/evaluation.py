@@ -125,9 +125,9 @@ def learned_agent(folder: Path) -> Agent:
     torch.set_num_threads(1)  # the same arithmetic on every machine and run
     meta = json.loads((folder / "train_meta.json").read_text())
     env_cfg = meta["config"].get("env", {})
-    # Only what changes the meaning of observations and actions is kept: the maneuver,
-    # its length and the reward weights are the evaluation's own.
-    kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s") if k in env_cfg}
+    # Only what changes the meaning of observations and actions, and the vehicle, is kept:
+    # the maneuver, its length and the reward weights are the evaluation's own.
+    kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s", "params") if k in env_cfg}
     if meta.get("trainer") == "rllib":
         from .rllib import RLlibPolicy
 

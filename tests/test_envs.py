@@ -418,3 +418,19 @@ def test_the_human_mode_needs_a_display_and_shows_each_step_in_a_window(monkeypa
     assert not np.array_equal(first, plt.figure("flapmav").axes[0].images[0].get_array()), "each step shows its frame"
     env.close()
     plt.close("all")
+
+
+def test_the_vehicle_may_be_given_as_a_dict_of_its_fields():
+    # A training config's [env.params] table (a sweep over vehicle parameters) arrives as a dict.
+    a = FlapMavVectorEnv("Hover", 2, params={"rho": 1.1})
+    b = FlapMavVectorEnv("Hover", 2, params=fm.Params(rho=1.1))
+    c = FlapMavVectorEnv("Hover", 2)
+    act = np.full((2, 5), 0.1, dtype=np.float32)
+    for env in (a, b, c):
+        env.reset(seed=[1, 2])
+    ra, rb, rc = (env.step(act)[0] for env in (a, b, c))
+    np.testing.assert_array_equal(ra, rb)
+    assert not np.array_equal(ra, rc)
+    assert fm.FlapMavEnv("Hover", params={"rho": 1.1}).reset(seed=1)[0].shape == (35,)
+    with pytest.raises((TypeError, ValueError), match="rhoo"):
+        FlapMavVectorEnv("Hover", 1, params={"rhoo": 1.1})

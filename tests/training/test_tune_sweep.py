@@ -135,3 +135,17 @@ def test_groups_may_have_trainers_of_their_own(tmp_path):
     path.write_text('[[group]]\nname = "a"\nconfig = "hover.toml"\n[[group]]\nname = "b"\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = 2\n')
     a, b = tune_sweep.load_sweep(path).groups
     assert (a.trainer, a.env_runners, b.trainer, b.env_runners) == ("sb3", 0, "rllib", 2)
+
+
+def test_a_grid_may_sweep_the_vehicle(tmp_path):
+    # Vehicle parameters are config keys too ([env.params]): each run flies its own vehicle.
+    from flapmav_env import FlapMavVectorEnv
+    from flapmav_env.config import ppo_config
+
+    path = tmp_path / "s.toml"
+    path.write_text('[[group]]\nname = "rho{env.params.rho}"\nconfig = "hover.toml"\ngrid = { "env.params.rho" = [1.0, 1.2] }\n')
+    groups = tune_sweep.load_sweep(path).groups
+    assert [g.name for g in groups] == ["rho1", "rho1.2"]
+    cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", groups[1].overrides)
+    assert cfg["env"]["params"] == {"rho": 1.2}
+    assert FlapMavVectorEnv("Hover", 1, **cfg["env"]).reset(seed=0)[0].shape == (1, 35)
