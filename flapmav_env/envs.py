@@ -166,6 +166,11 @@ TASKS: tuple[str, ...] = tuple(_core.TASKS)
 #: The version of every environment (``FlapMAV-<Task>-v<ENV_VERSION>``); the core's
 #: ``flapmav_core::env::ENV_VERSION`` says what changed with each.
 ENV_VERSION: int = _core.ENV_VERSION
+#: The version of ``FlapMAV-Remote-v<REMOTE_VERSION>`` (:mod:`flapmav_env.remote`), a task's
+#: environment on a server: it changes when what it returns for the same task, seeds and
+#: actions changes apart from the task's own version.
+REMOTE_VERSION: int = 0
+REMOTE_ID = f"FlapMAV-Remote-v{REMOTE_VERSION}"
 
 
 def _pose(batch: Any, obs: np.ndarray, i: int) -> Pose:
@@ -376,10 +381,27 @@ def _actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
-def _spaces(batch: _core.BatchEnv) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    obs = gym.spaces.Box(-np.inf, np.inf, shape=(batch.obs_dim,), dtype=np.float32)
-    act = gym.spaces.Box(-1.0, 1.0, shape=(batch.action_dim,), dtype=np.float32)
+def spaces(obs_dim: int, action_dim: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """The observation and action spaces of one vehicle (see the module docs)."""
+    obs = gym.spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float32)
+    act = gym.spaces.Box(-1.0, 1.0, shape=(action_dim,), dtype=np.float32)
     return obs, act
+
+
+_AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}
+
+
+def autoreset_name(mode: AutoresetMode | str) -> str:
+    """The core's name of a Gymnasium autoreset mode ("next_step", "same_step", "disabled")."""
+    return _AUTORESET[AutoresetMode(mode)]
+
+
+def autoreset_mode(name: str) -> AutoresetMode:
+    """The Gymnasium autoreset mode of one of the core's names (:func:`autoreset_name`)."""
+    modes = {v: k for k, v in _AUTORESET.items()}
+    if name not in modes:
+        raise ValueError(f"autoreset_mode = {name!r} is not one of {', '.join(map(repr, modes))}")
+    return modes[name]
 
 
 class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -403,7 +425,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         self.metadata = {**self.metadata, "render_fps": _render_fps(params, self._batch.config)}
         self._renderer = Renderer(params) if render_mode else None
         self._window: _Window | None = None
-        self.observation_space, self.action_space = _spaces(self._batch)
+        self.observation_space, self.action_space = spaces(self._batch.obs_dim, self._batch.action_dim)
         self._obs = np.zeros((1, self._batch.obs_dim), dtype=np.float32)
         self._final_obs = np.zeros_like(self._obs)
         self._reward = np.zeros(1)
@@ -464,55 +486,24 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         return out[0]
 
 
-class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
-    """N vehicles stepped together in Rust (GIL released), writing into preallocated arrays.
+class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+    """The Gymnasium side of a batch of vehicles whose step writes into arrays: the
+    observations, rewards, flags, the info table (one row per vehicle, the columns of
+    ``INFO_FIELDS``) and the final observations. A subclass steps them
+    (:meth:`step_arrays`); this class turns them into what :meth:`step` returns, under
+    each autoreset mode. :class:`FlapMavVectorEnv` steps the Rust batch in process, and
+    :class:`flapmav_env.remote.RemoteVectorEnv` a world on a server: the same arrays give
+    the same returns, bit for bit."""
 
-    ``autoreset_mode`` is NEXT_STEP (Gymnasium's default), SAME_STEP (then ``info`` holds
-    ``final_obs`` and ``final_info`` for the sub-environments that ended) or DISABLED (a
-    sub-environment whose episode ended must be reset, with
-    ``reset(options={"reset_mask": mask})``, before it is stepped again). ``reset(seed=s)``
-    seeds sub-environment i with s + i, as ``SyncVectorEnv`` does; with a ``reset_mask``
-    only the masked ones are reset (and seeded), and the others keep their episodes. ``threads`` (0: all
-    cores) never changes the numbers. ``copy=False`` returns the internal observation array
-    itself, which the next step overwrites.
-    """
-
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
-
-    def __init__(
-        self,
-        task: str = "Hover",
-        num_envs: int = 1,
-        *,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
-        render_mode: str | None = None,
-        threads: int = 0,
-        copy: bool = True,
-        params: _core.Params | Mapping[str, Any] | None = None,
-        gains: Any = None,
-        **config: Any,
-    ):
-        params = _params(params)
-        mode = AutoresetMode(autoreset_mode)
-        self.render_mode = _render_mode(render_mode)
-        if num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, inf)")
-        self.task = task
+    def _init_arrays(self, num_envs: int, obs_dim: int, action_dim: int, autoreset_mode: AutoresetMode | str, copy: bool) -> None:
         self.num_envs = num_envs
-        self.threads = threads
         self.copy = copy
-        self.autoreset_mode = mode
-        self.metadata = {**self.metadata, "autoreset_mode": mode}
-        autoreset = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}[mode]
-        self._batch = _batch(task, num_envs, autoreset, params, gains, config)
-        self.metadata["render_fps"] = _render_fps(params, self._batch.config)
-        self._renderers = [Renderer(params) for _ in range(num_envs)] if render_mode else []
-        self._poses: list[Pose] = []
-        self._window: _Window | None = None
-        self.single_observation_space, self.single_action_space = _spaces(self._batch)
+        self.autoreset_mode = AutoresetMode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
+        self.single_observation_space, self.single_action_space = spaces(obs_dim, action_dim)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        n, d = num_envs, self._batch.obs_dim
+        n, d = num_envs, obs_dim
         self._obs = np.zeros((n, d), dtype=np.float32)
         self._final_obs = np.zeros((n, d), dtype=np.float32)
         self._reward = np.zeros(n)
@@ -521,44 +512,33 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._info = np.zeros((n, len(INFO_FIELDS)))
         self._done = np.ones(n, dtype=bool)  # for NEXT_STEP: which ended on the last step
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        if self.closed:
-            raise RuntimeError("reset() after close(): make a new environment")
-        n = self.num_envs
+    @staticmethod
+    def _seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:
+        """Sub-environment i's seed: s + i for an int s, as ``SyncVectorEnv`` does."""
         if isinstance(seed, int):
-            seeds: list[int | None] = [seed + i for i in range(n)]
-            self._np_random_seed = seed
-        elif seed is None:
-            seeds = [None] * n
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be an int, None or a list of num_envs = {n} seeds, got a list of {len(seeds)}")
+            return [seed + i for i in range(n)]
+        if seed is None:
+            return [None] * n
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed must be an int, None or a list of num_envs = {n} seeds, got a list of {len(seeds)}")
+        return seeds
+
+    @staticmethod
+    def _reset_mask(options: dict[str, Any] | None, n: int) -> np.ndarray | None:
         mask = (options or {}).get("reset_mask")
         if mask is None:
-            self._batch.reset(seeds, self._obs)
-            self._done[:] = False
-        else:
-            mask = np.asarray(mask)
-            if mask.dtype != np.bool_ or mask.shape != (n,):
-                raise ValueError(f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}")
-            for j in np.flatnonzero(mask).tolist():
-                self._batch.reset_one(j, seeds[j], self._obs[j])
-            self._done[mask] = False
-        if self._renderers:
-            self._after_step()
-        return self._out(self._obs), {}
+            return None
+        mask = np.asarray(mask)
+        if mask.dtype != np.bool_ or mask.shape != (n,):
+            raise ValueError(f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}")
+        return mask
 
     def step_arrays(self, actions: np.ndarray) -> None:
         """Steps the batch into the internal arrays (observations, rewards, flags, the info
         table and the final observations) and builds nothing else: the fast path under
         :meth:`step` and the SB3 adapter. The arrays are overwritten by the next step."""
-        if self.closed:
-            raise RuntimeError("step() after close(): make a new environment")
-        a = _actions(actions, (self.num_envs, self._batch.action_dim))
-        self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
-        if self._renderers:
-            self._after_step()
+        raise NotImplementedError
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         stepped = ~self._done
@@ -601,6 +581,77 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                     column = column.astype(_NUMPY_TYPE[INFO_KIND[name]])
                 infos[name], infos[f"_{name}"] = column, shared_mask
 
+    def _out(self, obs: np.ndarray) -> np.ndarray:
+        return obs.copy() if self.copy else obs
+
+
+class FlapMavVectorEnv(ArrayVectorEnv):
+    """N vehicles stepped together in Rust (GIL released), writing into preallocated arrays.
+
+    ``autoreset_mode`` is NEXT_STEP (Gymnasium's default), SAME_STEP (then ``info`` holds
+    ``final_obs`` and ``final_info`` for the sub-environments that ended) or DISABLED (a
+    sub-environment whose episode ended must be reset, with
+    ``reset(options={"reset_mask": mask})``, before it is stepped again). ``reset(seed=s)``
+    seeds sub-environment i with s + i, as ``SyncVectorEnv`` does; with a ``reset_mask``
+    only the masked ones are reset (and seeded), and the others keep their episodes. ``threads`` (0: all
+    cores) never changes the numbers. ``copy=False`` returns the internal observation array
+    itself, which the next step overwrites.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
+
+    def __init__(
+        self,
+        task: str = "Hover",
+        num_envs: int = 1,
+        *,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        threads: int = 0,
+        copy: bool = True,
+        params: _core.Params | Mapping[str, Any] | None = None,
+        gains: Any = None,
+        **config: Any,
+    ):
+        params = _params(params)
+        self.render_mode = _render_mode(render_mode)
+        if num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, inf)")
+        self.task = task
+        self.threads = threads
+        self._batch = _batch(task, num_envs, autoreset_name(autoreset_mode), params, gains, config)
+        self._init_arrays(num_envs, self._batch.obs_dim, self._batch.action_dim, autoreset_mode, copy)
+        self.metadata["render_fps"] = _render_fps(params, self._batch.config)
+        self._renderers = [Renderer(params) for _ in range(num_envs)] if render_mode else []
+        self._poses: list[Pose] = []
+        self._window: _Window | None = None
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if self.closed:
+            raise RuntimeError("reset() after close(): make a new environment")
+        seeds = self._seeds(seed, self.num_envs)
+        if isinstance(seed, int):
+            self._np_random_seed = seed
+        mask = self._reset_mask(options, self.num_envs)
+        if mask is None:
+            self._batch.reset(seeds, self._obs)
+            self._done[:] = False
+        else:
+            for j in np.flatnonzero(mask).tolist():
+                self._batch.reset_one(j, seeds[j], self._obs[j])
+            self._done[mask] = False
+        if self._renderers:
+            self._after_step()
+        return self._out(self._obs), {}
+
+    def step_arrays(self, actions: np.ndarray) -> None:
+        if self.closed:
+            raise RuntimeError("step() after close(): make a new environment")
+        a = _actions(actions, (self.num_envs, self._batch.action_dim))
+        self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
+        if self._renderers:
+            self._after_step()
+
     def _after_step(self) -> None:
         self._poses = [_pose(self._batch, self._obs, i) for i in range(self.num_envs)]
         for renderer, pose in zip(self._renderers, self._poses):
@@ -630,9 +681,6 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             return None
         return tuple(frames)
 
-    def _out(self, obs: np.ndarray) -> np.ndarray:
-        return obs.copy() if self.copy else obs
-
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The actions the hand-tuned baseline ("mim" or "scfm") takes on ``obs`` (n x OBS_DIM)."""
         obs = np.ascontiguousarray(obs, dtype=np.float32).reshape(-1, self._batch.obs_dim)
@@ -642,7 +690,10 @@ class FlapMavVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 
 def register_envs() -> None:
-    """Registers ``FlapMAV-<Task>-v<ENV_VERSION>`` for every task (done on import of flapmav_env)."""
+    """Registers ``FlapMAV-<Task>-v<ENV_VERSION>`` for every task, and ``FlapMAV-Remote-v0``
+    (a task on a server; its module is imported only when one is made), on import of flapmav_env."""
+    if REMOTE_ID not in gym.registry:
+        gym.register(id=REMOTE_ID, entry_point="flapmav_env.remote:RemoteEnv", vector_entry_point="flapmav_env.remote:RemoteVectorEnv")
     for task in TASKS:
         if env_id_of(task) in gym.registry:
             continue

@@ -1,0 +1,124 @@
+"""dm_env_rpc's tensors and specs for flapmav's batches, shared by the server and its clients.
+
+A world of N vehicles speaks dm_env_rpc v1 with one action and a fixed set of observations
+(uids and names below; the vehicles are the first dimension of every tensor):
+
+===  =====================  =======  =======  =============================================================
+uid  name                   dtype    shape    meaning
+===  =====================  =======  =======  =============================================================
+1    action (an action)     float32  [N, A]   the actions of all vehicles, in [-1, 1] (the envs' action table)
+1    observation            float32  [N, D]   the observations (the envs' observation table)
+2    reward                 float64  [N]      the rewards of the step
+3    discount               float64  [N]      0 where the episode terminated (control lost), else 1
+4    terminated             bool     [N]      the episode ended by losing control
+5    truncated              bool     [N]      the episode ended at the end of the maneuver
+6    final_observation      float32  [N, D]   the last observation of an episode that ended (SAME_STEP)
+7..  info.<field>           per      [N]      the info table's fields (``INFO_FIELDS``): float64, bool or
+                            field             int64, as ``INFO_KIND`` says; episode fields are 0 where no
+                                              episode ended
+===  =====================  =======  =======  =============================================================
+
+The packing of floats, doubles and bools writes NumPy's bytes into the protobuf wire format
+of dm_env_rpc's packed arrays directly (field 1 of ``FloatArray`` and its kin), which gives
+the same message as ``dm_env_rpc.v1.tensor_utils.pack_tensor`` (tested) at a few per cent
+of its cost; everything else goes through ``tensor_utils``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
+from dm_env_rpc.v1 import tensor_spec_utils, tensor_utils
+
+from .envs import INFO_FIELDS, INFO_KIND
+
+ACTION_UID = 1
+ACTION_NAME = "action"
+#: The observations' names, in uid order from 1.
+OBSERVATION_NAMES: tuple[str, ...] = (
+    "observation",
+    "reward",
+    "discount",
+    "terminated",
+    "truncated",
+    "final_observation",
+    *(f"info.{name}" for name in INFO_FIELDS),
+)
+OBSERVATION_UID: dict[str, int] = {name: uid for uid, name in enumerate(OBSERVATION_NAMES, start=1)}
+_INFO_DTYPE = {"float": np.float64, "bool": np.bool_, "int": np.int64}
+#: The NumPy dtype of each observation.
+OBSERVATION_DTYPE: dict[str, Any] = {
+    "observation": np.float32,
+    "reward": np.float64,
+    "discount": np.float64,
+    "terminated": np.bool_,
+    "truncated": np.bool_,
+    "final_observation": np.float32,
+    **{f"info.{name}": _INFO_DTYPE[INFO_KIND[name]] for name in INFO_FIELDS},
+}
+# Packed arrays whose wire form is NumPy's little-endian bytes: the Tensor's field name and
+# the byte layout.
+_RAW = {np.dtype(np.float32): ("floats", "<f4"), np.dtype(np.float64): ("doubles", "<f8"), np.dtype(np.bool_): ("bools", "u1")}
+
+
+def _varint(n: int) -> bytes:
+    out = bytearray()
+    while True:
+        byte, n = n & 0x7F, n >> 7
+        if n:
+            out.append(byte | 0x80)
+        else:
+            out.append(byte)
+            return bytes(out)
+
+
+def pack(array: np.ndarray) -> pb.Tensor:
+    """A NumPy array as a dm_env_rpc ``Tensor`` of its dtype and shape."""
+    array = np.asarray(array)
+    raw = _RAW.get(array.dtype)
+    if raw is None:
+        return tensor_utils.pack_tensor(array)
+    field, layout = raw
+    tensor = pb.Tensor()
+    data = np.ascontiguousarray(array, dtype=layout).tobytes()
+    getattr(tensor, field).MergeFromString(b"\x0a" + _varint(len(data)) + data)  # field 1, packed
+    tensor.shape[:] = array.shape
+    return tensor
+
+
+def unpack(tensor: pb.Tensor) -> Any:
+    """A ``Tensor`` as a NumPy array (a scalar for an empty shape), by dm_env_rpc's rules:
+    one variable dimension (-1) is inferred, and a single value broadcasts to the shape."""
+    return tensor_utils.unpack_tensor(tensor)
+
+
+def action_spec(num_envs: int, action_dim: int) -> pb.TensorSpec:
+    """The spec of the action: float32 [N, A] in [-1, 1]."""
+    spec = pb.TensorSpec(name=ACTION_NAME, shape=[num_envs, action_dim], dtype=pb.DataType.FLOAT)
+    tensor_spec_utils.set_bounds(spec, minimum=-1.0, maximum=1.0)
+    return spec
+
+
+def observation_specs(num_envs: int, obs_dim: int) -> dict[int, pb.TensorSpec]:
+    """The specs of the observations by uid (the table above)."""
+    specs = {}
+    for name, uid in OBSERVATION_UID.items():
+        shape = [num_envs, obs_dim] if name in ("observation", "final_observation") else [num_envs]
+        spec = pb.TensorSpec(name=name, shape=shape, dtype=tensor_utils.np_type_to_data_type(OBSERVATION_DTYPE[name]))
+        if name == "discount":
+            tensor_spec_utils.set_bounds(spec, minimum=0.0, maximum=1.0)
+        specs[uid] = spec
+    return specs
+
+
+def specs(num_envs: int, obs_dim: int, action_dim: int) -> pb.ActionObservationSpecs:
+    """The specs a world of ``num_envs`` vehicles sends on JoinWorld and Reset."""
+    return pb.ActionObservationSpecs(actions={ACTION_UID: action_spec(num_envs, action_dim)}, observations=observation_specs(num_envs, obs_dim))
+
+
+def response_bytes(num_envs: int, obs_dim: int) -> int:
+    """An upper bound of the size of a step's response with every observation requested."""
+    per_vehicle = 2 * 4 * obs_dim + 8 * 2 + 2 + 10 * len(INFO_FIELDS)  # floats, doubles, bools, varint int64s
+    return num_envs * per_vehicle + 64 * len(OBSERVATION_NAMES) + 64
