@@ -93,9 +93,13 @@ class RemoteConnection:
 
     def send(self, request: Any) -> Any:
         """Sends one request (``CreateWorldRequest``, ``StepRequest``, ...) and returns its response."""
+        return self.exchange(*message_utils.pack_environment_request(request))
+
+    def exchange(self, envelope: pb.EnvironmentRequest, field_name: str) -> Any:
+        """Sends a request already in its envelope (``field_name``: its payload's name) and
+        returns the response's payload."""
         if self._closed.is_set():
             raise ConnectionError(f"the connection to {self.address} is closed")
-        envelope, field_name = message_utils.pack_environment_request(request)
         self._pending_since = time.monotonic()
         try:
             self._requests.put(envelope)
@@ -206,6 +210,12 @@ class RemoteVectorEnv(ArrayVectorEnv):
         except DmEnvRpcError as err:
             raise _python_error(err) from None
 
+    def _exchange(self, envelope: pb.EnvironmentRequest, field_name: str) -> Any:
+        try:
+            return self._connection.exchange(envelope, field_name)
+        except DmEnvRpcError as err:
+            raise _python_error(err) from None
+
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if self.closed:
             raise RuntimeError("reset() after close(): make a new environment")
@@ -231,7 +241,10 @@ class RemoteVectorEnv(ArrayVectorEnv):
         if self.closed:
             raise RuntimeError("step() after close(): make a new environment")
         a = _actions(actions, (self.num_envs, self._action_dim))
-        response = self._send(pb.StepRequest(actions={wire.ACTION_UID: wire.pack(a)}, requested_observations=self._requested))
+        envelope = pb.EnvironmentRequest()
+        wire.pack(a, envelope.step.actions[wire.ACTION_UID])  # built in place, not copied
+        envelope.step.requested_observations[:] = self._requested
+        response = self._exchange(envelope, "step")
         for uid, tensor in response.observations.items():
             self._targets[uid][...] = wire.unpack(tensor)
 

@@ -79,6 +79,7 @@ log = logging.getLogger("flapmav.server")
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 #: Environment arguments a client may not set (see the module docs).
 RESERVED = ("render_mode", "threads", "copy", "gains")
+_INFO_COLUMN = {f"info.{name}": j for j, name in enumerate(INFO_FIELDS)}
 
 
 @dataclass(frozen=True)
@@ -190,7 +191,8 @@ class World:
             raise _invalid(f"setting 'seed': {err}") from None
         self.starting = True
 
-    def step(self, request: pb.StepRequest) -> pb.StepResponse:
+    def step(self, request: pb.StepRequest, out: pb.StepResponse) -> None:
+        """Steps the world (or starts its sequence) into ``out``."""
         uids = list(dict.fromkeys(request.requested_observations))  # duplicates are redundant
         for uid in uids:
             if not 1 <= uid <= len(wire.OBSERVATION_NAMES):
@@ -202,7 +204,9 @@ class World:
             env._final_obs[:] = env._obs
         else:
             env.step_arrays(self._action(request.actions))
-        return pb.StepResponse(state=pb.EnvironmentStateType.RUNNING, observations={uid: self._observation(uid) for uid in uids})
+        out.state = pb.EnvironmentStateType.RUNNING
+        for uid in uids:
+            self._observation(uid, out.observations[uid])  # packed in place, not copied
 
     def _action(self, actions: Mapping[int, pb.Tensor]) -> np.ndarray:
         unknown = set(actions) - {wire.ACTION_UID}
@@ -225,22 +229,23 @@ class World:
             raise _invalid(f"action {wire.ACTION_NAME!r} has shape {list(value.shape)}, expected {list(self.action_shape)}")
         return value
 
-    def _observation(self, uid: int) -> pb.Tensor:
+    def _observation(self, uid: int, out: pb.Tensor) -> None:
         env, name = self.env, wire.OBSERVATION_NAMES[uid - 1]
         if name == "observation":
-            return wire.pack(env._obs)
-        if name == "final_observation":
-            return wire.pack(env._final_obs)
-        if name == "reward":
-            return wire.pack(env._reward)
-        if name == "discount":
-            return wire.pack(np.where(env._terminated, 0.0, 1.0))
-        if name == "terminated":
-            return wire.pack(env._terminated)
-        if name == "truncated":
-            return wire.pack(env._truncated)
-        column = env._info[:, INFO_FIELDS.index(name.removeprefix("info."))]
-        return wire.pack(column.astype(wire.OBSERVATION_DTYPE[name]))
+            value = env._obs
+        elif name == "final_observation":
+            value = env._final_obs
+        elif name == "reward":
+            value = env._reward
+        elif name == "discount":
+            value = np.where(env._terminated, 0.0, 1.0)
+        elif name == "terminated":
+            value = env._terminated
+        elif name == "truncated":
+            value = env._truncated
+        else:
+            value = env._info[:, _INFO_COLUMN[name]].astype(wire.OBSERVATION_DTYPE[name])
+        wire.pack(value, out)
 
 
 @dataclass
@@ -288,7 +293,10 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             handler = getattr(self, f"_{kind}", None)
             if handler is None:
                 raise RequestError(code_pb2.UNIMPLEMENTED, f"request {kind!r} is not supported (no extensions)")
-            return pb.EnvironmentResponse(**{kind: handler(conn, getattr(request, kind))})
+            response = pb.EnvironmentResponse()
+            getattr(response, kind).SetInParent()
+            handler(conn, getattr(request, kind), getattr(response, kind))  # fills it in place
+            return response
         except RequestError as err:
             return pb.EnvironmentResponse(error=status_pb2.Status(code=err.code, message=str(err)))
         except Exception as err:  # never lose the stream to one request; log what went wrong
@@ -310,7 +318,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             raise RequestError(code_pb2.NOT_FOUND, f"world {world.name!r} was destroyed (its connection ended or idled out)")
         return world
 
-    def _create_world(self, conn: _Connection, request: pb.CreateWorldRequest) -> pb.CreateWorldResponse:
+    def _create_world(self, conn: _Connection, request: pb.CreateWorldRequest, out: pb.CreateWorldResponse) -> None:
         settings = dict(request.settings)
         for required in ("task", "num_envs"):
             if required not in settings:
@@ -368,9 +376,9 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             self._worlds[name] = world
             conn.worlds.add(name)
         log.info("created world %s: %s, %d vehicles, for connection %d (%s)", name, env_id, num_envs, conn.id, conn.peer)
-        return pb.CreateWorldResponse(world_name=name)
+        out.world_name = name
 
-    def _join_world(self, conn: _Connection, request: pb.JoinWorldRequest) -> pb.JoinWorldResponse:
+    def _join_world(self, conn: _Connection, request: pb.JoinWorldRequest, out: pb.JoinWorldResponse) -> None:
         if request.settings:
             raise _invalid(f"JoinWorld takes no settings, got {sorted(request.settings)}")
         if conn.joined is not None and not conn.joined.destroyed:
@@ -382,37 +390,35 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             world.joined_by = conn.id
         conn.joined = world
         world.starting = True
-        return pb.JoinWorldResponse(specs=world.specs)
+        out.specs.CopyFrom(world.specs)
 
-    def _leave_world(self, conn: _Connection, request: pb.LeaveWorldRequest) -> pb.LeaveWorldResponse:
+    def _leave_world(self, conn: _Connection, request: pb.LeaveWorldRequest | None = None, out: pb.LeaveWorldResponse | None = None) -> None:
         world, conn.joined = conn.joined, None
         if world is not None:
             with self._lock:
                 world.joined_by = None
-        return pb.LeaveWorldResponse()
 
-    def _step(self, conn: _Connection, request: pb.StepRequest) -> pb.StepResponse:
+    def _step(self, conn: _Connection, request: pb.StepRequest, out: pb.StepResponse) -> None:
         world = self._joined(conn, "Step")
         with world.lock:
             try:
-                return world.step(request)
+                world.step(request, out)
             except ValueError as err:  # the environments' own check of the actions
                 raise _invalid(f"action {wire.ACTION_NAME!r}: {err}") from None
 
-    def _reset(self, conn: _Connection, request: pb.ResetRequest) -> pb.ResetResponse:
+    def _reset(self, conn: _Connection, request: pb.ResetRequest, out: pb.ResetResponse) -> None:
         world = self._joined(conn, "Reset")
         with world.lock:
             world.reset(request.settings)
-        return pb.ResetResponse(specs=world.specs)
+        out.specs.CopyFrom(world.specs)
 
-    def _reset_world(self, conn: _Connection, request: pb.ResetWorldRequest) -> pb.ResetWorldResponse:
+    def _reset_world(self, conn: _Connection, request: pb.ResetWorldRequest, out: pb.ResetWorldResponse) -> None:
         with self._lock:
             world = self._world(request.world_name)
         with world.lock:
             world.reset(request.settings)
-        return pb.ResetWorldResponse()
 
-    def _destroy_world(self, conn: _Connection, request: pb.DestroyWorldRequest) -> pb.DestroyWorldResponse:
+    def _destroy_world(self, conn: _Connection, request: pb.DestroyWorldRequest, out: pb.DestroyWorldResponse) -> None:
         with self._lock:
             world = self._world(request.world_name)
             if world.owner != conn.id:
@@ -420,9 +426,8 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             if world.joined_by is not None and world.joined_by != conn.id:
                 raise RequestError(code_pb2.FAILED_PRECONDITION, f"world_name = {request.world_name!r} is joined by another connection")
         if conn.joined is world:
-            self._leave_world(conn, pb.LeaveWorldRequest())
+            self._leave_world(conn)
         self._drop(world, "destroyed by its connection")
-        return pb.DestroyWorldResponse()
 
     def _drop(self, world: World, why: str) -> None:
         with self._lock:
@@ -438,7 +443,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         log.info("destroyed world %s (%s)", world.name, why)
 
     def _disconnect(self, conn: _Connection, why: str = "its connection ended") -> None:
-        self._leave_world(conn, pb.LeaveWorldRequest())
+        self._leave_world(conn)
         with self._lock:
             self._connections.pop(conn.id, None)
             worlds = [self._worlds[name] for name in conn.worlds if self._worlds.get(name) is not None]

@@ -74,24 +74,33 @@ def _varint(n: int) -> bytes:
             return bytes(out)
 
 
-def pack(array: np.ndarray) -> pb.Tensor:
-    """A NumPy array as a dm_env_rpc ``Tensor`` of its dtype and shape."""
+def pack(array: np.ndarray, out: pb.Tensor | None = None) -> pb.Tensor:
+    """A NumPy array as a dm_env_rpc ``Tensor`` of its dtype and shape: a new one, or
+    written into ``out`` (an empty tensor, such as a new entry of a response's map)."""
     array = np.asarray(array)
+    tensor = pb.Tensor() if out is None else out
     raw = _RAW.get(array.dtype)
     if raw is None:
-        return tensor_utils.pack_tensor(array)
+        tensor.CopyFrom(tensor_utils.pack_tensor(array))
+        return tensor
     field, layout = raw
-    tensor = pb.Tensor()
     data = np.ascontiguousarray(array, dtype=layout).tobytes()
     getattr(tensor, field).MergeFromString(b"\x0a" + _varint(len(data)) + data)  # field 1, packed
     tensor.shape[:] = array.shape
     return tensor
 
 
+_FAST = {"floats": np.float32, "doubles": np.float64, "bools": np.bool_}
+
+
 def unpack(tensor: pb.Tensor) -> Any:
     """A ``Tensor`` as a NumPy array (a scalar for an empty shape), by dm_env_rpc's rules:
     one variable dimension (-1) is inferred, and a single value broadcasts to the shape."""
-    return tensor_utils.unpack_tensor(tensor)
+    dtype = _FAST.get(tensor.WhichOneof("payload") or "")
+    if dtype is None:
+        return tensor_utils.unpack_tensor(tensor)
+    flat = np.array(getattr(tensor, tensor.WhichOneof("payload")).array, dtype=dtype)  # the buffer, copied once
+    return tensor_utils.reshape_array(flat, tensor.shape)
 
 
 def action_spec(num_envs: int, action_dim: int) -> pb.TensorSpec:

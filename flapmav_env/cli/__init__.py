@@ -11,6 +11,8 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
+- ``flapmav serve``: the dm_env_rpc environment server (:mod:`.serve`).
+- ``flapmav bench-server``: the server under load, against stepping in process (:mod:`.serve`).
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
 ends the command with exit status 2 and one line on stderr. The commands are the only
@@ -34,6 +36,7 @@ from .common import CliError
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
+from .serve import add_parsers as add_serve_parsers
 from .sweep import cmd_sweep
 from .thesis import cmd_thesis
 from .throughput import cmd_bench_scale, cmd_bench_throughput
@@ -178,6 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--side-by-side", default="Square", metavar="TASK", help="the maneuver of the policy-beside-MIM animations (default Square)")
     ev.add_argument("--tasks", nargs="+", metavar="TASK", help=f"only these maneuvers (default: all, {' '.join(MANEUVER_TASKS)})")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    add_serve_parsers(add, _finite)
     return parser
 
 

@@ -1,0 +1,221 @@
+"""The environment server under load (``flapmav bench-server``): concurrent clients, each
+with its own world, stepping against a ``flapmav serve`` process, beside the same batches
+stepped in process.
+
+- **remote**: a ``flapmav serve`` subprocess on the loopback (one step thread per world),
+  and ``clients`` client processes, each with a world of ``vehicles`` vehicles of ``task``.
+  After a warm-up they start together (a barrier), and each sends ``steps`` Step requests
+  through :meth:`flapmav_env.remote.RemoteVectorEnv.step_arrays` (the path the SB3 adapter
+  takes), with random actions in [-0.5, 0.5].
+- **in process**: the same: ``clients`` threads, each with a
+  :class:`flapmav_env.envs.FlapMavVectorEnv` of ``vehicles`` vehicles stepped on one thread
+  (the Rust step releases the GIL, so the threads step side by side, as the server's worlds do).
+
+Each case gives the vehicle-steps per second over all clients (from the common start to the
+last client's end), and each request's latency at the client (the time of one Step: p50 and
+p99 over all requests). The server's **overhead** is the remote case's p50 latency minus the
+in-process p50 at the same number of clients, and its throughput as a share of in process.
+Every process the benchmark starts is stopped by its id at the end, whatever happens.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..envs import FlapMavVectorEnv, env_id_of, task_of
+from .throughput import cpu_name, versions
+
+#: The columns of server_load.csv.
+COLUMNS = (
+    "mode",
+    "clients",
+    "vehicles",
+    "steps",
+    "vehicle_steps_per_s",
+    "p50_ms",
+    "p99_ms",
+    "overhead_p50_ms",
+    "share_of_in_process",
+)
+WARMUP_STEPS = 20
+READY_TIMEOUT_S = 60.0
+
+
+def _actions(rng: np.random.Generator, steps: int, shape: tuple[int, int]) -> np.ndarray:
+    return rng.uniform(-0.5, 0.5, size=(steps, *shape)).astype(np.float32)
+
+
+def _drive(env: Any, actions: np.ndarray, barrier: Any) -> tuple[float, float, np.ndarray]:
+    """Warms up, waits for the others, steps through ``actions``: (start, end, latencies)."""
+    env.reset(seed=0)
+    for a in actions[:WARMUP_STEPS]:
+        env.step_arrays(a)
+    barrier.wait()
+    latencies = np.empty(len(actions))
+    start = time.perf_counter()
+    for k, a in enumerate(actions):
+        t = time.perf_counter()
+        env.step_arrays(a)
+        latencies[k] = time.perf_counter() - t
+    return start, time.perf_counter(), latencies
+
+
+def _remote_client(address: str, task: str, vehicles: int, steps: int, seed: int, barrier: Any, results: Any) -> None:
+    from ..remote import RemoteVectorEnv
+
+    env = RemoteVectorEnv(address, task, vehicles, timeout_s=60.0)
+    try:
+        actions = _actions(np.random.default_rng(seed), steps, (vehicles, env.single_action_space.shape[0]))
+        results.put((seed, *_drive(env, actions, barrier)))
+    finally:
+        env.close()
+
+
+def _summary(mode: str, clients: int, vehicles: int, steps: int, runs: list[tuple[float, float, np.ndarray]]) -> dict[str, Any]:
+    start = min(r[0] for r in runs)
+    end = max(r[1] for r in runs)
+    latencies = np.concatenate([r[2] for r in runs]) * 1e3
+    return {
+        "mode": mode,
+        "clients": clients,
+        "vehicles": vehicles,
+        "steps": steps,
+        "vehicle_steps_per_s": clients * vehicles * steps / (end - start),
+        "p50_ms": float(np.percentile(latencies, 50)),
+        "p99_ms": float(np.percentile(latencies, 99)),
+        "overhead_p50_ms": None,
+        "share_of_in_process": None,
+    }
+
+
+def in_process(task: str, clients: int, vehicles: int, steps: int) -> dict[str, Any]:
+    """``clients`` threads stepping their own batch in this process."""
+    barrier = threading.Barrier(clients)
+    runs: list[Any] = [None] * clients
+
+    def client(i: int) -> None:
+        env = FlapMavVectorEnv(task_of(task), vehicles, threads=1)
+        actions = _actions(np.random.default_rng(i), steps, (vehicles, env.single_action_space.shape[0]))
+        runs[i] = _drive(env, actions, barrier)
+
+    threads = [threading.Thread(target=client, args=(i,)) for i in range(clients)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return _summary("in process", clients, vehicles, steps, runs)
+
+
+class ServerProcess:
+    """``flapmav serve`` on a free loopback port, as a subprocess; a context manager that
+    stops it (SIGTERM, then SIGKILL) by its id on exit."""
+
+    def __init__(self, *args: str):
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "flapmav_env", "serve", "--address", "127.0.0.1:0", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        self.address = self._ready()
+
+    def _ready(self) -> str:
+        assert self.process.stdout is not None
+        found: list[str] = []
+
+        def read() -> None:
+            line = self.process.stdout.readline() if self.process.stdout else ""
+            found.append(line)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        reader.join(READY_TIMEOUT_S)
+        line = found[0] if found else ""
+        if "ready on " not in line:
+            self.stop()
+            raise RuntimeError(f"flapmav serve did not report ready within {READY_TIMEOUT_S:g} s (got {line!r})")
+        return line.split("ready on ", 1)[1].split()[0]
+
+    def stop(self) -> int:
+        """Stops the server; its exit status."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(10)
+        return self.process.returncode
+
+    def __enter__(self) -> ServerProcess:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()
+
+
+def remote(address: str, task: str, clients: int, vehicles: int, steps: int, timeout_s: float) -> dict[str, Any]:
+    """``clients`` client processes against the server at ``address``."""
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(clients), ctx.Queue()
+    procs = [ctx.Process(target=_remote_client, args=(address, task, vehicles, steps, i, barrier, results), daemon=True) for i in range(clients)]
+    for p in procs:
+        p.start()
+    try:
+        runs = [results.get(timeout=timeout_s) for _ in procs]
+    finally:
+        for p in procs:
+            p.join(10)
+            if p.is_alive():
+                p.kill()
+                p.join(10)
+    failed = [p.exitcode for p in procs if p.exitcode != 0]
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {clients} clients failed (exit codes {failed})")
+    return _summary("remote", clients, vehicles, steps, [r[1:] for r in runs])
+
+
+def run(task: str = env_id_of("Hover"), clients: tuple[int, ...] = (1, 8), vehicles: int = 64, steps: int = 1000, timeout_s: float = 600.0) -> list[dict[str, Any]]:
+    """The rows of the benchmark: in process and remote, for each number of clients."""
+    rows = []
+    with ServerProcess() as server:
+        for n in clients:
+            local = in_process(task, n, vehicles, steps)
+            far = remote(server.address, task, n, vehicles, steps, timeout_s)
+            far["overhead_p50_ms"] = far["p50_ms"] - local["p50_ms"]
+            far["share_of_in_process"] = far["vehicle_steps_per_s"] / local["vehicle_steps_per_s"]
+            rows += [local, far]
+    return rows
+
+
+def markdown(rows: list[dict[str, Any]], task: str) -> str:
+    """The table of the README's Server section."""
+    lines = [
+        f"| mode ({task}) | clients | vehicles each | steps each | vehicle-steps/s | p50 (ms) | p99 (ms) | p50 overhead (ms) | throughput, % of in process |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        over = "—" if r["overhead_p50_ms"] is None else f"{r['overhead_p50_ms']:.2f}"
+        share = "—" if r["share_of_in_process"] is None else f"{100 * r['share_of_in_process']:.0f} %"
+        lines.append(
+            f"| {r['mode']} | {r['clients']} | {r['vehicles']} | {r['steps']:,} | {r['vehicle_steps_per_s']:,.0f} | "
+            f"{r['p50_ms']:.2f} | {r['p99_ms']:.2f} | {over} | {share} |"
+        )
+    lines += ["", f"Machine: {cpu_name()}; {versions()}.", ""]
+    return "\n".join(lines)
+
+
+def write(out: Path, rows: list[dict[str, Any]], task: str) -> None:
+    """server_load.csv and server_load.md in ``out``."""
+    from ..tables import write_csv
+
+    write_csv(out / "server_load.csv", rows, COLUMNS)
+    (out / "server_load.md").write_text(markdown(rows, task))
