@@ -11,7 +11,7 @@ OUT    ?= results
 FIGURES ?= ../shared/THESIS_FIGURES.md
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train build-scale demo results throughput scale trainers policies evaluation test test-rust test-python lint clean
+.PHONY: help venv build build-train build-scale build-all demo results throughput scale trainers policies evaluation server test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -32,6 +32,9 @@ build-train: venv  ## The same, with the train extra (torch, stable-baselines3: 
 
 build-scale: venv  ## The same, with the scale extra too (Ray RLlib and Tune: under 1 GB)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train,scale
+
+build-all: venv  ## Every extra: test, train, scale and server (dm_env_rpc, gRPC)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train,scale,server
 
 demo: build  ## Set up, print the hover trim, write the force sweep and fly the benchmark into $(OUT)/
 	$(VENV)/bin/flapmav trim
@@ -69,7 +72,11 @@ evaluation: build-train  ## Score the study and the baselines (videos into $(OUT
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 
-test: build-scale test-rust test-python  ## Set up (train and scale extras included), then run cargo test and pytest
+server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process (a minute) into training/results/server; refresh the README
+	$(VENV)/bin/flapmav bench-server --out training/results/server
+	$(PY) training/update_readme.py
+
+test: build-all test-rust test-python  ## Set up (every extra), then run cargo test and pytest (the server's Rust client included)
 
 test-rust:
 	cargo test --release

@@ -496,7 +496,7 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     the same returns, bit for bit."""
 
     def _init_arrays(self, num_envs: int, obs_dim: int, action_dim: int, autoreset_mode: AutoresetMode | str, copy: bool) -> None:
-        self.num_envs = num_envs
+        self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
         self.copy = copy
         self.autoreset_mode = AutoresetMode(autoreset_mode)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
@@ -534,11 +534,20 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             raise ValueError(f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}")
         return mask
 
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets every sub-environment (seed: an int s seeds sub-environment i with s + i, or
+        one seed each), or those of ``options["reset_mask"]``."""
+        raise NotImplementedError
+
     def step_arrays(self, actions: np.ndarray) -> None:
         """Steps the batch into the internal arrays (observations, rewards, flags, the info
         table and the final observations) and builds nothing else: the fast path under
         :meth:`step` and the SB3 adapter. The arrays are overwritten by the next step."""
         raise NotImplementedError
+
+    def frames(self, indices: list[int] | None = None) -> list[np.ndarray]:
+        """The frame of each sub-environment (of those in ``indices``); empty without a render mode."""
+        return []
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         stepped = ~self._done

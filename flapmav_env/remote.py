@@ -179,8 +179,9 @@ class RemoteVectorEnv(ArrayVectorEnv):
         **config: Any,
     ):
         self.address, self.task = address, task
-        self._connection = RemoteConnection(address, token=token, root_certificates=root_certificates, timeout_s=timeout_s)
         self._world: str | None = None
+        self._connection: RemoteConnection | None = None  # so that close() works on a half-made env
+        self._connection = RemoteConnection(address, token=token, root_certificates=root_certificates, timeout_s=timeout_s)
         try:
             self._world = self._send(pb.CreateWorldRequest(settings=world_settings(task, num_envs, autoreset_name(autoreset_mode), config))).world_name
             specs = self._send(pb.JoinWorldRequest(world_name=self._world)).specs
@@ -190,12 +191,11 @@ class RemoteVectorEnv(ArrayVectorEnv):
         n, action_dim = specs.actions[wire.ACTION_UID].shape
         obs_dim = specs.observations[wire.OBSERVATION_UID["observation"]].shape[1]
         self._init_arrays(n, obs_dim, action_dim, autoreset_mode, copy)
-        self._action_dim = action_dim
         names = ["observation", "reward", "terminated", "truncated", *(f"info.{f}" for f in INFO_FIELDS)]
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             names.append("final_observation")
         self._requested = [wire.OBSERVATION_UID[name] for name in names]
-        self._targets = {
+        self._targets: dict[int, np.ndarray] = {
             wire.OBSERVATION_UID["observation"]: self._obs,
             wire.OBSERVATION_UID["final_observation"]: self._final_obs,
             wire.OBSERVATION_UID["reward"]: self._reward,
@@ -205,12 +205,14 @@ class RemoteVectorEnv(ArrayVectorEnv):
         }
 
     def _send(self, request: Any) -> Any:
+        assert self._connection is not None
         try:
             return self._connection.send(request)
         except DmEnvRpcError as err:
             raise _python_error(err) from None
 
     def _exchange(self, envelope: pb.EnvironmentRequest, field_name: str) -> Any:
+        assert self._connection is not None
         try:
             return self._connection.exchange(envelope, field_name)
         except DmEnvRpcError as err:
@@ -240,7 +242,7 @@ class RemoteVectorEnv(ArrayVectorEnv):
     def step_arrays(self, actions: np.ndarray) -> None:
         if self.closed:
             raise RuntimeError("step() after close(): make a new environment")
-        a = _actions(actions, (self.num_envs, self._action_dim))
+        a = _actions(actions, (self.num_envs, self.action_dim))
         envelope = pb.EnvironmentRequest()
         wire.pack(a, envelope.step.actions[wire.ACTION_UID])  # built in place, not copied
         envelope.step.requested_observations[:] = self._requested
@@ -250,6 +252,8 @@ class RemoteVectorEnv(ArrayVectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Leaves and destroys the world, and closes the connection."""
+        if self._connection is None:
+            return
         try:
             if self._world is not None:
                 self._send(pb.LeaveWorldRequest())
@@ -269,7 +273,7 @@ class RemoteEnv(gym.Env[np.ndarray, np.ndarray]):
     def __init__(self, address: str = DEFAULT_ADDRESS, task: str = DEFAULT_TASK, **kwargs: Any):
         self._venv = RemoteVectorEnv(address, task, 1, autoreset_mode=AutoresetMode.DISABLED, **kwargs)
         self.address, self.task = address, task
-        self.observation_space, self.action_space = spaces(self._venv._obs.shape[1], self._venv.single_action_space.shape[0])
+        self.observation_space, self.action_space = spaces(self._venv.obs_dim, self._venv.action_dim)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
@@ -278,7 +282,7 @@ class RemoteEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         venv = self._venv
-        venv.step_arrays(_actions(action, self.action_space.shape).reshape(1, -1))
+        venv.step_arrays(_actions(action, (venv.action_dim,)).reshape(1, -1))
         terminated, truncated = bool(venv._terminated[0]), bool(venv._truncated[0])
         return venv._obs[0].copy(), float(venv._reward[0]), terminated, truncated, dict(StepInfo(venv._info, 0, terminated or truncated))
 

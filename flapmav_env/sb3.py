@@ -25,7 +25,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from .envs import ENV_VERSION, FlapMavVectorEnv, step_infos
+from .envs import ENV_VERSION, REMOTE_ID, ArrayVectorEnv, FlapMavVectorEnv, step_infos
 
 
 def _task_of(env_id: str) -> str:
@@ -36,15 +36,26 @@ def _task_of(env_id: str) -> str:
     return task
 
 
+def _vector_env(env_id: str, num_envs: int, render_mode: str | None, threads: int, env_kwargs: dict[str, Any]) -> ArrayVectorEnv:
+    if env_id == REMOTE_ID:  # a task on a server: address=, task= and the task's arguments
+        if render_mode is not None:
+            raise ValueError(f"render_mode = {render_mode!r}: {REMOTE_ID} renders nothing")
+        from .remote import RemoteVectorEnv
+
+        return RemoteVectorEnv(num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+    return FlapMavVectorEnv(
+        _task_of(env_id), num_envs, autoreset_mode=AutoresetMode.SAME_STEP, render_mode=render_mode, threads=threads, **env_kwargs
+    )
+
+
 class FlapMavVecEnv(VecEnv):
-    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v4"``)."""
+    """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v4"``), in
+    this process, or on a server with ``"FlapMAV-Remote-v0"`` (``address=``, ``task=``)."""
 
     def __init__(self, env_id: str, num_envs: int, *, render_mode: str | None = None, threads: int = 0, **env_kwargs: Any):
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs)
-        self.venv = FlapMavVectorEnv(
-            _task_of(env_id), num_envs, autoreset_mode=AutoresetMode.SAME_STEP, render_mode=render_mode, threads=threads, **env_kwargs
-        )
+        self.venv = _vector_env(env_id, num_envs, render_mode, threads, self.env_kwargs)
         self.spec = gym.spec(env_id)  # VecMonitor logs its id
         self.render_mode = render_mode
         # Attributes set on some sub-environments only (set_attr with indices).
@@ -127,7 +138,12 @@ class FlapMavVecEnv(VecEnv):
 
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The actions of the hand-tuned baseline ("mim" or "scfm") on raw observations."""
-        return self.venv.baseline_actions(controller, obs)
+        return self._local("baseline_actions").baseline_actions(controller, obs)
+
+    def _local(self, what: str) -> FlapMavVectorEnv:
+        if not isinstance(self.venv, FlapMavVectorEnv):
+            raise TypeError(f"{what} runs in process only: {self.env_id} steps on a server")
+        return self.venv
 
 
 class _SubEnv:
@@ -156,4 +172,4 @@ class _SubEnv:
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on this sub-environment's ``obs``."""
-        return self._env.venv.baseline_actions(controller, np.asarray(obs, dtype=np.float32).reshape(1, -1))[0]
+        return self._env.baseline_actions(controller, np.asarray(obs, dtype=np.float32).reshape(1, -1))[0]

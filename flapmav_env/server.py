@@ -57,6 +57,8 @@ import ipaddress
 import itertools
 import logging
 import secrets
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -174,9 +176,8 @@ class World:
         self.lock = threading.Lock()
         self.joined_by: int | None = None
         self.starting = True  # the next step starts a sequence
-        n, d = env.num_envs, env.single_observation_space.shape[0]
-        self.action_shape = (n, env.single_action_space.shape[0])
-        self.specs = wire.specs(n, d, self.action_shape[1])
+        self.action_shape = (env.num_envs, env.action_dim)
+        self.specs = wire.specs(env.num_envs, env.obs_dim, env.action_dim)
         self.destroyed = False
 
     def reset(self, settings: Mapping[str, pb.Tensor]) -> None:
@@ -231,6 +232,7 @@ class World:
 
     def _observation(self, uid: int, out: pb.Tensor) -> None:
         env, name = self.env, wire.OBSERVATION_NAMES[uid - 1]
+        value: np.ndarray
         if name == "observation":
             value = env._obs
         elif name == "final_observation":
@@ -360,8 +362,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
                 )
             except (ValueError, TypeError) as err:
                 raise _invalid(f"setting: {err}") from None
-            obs_dim = env.single_observation_space.shape[0]
-            if (size := wire.response_bytes(num_envs, obs_dim)) > limits.max_message_bytes:
+            if (size := wire.response_bytes(num_envs, env.obs_dim)) > limits.max_message_bytes:
                 raise RequestError(
                     code_pb2.RESOURCE_EXHAUSTED,
                     f"setting 'num_envs' = {num_envs}: a step's response could take {size} bytes, over max_message_bytes = {limits.max_message_bytes}",
@@ -403,8 +404,8 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         with world.lock:
             try:
                 world.step(request, out)
-            except ValueError as err:  # the environments' own check of the actions
-                raise _invalid(f"action {wire.ACTION_NAME!r}: {err}") from None
+            except ValueError as err:  # the environments' own checks (of the actions, of an ended episode)
+                raise _invalid(str(err)) from None
 
     def _reset(self, conn: _Connection, request: pb.ResetRequest, out: pb.ResetResponse) -> None:
         world = self._joined(conn, "Reset")
@@ -583,3 +584,55 @@ def serve(
     grpc_server.start()
     host = address.rsplit(":", 1)[0]
     return Server(grpc_server, servicer, f"{host}:{port}", security.tls_cert is not None)
+
+
+_READY_TIMEOUT_S = 60.0
+
+
+class ServerProcess:
+    """``flapmav serve`` as a subprocess (by default on a free loopback port; ``args``: more
+    flags), for benchmarks and tests: ``address`` once it is ready; a context manager that
+    stops it (SIGTERM, then SIGKILL) by its id on exit."""
+
+    def __init__(self, *args: str, address: str = "127.0.0.1:0"):
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "flapmav_env", "serve", "--address", address, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        self.address = self._ready()
+
+    def _ready(self) -> str:
+        assert self.process.stdout is not None
+        found: list[str] = []
+
+        def read() -> None:
+            line = self.process.stdout.readline() if self.process.stdout else ""
+            found.append(line)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        reader.join(_READY_TIMEOUT_S)
+        line = found[0] if found else ""
+        if "ready on " not in line:
+            self.stop()
+            raise RuntimeError(f"flapmav serve did not report ready within {_READY_TIMEOUT_S:g} s (got {line!r})")
+        return line.split("ready on ", 1)[1].split()[0]
+
+    def stop(self) -> int:
+        """Stops the server; its exit status."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(10)
+        return self.process.returncode
+
+    def __enter__(self) -> ServerProcess:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.stop()

@@ -74,7 +74,7 @@ def _varint(n: int) -> bytes:
             return bytes(out)
 
 
-def pack(array: np.ndarray, out: pb.Tensor | None = None) -> pb.Tensor:
+def pack(array: Any, out: pb.Tensor | None = None) -> pb.Tensor:
     """A NumPy array as a dm_env_rpc ``Tensor`` of its dtype and shape: a new one, or
     written into ``out`` (an empty tensor, such as a new entry of a response's map)."""
     array = np.asarray(array)
@@ -99,7 +99,7 @@ def unpack(tensor: pb.Tensor) -> Any:
     dtype = _FAST.get(tensor.WhichOneof("payload") or "")
     if dtype is None:
         return tensor_utils.unpack_tensor(tensor)
-    flat = np.array(getattr(tensor, tensor.WhichOneof("payload")).array, dtype=dtype)  # the buffer, copied once
+    flat: np.ndarray = np.array(getattr(tensor, tensor.WhichOneof("payload")).array, dtype=dtype)  # the buffer, copied once
     return tensor_utils.reshape_array(flat, tensor.shape)
 
 

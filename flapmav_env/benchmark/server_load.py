@@ -21,8 +21,6 @@ Every process the benchmark starts is stopped by its id at the end, whatever hap
 from __future__ import annotations
 
 import multiprocessing as mp
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..envs import FlapMavVectorEnv, env_id_of, task_of
+from ..server import ServerProcess
 from .throughput import cpu_name, versions
 
 #: The columns of server_load.csv.
@@ -46,7 +45,6 @@ COLUMNS = (
     "share_of_in_process",
 )
 WARMUP_STEPS = 20
-READY_TIMEOUT_S = 60.0
 
 
 def _actions(rng: np.random.Generator, steps: int, shape: tuple[int, int]) -> np.ndarray:
@@ -73,7 +71,7 @@ def _remote_client(address: str, task: str, vehicles: int, steps: int, seed: int
 
     env = RemoteVectorEnv(address, task, vehicles, timeout_s=60.0)
     try:
-        actions = _actions(np.random.default_rng(seed), steps, (vehicles, env.single_action_space.shape[0]))
+        actions = _actions(np.random.default_rng(seed), steps, (vehicles, env.action_dim))
         results.put((seed, *_drive(env, actions, barrier)))
     finally:
         env.close()
@@ -103,7 +101,7 @@ def in_process(task: str, clients: int, vehicles: int, steps: int) -> dict[str, 
 
     def client(i: int) -> None:
         env = FlapMavVectorEnv(task_of(task), vehicles, threads=1)
-        actions = _actions(np.random.default_rng(i), steps, (vehicles, env.single_action_space.shape[0]))
+        actions = _actions(np.random.default_rng(i), steps, (vehicles, env.action_dim))
         runs[i] = _drive(env, actions, barrier)
 
     threads = [threading.Thread(target=client, args=(i,)) for i in range(clients)]
@@ -112,54 +110,6 @@ def in_process(task: str, clients: int, vehicles: int, steps: int) -> dict[str, 
     for t in threads:
         t.join()
     return _summary("in process", clients, vehicles, steps, runs)
-
-
-class ServerProcess:
-    """``flapmav serve`` on a free loopback port, as a subprocess; a context manager that
-    stops it (SIGTERM, then SIGKILL) by its id on exit."""
-
-    def __init__(self, *args: str):
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "flapmav_env", "serve", "--address", "127.0.0.1:0", *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-        )
-        self.address = self._ready()
-
-    def _ready(self) -> str:
-        assert self.process.stdout is not None
-        found: list[str] = []
-
-        def read() -> None:
-            line = self.process.stdout.readline() if self.process.stdout else ""
-            found.append(line)
-
-        reader = threading.Thread(target=read, daemon=True)
-        reader.start()
-        reader.join(READY_TIMEOUT_S)
-        line = found[0] if found else ""
-        if "ready on " not in line:
-            self.stop()
-            raise RuntimeError(f"flapmav serve did not report ready within {READY_TIMEOUT_S:g} s (got {line!r})")
-        return line.split("ready on ", 1)[1].split()[0]
-
-    def stop(self) -> int:
-        """Stops the server; its exit status."""
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(10)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(10)
-        return self.process.returncode
-
-    def __enter__(self) -> ServerProcess:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.stop()
 
 
 def remote(address: str, task: str, clients: int, vehicles: int, steps: int, timeout_s: float) -> dict[str, Any]:

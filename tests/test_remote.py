@@ -1,0 +1,251 @@
+"""flapmav_env.remote: the Gymnasium envs over a server equal the local ones bit for bit,
+pass Gymnasium's checker, train under SB3 and RLlib, work under dm_env_rpc's own
+dm_env adaptor, and fail with a clear error, never a hang, when the server dies, stops
+answering or restarts.
+
+Servers listen on 127.0.0.1 only and are stopped by the tests that started them, by id.
+Needs the ``server`` extra (and ``train``, ``scale`` for the trainers); `make test` installs them."""
+
+import os
+import signal
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("dm_env_rpc")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from flapmav_env import FlapMavEnv, FlapMavVectorEnv  # noqa: E402
+from flapmav_env.envs import REMOTE_ID  # noqa: E402
+from flapmav_env.remote import RemoteConnection, RemoteEnv, RemoteVectorEnv  # noqa: E402
+from flapmav_env.server import ServerProcess  # noqa: E402
+from tests.servers import HOVER, running  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def server():
+    with running() as s:
+        yield s
+
+
+def assert_same(got, want):
+    for g, w in zip(got[:4], want[:4]):
+        assert np.array_equal(g, w) and np.asarray(g).dtype == np.asarray(w).dtype
+    assert got[4].keys() == want[4].keys()
+    for key, value in want[4].items():
+        if isinstance(value, np.ndarray) and value.dtype == object:  # final_obs
+            assert all(np.array_equal(a, b) for a, b in zip(got[4][key], value) if b is not None)
+        elif isinstance(value, dict):  # final_info
+            assert value.keys() == got[4][key].keys()
+            for k in value:
+                assert np.array_equal(got[4][key][k], value[k]), k
+        else:
+            assert np.array_equal(got[4][key], value) and got[4][key].dtype == value.dtype, key
+
+
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_the_remote_vector_env_equals_the_local_one_bit_for_bit(server, mode):
+    kwargs = {"duration_s": 0.3, "w_energy": 4.0, "init_lateral": True, "params": {"m_body": 0.0041}}
+    local = FlapMavVectorEnv("Hover", 6, autoreset_mode=mode, **kwargs)
+    remote = RemoteVectorEnv(server.address, HOVER, 6, autoreset_mode=mode, **kwargs)
+    try:
+        assert remote.single_observation_space == local.single_observation_space
+        assert remote.single_action_space == local.single_action_space
+        for seed in (11, [5, 4, 3, 2, 1, 0]):
+            got, want = remote.reset(seed=seed), local.reset(seed=seed)
+            assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+            rng = np.random.default_rng(0)
+            ended = 0
+            for _ in range(40):  # two episodes and more of 0.3 s, with the autoreset between
+                a = rng.uniform(-0.6, 0.6, (6, 5)).astype(np.float32)
+                want = local.step(a)
+                assert_same(remote.step(a), want)
+                ended += int(np.count_nonzero(want[2] | want[3]))
+            assert ended >= 6
+    finally:
+        remote.close()
+
+
+def test_reset_masks_under_disabled_autoreset_equal_the_local_ones(server):
+    local = FlapMavVectorEnv("Square", 3, autoreset_mode="Disabled", duration_s=0.1)
+    remote = RemoteVectorEnv(server.address, "FlapMAV-Square-v4", 3, autoreset_mode="Disabled", duration_s=0.1)
+    try:
+        assert np.array_equal(remote.reset(seed=2)[0], local.reset(seed=2)[0])
+        a = np.zeros((3, 5), np.float32)
+        while not local._truncated.all():  # to the end of every episode
+            assert_same(remote.step(a), local.step(a))
+        mask = np.array([True, False, True])
+        got = remote.reset(seed=[7, 8, 9], options={"reset_mask": mask})
+        assert np.array_equal(got[0], local.reset(seed=[7, 8, 9], options={"reset_mask": mask})[0])
+        with pytest.raises(ValueError) as near:  # vehicle 1 was not reset
+            local.step(a)
+        with pytest.raises(ValueError) as far:
+            remote.step(a)
+        assert str(far.value) == str(near.value)
+        remote.reset(seed=[0, 1, 0], options={"reset_mask": ~mask})
+        local.reset(seed=[0, 1, 0], options={"reset_mask": ~mask})
+        assert_same(remote.step(a), local.step(a))
+    finally:
+        remote.close()
+
+
+def test_the_remote_env_equals_the_local_one_and_passes_the_checker(server):
+    local = FlapMavEnv("Circle", duration_s=0.2)
+    remote = RemoteEnv(server.address, "FlapMAV-Circle-v4", duration_s=0.2)
+    try:
+        check_env(remote, skip_render_check=True)
+        for seed in (0, 1):
+            o1, _ = remote.reset(seed=seed)
+            o2, _ = local.reset(seed=seed)
+            assert np.array_equal(o1, o2)
+            rng = np.random.default_rng(seed)
+            done = False
+            while not done:
+                a = rng.uniform(-0.5, 0.5, 5).astype(np.float32)
+                got, want = remote.step(a), local.step(a)
+                assert np.array_equal(got[0], want[0]) and got[1:4] == want[1:4] and got[4] == want[4]
+                done = want[2] or want[3]
+    finally:
+        remote.close()
+
+
+def test_the_registered_id_makes_both(server):
+    env = gym.make(REMOTE_ID, address=server.address, task=HOVER)
+    venv = gym.make_vec(REMOTE_ID, num_envs=3, vectorization_mode="vector_entry_point", address=server.address, task=HOVER)
+    try:
+        assert env.reset(seed=0)[0].shape == (FlapMavEnv().observation_space.shape[0],)
+        assert venv.reset(seed=0)[0].shape == (3, FlapMavEnv().observation_space.shape[0])
+        assert server.servicer.world_count >= 2
+    finally:
+        env.close()
+        venv.close()
+
+
+def test_errors_read_as_the_local_envs_do(server):
+    with pytest.raises(ValueError, match="w_energy"):
+        RemoteVectorEnv(server.address, HOVER, 2, w_energy=-1.0)
+    with pytest.raises(ValueError, match="'task'"):
+        RemoteVectorEnv(server.address, "FlapMAV-Nope-v4", 2)
+    venv = RemoteVectorEnv(server.address, HOVER, 2)
+    try:
+        venv.reset(seed=0)
+        with pytest.raises(ValueError, match="NaN"):
+            venv.step(np.full((2, 5), np.nan, np.float32))
+        with pytest.raises(ValueError, match="shape"):
+            venv.step(np.zeros((3, 5), np.float32))
+        with pytest.raises(ValueError, match="all its vehicles or none"):
+            venv.reset(seed=[1, None])
+        venv.step(np.zeros((2, 5), np.float32))  # still fine
+    finally:
+        venv.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        venv.step(np.zeros((2, 5), np.float32))
+
+
+def test_a_dead_server_is_a_clear_error_and_a_restarted_one_serves_again():
+    with ServerProcess() as first:
+        address = first.address
+        venv = RemoteVectorEnv(address, HOVER, 4, timeout_s=10)
+        venv.reset(seed=0)
+        venv.step(np.zeros((4, 5), np.float32))
+        first.process.kill()  # no clean shutdown
+        first.process.wait(10)
+        started = time.monotonic()
+        with pytest.raises(ConnectionError, match=f"lost the flapmav server at {address}"):
+            venv.step(np.zeros((4, 5), np.float32))
+        assert time.monotonic() - started < 10
+        venv.close()  # after the server is gone: no error, no hang
+    with pytest.raises(ConnectionError, match="no flapmav server answered"):
+        RemoteVectorEnv(address, HOVER, 4, timeout_s=1)
+    with ServerProcess(address=address) as second:  # the same port, a new server
+        venv = RemoteVectorEnv(second.address, HOVER, 4, timeout_s=10)
+        local = FlapMavVectorEnv("Hover", 4)
+        assert np.array_equal(venv.reset(seed=0)[0], local.reset(seed=0)[0])
+        venv.close()
+
+
+def test_a_server_that_stops_answering_times_out():
+    with ServerProcess() as frozen:
+        venv = RemoteVectorEnv(frozen.address, HOVER, 2, timeout_s=1.0)
+        venv.reset(seed=0)
+        os.kill(frozen.process.pid, signal.SIGSTOP)
+        try:
+            started = time.monotonic()
+            with pytest.raises(TimeoutError, match="did not answer within timeout_s = 1.0 s"):
+                venv.step(np.zeros((2, 5), np.float32))
+            assert time.monotonic() - started < 5
+        finally:
+            os.kill(frozen.process.pid, signal.SIGCONT)
+        venv.close()
+
+
+def test_dm_env_rpcs_own_adaptor_flies_a_world(server):
+    from dm_env_rpc.v1 import dm_env_adaptor
+
+    from flapmav_env import wire
+
+    connection = RemoteConnection(server.address)
+    try:
+        env, world = dm_env_adaptor.create_and_join_world(
+            connection, create_world_settings={"task": HOVER, "num_envs": np.int64(3), "seed": np.int64(0)}, join_world_settings={}
+        )
+        first = env.reset()  # a Reset without a seed: the streams the creation seeded go on
+        local = FlapMavVectorEnv("Hover", 3)
+        local.reset(seed=0)
+        assert np.array_equal(first.observation["observation"], local.reset()[0])
+        a = np.full((3, 5), 0.2, np.float32)
+        step = env.step({wire.ACTION_NAME: a})
+        local.step_arrays(a)
+        assert np.array_equal(step.observation["observation"], local._obs)
+        assert np.array_equal(step.reward, local._reward)
+        assert np.array_equal(step.observation["info"]["energy_J"], local._info[:, 4])
+        env.close()
+    finally:
+        connection.close()
+
+
+def test_sb3_trains_through_the_remote_vector_env(server, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from flapmav_env.sb3 import FlapMavVecEnv
+
+    venv = VecNormalize(FlapMavVecEnv(REMOTE_ID, 4, address=server.address, task=HOVER, duration_s=0.2))
+    local = VecNormalize(FlapMavVecEnv(HOVER, 4, duration_s=0.2))
+    models = []
+    for env in (venv, local):
+        model = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu")
+        model.learn(256)
+        models.append(model)
+        env.close()
+    remote_params, local_params = (m.policy.state_dict() for m in models)
+    assert all(np.array_equal(remote_params[k].numpy(), local_params[k].numpy()) for k in local_params)  # the same training, bit for bit
+
+
+def test_rllib_trains_through_the_remote_vector_env(server):
+    pytest.importorskip("ray")
+    import ray
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.tune.registry import register_env
+
+    address = server.address
+    register_env("flapmav-remote-test", lambda ctx: RemoteVectorEnv(address, HOVER, ctx["num_envs"], duration_s=0.2))
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
+    try:
+        config = (
+            PPOConfig()
+            .environment("flapmav-remote-test")
+            .env_runners(num_env_runners=0, num_envs_per_env_runner=4, gym_env_vectorize_mode="vector_entry_point")
+            .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
+        )
+        algo = config.build_algo()
+        result = algo.train()
+        algo.stop()
+    finally:
+        ray.shutdown()
+    assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 128
+    assert np.isfinite(result["env_runners"]["episode_return_mean"])
