@@ -84,9 +84,11 @@ test-rust:
 test-python:
 	$(PY) -m pytest -q
 
-lint:  ## clippy, rustfmt and the stub check
+lint:  ## clippy, rustfmt and the stub check (the server's Rust client too)
 	cargo clippy --workspace --all-targets -- -D warnings
 	cargo fmt --check
+	cargo clippy --locked --manifest-path rust/flapmav-client/Cargo.toml -- -D warnings
+	cargo fmt --check --manifest-path rust/flapmav-client/Cargo.toml
 	$(PY) -m mypy.stubtest flapmav_env._core
 
 clean:  ## Remove build products and the virtual environment
