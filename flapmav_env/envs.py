@@ -185,6 +185,12 @@ def env_id_of(task: str) -> str:
     return f"FlapMAV-{task}-v{ENV_VERSION}"
 
 
+def flown_env_id(env_id: str, env_kwargs: Mapping[str, Any]) -> str:
+    """The id of the environment a run flies: ``env_id``, or for ``FlapMAV-Remote-v0`` the
+    ``task`` it flies on the server (an environment's id too)."""
+    return str(env_kwargs.get("task", env_id_of("Hover"))) if env_id == REMOTE_ID else env_id
+
+
 def task_of(env_id: str) -> str:
     """The task of a flapmav environment id of this version, e.g. ``"Hover"``."""
     ids = {env_id_of(task): task for task in TASKS}

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from .config import EnvConfig
-from .envs import FlapMavVectorEnv, task_of
+from .envs import FlapMavVectorEnv, flown_env_id, task_of
 from .flight import with_roll_loop
 from .policies import ACTUATION, BaselinePolicy
 from .tables import write_csv
@@ -108,7 +108,7 @@ def policy_name(meta: dict[str, Any]) -> str:
     env_cfg = meta["config"].get("env", {})
     actuation = env_cfg.get("actuation", _DEFAULTS["actuation"])
     controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
-    task = task_of(meta["env_id"])
+    task = task_of(flown_env_id(meta["env_id"], env_cfg))
     notes = [task] if task != "RandomWaypoints" else []
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")

@@ -44,7 +44,7 @@ import numpy as np
 from gymnasium.vector import VectorWrapper
 from gymnasium.wrappers.utils import RunningMeanStd
 
-from .envs import FlapMavVectorEnv, task_of
+from .envs import REMOTE_ID, ArrayVectorEnv, FlapMavVectorEnv, task_of
 
 #: The name the creator is registered under (``config.environment(ENV_NAME, ...)``).
 ENV_NAME = "flapmav"
@@ -64,6 +64,13 @@ def runner_seeds(seed: int, worker_index: int, num_envs: int) -> list[int]:
     ]
 
 
+def _runner_seed(seed: int | list[int | None] | None, worker_index: int, num_envs: int) -> int | list[int | None] | None:
+    # RLlib hands runner w the seed s + w; the stream key is (s + w, w, i), unique per vehicle.
+    if isinstance(seed, (int, np.integer)):
+        return list(runner_seeds(int(seed), worker_index, num_envs))
+    return seed
+
+
 class RunnerVectorEnv(FlapMavVectorEnv):
     """:class:`flapmav_env.envs.FlapMavVectorEnv` for one env runner: an int seed given to
     ``reset`` seeds the vehicles with :func:`runner_seeds` for this ``worker_index``."""
@@ -75,11 +82,22 @@ class RunnerVectorEnv(FlapMavVectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        if isinstance(seed, (int, np.integer)):
-            # RLlib hands runner w the seed s + w; the stream key is (s + w, w, i), unique per vehicle.
-            seeds: list[int | None] = list(runner_seeds(int(seed), self.worker_index, self.num_envs))
-            return super().reset(seed=seeds, options=options)
-        return super().reset(seed=seed, options=options)
+        return super().reset(seed=_runner_seed(seed, self.worker_index, self.num_envs), options=options)
+
+
+def remote_runner_env(num_envs: int, *, worker_index: int = 0, **kwargs: Any) -> ArrayVectorEnv:
+    """A :class:`flapmav_env.remote.RemoteVectorEnv` for one env runner (``kwargs``:
+    ``address``, ``task`` and the task's arguments), seeded as :class:`RunnerVectorEnv` is:
+    a runner may fly its vehicles on a server (the ``server`` extra)."""
+    from .remote import RemoteVectorEnv
+
+    class RemoteRunnerVectorEnv(RemoteVectorEnv):
+        def reset(
+            self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+        ) -> tuple[np.ndarray, dict[str, Any]]:
+            return super().reset(seed=_runner_seed(seed, worker_index, self.num_envs), options=options)
+
+    return RemoteRunnerVectorEnv(num_envs=num_envs, **kwargs)
 
 
 class ScaledReward(VectorWrapper):
@@ -91,7 +109,7 @@ class ScaledReward(VectorWrapper):
     (:func:`log_raw_return`). Each runner keeps its own statistics; they scale the learning
     signal only, never what is evaluated."""
 
-    def __init__(self, env: FlapMavVectorEnv, gamma: float, clip: float = 10.0, epsilon: float = 1e-8):
+    def __init__(self, env: ArrayVectorEnv, gamma: float, clip: float = 10.0, epsilon: float = 1e-8):
         super().__init__(env)
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"gamma = {gamma} must be in (0, 1]")
@@ -127,20 +145,25 @@ class ScaledReward(VectorWrapper):
         return obs, scaled.astype(reward.dtype), terminated, truncated, info
 
 
-def make_runner_env(config: Mapping[str, Any]) -> FlapMavVectorEnv | ScaledReward:
+def make_runner_env(config: Mapping[str, Any]) -> ArrayVectorEnv | ScaledReward:
     """The creator to register with ``ray.tune.register_env``. ``config`` is RLlib's
     ``EnvContext``: the ``env_config`` (``task``, default "Hover", and any environment
     argument), with ``num_envs`` from RLlib; the runner's ``worker_index`` is read from it
     (an attribute of ``EnvContext``) or from the key of that name. A ``scale_reward`` entry
-    (``{"gamma": ..., "clip": ...}``) wraps the env in :class:`ScaledReward`."""
+    (``{"gamma": ..., "clip": ...}``) wraps the env in :class:`ScaledReward`. With
+    ``server = True`` the vehicles fly on a server (:func:`remote_runner_env`: ``address``,
+    and ``task`` an environment's id)."""
     settings = dict(config)
     worker = getattr(config, "worker_index", settings.get("worker_index", 0))
     for key in ("worker_index", "num_workers", "remote", "vector_index"):  # EnvContext's own, if any
         settings.pop(key, None)
-    task = settings.pop("task", "Hover")
     num_envs = settings.pop("num_envs", 1)
     scale = settings.pop("scale_reward", None)
-    env = RunnerVectorEnv(task, num_envs, worker_index=worker, **settings)
+    env: ArrayVectorEnv
+    if settings.pop("server", False):
+        env = remote_runner_env(num_envs, worker_index=worker, **settings)
+    else:
+        env = RunnerVectorEnv(settings.pop("task", "Hover"), num_envs, worker_index=worker, **settings)
     return ScaledReward(env, **scale) if scale else env
 
 
@@ -216,7 +239,10 @@ def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0
     ppo.pop("policy_kwargs", None)
     policy = _policy(cfg)
     norm = {**sb3_normalize_defaults(), **cfg["normalize"]}
-    env_config: dict[str, Any] = {"task": task_of(cfg["env_id"]), **cfg["env"]}
+    if cfg["env_id"] == REMOTE_ID:  # on a server: address, task (an id) and its arguments
+        env_config: dict[str, Any] = {"server": True, **cfg["env"]}
+    else:
+        env_config = {"task": task_of(cfg["env_id"]), **cfg["env"]}
     if norm["norm_reward"]:
         env_config["scale_reward"] = {"gamma": norm["gamma"], "clip": norm["clip_reward"], "epsilon": norm["epsilon"]}
     clip_obs = norm["clip_obs"]

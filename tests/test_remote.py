@@ -9,6 +9,7 @@ Needs the ``server`` extra (and ``train``, ``scale`` for the trainers); `make te
 import os
 import signal
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +24,8 @@ from flapmav_env.envs import REMOTE_ID  # noqa: E402
 from flapmav_env.remote import RemoteConnection, RemoteEnv, RemoteVectorEnv  # noqa: E402
 from flapmav_env.server import ServerProcess  # noqa: E402
 from tests.servers import HOVER, running  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -229,23 +232,45 @@ def test_sb3_trains_through_the_remote_vector_env(server, tmp_path):
 def test_rllib_trains_through_the_remote_vector_env(server):
     pytest.importorskip("ray")
     import ray
-    from ray.rllib.algorithms.ppo import PPOConfig
-    from ray.tune.registry import register_env
 
-    address = server.address
-    register_env("flapmav-remote-test", lambda ctx: RemoteVectorEnv(address, HOVER, ctx["num_envs"], duration_s=0.2))
-    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False, _node_ip_address="127.0.0.1")
+    from flapmav_env import rllib
+    from flapmav_env.config import ppo_config
+    from tests.training.small import OVERRIDES
+
+    remote = [f"env_id={REMOTE_ID!r}", f"env.address={server.address!r}", f"env.task={HOVER!r}"]
+    cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", [*OVERRIDES, *remote])
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
-        config = (
-            PPOConfig()
-            .environment("flapmav-remote-test")
-            .env_runners(num_env_runners=0, num_envs_per_env_runner=4, gym_env_vectorize_mode="vector_entry_point")
-            .training(train_batch_size_per_learner=128, minibatch_size=64, num_epochs=1)
-        )
-        algo = config.build_algo()
+        algo = rllib.build_algorithm(cfg, seed=0)  # training/train_rllib.py's own path
         result = algo.train()
         algo.stop()
     finally:
         ray.shutdown()
-    assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 128
-    assert np.isfinite(result["env_runners"]["episode_return_mean"])
+    assert result["env_runners"]["num_env_steps_sampled_lifetime"] >= 256
+    assert np.isfinite(result["learners"]["default_policy"]["total_loss"])
+
+
+def test_remote_runner_envs_seed_like_local_runners(server):
+    from flapmav_env import rllib
+
+    for worker in (0, 3):
+        local = rllib.make_runner_env({"task": "Hover", "num_envs": 4, "worker_index": worker})
+        remote = rllib.make_runner_env({"server": True, "address": server.address, "task": HOVER, "num_envs": 4, "worker_index": worker})
+        try:
+            assert np.array_equal(remote.reset(seed=5 + worker)[0], local.reset(seed=5 + worker)[0])
+        finally:
+            remote.close()
+
+
+def test_train_ppo_trains_on_a_server_and_evaluate_scores_it_as_its_task(server, tmp_path, run_train):
+    pytest.importorskip("stable_baselines3")
+    import json
+
+    from flapmav_env.evaluation import learned_agent
+
+    remote = ["--set", f"env_id={REMOTE_ID!r}", "--set", f"env.address={server.address!r}", "--set", f"env.task={HOVER!r}"]
+    run_train(tmp_path / "run", 1024, *remote)
+    meta = json.loads((tmp_path / "run" / "train_meta.json").read_text())
+    assert meta["env_id"] == REMOTE_ID
+    agent = learned_agent(tmp_path / "run")
+    assert agent.name == "PPO-MIM w2 (Hover)" and "address" not in agent.env_kwargs
