@@ -191,7 +191,7 @@ class RemoteVectorEnv(ArrayVectorEnv):
         n, action_dim = specs.actions[wire.ACTION_UID].shape
         obs_dim = specs.observations[wire.OBSERVATION_UID["observation"]].shape[1]
         self._init_arrays(n, obs_dim, action_dim, autoreset_mode, copy)
-        names = ["observation", "reward", "terminated", "truncated", *(f"info.{f}" for f in INFO_FIELDS)]
+        names = ["observation", "reward", "terminated", "truncated", "info_table"]
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             names.append("final_observation")
         self._requested = [wire.OBSERVATION_UID[name] for name in names]
@@ -201,7 +201,7 @@ class RemoteVectorEnv(ArrayVectorEnv):
             wire.OBSERVATION_UID["reward"]: self._reward,
             wire.OBSERVATION_UID["terminated"]: self._terminated,
             wire.OBSERVATION_UID["truncated"]: self._truncated,
-            **{wire.OBSERVATION_UID[f"info.{f}"]: self._info[:, j] for j, f in enumerate(INFO_FIELDS)},
+            wire.OBSERVATION_UID["info_table"]: self._info,
         }
 
     def _send(self, request: Any) -> Any:

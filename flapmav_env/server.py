@@ -245,6 +245,8 @@ class World:
             value = env._terminated
         elif name == "truncated":
             value = env._truncated
+        elif name == "info_table":
+            value = env._info
         else:
             value = env._info[:, _INFO_COLUMN[name]].astype(wire.OBSERVATION_DTYPE[name])
         wire.pack(value, out)

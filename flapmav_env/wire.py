@@ -13,9 +13,11 @@ uid  name                   dtype    shape    meaning
 4    terminated             bool     [N]      the episode ended by losing control
 5    truncated              bool     [N]      the episode ended at the end of the maneuver
 6    final_observation      float32  [N, D]   the last observation of an episode that ended (SAME_STEP)
-7..  info.<field>           per      [N]      the info table's fields (``INFO_FIELDS``): float64, bool or
-                            field             int64, as ``INFO_KIND`` says; episode fields are 0 where no
-                                              episode ended
+7    info_table             float64  [N, F]   the info table, a column per field of ``INFO_FIELDS`` (the
+                                              envs' info, in one tensor: what the Python client asks for)
+8..  info.<field>           per      [N]      each field of the info table alone: float64, bool or int64,
+                            field             as ``INFO_KIND`` says; episode fields are 0 where no episode
+                                              ended
 ===  =====================  =======  =======  =============================================================
 
 The packing of floats, doubles and bools writes NumPy's bytes into the protobuf wire format
@@ -44,6 +46,7 @@ OBSERVATION_NAMES: tuple[str, ...] = (
     "terminated",
     "truncated",
     "final_observation",
+    "info_table",
     *(f"info.{name}" for name in INFO_FIELDS),
 )
 OBSERVATION_UID: dict[str, int] = {name: uid for uid, name in enumerate(OBSERVATION_NAMES, start=1)}
@@ -56,6 +59,7 @@ OBSERVATION_DTYPE: dict[str, Any] = {
     "terminated": np.bool_,
     "truncated": np.bool_,
     "final_observation": np.float32,
+    "info_table": np.float64,
     **{f"info.{name}": _INFO_DTYPE[INFO_KIND[name]] for name in INFO_FIELDS},
 }
 # Packed arrays whose wire form is NumPy's little-endian bytes: the Tensor's field name and
@@ -114,7 +118,7 @@ def observation_specs(num_envs: int, obs_dim: int) -> dict[int, pb.TensorSpec]:
     """The specs of the observations by uid (the table above)."""
     specs = {}
     for name, uid in OBSERVATION_UID.items():
-        shape = [num_envs, obs_dim] if name in ("observation", "final_observation") else [num_envs]
+        shape = {"observation": [num_envs, obs_dim], "final_observation": [num_envs, obs_dim], "info_table": [num_envs, len(INFO_FIELDS)]}.get(name, [num_envs])
         spec = pb.TensorSpec(name=name, shape=shape, dtype=tensor_utils.np_type_to_data_type(OBSERVATION_DTYPE[name]))
         if name == "discount":
             tensor_spec_utils.set_bounds(spec, minimum=0.0, maximum=1.0)
@@ -129,5 +133,5 @@ def specs(num_envs: int, obs_dim: int, action_dim: int) -> pb.ActionObservationS
 
 def response_bytes(num_envs: int, obs_dim: int) -> int:
     """An upper bound of the size of a step's response with every observation requested."""
-    per_vehicle = 2 * 4 * obs_dim + 8 * 2 + 2 + 10 * len(INFO_FIELDS)  # floats, doubles, bools, varint int64s
+    per_vehicle = 2 * 4 * obs_dim + 8 * 2 + 2 + 8 * len(INFO_FIELDS) + 10 * len(INFO_FIELDS)  # floats, doubles, bools, the table, varint int64s
     return num_envs * per_vehicle + 64 * len(OBSERVATION_NAMES) + 64

@@ -84,6 +84,7 @@ def test_the_first_step_returns_the_reset_and_the_next_steps_equal_the_local_bat
             assert np.array_equal(got["reward"], local._reward)
             assert np.array_equal(got["truncated"], local._truncated) and np.array_equal(got["terminated"], local._terminated)
             assert np.array_equal(got["discount"], np.where(local._terminated, 0.0, 1.0))
+            assert np.array_equal(got["info_table"], local._info)
             for j, field in enumerate(INFO_FIELDS):
                 assert np.array_equal(got[f"info.{field}"].astype(np.float64), local._info[:, j]), field
             ended |= bool(local._truncated.any())

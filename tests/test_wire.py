@@ -59,7 +59,7 @@ def test_the_specs_give_every_observation_its_dtype_and_shape():
         name = wire.OBSERVATION_NAMES[uid - 1]
         assert spec.name == name and wire.OBSERVATION_UID[name] == uid
         assert tensor_utils.data_type_to_np_type(spec.dtype) == np.dtype(wire.OBSERVATION_DTYPE[name])
-        assert list(spec.shape) == ([4, 35] if name.endswith("observation") else [4])
+        assert list(spec.shape) == {"observation": [4, 35], "final_observation": [4, 35], "info_table": [4, len(INFO_FIELDS)]}.get(name, [4])
     for field in INFO_FIELDS:
         kind = {"float": np.float64, "bool": np.bool_, "int": np.int64}[INFO_KIND[field]]
         assert wire.OBSERVATION_DTYPE[f"info.{field}"] is kind

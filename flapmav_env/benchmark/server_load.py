@@ -11,6 +11,13 @@ stepped in process.
   :class:`flapmav_env.envs.FlapMavVectorEnv` of ``vehicles`` vehicles stepped on one thread
   (the Rust step releases the GIL, so the threads step side by side, as the server's worlds do).
 
+- **handling**: the server's servicer called in process, without gRPC, on the same Step
+  requests a client sends (unpacking the action, stepping the world, packing every
+  observation the Gymnasium client asks for): what the server spends per request.
+- **no-op**: one client sending ``steps`` LeaveWorld requests while joined to nothing, which
+  the server answers at once: the round trip of the gRPC stream and dm_env_rpc's envelopes
+  alone, the floor under every remote Step.
+
 Each case gives the vehicle-steps per second over all clients (from the common start to the
 last client's end), and each request's latency at the client (the time of one Step: p50 and
 p99 over all requests). The server's **overhead** is the remote case's p50 latency minus the
@@ -133,10 +140,73 @@ def remote(address: str, task: str, clients: int, vehicles: int, steps: int, tim
     return _summary("remote", clients, vehicles, steps, [r[1:] for r in runs])
 
 
+def no_op(address: str, requests: int) -> dict[str, Any]:
+    """The round trip of a request the server answers without work (LeaveWorld, joined to nothing)."""
+    from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
+
+    from ..remote import RemoteConnection
+
+    with RemoteConnection(address) as conn:
+        for _ in range(WARMUP_STEPS):
+            conn.send(pb.LeaveWorldRequest())
+        latencies = np.empty(requests)
+        start = time.perf_counter()
+        for k in range(requests):
+            t = time.perf_counter()
+            conn.send(pb.LeaveWorldRequest())
+            latencies[k] = time.perf_counter() - t
+        row = _summary("no-op request", 1, 0, requests, [(start, time.perf_counter(), latencies)])
+    row["vehicle_steps_per_s"] = None
+    return row
+
+
+def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
+    """The servicer's own time per Step request, called in process (no gRPC)."""
+    from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
+
+    from .. import wire
+    from ..remote import world_settings
+    from ..server import Servicer, _Connection
+
+    servicer, conn = Servicer(), _Connection(0, None, "in process")
+
+    def send(**request: Any) -> Any:
+        response = servicer.respond(conn, pb.EnvironmentRequest(**request))
+        if response.WhichOneof("payload") == "error":
+            raise RuntimeError(response.error.message)
+        return response
+
+    name = send(create_world=pb.CreateWorldRequest(settings=world_settings(task, vehicles, "next_step", {}))).create_world.world_name
+    send(join_world=pb.JoinWorldRequest(world_name=name))
+    send(step=pb.StepRequest())
+    names = ["observation", "reward", "terminated", "truncated", "info_table"]  # what RemoteVectorEnv asks
+    uids = [wire.OBSERVATION_UID[n] for n in names]
+    action_dim = servicer._worlds[name].action_shape[1]
+    actions = _actions(np.random.default_rng(0), WARMUP_STEPS + steps, (vehicles, action_dim))
+    requests = []
+    for a in actions:
+        request = pb.EnvironmentRequest()
+        wire.pack(a, request.step.actions[wire.ACTION_UID])
+        request.step.requested_observations[:] = uids
+        requests.append(request)
+    for request in requests[:WARMUP_STEPS]:
+        servicer.respond(conn, request)
+    latencies = np.empty(steps)
+    start = time.perf_counter()
+    for k, request in enumerate(requests[WARMUP_STEPS:]):
+        t = time.perf_counter()
+        servicer.respond(conn, request)
+        latencies[k] = time.perf_counter() - t
+    row = _summary("handling (no gRPC)", 1, vehicles, steps, [(start, time.perf_counter(), latencies)])
+    servicer._disconnect(conn)
+    return row
+
+
 def run(task: str = env_id_of("Hover"), clients: tuple[int, ...] = (1, 8), vehicles: int = 64, steps: int = 1000, timeout_s: float = 600.0) -> list[dict[str, Any]]:
-    """The rows of the benchmark: in process and remote, for each number of clients."""
-    rows = []
+    """The rows of the benchmark: the no-op floor and the server's handling, then in
+    process and remote for each number of clients."""
     with ServerProcess() as server:
+        rows = [no_op(server.address, steps), handling(task, vehicles, steps)]
         for n in clients:
             local = in_process(task, n, vehicles, steps)
             far = remote(server.address, task, n, vehicles, steps, timeout_s)
@@ -149,14 +219,15 @@ def run(task: str = env_id_of("Hover"), clients: tuple[int, ...] = (1, 8), vehic
 def markdown(rows: list[dict[str, Any]], task: str) -> str:
     """The table of the README's Server section."""
     lines = [
-        f"| mode ({task}) | clients | vehicles each | steps each | vehicle-steps/s | p50 (ms) | p99 (ms) | p50 overhead (ms) | throughput, % of in process |",
+        f"| mode ({task}) | clients | vehicles each | requests each | vehicle-steps/s | p50 (ms) | p99 (ms) | p50 overhead (ms) | throughput, % of in process |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         over = "—" if r["overhead_p50_ms"] is None else f"{r['overhead_p50_ms']:.2f}"
         share = "—" if r["share_of_in_process"] is None else f"{100 * r['share_of_in_process']:.0f} %"
+        rate = "—" if r["vehicle_steps_per_s"] is None else f"{r['vehicle_steps_per_s']:,.0f}"
         lines.append(
-            f"| {r['mode']} | {r['clients']} | {r['vehicles']} | {r['steps']:,} | {r['vehicle_steps_per_s']:,.0f} | "
+            f"| {r['mode']} | {r['clients']} | {r['vehicles']} | {r['steps']:,} | {rate} | "
             f"{r['p50_ms']:.2f} | {r['p99_ms']:.2f} | {over} | {share} |"
         )
     lines += ["", f"Machine: {cpu_name()}; {versions()}.", ""]

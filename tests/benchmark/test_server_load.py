@@ -17,9 +17,10 @@ def test_both_modes_are_measured_tabled_and_written(tmp_path, capsys):
     assert main(["bench-server", "--out", str(tmp_path), "--clients", "1", "2", "--vehicles", "4", "--steps", "30"]) == 0
     text = (tmp_path / "server_load.md").read_text()
     assert "| remote | 2 | 4 | 30 |" in text and "| in process | 1 | 4 | 30 |" in text and "Machine:" in text
+    assert "| no-op request | 1 | 0 | 30 | — |" in text and "| handling (no gRPC) | 1 | 4 | 30 |" in text
     rows = list(open(tmp_path / "server_load.csv"))
-    assert rows[0].strip() == ",".join(server_load.COLUMNS) and len(rows) == 5
-    for line in rows[1:]:
+    assert rows[0].strip() == ",".join(server_load.COLUMNS) and len(rows) == 7
+    for line in rows[2:]:
         cells = dict(zip(server_load.COLUMNS, line.strip().split(",")))
         assert float(cells["vehicle_steps_per_s"]) > 0 and 0 < float(cells["p50_ms"]) <= float(cells["p99_ms"])
         if cells["mode"] == "remote":
