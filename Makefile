@@ -72,8 +72,9 @@ evaluation: build-train  ## Score the study and the baselines (videos into $(OUT
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 
-server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process (a minute) into training/results/server; refresh the README
-	$(VENV)/bin/flapmav bench-server --out training/results/server
+server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process, and the Rust client (two minutes) into training/results/server; refresh the README
+	FLAPMAV_PYTHON=$(abspath $(PY)) cargo build --release --locked --quiet --manifest-path rust/flapmav-client/Cargo.toml
+	$(VENV)/bin/flapmav bench-server --out training/results/server --rust-client rust/flapmav-client/target/release/flapmav-client
 	$(PY) training/update_readme.py
 
 test: build-all test-rust test-python  ## Set up (every extra), then run cargo test and pytest (the server's Rust client included)

@@ -82,3 +82,13 @@ def test_the_rust_client_reports_a_refusal(client):
     with running() as server:
         r = subprocess.run([str(client), "--address", server.address, "--task", "FlapMAV-Nope-v4"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "refused (google.rpc code 3)" in r.stderr and "'task'" in r.stderr
+
+
+def test_the_load_benchmark_times_the_rust_client(client):
+    from flapmav_env.benchmark import server_load
+
+    with running() as server:
+        row = server_load.rust(client, server.address, HOVER, 4, 20, timeout_s=60)
+        assert server.servicer.world_count == 0
+    assert row["mode"] == "remote, Rust client" and row["steps"] == 20
+    assert row["vehicle_steps_per_s"] > 0 and 0 < row["p50_ms"] <= row["p99_ms"]

@@ -14,6 +14,9 @@ stepped in process.
 - **handling**: the server's servicer called in process, without gRPC, on the same Step
   requests a client sends (unpacking the action, stepping the world, packing every
   observation the Gymnasium client asks for): what the server spends per request.
+- **Rust client** (with ``rust_client``, the path of a built ``rust/flapmav-client``): one
+  client in Rust stepping the same size of world for ``steps`` steps (the observations,
+  rewards and flags, no info): the server's cost with a client that costs almost nothing.
 - **no-op**: one client sending ``steps`` LeaveWorld requests while joined to nothing, which
   the server answers at once: the round trip of the gRPC stream and dm_env_rpc's envelopes
   alone, the floor under every remote Step.
@@ -28,6 +31,7 @@ Every process the benchmark starts is stopped by its id at the end, whatever hap
 from __future__ import annotations
 
 import multiprocessing as mp
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -202,9 +206,37 @@ def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
     return row
 
 
-def run(task: str = env_id_of("Hover"), clients: tuple[int, ...] = (1, 8), vehicles: int = 64, steps: int = 1000, timeout_s: float = 600.0) -> list[dict[str, Any]]:
+def rust(client: Path, address: str, task: str, vehicles: int, steps: int, timeout_s: float) -> dict[str, Any]:
+    """The Rust client's own timing of its Steps (its last line: p50, p99 and total, in ms)."""
+    args = [str(client), "--address", address, "--task", task, "--num-envs", str(vehicles), "--steps", str(steps), "--quiet"]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)
+    if r.returncode != 0:
+        raise RuntimeError(f"{client} failed: {r.stderr.strip()}")
+    words = next(line for line in r.stdout.splitlines() if line.startswith("latency_ms")).split()
+    timing = dict(zip(words[1::2], map(float, words[2::2])))
+    return {
+        "mode": "remote, Rust client",
+        "clients": 1,
+        "vehicles": vehicles,
+        "steps": steps,
+        "vehicle_steps_per_s": vehicles * steps / (timing["total"] / 1e3),
+        "p50_ms": timing["p50"],
+        "p99_ms": timing["p99"],
+        "overhead_p50_ms": None,
+        "share_of_in_process": None,
+    }
+
+
+def run(
+    task: str = env_id_of("Hover"),
+    clients: tuple[int, ...] = (1, 8),
+    vehicles: int = 64,
+    steps: int = 1000,
+    timeout_s: float = 600.0,
+    rust_client: Path | None = None,
+) -> list[dict[str, Any]]:
     """The rows of the benchmark: the no-op floor and the server's handling, then in
-    process and remote for each number of clients."""
+    process and remote for each number of clients, and the Rust client if given."""
     with ServerProcess() as server:
         rows = [no_op(server.address, steps), handling(task, vehicles, steps)]
         for n in clients:
@@ -213,6 +245,11 @@ def run(task: str = env_id_of("Hover"), clients: tuple[int, ...] = (1, 8), vehic
             far["overhead_p50_ms"] = far["p50_ms"] - local["p50_ms"]
             far["share_of_in_process"] = far["vehicle_steps_per_s"] / local["vehicle_steps_per_s"]
             rows += [local, far]
+            if n == 1 and rust_client is not None:
+                row = rust(rust_client, server.address, task, vehicles, steps, timeout_s)
+                row["overhead_p50_ms"] = row["p50_ms"] - local["p50_ms"]
+                row["share_of_in_process"] = row["vehicle_steps_per_s"] / local["vehicle_steps_per_s"]
+                rows.append(row)
     return rows
 
 

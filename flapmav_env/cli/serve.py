@@ -97,6 +97,7 @@ def add_parsers(add: Any, finite: Any) -> None:
     b.add_argument("--clients", type=int, nargs="+", default=[1, 8], metavar="N", help="concurrent clients, one case each (default 1 8)")
     b.add_argument("--vehicles", type=int, default=64, metavar="N", help="vehicles per client's world (default 64)")
     b.add_argument("--steps", type=int, default=1000, metavar="N", help="Step requests per client (default 1000)")
+    b.add_argument("--rust-client", type=Path, metavar="PATH", help="also time the Rust client (a built rust/flapmav-client binary) with one world")
 
 
 def cmd_bench_server(args: argparse.Namespace) -> None:
@@ -110,7 +111,9 @@ def cmd_bench_server(args: argparse.Namespace) -> None:
     if any(n < 1 for n in args.clients):
         raise CliError(f"--clients = {args.clients} must all be in the allowed range [1, inf)")
     task_of(args.task)  # a ValueError names the allowed ids
-    rows = server_load.run(args.task, tuple(args.clients), args.vehicles, args.steps)
+    if args.rust_client is not None and not Path(args.rust_client).is_file():
+        raise CliError(f"--rust-client = {str(args.rust_client)!r} is not a file (cargo build --release --manifest-path rust/flapmav-client/Cargo.toml)")
+    rows = server_load.run(args.task, tuple(args.clients), args.vehicles, args.steps, rust_client=args.rust_client)
     out = Path(args.out)
     server_load.write(out, rows, args.task)
     print((out / "server_load.md").read_text(), end="")
