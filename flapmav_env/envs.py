@@ -7,7 +7,8 @@ N vehicles in Rust in one call with the GIL released. Both run the same Rust cod
 single environments and one vector of N step alike, observation for observation. Both
 take ``render_mode`` (None, ``"rgb_array"`` or ``"human"``; the frames are
 :mod:`flapmav_env.render`'s). A process that has not imported this package makes them by
-their module id, ``"flapmav_env:FlapMAV-Hover-v4"``.
+their module id, ``"flapmav_env:FlapMAV-Hover-v4"``. ``FlapMAV-Remote-v0`` flies any of
+them on a server (``flapmav serve``; :mod:`flapmav_env.remote`), returning the same bits.
 
 RandomWaypoints, the task of the generalist policies, draws a new reference every episode
 (``random_path`` in the core's ``env::batch``): three episodes in four a 3-D path through 3

@@ -44,7 +44,7 @@ from google.rpc import code_pb2
 from gymnasium.vector import AutoresetMode
 
 from . import wire
-from .envs import INFO_FIELDS, ArrayVectorEnv, StepInfo, _actions, autoreset_name, env_id_of, spaces
+from .envs import ArrayVectorEnv, StepInfo, _actions, autoreset_name, env_id_of, spaces
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 DEFAULT_TASK = env_id_of("Hover")

@@ -274,3 +274,41 @@ def test_train_ppo_trains_on_a_server_and_evaluate_scores_it_as_its_task(server,
     assert meta["env_id"] == REMOTE_ID
     agent = learned_agent(tmp_path / "run")
     assert agent.name == "PPO-MIM w2 (Hover)" and "address" not in agent.env_kwargs
+
+
+def test_eight_clients_at_once_each_fly_their_own_world_exactly():
+    """The load of the issue (8 clients x 64 vehicles x 1,000 steps) against a served
+    process, as a test of correctness: every client's every observation equals the local
+    env's under its own seed and actions. Bounded: each call has a 60 s deadline."""
+    import threading
+
+    clients, vehicles, steps = 8, 64, 1000
+    failures = []
+
+    def fly(i, address):
+        try:
+            rng = np.random.default_rng(100 + i)
+            remote = RemoteVectorEnv(address, HOVER, vehicles, timeout_s=60, duration_s=1.0)
+            local = FlapMavVectorEnv("Hover", vehicles, threads=1, duration_s=1.0)
+            try:
+                same = np.array_equal(remote.reset(seed=i)[0], local.reset(seed=i)[0])
+                for _ in range(steps):
+                    a = rng.uniform(-0.5, 0.5, (vehicles, 5)).astype(np.float32)
+                    remote.step_arrays(a)
+                    local.step_arrays(a)
+                    same &= np.array_equal(remote._obs, local._obs) and np.array_equal(remote._reward, local._reward)
+                if not same:
+                    failures.append(f"client {i} differs from its local env")
+            finally:
+                remote.close()
+        except Exception as e:  # reported below, with the client
+            failures.append(f"client {i}: {e!r}")
+
+    with ServerProcess() as server:
+        threads = [threading.Thread(target=fly, args=(i, server.address)) for i in range(clients)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(300)
+        assert not any(t.is_alive() for t in threads)
+    assert failures == []
