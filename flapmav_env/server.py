@@ -31,7 +31,8 @@ themselves by the autoreset mode, so the world's state stays RUNNING. **Reset** 
 **Ownership and limits.** A world belongs to the connection (the ``Process`` stream) that
 created it, and is destroyed when that connection ends, whether it left cleanly or not; a
 world or connection idle longer than ``idle_timeout_s`` is dropped too. Any connection may
-join a world by its name, which is random and unguessable, but only one at a time. The
+join a world by its name, which is random and unguessable, but only one at a time; only its
+owner destroys it, and only its owner or the connection joined to it resets it. The
 server caps the concurrent connections, the worlds, the vehicles per world and the message
 size (:class:`Limits`).
 
@@ -418,6 +419,8 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
     def _reset_world(self, conn: _Connection, request: pb.ResetWorldRequest, out: pb.ResetWorldResponse) -> None:
         with self._lock:
             world = self._world(request.world_name)
+            if conn.id not in (world.owner, world.joined_by):
+                raise RequestError(code_pb2.PERMISSION_DENIED, f"world_name = {request.world_name!r} belongs to another connection")
         with world.lock:
             world.reset(request.settings)
 

@@ -147,6 +147,13 @@ def test_requests_out_of_place_are_refused_with_the_protocols_status():
         err = refused(conn, pb.StepRequest(requested_observations=[999]))
         assert "999" in err.message
         assert "no action" in refused(conn, pb.StepRequest()).message
+        err = refused(conn, pb.ResetRequest(settings={"sed": wire.pack(np.int64(1))}))
+        assert err.code == code_pb2.INVALID_ARGUMENT and "'sed'" in err.message
+        err = refused(conn, pb.ResetRequest(settings={"reset_mask": wire.pack(np.array([True]))}))
+        assert "reset_mask" in err.message and "[2]" in err.message
+        from google.protobuf import any_pb2
+
+        assert refused(conn, any_pb2.Any()).code == code_pb2.UNIMPLEMENTED  # extensions
 
 
 @pytest.mark.parametrize(
@@ -252,8 +259,10 @@ def test_a_world_is_joined_by_one_connection_and_destroyed_by_its_own():
         name, _ = joined(owner)
         assert refused(other, pb.JoinWorldRequest(world_name=name)).code == code_pb2.FAILED_PRECONDITION
         assert refused(other, pb.DestroyWorldRequest(world_name=name)).code == code_pb2.PERMISSION_DENIED
+        assert refused(other, pb.ResetWorldRequest(world_name=name)).code == code_pb2.PERMISSION_DENIED
         owner.send(pb.LeaveWorldRequest())
         other.send(pb.JoinWorldRequest(world_name=name))  # free again: anyone may join it
+        other.send(pb.ResetWorldRequest(world_name=name))  # and reset it while joined
         assert refused(owner, pb.DestroyWorldRequest(world_name=name)).code == code_pb2.FAILED_PRECONDITION
         other.send(pb.LeaveWorldRequest())
         owner.send(pb.DestroyWorldRequest(world_name=name))
