@@ -83,6 +83,15 @@ DEFAULT_ADDRESS = "127.0.0.1:50051"
 #: Environment arguments a client may not set (see the module docs).
 RESERVED = ("render_mode", "threads", "copy", "gains")
 _INFO_COLUMN = {f"info.{name}": j for j, name in enumerate(INFO_FIELDS)}
+#: The vector env's array that each observation sends as it is.
+_ARRAY_OF = {
+    "observation": "_obs",
+    "final_observation": "_final_obs",
+    "reward": "_reward",
+    "terminated": "_terminated",
+    "truncated": "_truncated",
+    "info_table": "_info",
+}
 
 
 @dataclass(frozen=True)
@@ -234,20 +243,10 @@ class World:
     def _observation(self, uid: int, out: pb.Tensor) -> None:
         env, name = self.env, wire.OBSERVATION_NAMES[uid - 1]
         value: np.ndarray
-        if name == "observation":
-            value = env._obs
-        elif name == "final_observation":
-            value = env._final_obs
-        elif name == "reward":
-            value = env._reward
+        if name in _ARRAY_OF:
+            value = getattr(env, _ARRAY_OF[name])
         elif name == "discount":
             value = np.where(env._terminated, 0.0, 1.0)
-        elif name == "terminated":
-            value = env._terminated
-        elif name == "truncated":
-            value = env._truncated
-        elif name == "info_table":
-            value = env._info
         else:
             value = env._info[:, _INFO_COLUMN[name]].astype(wire.OBSERVATION_DTYPE[name])
         wire.pack(value, out)
