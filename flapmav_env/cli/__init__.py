@@ -4,7 +4,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 
 - ``flapmav forces``: stroke averages of one wing (the right one), body fixed (:mod:`.model`).
 - ``flapmav trim``: the hover stiffness k_op (:mod:`.model`).
-- ``flapmav sweep``: lift, thrust and lateral force over log10(k_rot) x psi0, as CSV and plots (:mod:`.sweep`).
+- ``flapmav sweep``: lift, thrust, lateral force and power over MIM's plane (log10(k_rot) x psi0) and SCFM's (frequency x split), and the cost of a unit of force, as CSV and plots (:mod:`.sweep`).
 - ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot (:mod:`.flights`).
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
@@ -31,7 +31,7 @@ from .. import _core
 from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
 from ..evaluation import EVAL_SEEDS, MANEUVER_TASKS
 from ..flight import CONTROLLERS, MANEUVERS
-from ..sweep import SweepGrid
+from ..sweep import ScfmGrid, SweepGrid
 from .common import CliError
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
@@ -103,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = add("trim", cmd_trim, "The hover stiffness k_op: two wings lift one body weight, stiff side of the peak.")
     t.add_argument("--json", action="store_true", help="print one JSON object")
 
-    s = add("sweep", cmd_sweep, "Lift, thrust and lateral force over log10(k_rot) x psi0: CSV and PNG plots.")
+    s = add("sweep", cmd_sweep, "Lift, thrust, lateral force and power over MIM's plane (log10(k_rot) x psi0) and SCFM's (frequency x split), and what a unit of force costs each: CSV, tables and PNG plots.")
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     grid = SweepGrid()
     s.add_argument("--log10-krot-min", type=_finite, default=grid.log10_krot_min, metavar="X", help=f"default {grid.log10_krot_min:g}")
@@ -111,6 +111,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--n-krot", type=int, default=grid.n_krot, metavar="N", help=f"grid points in k_rot (default {grid.n_krot})")
     s.add_argument("--psi0-max-deg", type=_finite, default=grid.psi0_max_deg, metavar="D", help=f"psi0 spans +-D (default {grid.psi0_max_deg:g})")
     s.add_argument("--n-psi0", type=int, default=grid.n_psi0, metavar="N", help=f"grid points in psi0 (default {grid.n_psi0})")
+    scfm = ScfmGrid()
+    s.add_argument("--frequency-hz-min", type=_finite, default=scfm.frequency_hz_min, metavar="F", help=f"SCFM plane: lowest stroke frequency (default {scfm.frequency_hz_min:g})")
+    s.add_argument("--frequency-hz-max", type=_finite, default=scfm.frequency_hz_max, metavar="F", help=f"SCFM plane: highest stroke frequency (default {scfm.frequency_hz_max:g})")
+    s.add_argument("--n-frequency", type=int, default=scfm.n_frequency, metavar="N", help=f"SCFM plane: grid points in frequency (default {scfm.n_frequency})")
+    s.add_argument("--split-min", type=_finite, default=scfm.split_min, metavar="S", help=f"SCFM plane: smallest split delta (default {scfm.split_min:g})")
+    s.add_argument("--split-max", type=_finite, default=scfm.split_max, metavar="S", help=f"SCFM plane: largest split delta (default {scfm.split_max:g})")
+    s.add_argument("--n-split", type=int, default=scfm.n_split, metavar="N", help=f"SCFM plane: grid points in split (default {scfm.n_split})")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
     fl = add("fly", cmd_fly, "Fly one maneuver with a baseline controller.")

@@ -1,30 +1,29 @@
-"""The pictures of the force sweep (``flapmav sweep``): heatmaps over the grid, and the two
-cross-sections through hover."""
+"""The pictures of the force sweeps (``flapmav sweep``): the forces over each plane (MIM's
+k_rot x psi0, SCFM's frequency x split), the cross-sections through hover, and the stroke
+power over both planes."""
 
 from __future__ import annotations
 
-import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ..sweep import FORCES, Sections, SweepGrid
+from ..sweep import FORCES, Line, Plane
 from . import pyplot
 
 
-def plot_heatmaps(grid: SweepGrid, data: dict[str, np.ndarray], weight: float, k_op: float, path: Path) -> Path:
-    """Lift, thrust and lateral force of one wing (in body weights: ``data`` divided by
-    ``weight``) over the grid, the hover trim ``k_op`` marked."""
+def plot_heatmaps(plane: Plane, weight: float, path: Path) -> Path:
+    """Lift, thrust and lateral force of one wing (in body weights: ``plane.data`` divided
+    by ``weight``) over the plane, hover marked and the hover lift (0.5 bw) drawn."""
     plt = pyplot()
-    x = grid.log10_krot()
-    psi0_deg = grid.psi0_deg()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
     for ax, (key, label) in zip(axes, FORCES):
-        z = data[key] / weight
+        z = plane.data[key] / weight
         lim = np.abs(z).max() if key != "lift_N" else None
         mesh = ax.pcolormesh(
-            x,
-            psi0_deg,
+            plane.x,
+            plane.y,
             z,
             shading="nearest",
             cmap="viridis" if lim is None else "RdBu_r",
@@ -32,9 +31,9 @@ def plot_heatmaps(grid: SweepGrid, data: dict[str, np.ndarray], weight: float, k
             vmax=lim,
         )
         if key == "lift_N":
-            ax.contour(x, psi0_deg, z, levels=[0.5], colors="w", linewidths=1.2)
-        ax.plot([math.log10(k_op)], [0.0], "k*", ms=10, label=f"hover: k_op = {k_op:.3e}")
-        ax.set(xlabel="log10(k_rot / (N m/rad))", ylabel="psi0 (deg)", title=f"{label} of one wing (bw)")
+            ax.contour(plane.x, plane.y, z, levels=[0.5], colors="w", linewidths=1.2)
+        ax.plot([plane.hover[0]], [plane.hover[1]], "k*", ms=10, label=plane.hover_label)
+        ax.set(xlabel=plane.x_label, ylabel=plane.y_label, title=f"{plane.name}: {label} of one wing (bw)")
         fig.colorbar(mesh, ax=ax)
     axes[0].legend(loc="upper right", fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -43,23 +42,36 @@ def plot_heatmaps(grid: SweepGrid, data: dict[str, np.ndarray], weight: float, k
     return path
 
 
-def plot_sections(sections: Sections, weight: float, path: Path) -> Path:
-    """The two cross-sections through hover (psi0 = 0 against k_rot, k_rot = k_op against
-    psi0), forces of one wing in body weights."""
+def plot_sections(lines: Sequence[Line], weight: float, path: Path) -> Path:
+    """Cross-sections through hover, side by side: the forces of one wing in body weights."""
     plt = pyplot()
-    k_op = sections.k_op
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
-    for key, label in FORCES:
-        ax1.plot(sections.log10_krot, sections.along_krot[key] / weight, label=label)
-        ax2.plot(sections.psi0_deg, sections.along_psi0[key] / weight, label=label)
-    ax1.axvline(math.log10(k_op), color="k", ls=":", label="k_op")
-    ax1.axhline(0.5, color="grey", lw=0.8)
-    ax1.set(xlabel="log10(k_rot / (N m/rad))", ylabel="force of one wing (bw)", title="psi0 = 0")
-    ax2.axvline(0.0, color="k", ls=":")
-    ax2.set(xlabel="psi0 (deg)", ylabel="force of one wing (bw)", title=f"k_rot = k_op = {k_op:.3e} N m/rad")
-    for ax in (ax1, ax2):
+    fig, axes = plt.subplots(1, len(lines), figsize=(6 * len(lines), 4.2), constrained_layout=True, squeeze=False)
+    for ax, line in zip(axes[0], lines):
+        for key, label in FORCES:
+            ax.plot(line.x, line.data[key] / weight, label=label)
+        ax.axvline(line.hover_x, color="k", ls=":", label="hover")
+        ax.axhline(0.5, color="grey", lw=0.8)
+        ax.set(xlabel=line.x_label, ylabel="force of one wing (bw)", title=line.title)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_power(planes: Sequence[Plane], weight: float, path: Path) -> Path:
+    """The stroke power of one wing (W) over each plane, with the hover-lift line (0.5 bw)
+    along which the vehicle can hold its weight, and hover marked."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, len(planes), figsize=(6.5 * len(planes), 4.4), constrained_layout=True, squeeze=False)
+    for ax, plane in zip(axes[0], planes):
+        mesh = ax.pcolormesh(plane.x, plane.y, plane.data["stroke_power_W"], shading="nearest", cmap="magma")
+        ax.contour(plane.x, plane.y, plane.data["lift_N"] / weight, levels=[0.5], colors="c", linewidths=1.2)
+        ax.plot([plane.hover[0]], [plane.hover[1]], "w*", ms=10, label=plane.hover_label)
+        ax.set(xlabel=plane.x_label, ylabel=plane.y_label, title=f"{plane.name}: stroke power of one wing (W); cyan: lift 0.5 bw")
+        ax.legend(loc="upper right", fontsize=8)
+        fig.colorbar(mesh, ax=ax)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
