@@ -13,6 +13,7 @@ __all__ = [
     "AUTORESET_MODES",
     "BASELINE_ACTUATION",
     "CONTROLLERS",
+    "CYCLE_RESPONSE_FIELDS",
     "DEPRECATED_ENV_NAMES",
     "ENV_VERSION",
     "EXP_PER_SUBSTEP",
@@ -32,6 +33,7 @@ __all__ = [
     "Params",
     "StrokeAverages",
     "Trim",
+    "cycle_response",
     "fly",
     "hover_start",
     "instruction_set",
@@ -156,6 +158,24 @@ def stroke_average_batch(
     params: Params | None = None,
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float64]]: ...
+def cycle_response(
+    krot: float,
+    psi0: float | None = None,
+    *,
+    cycles: int,
+    filter: bool,
+    delta_k: npt.NDArray[np.float64] | None = None,
+    psi0_sines: npt.NDArray[np.float64] | None = None,
+    settle_cycles: int | None = None,
+    bias: float | None = None,
+    amplitude: float | None = None,
+    omega: float | None = None,
+    split: float | None = None,
+    params: Params | None = None,
+) -> dict[str, npt.NDArray[np.float64]]: ...
+
+CYCLE_RESPONSE_FIELDS: list[dict[str, str]]
+
 def trim(params: Params | None = None) -> Trim: ...
 def hover_start(params: Params | None = None) -> npt.NDArray[np.float64]: ...
 @final

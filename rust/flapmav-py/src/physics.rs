@@ -1,8 +1,9 @@
 //! One wing with the body fixed (stroke averages, the hover trim) and the vehicle's state.
 
+use flapmav_core::response::{CycleResponse, Excitation, ResponseSetup, Sine, SETTLE_CYCLES};
 use flapmav_core::vehicle::STATE_FIELDS;
 use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand};
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -70,6 +71,54 @@ fn stroke_average_batch<'py>(
     conv::columns(py, StrokeAverages::COLUMNS, &out)
 }
 
+fn sines(name: &str, rows: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<Vec<Sine>> {
+    let Some(rows) = rows else { return Ok(vec![]) };
+    let a = rows.as_array();
+    if a.ncols() != 3 {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "{name} must have 3 columns (amplitude, frequency_hz, phase), got shape {:?}",
+            a.shape()
+        )));
+    }
+    Ok(a.rows().into_iter().map(|r| Sine { amplitude: r[0], frequency_hz: r[1], phase: r[2] }).collect())
+}
+
+/// One wing's response, body fixed, to impedance commands moved about (krot, psi0) by sums
+/// of sines (`flapmav_core::response`): `delta_k` and `psi0_sines` are arrays of rows
+/// (amplitude, frequency_hz, phase) for log10(k_rot / krot) and psi0 - psi0; `filter`: through
+/// the impedance filter or around it. A dict of arrays, one per field of `CycleResponse`,
+/// one entry per recorded cycle. Stroke fields left as None take their nominal values.
+#[pyfunction]
+#[pyo3(signature = (krot, psi0 = None, *, cycles, filter, delta_k = None, psi0_sines = None, settle_cycles = None, bias = None, amplitude = None, omega = None, split = None, params = None))]
+#[allow(clippy::too_many_arguments)]
+fn cycle_response<'py>(
+    py: Python<'py>,
+    krot: f64,
+    psi0: Option<f64>,
+    cycles: u32,
+    filter: bool,
+    delta_k: Option<PyReadonlyArray2<'py, f64>>,
+    psi0_sines: Option<PyReadonlyArray2<'py, f64>>,
+    settle_cycles: Option<u32>,
+    bias: Option<f64>,
+    amplitude: Option<f64>,
+    omega: Option<f64>,
+    split: Option<f64>,
+    params: Option<&PyParams>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = or_default(params);
+    let setup = ResponseSetup {
+        operating: ImpedanceCommand::new(krot, psi0),
+        stroke: Stroke::nominal_except(&p, amplitude, omega, split, bias),
+        cycles,
+        settle_cycles: settle_cycles.unwrap_or(SETTLE_CYCLES),
+        filter,
+    };
+    let excitation = Excitation { delta_k: sines("delta_k", delta_k)?, psi0: sines("psi0_sines", psi0_sines)? };
+    let out = py.allow_threads(|| flapmav_core::response::cycle_response(&p, &setup, &excitation)).map_err(to_py)?;
+    conv::columns(py, CycleResponse::COLUMNS, &out)
+}
+
 /// Solves the hover trim k_op (MODEL.md §5).
 #[pyfunction]
 #[pyo3(signature = (params = None))]
@@ -94,6 +143,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTrim>()?;
     m.add_function(wrap_pyfunction!(stroke_average, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_average_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(cycle_response, m)?)?;
+    m.add("CYCLE_RESPONSE_FIELDS", conv::column_table(m.py(), CycleResponse::COLUMNS)?)?;
     m.add_function(wrap_pyfunction!(trim, m)?)?;
     m.add_function(wrap_pyfunction!(hover_start, m)?)?;
     m.add("STATE_FIELDS", conv::spans(m.py(), &STATE_FIELDS)?)?;
