@@ -44,6 +44,7 @@ demo: build  ## Set up, print the hover trim, write the force sweep and fly the 
 results: build  ## Regenerate the committed results that the README shows, and its tables
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
+	$(VENV)/bin/flapmav sysid --out training/results/sysid > /dev/null
 	@if [ -f $(FIGURES) ]; then $(VENV)/bin/flapmav thesis --figures $(FIGURES) --out training/results/thesis > /dev/null; \
 	else echo "skipped the thesis comparison: no $(FIGURES) (set FIGURES=path/to/THESIS_FIGURES.md)"; fi
 	$(PY) training/update_readme.py

@@ -42,6 +42,7 @@ identified gains at the lowest lines should agree with them.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -294,3 +295,26 @@ def identify(setup: SysidSetup, params: _core.Params, filters: tuple[bool, ...] 
                 }
             )
     return lines, models
+
+
+def models_markdown(models: Sequence[dict[str, Any]], setup: SysidSetup) -> str:
+    """The table of the README: each channel's fitted model beside the static slope."""
+    lines = [
+        "| channel | filter | K (bw per unit) | K (dB) | static slope | K / static | K_r (bw·s per unit) | pole (Hz) | fit error |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for m in models:
+        ratio = "—" if m["gain_vs_static"] is None else f"{m['gain_vs_static']:.4f}"
+        pole = f"{m['corner_hz']:.2f}" if m["corner_hz"] < 1000 else "> 1000"
+        lines.append(
+            f"| {m['channel']} | {m['filter']} | {m['gain_bw']:+.4f} | {m['gain_db']:.1f} | {m['static_slope_bw'] + 0.0:+.4f} | {ratio} | "
+            f"{m['rate_gain_bw_s']:+.4f} | {pole} | {m['fit_error_percent']:.1f} % |"
+        )
+    lines += [
+        "",
+        f"Inputs: δK = log10(k_rot / k_op) (1) and ψ0 (rad); outputs: lift and thrust of one wing (bw). Multisines of "
+        f"{setup.lines} lines each, {setup.f_min_hz:g} to {setup.f_max_hz:g} Hz, peaks {setup.delta_k_amplitude:g} and "
+        f"{setup.psi0_amplitude:g} rad, {setup.periods} periods of {setup.period_cycles} cycles. Model: (K + K_r s) / (τ s + 1).",
+        "",
+    ]
+    return "\n".join(lines)

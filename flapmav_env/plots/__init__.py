@@ -1,7 +1,8 @@
 """Pictures: every matplotlib figure of flapmav, written to PNG files.
 
 One module per subject: :mod:`.flight` (a flight's panels), :mod:`.bench` (energy per
-maneuver), :mod:`.sweep` (the force sweep), :mod:`.throughput` (the throughput
+maneuver), :mod:`.sweep` (the force sweeps), :mod:`.sysid` (the identified wing's Bode
+plots), :mod:`.throughput` (the throughput
 benchmark), :mod:`.learning` (learning curves) and :mod:`.pareto` (energy against tracking
 error of learned and hand-tuned agents). They draw data computed elsewhere
 (:mod:`flapmav_env.flight`, :mod:`flapmav_env.sweep`, :mod:`flapmav_env.benchmark`,

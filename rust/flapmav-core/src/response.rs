@@ -52,7 +52,10 @@ fn value(sines: &[Sine], t: f64) -> f64 {
 }
 
 fn rate(sines: &[Sine], t: f64) -> f64 {
-    sines.iter().map(|s| s.amplitude * 2.0 * PI * s.frequency_hz * (2.0 * PI * s.frequency_hz * t + s.phase).cos()).sum()
+    sines
+        .iter()
+        .map(|s| s.amplitude * 2.0 * PI * s.frequency_hz * (2.0 * PI * s.frequency_hz * t + s.phase).cos())
+        .sum()
 }
 
 /// The experiment: the operating point, the stroke, how many cycles, and the filter.
@@ -121,7 +124,10 @@ impl ResponseSetup {
         check_field("psi0", self.operating.psi0, Range::Open(-PI / 2.0, PI / 2.0), "rad")?;
         self.stroke.validate()?;
         if !(1..=MAX_CYCLES).contains(&self.cycles) {
-            return Err(Error::Invalid(format!("cycles = {} is outside the allowed range [1, {MAX_CYCLES}]", self.cycles)));
+            return Err(Error::Invalid(format!(
+                "cycles = {} is outside the allowed range [1, {MAX_CYCLES}]",
+                self.cycles
+            )));
         }
         if self.settle_cycles > MAX_CYCLES {
             return Err(Error::Invalid(format!(
@@ -302,11 +308,15 @@ mod tests {
         // A command so slow that each cycle is nearly static: lift follows the stroke average at the command.
         let p = Params::default();
         let s = setup(true, 2);
-        let x = Excitation { delta_k: vec![Sine { amplitude: 0.03, frequency_hz: 0.01, phase: PI / 2.0 }], psi0: vec![] };
+        let x =
+            Excitation { delta_k: vec![Sine { amplitude: 0.03, frequency_hz: 0.01, phase: PI / 2.0 }], psi0: vec![] };
         let r = cycle_response(&p, &ResponseSetup { settle_cycles: 50, ..s }, &x).unwrap();
         let at = stroke_average(
             &p,
-            &WingCommand { impedance: ImpedanceCommand { krot: s.operating.krot * 10f64.powf(0.03), psi0: 0.0 }, stroke: s.stroke },
+            &WingCommand {
+                impedance: ImpedanceCommand { krot: s.operating.krot * 10f64.powf(0.03), psi0: 0.0 },
+                stroke: s.stroke,
+            },
         )
         .unwrap();
         assert!((r[0].lift_N / at.lift_N - 1.0).abs() < 2e-3, "{} vs {}", r[0].lift_N, at.lift_N);
@@ -317,7 +327,10 @@ mod tests {
         let p = Params::default();
         let s = setup(true, 1);
         let big = Excitation { delta_k: vec![], psi0: vec![Sine { amplitude: 2.0, frequency_hz: 1.0, phase: 0.0 }] };
-        assert!(cycle_response(&p, &s, &big).unwrap_err().to_string().starts_with("psi0: the sines' amplitudes add up to 2"));
+        assert!(cycle_response(&p, &s, &big)
+            .unwrap_err()
+            .to_string()
+            .starts_with("psi0: the sines' amplitudes add up to 2"));
         let neg = Excitation { delta_k: vec![Sine { amplitude: 0.01, frequency_hz: -1.0, phase: 0.0 }], psi0: vec![] };
         assert!(cycle_response(&p, &s, &neg).unwrap_err().to_string().starts_with("delta_k frequency_hz = -1"));
         let none = ResponseSetup { cycles: 0, ..s };
