@@ -6,7 +6,7 @@ front. Units are SI and angles radians. A reported quantity's name carries its u
 (``psi0_deg``). The specification is MODEL.md; see the README.
 
 The package is layered: the library (``config``, ``envs``, ``sb3``, ``rllib``, ``policies``,
-``flight``, ``sweep``, ``sysid``, ``evaluation``, ``stats``, ``aggregate``, ``tables``, and the
+``flight``, ``sweep``, ``sysid``, ``coupling``, ``evaluation``, ``stats``, ``aggregate``, ``tables``, and the
 environment server ``server`` with its clients ``remote`` and their format ``wire``)
 computes and returns data; the commands (``cli``) write it and draw it with the pictures
 (``plots``); the benchmark (``benchmark``) measures throughput.

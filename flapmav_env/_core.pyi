@@ -164,6 +164,7 @@ def cycle_response(
     *,
     cycles: int,
     filter: bool,
+    moving: bool,
     delta_k: npt.NDArray[np.float64] | None = None,
     psi0_sines: npt.NDArray[np.float64] | None = None,
     settle_cycles: int | None = None,

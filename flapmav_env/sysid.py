@@ -171,6 +171,7 @@ def run(setup: SysidSetup, params: _core.Params, filter: bool) -> dict[str, np.n
         cycles=setup.periods * setup.period_cycles,
         settle_cycles=setup.settle_cycles,
         filter=filter,
+        moving=False,
         delta_k=d.delta_k,
         psi0_sines=d.psi0,
         params=params,

@@ -116,6 +116,6 @@ def test_a_bad_setup_is_refused_by_name(kwargs, needle):
 
 def test_the_core_refuses_commands_past_their_range():
     with pytest.raises(ValueError, match="psi0: the sines' amplitudes add up to 2"):
-        fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, psi0_sines=np.array([[2.0, 1.0, 0.0]]))
+        fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, psi0_sines=np.array([[2.0, 1.0, 0.0]]))
     with pytest.raises(ValueError, match="3 columns"):
-        fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, delta_k=np.zeros((2, 2)))
+        fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, delta_k=np.zeros((2, 2)))

@@ -12,6 +12,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 - ``flapmav sysid``: system identification of the wing around hover (:mod:`.sysid`).
+- ``flapmav coupling``: the decoupling study around hover (:mod:`.coupling`).
 - ``flapmav serve``: the dm_env_rpc environment server (:mod:`.serve`).
 - ``flapmav bench-server``: the server under load, against stepping in process (:mod:`.serve`).
 
@@ -37,6 +38,7 @@ from .common import CliError
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
+from .coupling import add_parser as add_coupling_parser
 from .serve import add_parsers as add_serve_parsers
 from .sysid import add_parser as add_sysid_parser
 from .sweep import cmd_sweep
@@ -192,6 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
 
     add_sysid_parser(add, _finite)
+    add_coupling_parser(add, _finite)
     add_serve_parsers(add, _finite)
     return parser
 

@@ -171,6 +171,61 @@ const N: usize = 11;
 /// The wing's response to `excitation` (see the module docs): one record per recorded
 /// cycle. Validates `p`, `setup` and `excitation`; a diverged integration is an error.
 pub fn cycle_response(p: &Params, setup: &ResponseSetup, excitation: &Excitation) -> Result<Vec<CycleResponse>, Error> {
+    integrate(p, setup, excitation, |_, _, _, _| {})
+}
+
+/// Lift and thrust averaged over a sliding window of one stroke cycle, at the end of every
+/// substep of the recorded cycles: the other reading of "stroke-averaged" (the thesis does
+/// not say which it took), which a sinusoidal command faster than half the stroke frequency
+/// does not alias into, where the once-a-cycle averages of [`cycle_response`] would.
+#[allow(non_snake_case)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MovingResponse {
+    /// The end of each window (s).
+    pub time_s: Vec<f64>,
+    /// Mean lift over the window ending there (N).
+    pub lift_N: Vec<f64>,
+    /// Mean forward thrust over the window (N).
+    pub thrust_N: Vec<f64>,
+}
+
+/// The sliding one-cycle averages of lift and thrust over the recorded cycles (see
+/// [`MovingResponse`]); validates as [`cycle_response`] does.
+pub fn moving_response(p: &Params, setup: &ResponseSetup, excitation: &Excitation) -> Result<MovingResponse, Error> {
+    if setup.settle_cycles == 0 {
+        return Err(Error::Invalid(
+            "settle_cycles = 0: a sliding average needs at least one cycle before its first window".into(),
+        ));
+    }
+    let window = p.substeps_per_cycle as usize;
+    let period = setup.stroke.period();
+    let mut ring = vec![(0.0, 0.0); window];
+    let (mut sum_lift, mut sum_thrust, mut at) = (0.0, 0.0, 0usize);
+    let mut out = MovingResponse::default();
+    integrate(p, setup, excitation, |recording, t_end, d_lift, d_thrust| {
+        // One substep in, the one a cycle ago out: the window always spans one period.
+        let (old_lift, old_thrust) = ring[at];
+        ring[at] = (d_lift, d_thrust);
+        at = (at + 1) % window;
+        sum_lift += d_lift - old_lift;
+        sum_thrust += d_thrust - old_thrust;
+        if recording {
+            out.time_s.push(t_end);
+            out.lift_N.push(sum_lift / period);
+            out.thrust_N.push(sum_thrust / period);
+        }
+    })?;
+    Ok(out)
+}
+
+/// Integrates the experiment; `substep(recording, t_end, lift, thrust)` sees each
+/// substep's lift and thrust impulses (N*s), `recording` once the settling cycles are over.
+fn integrate(
+    p: &Params,
+    setup: &ResponseSetup,
+    excitation: &Excitation,
+    mut substep: impl FnMut(bool, f64, f64, f64),
+) -> Result<Vec<CycleResponse>, Error> {
     p.validate()?;
     setup.validate(excitation)?;
     let grid = CycleGrid::new(&setup.stroke, p.substeps_per_cycle);
@@ -193,6 +248,7 @@ pub fn cycle_response(p: &Params, setup: &ResponseSetup, excitation: &Excitation
         for (half, steps, h) in grid.halves() {
             let s = half.sign();
             for j in 0..steps {
+                let before = (y[LIFT], y[THRUST]);
                 rk4_step_abs(&mut y, f64::from(j) * h, h, &[P_STROKE], |tau, y| {
                     let t = t_half + tau;
                     let kin = setup.stroke.kinematics(half, tau);
@@ -227,6 +283,8 @@ pub fn cycle_response(p: &Params, setup: &ResponseSetup, excitation: &Excitation
                     dy[CMD_PSI0] = target.psi0 - psi00;
                     dy
                 });
+                let t_end = t_half + f64::from(j + 1) * h;
+                substep(cycle >= setup.settle_cycles, t_end, y[LIFT] - before.0, y[THRUST] - before.1);
             }
             t_half += f64::from(steps) * h;
         }
@@ -320,6 +378,23 @@ mod tests {
         )
         .unwrap();
         assert!((r[0].lift_N / at.lift_N - 1.0).abs() < 2e-3, "{} vs {}", r[0].lift_N, at.lift_N);
+    }
+
+    #[test]
+    fn the_moving_average_at_each_cycle_end_is_the_cycle_average() {
+        let p = Params::default();
+        let s = setup(true, 3);
+        let x = Excitation { delta_k: vec![Sine { amplitude: 0.04, frequency_hz: 7.0, phase: 0.0 }], psi0: vec![] };
+        let cycles = cycle_response(&p, &s, &x).unwrap();
+        let moving = moving_response(&p, &s, &x).unwrap();
+        let n = p.substeps_per_cycle as usize;
+        assert_eq!(moving.time_s.len(), 3 * n);
+        for (k, c) in cycles.iter().enumerate() {
+            let end = (k + 1) * n - 1; // the window that ends with cycle k is cycle k itself
+            assert!((moving.lift_N[end] / c.lift_N - 1.0).abs() < 1e-9, "{k}");
+            assert!((moving.thrust_N[end] - c.thrust_N).abs() < 1e-12);
+            assert!((moving.time_s[end] - (c.time_s + s.stroke.period())).abs() < 1e-12);
+        }
     }
 
     #[test]

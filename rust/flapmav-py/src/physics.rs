@@ -1,6 +1,6 @@
 //! One wing with the body fixed (stroke averages, the hover trim) and the vehicle's state.
 
-use flapmav_core::response::{CycleResponse, Excitation, ResponseSetup, Sine, SETTLE_CYCLES};
+use flapmav_core::response::{CycleResponse, Excitation, MovingResponse, ResponseSetup, Sine, SETTLE_CYCLES};
 use flapmav_core::vehicle::STATE_FIELDS;
 use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand};
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -86,10 +86,12 @@ fn sines(name: &str, rows: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<Vec<Si
 /// One wing's response, body fixed, to impedance commands moved about (krot, psi0) by sums
 /// of sines (`flapmav_core::response`): `delta_k` and `psi0_sines` are arrays of rows
 /// (amplitude, frequency_hz, phase) for log10(k_rot / krot) and psi0 - psi0; `filter`: through
-/// the impedance filter or around it. A dict of arrays, one per field of `CycleResponse`,
-/// one entry per recorded cycle. Stroke fields left as None take their nominal values.
+/// the impedance filter or around it. With `moving` False, a dict of arrays, one per field
+/// of `CycleResponse`, one entry per recorded cycle; with `moving` True, the sliding
+/// one-cycle averages of `MovingResponse` (time_s, lift_N, thrust_N) at every substep.
+/// Stroke fields left as None take their nominal values.
 #[pyfunction]
-#[pyo3(signature = (krot, psi0 = None, *, cycles, filter, delta_k = None, psi0_sines = None, settle_cycles = None, bias = None, amplitude = None, omega = None, split = None, params = None))]
+#[pyo3(signature = (krot, psi0 = None, *, cycles, filter, moving, delta_k = None, psi0_sines = None, settle_cycles = None, bias = None, amplitude = None, omega = None, split = None, params = None))]
 #[allow(clippy::too_many_arguments)]
 fn cycle_response<'py>(
     py: Python<'py>,
@@ -97,6 +99,7 @@ fn cycle_response<'py>(
     psi0: Option<f64>,
     cycles: u32,
     filter: bool,
+    moving: bool,
     delta_k: Option<PyReadonlyArray2<'py, f64>>,
     psi0_sines: Option<PyReadonlyArray2<'py, f64>>,
     settle_cycles: Option<u32>,
@@ -115,6 +118,15 @@ fn cycle_response<'py>(
         filter,
     };
     let excitation = Excitation { delta_k: sines("delta_k", delta_k)?, psi0: sines("psi0_sines", psi0_sines)? };
+    if moving {
+        let out: MovingResponse =
+            py.allow_threads(|| flapmav_core::response::moving_response(&p, &setup, &excitation)).map_err(to_py)?;
+        let dict = PyDict::new(py);
+        dict.set_item("time_s", PyArray1::from_vec(py, out.time_s))?;
+        dict.set_item("lift_N", PyArray1::from_vec(py, out.lift_N))?;
+        dict.set_item("thrust_N", PyArray1::from_vec(py, out.thrust_N))?;
+        return Ok(dict);
+    }
     let out = py.allow_threads(|| flapmav_core::response::cycle_response(&p, &setup, &excitation)).map_err(to_py)?;
     conv::columns(py, CycleResponse::COLUMNS, &out)
 }
