@@ -45,6 +45,7 @@ results: build  ## Regenerate the committed results that the README shows, and i
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
 	$(VENV)/bin/flapmav sysid --out training/results/sysid > /dev/null
+	$(PY) training/design_gains.py --from-sysid training/results/sysid/sysid_models.csv --compare training/results/sysid/lqr_comparison.md > /dev/null
 	$(VENV)/bin/flapmav coupling --out training/results/coupling --quiet > /dev/null
 	@if [ -f $(FIGURES) ]; then $(VENV)/bin/flapmav thesis --figures $(FIGURES) --out training/results/thesis > /dev/null; \
 	else echo "skipped the thesis comparison: no $(FIGURES) (set FIGURES=path/to/THESIS_FIGURES.md)"; fi

@@ -30,6 +30,14 @@ How the gains are found
 
 Run ``python training/design_gains.py`` (after ``make build``); ``--check`` only compares
 with the committed file and fails if they differ (the test suite runs that).
+
+From the identified models (thesis §5.3.1)
+------------------------------------------
+``--from-sysid sysid_models.csv --compare OUT.md`` designs MIM's two LQRs again, as the
+thesis did, from the models ``flapmav sysid`` identified with the filter in the loop
+(K + K_r s) / (τ s + 1), whose state takes the place of the filtered command, with the
+same weights, and writes them beside today's design (from the static slopes and the
+known 10 Hz filter) into OUT.md. The committed gains are not changed by it.
 """
 
 from __future__ import annotations
@@ -88,6 +96,80 @@ def lqr_gain(slope: float, mass: float, period: float, filter_hz: float | None, 
     r = np.array([[r_force * slope**2]])
     k, _, _ = control.dlqr(sys_d.A, sys_d.B, q_full, r)
     return np.asarray(k).ravel()
+
+
+def lqr_gain_identified(gain_n: float, rate_gain_n_s: float, tau_s: float, mass: float, period: float, q: np.ndarray, r_force: float) -> np.ndarray:
+    """Discrete LQR row over [e, e', x] for a double integrator driven by the identified
+    force (K + K_r s) / (tau s + 1) of the command (K, K_r in N per unit input): x' = (u - x) / tau
+    and F = (K - K_r / tau) x + (K_r / tau) u. The weight on the input is the weight on the
+    static force it makes, as in :func:`lqr_gain`."""
+    import control
+
+    direct = rate_gain_n_s / tau_s
+    a_c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, (gain_n - direct) / mass], [0.0, 0.0, -1.0 / tau_s]])
+    b_c = np.array([[0.0], [direct / mass], [1.0 / tau_s]])
+    sys_d = control.c2d(control.ss(a_c, b_c, np.eye(3), 0), period, method="zoh")
+    k, _, _ = control.dlqr(sys_d.A, sys_d.B, np.diag([q[0, 0], q[1, 1], 0.0]), np.array([[r_force * gain_n**2]]))
+    return np.asarray(k).ravel()
+
+
+def identified(models_csv: Path, params: fm.Params) -> dict[str, tuple[float, float, float]]:
+    """MIM's two identified channels with the filter in the loop, in N of both wings per
+    unit input: (K, K_r, tau) for lift per dK and thrust per psi0."""
+    import csv
+
+    rows = {(r["filter"], r["channel"]): r for r in csv.DictReader(models_csv.open())}
+    out = {}
+    for name, channel in (("mim.lift", "G_ZK"), ("mim.thrust", "G_XPsi")):
+        r = rows.get(("on", channel))
+        if r is None:
+            raise SystemExit(f"{models_csv}: no identified {channel} with the filter on (run flapmav sysid with --filter both or on)")
+        scale = 2 * params.weight_N  # bw of one wing -> N of both
+        out[name] = (float(r["gain_bw"]) * scale, float(r["rate_gain_bw_s"]) * scale, float(r["tau_s"]))
+    return out
+
+
+def compare(params: fm.Params, models_csv: Path, pos_m: float, vel_mps: float, force_bw: float) -> str:
+    """MIM's LQR rows from the identified models beside today's design (a Markdown table)."""
+    today = design(params, pos_m, vel_mps, force_bw)
+    q = np.diag([1 / pos_m**2, 1 / vel_mps**2])
+    r_force = 1 / (force_bw * params.weight_N) ** 2
+    period = 2 * math.pi / params.stroke_omega
+    lines = [
+        "| loop | design | plant (both wings) | gain on error | on its rate | on the third state | poles of the closed loop (abs) |",
+        "|---|---|---|---:|---:|---:|---|",
+    ]
+    s = slopes(params)
+    for name, (k, k_rate, tau) in identified(models_csv, params).items():
+        slope = s["lift_per_dK"] if name == "mim.lift" else s["thrust_per_psi0"]
+        static = np.array(today[name])
+        ident = lqr_gain_identified(k, k_rate, tau, params.m_body, period, q, r_force)
+        for label, plant, gain, poles in (
+            ("static slopes", f"{slope:.4g} N per unit, 10 Hz filter", static, _poles_static(slope, params, period, static)),
+            ("identified", f"({k:.4g} {k_rate:+.3g} s) / ({tau:.4g} s + 1) N", ident, _poles_identified(k, k_rate, tau, params, period, ident)),
+        ):
+            lines.append(f"| {name} | {label} | {plant} | {gain[0]:.5g} | {gain[1]:.5g} | {gain[2]:.5g} | {', '.join(f'{p:.3f}' for p in poles)} |")
+    lines += ["", f"Weights: --pos-m {pos_m} --vel-mps {vel_mps} --force-bw {force_bw}; one command a stroke cycle (T = {period * 1e3:.1f} ms), zero-order hold.", ""]
+    return "\n".join(lines)
+
+
+def _closed_loop(a_c: np.ndarray, b_c: np.ndarray, period: float, gain: np.ndarray) -> list[float]:
+    import control
+
+    d = control.c2d(control.ss(a_c, b_c, np.eye(len(a_c)), 0), period, method="zoh")
+    return sorted(abs(np.linalg.eigvals(d.A - d.B @ gain.reshape(1, -1))), reverse=True)
+
+
+def _poles_static(slope: float, params: fm.Params, period: float, gain: np.ndarray) -> list[float]:
+    wc = 2 * math.pi * params.impedance_filter_hz
+    a_c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, slope / params.m_body], [0.0, 0.0, -wc]])
+    return _closed_loop(a_c, np.array([[0.0], [0.0], [wc]]), period, gain)
+
+
+def _poles_identified(k: float, k_rate: float, tau: float, params: fm.Params, period: float, gain: np.ndarray) -> list[float]:
+    direct = k_rate / tau
+    a_c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, (k - direct) / params.m_body], [0.0, 0.0, -1.0 / tau]])
+    return _closed_loop(a_c, np.array([[0.0], [direct / params.m_body], [1.0 / tau]]), period, gain)
 
 
 def design(params: fm.Params, pos_m: float, vel_mps: float, force_bw: float) -> dict[str, list[float]]:
@@ -187,7 +269,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force-bw", type=float, default=0.25, help="LQR scale of the control force (bw)")
     parser.add_argument("--out", type=Path, default=CONFIG, help="the flight config to write")
     parser.add_argument("--check", action="store_true", help="fail if the file differs from a fresh design")
+    parser.add_argument("--from-sysid", type=Path, metavar="CSV", help="also design MIM's LQRs from these identified models (flapmav sysid's sysid_models.csv)")
+    parser.add_argument("--compare", type=Path, metavar="MD", help="with --from-sysid: write the two designs side by side here (the flight config is left alone)")
     args = parser.parse_args(argv)
+    if args.from_sysid is not None:
+        if args.compare is None:
+            parser.error("--from-sysid needs --compare OUT.md")
+        table = compare(fm.Params(), args.from_sysid, args.pos_m, args.vel_mps, args.force_bw)
+        args.compare.parent.mkdir(parents=True, exist_ok=True)
+        args.compare.write_text(table)
+        print(table, end="")
+        return 0
     current = tomllib.loads(CONFIG.read_text())
     if args.check:
         # Recover the design's arguments from the file's header, then redesign.
