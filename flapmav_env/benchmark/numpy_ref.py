@@ -22,7 +22,7 @@ _START = {f["name"]: f["start"] for f in _core.STATE_FIELDS}
 N = sum(f["len"] for f in _core.STATE_FIELDS)
 POS, VEL, QUAT, OMEGA = _START["position_m"], _START["velocity_mps"], _START["attitude"], _START["rates"]
 WING_R, WING_L, BIAS = _START["wing_r"], _START["wing_l"], _START["bias"]
-E_STROKE, E_IMP, E_PITCH = _START["energy_stroke_J"], _START["energy_impedance_J"], _START["energy_pitch_J"]
+E_STROKE, E_IMP = _START["energy_stroke_J"], _START["energy_impedance_J"]
 
 
 def _etd(lam: float, h: float) -> tuple[float, float, float, float, float, float]:
@@ -118,7 +118,7 @@ class NumpyVehicles:
         v = y[:, VEL : VEL + 3]
         om = y[:, OMEGA : OMEGA + 3]
         dy = np.zeros_like(y)
-        power = np.zeros((y.shape[0], 4))  # stroke power of each wing, then pitch power (E_psi)
+        power = np.zeros((y.shape[0], 2))
         force = np.zeros((y.shape[0], 3))
         torque = np.zeros((y.shape[0], 3))
         sin_phi, cos_phi = np.sin(phi), np.cos(phi)
@@ -144,7 +144,6 @@ class NumpyVehicles:
             dy[:, i], dy[:, i + 1], dy[:, i + 2], dy[:, i + 3] = dpsi, ddpsi, dlogk, dpsi0
             tau = -r_cop * along_t + p["j_phi"] * ddphi + p["b_phi"] * dphi
             power[:, side] = tau * dphi
-            power[:, 2 + side] = -krot * defl * dpsi
             dy[:, E_IMP] += np.abs(krot * krot * dk / (8 * p["a2r6"]) + 0.5 * dk * defl * defl - krot * defl * dpsi0)
             # §3.2 geometry of the right wing; the left one mirrored in y.
             e_t = np.stack([cos_phi, sin_phi, np.zeros_like(phi)], axis=1)
@@ -199,8 +198,6 @@ class NumpyVehicles:
                 c = e_half * a + q * (2 * nb - nu)
                 nc, pc = self._rates(t + h, c, back, t0, omega_h)
                 y = e * y + f1 * nu + 2 * f2 * (na + nb) + f3 * nc
-                magnitudes = h * abs_simpson(pu, 0.5 * (pa + pb), pc)
-                y[:, E_STROKE] += magnitudes[:, :2].sum(axis=1)
-                y[:, E_PITCH] += magnitudes[:, 2:].sum(axis=1)
+                y[:, E_STROKE] += h * abs_simpson(pu, 0.5 * (pa + pb), pc).sum(axis=1)
                 y[:, QUAT : QUAT + 4] /= np.linalg.norm(y[:, QUAT : QUAT + 4], axis=1, keepdims=True)
             self.y = y

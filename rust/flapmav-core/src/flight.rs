@@ -40,9 +40,6 @@ pub struct Summary {
     pub energy_J: f64,
     /// The stroke part of it, E_stroke (J).
     pub energy_stroke_J: f64,
-    /// E_psi (J): what an active pitch actuator would spend to move the wings through the
-    /// same pitch profiles without their springs (§4, thesis §6.4); not part of `energy_J`.
-    pub energy_pitch_J: f64,
     /// energy / duration (W).
     pub mean_power_W: f64,
     /// Time flown (s): the duration asked for, to rounding, unless control was lost.
@@ -167,7 +164,6 @@ pub fn fly_from(
     let summary = Summary {
         energy_J: energy,
         energy_stroke_J: end.energy.stroke - e0.stroke,
-        energy_pitch_J: end.energy.pitch - e0.pitch,
         mean_power_W: if duration > 0.0 { energy / duration } else { 0.0 },
         duration_s: duration,
         rms_error_m: (sum_sq / n as f64).sqrt(),
@@ -186,7 +182,7 @@ const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(
 
 /// The columns of a flight's history: one value per recorded sample (a stroke cycle's
 /// start, with the command given for that cycle).
-pub const LOG_COLUMNS: [Column<Sample>; 33] = [
+pub const LOG_COLUMNS: [Column<Sample>; 32] = [
     col("t_s", "s", "time", |s| s.state.time),
     col("x_m", "m", "position of the centre of mass, world X", |s| s.state.position.x),
     col("y_m", "m", "world Y", |s| s.state.position.y),
@@ -219,9 +215,6 @@ pub const LOG_COLUMNS: [Column<Sample>; 33] = [
     col("energy_J", "J", "cumulative energy E_IM (§4)", |s| s.state.energy.total()),
     col("energy_stroke_J", "J", "its stroke part", |s| s.state.energy.stroke),
     col("energy_impedance_J", "J", "its impedance part", |s| s.state.energy.impedance),
-    col("energy_pitch_J", "J", "cumulative E_psi, an active pitch actuator's (§4; not in energy_J)", |s| {
-        s.state.energy.pitch
-    }),
 ];
 
 impl Record for Sample {

@@ -58,12 +58,6 @@ pub struct Energy {
     pub stroke: f64,
     /// The integral of |P_IM| over both wings.
     pub impedance: f64,
-    /// E_psi: the integral of |tau_psi psi_dot| over both wings, the energy an active pitch
-    /// actuator would spend on the same pitch profile (§4, optional; see
-    /// [`crate::wing::WingRates::pitch_power_signed`]). Not part of [`Energy::total`]: no
-    /// such actuator flies; it is the comparison of the thesis's §6.4.
-    #[serde(default)]
-    pub pitch: f64,
 }
 
 impl Energy {
@@ -310,18 +304,10 @@ pub mod state {
         unit: "J",
         doc: "impedance energy so far (§4)",
     };
-    /// The active-pitch comparison energy.
-    pub const ENERGY_PITCH: Span = Span {
-        name: "energy_pitch_J",
-        start: ENERGY_IMPEDANCE.end(),
-        len: 1,
-        unit: "J",
-        doc: "E_psi so far: what an active pitch actuator would spend on the same pitch profile (§4)",
-    };
 }
 
 /// The layout of [`VehicleState::to_array`], the integrated state (§3.3).
-pub const STATE_FIELDS: [Span; 10] = [
+pub const STATE_FIELDS: [Span; 9] = [
     state::POSITION,
     state::VELOCITY,
     state::ATTITUDE,
@@ -331,7 +317,6 @@ pub const STATE_FIELDS: [Span; 10] = [
     state::BIAS,
     state::ENERGY_STROKE,
     state::ENERGY_IMPEDANCE,
-    state::ENERGY_PITCH,
 ];
 
 // Indices into the flat RK4 state.
@@ -343,8 +328,7 @@ const WING: [usize; 2] = [state::WING_R.start, state::WING_L.start]; // psi, dps
 const BIAS: usize = state::BIAS.start;
 const E_STROKE: usize = state::ENERGY_STROKE.start;
 const E_IMP: usize = state::ENERGY_IMPEDANCE.start;
-const E_PITCH: usize = state::ENERGY_PITCH.start;
-const N: usize = state::ENERGY_PITCH.end();
+const N: usize = state::ENERGY_IMPEDANCE.end();
 /// Length of [`VehicleState::to_array`].
 pub const STATE_LEN: usize = N;
 
@@ -369,7 +353,6 @@ fn pack(s: &VehicleState) -> [f64; N] {
     y[BIAS] = s.bias;
     y[E_STROKE] = s.energy.stroke;
     y[E_IMP] = s.energy.impedance;
-    y[E_PITCH] = s.energy.pitch;
     y
 }
 
@@ -382,7 +365,7 @@ fn unpack_into(y: &[f64; N], s: &mut VehicleState) {
         *w = WingState { psi: y[i], dpsi: y[i + 1], log10_krot: y[i + 2], psi0: y[i + 3] };
     }
     s.bias = y[BIAS];
-    s.energy = Energy { stroke: y[E_STROKE], impedance: y[E_IMP], pitch: y[E_PITCH] };
+    s.energy = Energy { stroke: y[E_STROKE], impedance: y[E_IMP] };
 }
 
 /// Mirror image in the body's x-z plane.
@@ -413,11 +396,10 @@ struct Context<'a> {
 
 /// Derivative of the flat state at time `t` from the start of the cycle, without the
 /// body's linear rotational damping (it is applied exactly by the integrating factor), and
-/// the signed powers that count by magnitude: tau_phi phi_dot of each wing, then
-/// tau_psi psi_dot of each wing (`[RIGHT, LEFT]` each, [`POWERS`]). The rates of their
-/// energies are left at zero: the step integrates the magnitudes of these powers itself
-/// ([`crate::energy::abs_simpson`], §4).
-fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
+/// the signed stroke power tau_phi phi_dot of each wing, `[RIGHT, LEFT]`. The stroke
+/// energy's own rate is left at zero: the step integrates the magnitudes of these powers
+/// itself ([`crate::energy::abs_simpson`], §4).
+fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
     let p = ctx.p;
     let q_raw = Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]);
     let attitude = UnitQuaternion::new_normalize(q_raw);
@@ -429,7 +411,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
     let ddbias = -ctx.omega_c * dbias;
 
     let mut dy = [0.0; N];
-    let mut powers = [0.0; 4];
+    let mut stroke_power = [0.0; 2];
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     // The stroke of a wing, and the sine and cosine of its angle; computed once when both
@@ -464,8 +446,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
         };
         let r = wing_rates(p, &kin, &w, &ctx.targets[side], &plane);
         dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
-        powers[side] = r.stroke_power_signed;
-        powers[2 + side] = r.pitch_power_signed;
+        stroke_power[side] = r.stroke_power_signed;
         dy[E_IMP] += r.impedance_power;
         let f = e_t * plane.along_t + Vector3::z() * plane.along_z;
         let (cop, f) = if side == RIGHT { (cop, f) } else { (mirror(&cop), mirror(&f)) };
@@ -487,12 +468,8 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
     dy[QUAT..QUAT + 4].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
     set3(&mut dy, OMEGA, &domega);
     dy[BIAS] = dbias;
-    (dy, powers)
+    (dy, stroke_power)
 }
-
-/// Where the magnitude of each power of [`rates`] is integrated: the stroke energy for the
-/// two stroke powers, the active-pitch energy for the two pitch powers.
-const POWERS: [usize; 4] = [E_STROKE, E_STROKE, E_PITCH, E_PITCH];
 
 /// The coefficients of one ETDRK4 step of size h for the components with linear decay
 /// rate lambda (L = -lambda): e^{Lh}, e^{Lh/2}, (e^{Lh/2} - 1)/L and the three weights of
@@ -570,9 +547,9 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
         let k = &etd[i];
         y[i] = k.e * y[i] + k.f1 * nu[i] + 2.0 * k.f2 * (na[i] + nb[i]) + k.f3 * nc[i];
     }
-    // §4: the stroke power (and E_psi's) counts by magnitude, integrated across its sign changes.
-    for (k, &e) in POWERS.iter().enumerate() {
-        y[e] += h * abs_simpson(pu[k], 0.5 * (pa[k] + pb[k]), pc[k]);
+    // §4: the stroke power counts by magnitude, integrated across its sign changes.
+    for side in [RIGHT, LEFT] {
+        y[E_STROKE] += h * abs_simpson(pu[side], 0.5 * (pa[side] + pb[side]), pc[side]);
     }
     // Keep the attitude a unit quaternion.
     let norm = y[QUAT..QUAT + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1013,24 +990,6 @@ mod tests {
         for (a, b) in hover.0.iter().chain(&hover.1).zip(relative.0.iter().chain(&relative.1)) {
             assert!((a - b).abs() <= 1e-9 * a.abs().max(1e-3), "{a} {b}");
         }
-    }
-
-    #[test]
-    fn the_active_pitch_energy_converges_and_stays_out_of_the_total() {
-        // E_psi is integrated by magnitude like the stroke energy, so it converges with the
-        // substeps as fast: 70 substeps a cycle agree with 1400 within 1e-4.
-        let energy = |n: u32| {
-            let p = Params { substeps_per_cycle: n, ..Params::default() };
-            let k = trim(&p).unwrap().k_op;
-            let mut s = VehicleState::hovering(&p, k).unwrap();
-            s.energy = Energy::default();
-            step_cycle(&p, &mut s, &hover_cmd(&p, k), &Disturbance::default()).unwrap();
-            s.energy
-        };
-        let (coarse, fine) = (energy(Params::default().substeps_per_cycle), energy(1400));
-        assert!(coarse.pitch > 0.0 && (coarse.pitch / fine.pitch - 1.0).abs() < 1e-4, "{coarse:?} {fine:?}");
-        assert!(coarse.pitch < 0.05 * coarse.stroke, "the spring's work is a small part of the stroke's");
-        assert_eq!(coarse.total(), coarse.stroke + coarse.impedance);
     }
 
     #[test]

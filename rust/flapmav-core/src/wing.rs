@@ -82,13 +82,6 @@ pub struct WingRates {
     pub stroke_power_signed: f64,
     /// Impedance-actuator power |P_IM| (W), §4.
     pub impedance_power: f64,
-    /// tau_psi psi_dot (W), signed: the power of an active pitch actuator that would replace
-    /// the spring and move the wing through the same pitch profile (§4, E_psi; thesis
-    /// §6.4, eq. 6.13). With the spring removed and the aerodynamic and inertial torques
-    /// kept, §2.4 needs tau_psi = J_psi psi_ddot + b_psi psi_dot + s z_CoP F_N, which along
-    /// the spring's own motion is the spring's torque -k_rot (psi - psi0). Counted by
-    /// magnitude, like the stroke power.
-    pub pitch_power_signed: f64,
 }
 
 /// The rates of one wing under the aerodynamic force `force` (hover or relative airflow,
@@ -113,7 +106,6 @@ pub fn wing_rates(
         d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
         stroke_power_signed: energy::signed_stroke_power(p, force.along_t, kin.dphi, kin.ddphi),
         impedance_power: energy::impedance_power(p, krot, dkrot, deflection, dpsi0),
-        pitch_power_signed: -krot * deflection * w.dpsi,
     }
 }
 
@@ -144,22 +136,6 @@ mod tests {
         assert!((r.d.log10_krot - omega_c).abs() < 1e-12);
         assert!((r.d.psi0 - 0.1 * omega_c).abs() < 1e-12);
         assert!(r.impedance_power > 0.0);
-    }
-
-    #[test]
-    fn the_active_pitch_power_is_the_spring_torque_times_the_pitch_rate() {
-        // A wing passing psi = 0 at 2 rad/s with its spring's equilibrium at 0.1 rad: by
-        // hand, tau_psi = -k_rot (0 - 0.1) = 0.1 k_rot, and tau_psi psi_dot = 0.2 k_rot.
-        let p = Params::default();
-        let cmd = ImpedanceCommand { krot: 4e-3, psi0: 0.1 };
-        let w = WingState { psi: 0.0, dpsi: 2.0, ..WingState::settled(&cmd) };
-        let fore = StrokeKinematics { phi: 0.0, dphi: 150.0, ddphi: 0.0 };
-        let r = wing_rates(&p, &fore, &w, &(&cmd).into(), &aero::hover_force(&p, w.psi, w.dpsi, fore.dphi, 1.0));
-        assert!((r.pitch_power_signed - 0.2 * 4e-3).abs() < 1e-15, "{}", r.pitch_power_signed);
-        // Held still, the actuator does no work, however hard it pushes.
-        let held = WingState { dpsi: 0.0, ..w };
-        let r = wing_rates(&p, &fore, &held, &(&cmd).into(), &aero::hover_force(&p, 0.0, 0.0, fore.dphi, 1.0));
-        assert_eq!(r.pitch_power_signed, 0.0);
     }
 
     #[test]

@@ -234,7 +234,7 @@ mod tests {
             let mut s = VehicleState::hovering(&p, crate::trim::trim(&p).unwrap().k_op).unwrap();
             s.time = 0.04;
             s.position.x = dx;
-            s.energy = crate::vehicle::Energy { stroke: energy, impedance: 0.0, pitch: 0.0 };
+            s.energy = crate::vehicle::Energy { stroke: energy, impedance: 0.0 };
             score(&cfg, p_hover, (0.0, 0.0), &s, &maneuver, false)
         };
         // The position penalty's slope at 0 is w_position / 0.25 + w_precision / 0.02 = 29 per m.

@@ -24,8 +24,8 @@
 use std::f64::consts::{FRAC_1_SQRT_2, FRAC_2_PI, LN_10, PI};
 
 use super::{
-    CycleCommand, CyclePlan, Disturbance, Etd, Piece, VehicleState, BIAS, E_IMP, E_PITCH, E_STROKE, LEFT, N, OMEGA,
-    POS, POWERS, QUAT, RIGHT, VEL, WING,
+    CycleCommand, CyclePlan, Disturbance, Etd, Piece, VehicleState, BIAS, E_IMP, E_STROKE, LEFT, N, OMEGA, POS, QUAT,
+    RIGHT, VEL, WING,
 };
 use crate::energy::abs_simpson;
 use crate::params::{Airflow, Params};
@@ -42,16 +42,16 @@ pub const MIN_GROUP: usize = 3;
 /// code below (a fused multiply-add counts two; abs, round, floor, comparisons and
 /// selections count none):
 ///
-/// - one evaluation of the derivative, 519: attitude (quaternion norm and rotation matrix)
+/// - one evaluation of the derivative, 515: attitude (quaternion norm and rotation matrix)
 ///   52, stroke and bias filter 7, sin_cos(phi) 42, two sin_cos(psi) 84, two exp 66 (k_rot),
-///   the two wings' forces, pitch, filters, torques and powers (E_psi's included) 2 x 77,
-///   the sums 8, the body (drag, gravity, disturbance, Euler, kinematics) 106;
-/// - four evaluations, the ETDRK4 combinations of the 25 state components (20 each) and the
-///   quaternion normalisation (12): 4 x 519 + 500 + 12 = 2588.
+///   the two wings' forces, pitch, filters, torques and powers 2 x 75, the sums 8, the body
+///   (drag, gravity, disturbance, Euler, kinematics) 106;
+/// - four evaluations, the ETDRK4 combinations of the 24 state components (20 each) and the
+///   quaternion normalisation (12): 4 x 515 + 480 + 12 = 2552.
 ///
 /// The stroke kinematics (two sine-cosine pairs and some 16 operations per substep) are
 /// shared by the lanes of a group and not counted.
-pub const FLOP_PER_SUBSTEP: u32 = 2588;
+pub const FLOP_PER_SUBSTEP: u32 = 2552;
 /// Sine-cosine pairs per vehicle and substep: three per evaluation (phi and both psi).
 pub const SIN_COS_PER_SUBSTEP: u32 = 12;
 /// Exponentials per vehicle and substep: two per evaluation (both wings' k_rot).
@@ -246,8 +246,7 @@ struct Kinematics<const L: usize> {
 }
 
 /// [`super::rates`] for all lanes: one branch-free loop over them, written out so that it
-/// vectorises. `power` gets each wing's signed stroke power, then its signed pitch power
-/// (`[RIGHT, LEFT]` each, as [`super::rates`]).
+/// vectorises. `power` gets each wing's signed stroke power, `[RIGHT, LEFT]`.
 ///
 /// `TWO_PHASES`: some lane's wings are at different points of their strokes (unequal
 /// splits), so each wing's stroke angle needs its own sine and cosine. `RELATIVE`: the
@@ -260,7 +259,7 @@ fn rates<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: 
     sign: &[[f64; L]; 2],
     y: &State<L>,
     dy: &mut State<L>,
-    power: &mut [[f64; L]; 4],
+    power: &mut [[f64; L]; 2],
 ) {
     for l in 0..L {
         rates_lane::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(c, u, kin, sign, y, dy, power, l);
@@ -277,7 +276,7 @@ fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHA
     sign: &[[f64; L]; 2],
     y: &State<L>,
     dy: &mut State<L>,
-    power: &mut [[f64; L]; 4],
+    power: &mut [[f64; L]; 2],
     l: usize,
 ) {
     let fma = madd::<FMA>;
@@ -318,8 +317,8 @@ fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHA
     let (fx, fy, fz) = (r.f[0] + lw.f[0], r.f[1] + lw.f[1], r.f[2] + lw.f[2]);
     let (tx, ty, tz) = (r.t[0] + lw.t[0], r.t[1] + lw.t[1], r.t[2] + lw.t[2]);
     // The stroke energy is integrated by the step, from the signed powers (§4).
-    (dy[E_STROKE][l], dy[E_PITCH][l]) = (0.0, 0.0);
-    (power[0][l], power[1][l], power[2][l], power[3][l]) = (r.p_stroke, lw.p_stroke, r.p_pitch, lw.p_pitch);
+    dy[E_STROKE][l] = 0.0;
+    (power[0][l], power[1][l]) = (r.p_stroke, lw.p_stroke);
     dy[E_IMP][l] = r.p_imp + lw.p_imp;
     // §3.3, with gravity and the external force turned into body axes by R^T.
     let (ex, ey, ez) = (u.force[0][l], u.force[1][l], u.force[2][l]);
@@ -371,8 +370,6 @@ struct WingOut {
     /// Signed: tau_phi phi_dot (§4).
     p_stroke: f64,
     p_imp: f64,
-    /// Signed: tau_psi psi_dot, E_psi's power (§4; [`crate::wing::WingRates::pitch_power_signed`]).
-    p_pitch: f64,
 }
 
 /// One wing of one lane (`side` [`super::RIGHT`] or [`super::LEFT`]), given sin and cos of
@@ -432,7 +429,6 @@ fn wing_lane<const L: usize, const FMA: bool, const RELATIVE: bool>(
         // §4.
         p_stroke: fma(-c.r_cop, along_t, fma(c.j_phi, g.ddphi, c.b_phi * g.dphi)) * g.dphi,
         p_imp: fma(krot * krot * dk, c.inv_8_a2r6, fma(0.5 * dk * defl, defl, -(krot * defl * dpsi0))).abs(),
-        p_pitch: -(krot * defl) * dpsi,
     }
 }
 
@@ -804,7 +800,7 @@ fn step_group_impl<
     let (mut k0, mut k1, mut k2) = (zero, zero, zero);
     let (mut nu, mut na, mut nb, mut nc) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
     let (mut a, mut b, mut c) = ([[0.0; L]; N], [[0.0; L]; N], [[0.0; L]; N]);
-    let (mut pu, mut pa, mut pb, mut pc) = ([[0.0; L]; 4], [[0.0; L]; 4], [[0.0; L]; 4], [[0.0; L]; 4]);
+    let (mut pu, mut pa, mut pb, mut pc) = ([[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2], [[0.0; L]; 2]);
     let mut held = y;
     for step in 0..total {
         // Lanes that start a piece take its timing; their first stage is evaluated afresh.
@@ -850,10 +846,11 @@ fn step_group_impl<
         etd.third_stage(&mut c, &a, &nb, &nu);
         rates::<L, FMA, SHARED, TWO_PHASES, RELATIVE>(&ctx, &inputs, &k2, sign, &c, &mut nc, &mut pc);
         etd.step(&mut y, [&nu, &na, &nb, &nc]);
-        // §4: the stroke power (and E_psi's) counts by magnitude, integrated across its sign changes.
-        for (k, &e) in POWERS.iter().enumerate() {
+        // §4: the stroke power counts by magnitude, integrated across its sign changes.
+        for side in 0..2 {
             for l in 0..L {
-                y[e][l] += timing.h[l] * abs_simpson(pu[k][l], 0.5 * (pa[k][l] + pb[k][l]), pc[k][l]);
+                y[E_STROKE][l] +=
+                    timing.h[l] * abs_simpson(pu[side][l], 0.5 * (pa[side][l] + pb[side][l]), pc[side][l]);
             }
         }
         for l in 0..L {
