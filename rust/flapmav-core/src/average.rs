@@ -90,16 +90,17 @@ impl Record for StrokeAverages {
     ];
 }
 
-// Layout of the RK4 state: the wing joint, then the integrated quantities.
-const PSI: usize = 0;
-const DPSI: usize = 1;
-const LOGK: usize = 2;
-const PSI0: usize = 3;
-const LIFT: usize = 4;
-const THRUST: usize = 5;
-const LATERAL: usize = 6;
-const P_STROKE: usize = 7;
-const P_IMP: usize = 8;
+// Layout of the RK4 state: the wing joint, then the integrated quantities (shared with
+// crate::response, which adds its commands after them).
+pub(crate) const PSI: usize = 0;
+pub(crate) const DPSI: usize = 1;
+pub(crate) const LOGK: usize = 2;
+pub(crate) const PSI0: usize = 3;
+pub(crate) const LIFT: usize = 4;
+pub(crate) const THRUST: usize = 5;
+pub(crate) const LATERAL: usize = 6;
+pub(crate) const P_STROKE: usize = 7;
+pub(crate) const P_IMP: usize = 8;
 const N: usize = 9;
 
 fn unpack(y: &[f64; N]) -> WingState {

@@ -154,19 +154,12 @@ impl ResponseSetup {
     }
 }
 
-// Layout of the RK4 state: the wing joint, then the integrated quantities.
-const PSI: usize = 0;
-const DPSI: usize = 1;
-const LOGK: usize = 2;
-const PSI0: usize = 3;
-const LIFT: usize = 4;
-const THRUST: usize = 5;
-const LATERAL: usize = 6;
-const P_STROKE: usize = 7;
-const P_IMP: usize = 8;
-const CMD_K: usize = 9;
-const CMD_PSI0: usize = 10;
-const N: usize = 11;
+// Layout of the RK4 state: the stroke average's (the wing joint, the forces and powers),
+// then the two commands' integrals.
+use crate::average::{DPSI, LATERAL, LIFT, LOGK, PSI, PSI0, P_IMP, P_STROKE, THRUST};
+const CMD_K: usize = P_IMP + 1;
+const CMD_PSI0: usize = P_IMP + 2;
+const N: usize = P_IMP + 3;
 
 /// The wing's response to `excitation` (see the module docs): one record per recorded
 /// cycle. Validates `p`, `setup` and `excitation`; a diverged integration is an error.
