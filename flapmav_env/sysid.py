@@ -146,7 +146,11 @@ def _sines(lines: np.ndarray, period_s: float, peak: float, rng: np.random.Gener
 
 
 def design(setup: SysidSetup, params: _core.Params) -> Design:
-    """The multisines of ``setup`` for the stroke of ``params``."""
+    """The multisines of ``setup`` for the stroke of ``params``. Their lines must stay below
+    half the stroke frequency, the Nyquist frequency of once-a-cycle averages."""
+    nyquist_hz = params.stroke_omega / (4 * math.pi)
+    if setup.f_max_hz >= nyquist_hz:
+        raise ValueError(f"f_max_hz = {setup.f_max_hz} must be below {nyquist_hz:g} Hz, half the stroke frequency (the stroke averages are sampled once a cycle)")
     period_s = setup.period_cycles * 2 * math.pi / params.stroke_omega
     rng = np.random.default_rng(setup.seed)
     k_lines, p_lines = _lines(setup, period_s, 1), _lines(setup, period_s, 3)

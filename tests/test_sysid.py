@@ -119,3 +119,8 @@ def test_the_core_refuses_commands_past_their_range():
         fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, psi0_sines=np.array([[2.0, 1.0, 0.0]]))
     with pytest.raises(ValueError, match="3 columns"):
         fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, delta_k=np.zeros((2, 2)))
+
+
+def test_lines_past_half_the_stroke_frequency_are_refused():
+    with pytest.raises(ValueError, match=r"f_max_hz = 13.0 must be below 12.5 Hz, half the stroke frequency"):
+        sysid.design(sysid.SysidSetup(f_max_hz=13.0), fm.Params())
