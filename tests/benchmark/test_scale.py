@@ -29,7 +29,11 @@ def test_both_trainers_are_measured_and_tabled():
         assert set(r) == set(scale.COLUMNS)
         assert r["iterations"] == 2 and r["num_envs"] == 4
         assert r["steps_per_iteration"] >= 256  # 4 vehicles x 64 steps (RLlib may take a few more)
-        assert math.isfinite(r["sampling_steps_per_s"]) and r["sampling_steps_per_s"] > r["training_steps_per_s"] > 0
+        # Rates only: finite and positive. Their order is not asserted: RLlib's sampling timer
+        # is its own smoothed figure, not a share of the iteration's wall time, and on a busy
+        # machine it can read below the whole iteration's rate (seen once in CI-like runs).
+        assert math.isfinite(r["sampling_steps_per_s"]) and r["sampling_steps_per_s"] > 0
+        assert math.isfinite(r["training_steps_per_s"]) and r["training_steps_per_s"] > 0
     table = scale.markdown(rows, cfg["env_id"])
     assert "| RLlib | 1 | 4 |" in table and "| SB3 | — | 4 | 512 |" not in table and "| SB3 | — | 4 | 256 |" in table
 
