@@ -90,8 +90,8 @@ impl Record for StrokeAverages {
     ];
 }
 
-// Layout of the RK4 state: the wing joint, then the integrated quantities (shared with
-// crate::response, which adds its commands after them).
+// Layout of the RK4 state: the wing joint, then the integrated quantities. The response
+// module builds on it (its commands come after these).
 pub(crate) const PSI: usize = 0;
 pub(crate) const DPSI: usize = 1;
 pub(crate) const LOGK: usize = 2;
