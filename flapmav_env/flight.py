@@ -7,9 +7,9 @@ pictures are in :mod:`flapmav_env.plots.flight` and :mod:`flapmav_env.plots.benc
 the command the controller gave for it. The history's columns are the core's
 (``flapmav_env._core.LOG_COLUMNS``; SI, angles in rad):
 
-==================  =======  ==========================================
+==================  =======  ==============================================================
 column              unit     meaning
-==================  =======  ==========================================
+==================  =======  ==============================================================
 t_s                 s        time
 x_m                 m        position of the centre of mass, world X
 y_m                 m        world Y
@@ -42,7 +42,8 @@ bias                rad      filtered stroke bias
 energy_J            J        cumulative energy E_IM (§4)
 energy_stroke_J     J        its stroke part
 energy_impedance_J  J        its impedance part
-==================  =======  ==========================================
+energy_pitch_J      J        E_psi so far, an active pitch actuator's (§4; not in energy_J)
+==================  =======  ==============================================================
 
 ``Flight.write_csv`` writes them with their units in the header: angles in degrees
 (``roll_deg``), the other units spelled out where a name does not carry them
@@ -306,6 +307,60 @@ def fast_markdown(rows: list[dict[str, Any]]) -> str:
             f"| {r['controller'].upper()} | {r['airflow']} | {r['top_speed_mps']:.2f} | {r['final_speed_mps']:.2f} "
             f"| {r['energy_J']:.3f} | {r['duration_s']:.2f} | {_lost(r)} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+#: The columns of ``active_pitch.csv``: per maneuver, SCFM's stroke energy, the energy an
+#: active pitch actuator would add to reproduce its wings' pitch profiles (E_psi, MODEL.md
+#: §4; thesis §6.4, eq. 6.13), and MIM's energy beside them.
+ACTIVE_PITCH_COLUMNS = ("maneuver", "scfm_stroke_J", "scfm_pitch_J", "pitch_share", "scfm_active_J", "mim_J", "mim_saves_vs_active")
+
+
+def active_pitch_rows(flights: list[Flight]) -> list[dict[str, Any]]:
+    """One row per maneuver flown by both controllers: what SCFM would spend with an active
+    pitch actuator in place of its springs (E_stroke + E_psi), beside MIM's E_IM. Where a
+    flight lost control its energies are those of the shorter flight (the row says so in
+    ``mim_saves_vs_active``: None)."""
+    rows = []
+    for m in dict.fromkeys(f.maneuver for f in flights):
+        by = {f.controller: f for f in flights if f.maneuver == m}
+        if not {"mim", "scfm"} <= set(by):
+            continue
+        s, mim = by["scfm"].summary, by["mim"].summary
+        active = s["energy_stroke_J"] + s["energy_pitch_J"]
+        lost = s["lost_control"] or mim["lost_control"]
+        rows.append(
+            {
+                "maneuver": m,
+                "scfm_stroke_J": s["energy_stroke_J"],
+                "scfm_pitch_J": s["energy_pitch_J"],
+                "pitch_share": s["energy_pitch_J"] / s["energy_stroke_J"] if s["energy_stroke_J"] > 0 else None,
+                "scfm_active_J": active,
+                "mim_J": mim["energy_J"],
+                "mim_saves_vs_active": None if lost or active <= 0 else 1 - mim["energy_J"] / active,
+            }
+        )
+    return rows
+
+
+def active_pitch_markdown(rows: list[dict[str, Any]]) -> str:
+    """The active-pitch comparison as Markdown."""
+    lines = [
+        "| maneuver | SCFM E_stroke (J) | E_ψ, active pitch (J) | E_ψ / E_stroke | SCFM + active pitch (J) | MIM E_IM (J) | MIM saves |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        share = "—" if r["pitch_share"] is None else f"{100 * r['pitch_share']:.1f} %"
+        saves = "n/a (lost control)" if r["mim_saves_vs_active"] is None else f"{100 * r['mim_saves_vs_active']:+.1f} %"
+        lines.append(
+            f"| {r['maneuver']} | {r['scfm_stroke_J']:.3f} | {r['scfm_pitch_J']:.3f} | {share} | {r['scfm_active_J']:.3f} | {r['mim_J']:.3f} | {saves} |"
+        )
+    lines += [
+        "",
+        "E_ψ = Σ ∫ |τ_ψ ψ̇| dt over both wings, with τ_ψ = −k_rot (ψ − ψ0): the torque that, with the spring removed and the "
+        "aerodynamic and inertial torques kept, moves the wing through the same pitch profile (MODEL.md §4; thesis §6.4, eq. 6.13). "
+        "Negative work is not recovered.",
+    ]
     return "\n".join(lines) + "\n"
 
 

@@ -166,3 +166,23 @@ def test_fast_flight_row_reads_top_and_final_speed():
     r = flight.fast_flight_row(Flight("scfm", "forward", summary, _history(t_s=t, vx_mps=vx)), "relative")
     assert (r["top_speed_mps"], r["final_speed_mps"], r["airflow"]) == (4.0, 4.0, "relative")
     assert "| SCFM | relative | 4.00 | 4.00 |" in flight.fast_markdown([r])
+
+
+def test_the_active_pitch_energy_is_reported_apart_from_the_flights_energy():
+    f = fly("scfm", "hover", duration_s=0.3)
+    s = f.summary
+    assert s["energy_pitch_J"] > 0
+    assert s["energy_J"] == s["energy_stroke_J"]  # SCFM: no impedance term, and E_psi is not in it
+    assert f.history["energy_pitch_J"][-1] - f.history["energy_pitch_J"][0] <= s["energy_pitch_J"] + 1e-12
+    assert np.all(np.diff(f.history["energy_pitch_J"]) >= 0)
+
+
+def test_the_active_pitch_rows_add_e_psi_to_scfm_and_compare_mim():
+    flights = [fly(c, "hover", duration_s=0.3) for c in ("mim", "scfm")]
+    (row,) = flight.active_pitch_rows(flights)
+    scfm, mim = flights[1].summary, flights[0].summary
+    assert row["scfm_active_J"] == scfm["energy_stroke_J"] + scfm["energy_pitch_J"]
+    assert row["pitch_share"] == scfm["energy_pitch_J"] / scfm["energy_stroke_J"]
+    assert row["mim_saves_vs_active"] == 1 - mim["energy_J"] / row["scfm_active_J"]
+    table = flight.active_pitch_markdown([row])
+    assert table.startswith("| maneuver | SCFM E_stroke (J) |") and "| hover |" in table

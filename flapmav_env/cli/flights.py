@@ -13,7 +13,9 @@ the output folder:
   both controllers as the thesis has them, and for MIM with its roll loop
   (:data:`flapmav_env.flight.ROLL_LOOP`);
 - ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
-  airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy.
+  airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy;
+- ``active_pitch.csv`` and ``active_pitch.md``: per maneuver, the energy SCFM would spend
+  with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's.
 """
 
 from __future__ import annotations
@@ -25,11 +27,14 @@ from typing import Any
 
 from .. import _core
 from ..flight import (
+    ACTIVE_PITCH_COLUMNS,
     CONTROLLERS,
     FAST_COLUMNS,
     MANEUVERS,
     TABLE_COLUMNS,
     TURN_COLUMNS,
+    active_pitch_markdown,
+    active_pitch_rows,
     fast_flight_row,
     fast_markdown,
     fly,
@@ -79,6 +84,9 @@ def run_bench(
     write_csv(out_dir / "energy_per_maneuver.csv", rows, TABLE_COLUMNS)
     (out_dir / "energy_per_maneuver.md").write_text(markdown_table(rows))
     plot_energy_bars(rows, out_dir / "energy_per_maneuver.png")
+    pitch = active_pitch_rows(flights)
+    write_csv(out_dir / "active_pitch.csv", pitch, ACTIVE_PITCH_COLUMNS)
+    (out_dir / "active_pitch.md").write_text(active_pitch_markdown(pitch))
     if "turn" in maneuvers:
         turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
         looped = fly("mim", "turn", params=params, gains=with_roll_loop(gains))

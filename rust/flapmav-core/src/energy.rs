@@ -54,9 +54,29 @@ pub fn impedance_power(p: &Params, krot: f64, dkrot: f64, deflection: f64, dpsi0
     (krot * krot * dkrot / (8.0 * p.a2r6) + 0.5 * dkrot * deflection * deflection - krot * deflection * dpsi0).abs()
 }
 
+/// tau_psi psi_dot (§4, E_psi), W, signed: the power of an active pitch actuator that
+/// replaces the spring and moves the wing through the same pitch profile (thesis §6.4,
+/// eq. 6.13). With the spring removed and the aerodynamic and inertial torques kept, the
+/// pitch equation (§2.4) needs tau_psi = J_psi psi_ddot + b_psi psi_dot + s z_CoP F_N,
+/// which along the spring's own motion is the spring's torque, tau_psi = -k_rot (psi - psi0)
+/// (`deflection` = psi - psi0). E_psi counts it by magnitude, like the stroke power: negative
+/// work is not recovered.
+pub fn pitch_power_signed(krot: f64, deflection: f64, dpsi: f64) -> f64 {
+    -krot * deflection * dpsi
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_active_pitch_power_is_the_spring_torque_times_the_pitch_rate() {
+        // By hand: a wing 0.1 rad behind a 4e-3 N*m/rad spring's equilibrium, pitching at
+        // 2 rad/s: tau_psi = -4e-3 (0 - 0.1) = 4e-4 N*m, and tau_psi psi_dot = 8e-4 W.
+        assert!((pitch_power_signed(4e-3, -0.1, 2.0) - 8e-4).abs() < 1e-18);
+        // A wing whose pitch is held (psi_dot = 0) costs nothing, however hard it is pushed.
+        assert_eq!(pitch_power_signed(4e-3, 0.3, 0.0), 0.0);
+    }
 
     #[test]
     fn abs_simpson_is_simpson_where_the_sign_holds_and_exact_on_a_quadratic_that_changes_it() {

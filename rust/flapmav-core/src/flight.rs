@@ -8,6 +8,10 @@
 //! ends exactly on its duration, the last stroke cycle cut short where needed.
 //!
 //! A recorded flight's history has the columns of [`LOG_COLUMNS`].
+//!
+//! Beside its energy a flight reports E_psi (§4), what active pitch actuators in place of
+//! the springs would spend on the same pitch profiles, the comparison of the thesis's §6.4.
+//! It is computed cycle by cycle ([`pitch_energy`]), off the path the environments step.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -17,10 +21,13 @@ use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record, Table};
 use crate::maneuver::Maneuver;
 use crate::params::Params;
-use crate::vehicle::{step_cycle, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState};
+use crate::vehicle::{
+    pitch_energy, step_cycle, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState,
+};
 
 /// The vehicle at the start of one cycle, and the command it got for that cycle. Its
 /// columns ([`LOG_COLUMNS`]) are a flight's history.
+#[allow(non_snake_case)]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// The state at the start of the cycle.
@@ -29,6 +36,9 @@ pub struct Sample {
     pub reference: Vector3<f64>,
     /// The command for the cycle.
     pub command: CycleCommand,
+    /// E_psi from the start of the flight to this sample (J), §4: not part of the state's
+    /// energy ([`pitch_energy`]).
+    pub energy_pitch_J: f64,
 }
 
 /// The figures of one flight (§7). The names carry their units, as every reported quantity
@@ -40,6 +50,9 @@ pub struct Summary {
     pub energy_J: f64,
     /// The stroke part of it, E_stroke (J).
     pub energy_stroke_J: f64,
+    /// E_psi (J), §4: what active pitch actuators would spend to move the wings through the
+    /// same pitch profiles without their springs (thesis §6.4); not part of `energy_J`.
+    pub energy_pitch_J: f64,
     /// energy / duration (W).
     pub mean_power_W: f64,
     /// Time flown (s): the duration asked for, to rounding, unless control was lost.
@@ -128,6 +141,8 @@ pub fn fly_from(
         n += 1;
     };
     let mut lost: Option<(String, f64)> = None;
+    // E_psi up to `state`, and up to `end` once the flight ends.
+    let (mut e_pitch, mut e_pitch_end) = (0.0, None);
     loop {
         track(&state);
         let r = maneuver.reference(state.time);
@@ -137,26 +152,36 @@ pub fn fly_from(
             break;
         }
         if record {
-            samples.push(Sample { state: state.clone(), reference: r.position, command });
+            samples.push(Sample { state: state.clone(), reference: r.position, command, energy_pitch_J: e_pitch });
         }
         let mut next = state.clone();
-        match part {
-            CyclePart::Part(fraction) => step_part_of_cycle(p, &mut next, &command, disturbance, fraction)?,
-            _ => step_cycle(p, &mut next, &command, disturbance)?,
-        }
+        let fraction = match part {
+            CyclePart::Part(fraction) => {
+                step_part_of_cycle(p, &mut next, &command, disturbance, fraction)?;
+                fraction
+            }
+            _ => {
+                step_cycle(p, &mut next, &command, disturbance)?;
+                1.0
+            }
+        };
+        let e_next = e_pitch + pitch_energy(p, &state, &command, disturbance, fraction)?;
         if let Some(reason) = check(limits, &next, &maneuver.reference(next.time).position) {
             lost = Some((reason, next.time));
             if next.is_finite() {
                 track(&next);
                 end = Some(next);
+                e_pitch_end = Some(e_next);
             }
             break;
         }
         if matches!(part, CyclePart::Part(_)) {
             end = Some(next);
+            e_pitch_end = Some(e_next);
             break;
         }
         state = next;
+        e_pitch = e_next;
     }
     let end = end.unwrap_or_else(|| state.clone());
     let duration = end.time - t0;
@@ -164,6 +189,7 @@ pub fn fly_from(
     let summary = Summary {
         energy_J: energy,
         energy_stroke_J: end.energy.stroke - e0.stroke,
+        energy_pitch_J: e_pitch_end.unwrap_or(e_pitch),
         mean_power_W: if duration > 0.0 { energy / duration } else { 0.0 },
         duration_s: duration,
         rms_error_m: (sum_sq / n as f64).sqrt(),
@@ -182,7 +208,7 @@ const fn col(name: &'static str, unit: &'static str, doc: &'static str, get: fn(
 
 /// The columns of a flight's history: one value per recorded sample (a stroke cycle's
 /// start, with the command given for that cycle).
-pub const LOG_COLUMNS: [Column<Sample>; 32] = [
+pub const LOG_COLUMNS: [Column<Sample>; 33] = [
     col("t_s", "s", "time", |s| s.state.time),
     col("x_m", "m", "position of the centre of mass, world X", |s| s.state.position.x),
     col("y_m", "m", "world Y", |s| s.state.position.y),
@@ -215,6 +241,7 @@ pub const LOG_COLUMNS: [Column<Sample>; 32] = [
     col("energy_J", "J", "cumulative energy E_IM (§4)", |s| s.state.energy.total()),
     col("energy_stroke_J", "J", "its stroke part", |s| s.state.energy.stroke),
     col("energy_impedance_J", "J", "its impedance part", |s| s.state.energy.impedance),
+    col("energy_pitch_J", "J", "E_psi so far, an active pitch actuator's (§4; not in energy_J)", |s| s.energy_pitch_J),
 ];
 
 impl Record for Sample {
@@ -264,6 +291,26 @@ mod tests {
             assert!(log.summary.max_error_m < 5e-3, "{name}: {:?}", log.summary);
             assert!(log.summary.energy_J > 0.0);
         }
+    }
+
+    #[test]
+    fn a_flights_active_pitch_energy_is_the_sum_of_its_cycles_and_stays_out_of_its_energy() {
+        // 0.21 s is not a whole number of 25 Hz cycles: the last one is a part.
+        let (p, cfg) = (Params::default(), FlightConfig::default());
+        let (_, log) = fly(&p, &cfg, "scfm", "hover", Some(0.21), true).unwrap();
+        let mut sum = 0.0;
+        for (i, s) in log.samples.iter().enumerate() {
+            assert_eq!(s.energy_pitch_J, sum, "the history is cumulative from the start");
+            let fraction = match CyclePart::until(&p, &s.command, s.state.time, 0.21) {
+                CyclePart::Part(f) => f,
+                _ => 1.0,
+            };
+            assert_eq!(fraction < 1.0, i + 1 == log.samples.len());
+            sum += pitch_energy(&p, &s.state, &s.command, &Disturbance::default(), fraction).unwrap();
+        }
+        let summary = &log.summary;
+        assert!(sum > 0.0 && summary.energy_pitch_J == sum, "{} against {sum}", summary.energy_pitch_J);
+        assert_eq!(summary.energy_J, summary.energy_stroke_J, "SCFM: no impedance term, and no E_psi");
     }
 
     #[test]

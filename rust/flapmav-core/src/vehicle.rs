@@ -396,10 +396,11 @@ struct Context<'a> {
 
 /// Derivative of the flat state at time `t` from the start of the cycle, without the
 /// body's linear rotational damping (it is applied exactly by the integrating factor), and
-/// the signed stroke power tau_phi phi_dot of each wing, `[RIGHT, LEFT]`. The stroke
+/// the signed powers that count by magnitude: the stroke power tau_phi phi_dot of each
+/// wing, then E_psi's tau_psi psi_dot of each wing (`[RIGHT, LEFT]` each). The stroke
 /// energy's own rate is left at zero: the step integrates the magnitudes of these powers
 /// itself ([`crate::energy::abs_simpson`], §4).
-fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
+fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
     let p = ctx.p;
     let q_raw = Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]);
     let attitude = UnitQuaternion::new_normalize(q_raw);
@@ -411,7 +412,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
     let ddbias = -ctx.omega_c * dbias;
 
     let mut dy = [0.0; N];
-    let mut stroke_power = [0.0; 2];
+    let mut powers = [0.0; 4];
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     // The stroke of a wing, and the sine and cosine of its angle; computed once when both
@@ -446,7 +447,8 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
         };
         let r = wing_rates(p, &kin, &w, &ctx.targets[side], &plane);
         dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
-        stroke_power[side] = r.stroke_power_signed;
+        powers[side] = r.stroke_power_signed;
+        powers[2 + side] = r.pitch_power_signed;
         dy[E_IMP] += r.impedance_power;
         let f = e_t * plane.along_t + Vector3::z() * plane.along_z;
         let (cop, f) = if side == RIGHT { (cop, f) } else { (mirror(&cop), mirror(&f)) };
@@ -468,7 +470,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 2]) {
     dy[QUAT..QUAT + 4].copy_from_slice(&[dq.w, dq.i, dq.j, dq.k]);
     set3(&mut dy, OMEGA, &domega);
     dy[BIAS] = dbias;
-    (dy, stroke_power)
+    (dy, powers)
 }
 
 /// The coefficients of one ETDRK4 step of size h for the components with linear decay
@@ -526,7 +528,10 @@ impl Etd {
 /// lambda = 0, for which the step is classical RK4. Unlike the Lawson (integrating-factor)
 /// form, it stays accurate in the stiff, forced limit, where Omega_z follows the yaw torque
 /// within 38 us.
-fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) {
+///
+/// Returns the step's E_psi, the active-pitch comparison energy (§4), which is not part of
+/// the state (see [`pitch_energy`]).
+fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) -> f64 {
     let (nu, pu) = rates(ctx, t, y);
     let mut a = [0.0; N];
     for i in 0..N {
@@ -548,12 +553,15 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
         y[i] = k.e * y[i] + k.f1 * nu[i] + 2.0 * k.f2 * (na[i] + nb[i]) + k.f3 * nc[i];
     }
     // §4: the stroke power counts by magnitude, integrated across its sign changes.
+    let by_magnitude = |k: usize| h * abs_simpson(pu[k], 0.5 * (pa[k] + pb[k]), pc[k]);
     for side in [RIGHT, LEFT] {
-        y[E_STROKE] += h * abs_simpson(pu[side], 0.5 * (pa[side] + pb[side]), pc[side]);
+        y[E_STROKE] += by_magnitude(side);
     }
     // Keep the attitude a unit quaternion.
     let norm = y[QUAT..QUAT + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
     y[QUAT..QUAT + 4].iter_mut().for_each(|x| *x /= norm);
+    // §4, E_psi: tau_psi psi_dot by magnitude, the same way.
+    by_magnitude(2 + RIGHT) + by_magnitude(2 + LEFT)
 }
 
 /// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
@@ -576,7 +584,7 @@ pub fn step_cycle_plain(
     cmd: &CycleCommand,
     dist: &Disturbance,
 ) -> Result<(), Error> {
-    integrate_plain(p, state, cmd, dist, None)
+    integrate_plain(p, state, cmd, dist, None).map(|_| ())
 }
 
 /// How much of a cycle of `cmd` a vehicle at `time` flies before `until`.
@@ -629,7 +637,27 @@ pub fn step_part_of_cycle(
     fraction: f64,
 ) -> Result<(), Error> {
     check_field("fraction", fraction, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
-    integrate_plain(p, state, cmd, dist, Some(fraction))
+    integrate_plain(p, state, cmd, dist, Some(fraction)).map(|_| ())
+}
+
+/// E_psi (§4), J: what an active pitch actuator in place of both springs would spend on the
+/// first `fraction` (in (0, 1]) of the cycle that `state` flies under `cmd` and `dist`,
+/// moving the wings through the pitch profiles their springs give them (thesis §6.4).
+///
+/// The cycle is integrated by the plain stepper on a copy of `state`, which is left as it
+/// is, and tau_psi psi_dot ([`crate::energy::pitch_power_signed`]) is integrated by
+/// magnitude alongside, as the stroke power is. E_psi is a comparison, not a cost of
+/// anything that flies, so it is kept out of the state and of the lane kernel that every
+/// environment step takes: the flights compute it beside their cycles (`flight::fly_from`).
+pub fn pitch_energy(
+    p: &Params,
+    state: &VehicleState,
+    cmd: &CycleCommand,
+    dist: &Disturbance,
+    fraction: f64,
+) -> Result<f64, Error> {
+    check_field("fraction", fraction, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
+    integrate_plain(p, &mut state.clone(), cmd, dist, Some(fraction))
 }
 
 /// One piece of a stroke cycle, between two of the instants where a wing reverses.
@@ -739,13 +767,15 @@ fn etd_coefficients(p: &Params, h: f64) -> [Etd; N] {
     etd
 }
 
+/// The plain stepper over a cycle of `cmd`, or its first `fraction`: advances `state`, and
+/// returns the E_psi of what it flew ([`pitch_energy`]).
 fn integrate_plain(
     p: &Params,
     state: &mut VehicleState,
     cmd: &CycleCommand,
     dist: &Disturbance,
     fraction: Option<f64>,
-) -> Result<(), Error> {
+) -> Result<f64, Error> {
     cmd.validate()?;
     let mut plan = CyclePlan::new(p, cmd);
     // A whole cycle takes the plan untouched.
@@ -754,15 +784,16 @@ fn integrate_plain(
     }
     let mut y = pack(state);
     let targets = cmd.impedance.each_ref().map(FilterTarget::from);
+    let mut pitch_energy = 0.0;
     for piece in plan.pieces() {
         let ctx = Context { p, cmd, dist, phases: piece.phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
         let (h, etd) = (piece.h, etd_coefficients(p, piece.h));
         for j in 0..piece.n {
-            etd_rk4_step(&ctx, &mut y, piece.t0 + f64::from(j) * h, h, &etd);
+            pitch_energy += etd_rk4_step(&ctx, &mut y, piece.t0 + f64::from(j) * h, h, &etd);
         }
     }
     finish_cycle(state, &y, plan.stop);
-    Ok(())
+    Ok(pitch_energy)
 }
 
 /// Ends a cycle of `period`: `state` takes the integrated `y`, its time advances, and the
@@ -990,6 +1021,50 @@ mod tests {
         for (a, b) in hover.0.iter().chain(&hover.1).zip(relative.0.iter().chain(&relative.1)) {
             assert!((a - b).abs() <= 1e-9 * a.abs().max(1e-3), "{a} {b}");
         }
+    }
+
+    #[test]
+    fn the_active_pitch_energy_is_the_total_variation_of_the_springs_energy() {
+        // By hand (§4): with k_rot and psi0 held, tau_psi psi_dot = -d/dt [k (psi - psi0)^2 / 2],
+        // so E_psi = the integral of |dU/dt| is the total variation of the spring's energy U
+        // over the cycle. Sampled at 560 instants of a hover cycle (each reached by its own
+        // part-cycle integration), U's variation is E_psi to the sampling's O(1/n^2).
+        let p = Params::default();
+        let k = trim(&p).unwrap().k_op;
+        let (s, cmd, dist) = (VehicleState::hovering(&p, k).unwrap(), hover_cmd(&p, k), Disturbance::default());
+        let e_psi = pitch_energy(&p, &s, &cmd, &dist, 1.0).unwrap();
+        let spring_energy = |w: &WingState| 0.5 * k * (w.psi - w.psi0) * (w.psi - w.psi0);
+        let n = 560;
+        let mut u = vec![s.wings.map(|w| spring_energy(&w))];
+        for i in 1..=n {
+            let mut part = s.clone();
+            step_part_of_cycle(&p, &mut part, &cmd, &dist, f64::from(i) / f64::from(n)).unwrap();
+            u.push(part.wings.map(|w| spring_energy(&w)));
+        }
+        let variation: f64 = u.windows(2).map(|d| (d[1][0] - d[0][0]).abs() + (d[1][1] - d[0][1]).abs()).sum();
+        assert!(e_psi > 0.0 && (variation / e_psi - 1.0).abs() < 1e-4, "E_psi {e_psi} J, variation {variation} J");
+        // The state is left as it was, and the stroke energy does not take E_psi in.
+        let mut stepped = s.clone();
+        step_cycle_plain(&p, &mut stepped, &cmd, &dist).unwrap();
+        assert_eq!(stepped.energy.total(), stepped.energy.stroke + stepped.energy.impedance);
+        assert!(
+            e_psi < 0.05 * (stepped.energy.stroke - s.energy.stroke),
+            "the spring's work is a small part of the stroke's"
+        );
+    }
+
+    #[test]
+    fn the_active_pitch_energy_converges_with_the_substeps() {
+        // Integrated by magnitude like the stroke energy, it converges as fast: 70 substeps
+        // a cycle agree with 1400 within 1e-4.
+        let energy = |n: u32| {
+            let p = Params { substeps_per_cycle: n, ..Params::default() };
+            let k = trim(&p).unwrap().k_op;
+            let s = VehicleState::hovering(&p, k).unwrap();
+            pitch_energy(&p, &s, &hover_cmd(&p, k), &Disturbance::default(), 1.0).unwrap()
+        };
+        let (coarse, fine) = (energy(Params::default().substeps_per_cycle), energy(1400));
+        assert!((coarse / fine - 1.0).abs() < 1e-4, "{coarse} {fine}");
     }
 
     #[test]
