@@ -3,7 +3,8 @@
 Every agent flies every maneuver task through the same environment code
 (:class:`flapmav_env.envs.FlapMavVectorEnv`, one sub-environment per evaluation seed,
 randomised initial states): a learned policy (a folder written by training/train_ppo.py,
-with its ``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json``) and the hand-tuned
+with its ``model.zip``, ``vecnormalize.json`` and ``train_meta.json``, read without unpickling:
+:mod:`flapmav_env.checkpoints`) and the hand-tuned
 baselines acting through :class:`flapmav_env.policies.BaselinePolicy` (:func:`baseline_agents`:
 MIM and SCFM as the thesis steers, and MIM with its roll loop, ``MIM+roll``). A row of
 :func:`score` holds, for one maneuver and agent, the mean over the evaluation seeds of the
@@ -30,7 +31,6 @@ and an animation of that policy beside MIM on the ``--side-by-side`` maneuver
 from __future__ import annotations
 
 import json
-import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -138,15 +138,16 @@ def learned_agent(folder: Path) -> Agent:
 
         return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
 
-    from stable_baselines3 import PPO
+    from .checkpoints import load_ppo, read_stats
 
-    with (folder / "vecnormalize.pkl").open("rb") as fh:
-        norm = pickle.load(fh)
-    norm.training = False
-    model = PPO.load(str(folder / "model.zip"), device="cpu")
+    stats = read_stats(folder / "vecnormalize.json")
+    probe = FlapMavVectorEnv(task_of(flown_env_id(meta["env_id"], env_cfg)), 1, **kwargs)
+    spaces = {"observation_space": probe.single_observation_space, "action_space": probe.single_action_space}
+    probe.close()
+    model = load_ppo(folder / "model.zip", device="cpu", **spaces)
 
     def make_sb3(env: FlapMavVectorEnv) -> Act:
-        return lambda obs: model.predict(norm.normalize_obs(obs), deterministic=True)[0]
+        return lambda obs: model.predict(stats.normalize_obs(obs), deterministic=True)[0]
 
     return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]))
 

@@ -9,14 +9,19 @@
   PPO, torch.
 - Checkpoints (``checkpoints/model_<steps>_steps.zip``) are written every
   ``checkpoint_every`` steps, each with its VecNormalize statistics beside it
-  (``model_vecnormalize_<steps>_steps.pkl``). After an interruption, ``--resume`` continues from
-  the newest checkpoint with the step counter, the optimizer and the normalisation intact,
-  and its ``progress.csv`` keeps the rows logged before the checkpoint. (The random
-  generators are seeded again on resuming, so a resumed run does not repeat, bit for bit,
-  the one that was interrupted.)
+  (``model_vecnormalize_<steps>_steps.json``). Each file is written under another name and
+  renamed into place, the statistics first, so a run killed at any instant leaves only
+  whole checkpoints. After an interruption (even SIGKILL), ``--resume`` continues from the
+  newest checkpoint with the step counter, the optimizer and the normalisation intact,
+  losing at most the steps since it, and its ``progress.csv`` keeps the rows logged before
+  the checkpoint. (The random generators are seeded again on resuming, so a resumed run
+  does not repeat, bit for bit, the one that was interrupted.) A truncated or corrupted
+  checkpoint, or statistics for another environment, stop the resume with an error that
+  names the file.
 - Logs: ``progress.csv`` and tensorboard event files in the output folder, and a progress bar.
-- At the end: ``model.zip``, ``vecnormalize.pkl`` and ``train_meta.json`` (seed, steps,
-  wall time, hardware, versions, the resolved config).
+- At the end: ``model.zip``, ``vecnormalize.json`` and ``train_meta.json`` (seed, steps,
+  wall time, hardware, versions, the resolved config). The statistics and the metadata are
+  JSON; the model zip is read back without unpickling (:mod:`flapmav_env.checkpoints`).
 
 Requires the ``train`` extra: ``pip install -e .[train]``.
 """
@@ -38,6 +43,7 @@ from typing import Any
 import numpy as np
 
 import flapmav_env  # noqa: F401  (registers the environments)
+from flapmav_env.checkpoints import load_ppo, normalizer, save_stats
 from flapmav_env.config import ppo_config
 from flapmav_env.sb3 import FlapMavVecEnv
 from flapmav_env.tables import cpu_model
@@ -56,7 +62,7 @@ def make_env(cfg: dict[str, Any], seed: int, stats: Path | None = None):
     venv = VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"]))
     venv.seed(seed)
     if stats is not None:
-        return VecNormalize.load(str(stats), venv)
+        return normalizer(stats, venv)
     return VecNormalize(venv, **cfg["normalize"])
 
 
@@ -65,7 +71,7 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     found = []
     for model in (out / "checkpoints").glob("model_*_steps.zip"):
         steps = int(re.search(r"model_(\d+)_steps", model.name).group(1))  # type: ignore[union-attr]
-        stats = model.with_name(f"model_vecnormalize_{steps}_steps.pkl")
+        stats = model.with_name(f"model_vecnormalize_{steps}_steps.json")
         if stats.exists():
             found.append((steps, model, stats))
     if not found:
@@ -124,7 +130,7 @@ def train(
     training/tune_sweep.py)."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from tqdm import tqdm
@@ -139,8 +145,11 @@ def train(
         done = 0
     else:
         model_path, stats_path = start
-        env = make_env(cfg, seed, stats_path)
-        model = PPO.load(str(model_path), env=env, seed=seed)
+        try:
+            env = make_env(cfg, seed, stats_path)
+            model = load_ppo(model_path, env=env, seed=seed, observation_space=env.observation_space, action_space=env.action_space)
+        except ValueError as e:
+            raise SystemExit(f"cannot resume: {e}") from None
         done = model.num_timesteps
         print(f"resuming from {model_path} at {done} steps")
     # SB3's CSV log starts a new file; a resumed run keeps the rows up to its checkpoint.
@@ -159,20 +168,27 @@ def train(
             self.bar.close()
 
     every = max(1, cfg["checkpoint_every"] // cfg["num_envs"])
-    checkpoints = CheckpointCallback(every, str(out / "checkpoints"), name_prefix="model", save_vecnormalize=True)
 
-    class Report(BaseCallback):
+    class Checkpoint(BaseCallback):
+        """Every ``every`` calls: the statistics, then the model, each renamed into place."""
+
         def _on_step(self) -> bool:
-            if on_checkpoint is not None and self.n_calls % every == 0:  # as CheckpointCallback saves
-                on_checkpoint(self.model.num_timesteps, before + _progress_rows(out / "progress.csv", None))
+            if self.n_calls % every == 0:
+                steps, folder = self.model.num_timesteps, out / "checkpoints"
+                folder.mkdir(exist_ok=True)
+                save_stats(env, folder / f"model_vecnormalize_{steps}_steps.json")
+                self.model.save(str(folder / "partial_model.zip"))
+                os.replace(folder / "partial_model.zip", folder / f"model_{steps}_steps.zip")
+                if on_checkpoint is not None:
+                    on_checkpoint(steps, before + _progress_rows(out / "progress.csv", None))
             return True
     remaining = max(0, cfg["total_timesteps"] - done)
     t0 = time.time()
     previous = json.loads((out / "train_meta.json").read_text()) if (resume and (out / "train_meta.json").exists()) else {}
-    model.learn(remaining, callback=CallbackList([checkpoints, Report(), Progress()]), reset_num_timesteps=start is None)
+    model.learn(remaining, callback=CallbackList([Checkpoint(), Progress()]), reset_num_timesteps=start is None)
     wall = time.time() - t0 + previous.get("wall_time_s", 0.0) if start is not None else time.time() - t0
     model.save(str(out / "model.zip"))
-    env.save(str(out / "vecnormalize.pkl"))
+    save_stats(env, out / "vecnormalize.json")
     if before:
         model.logger.close()
         _write_progress(out / "progress.csv", before + _progress_rows(out / "progress.csv", None))

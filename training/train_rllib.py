@@ -108,7 +108,11 @@ def latest_checkpoint(out: Path) -> tuple[Path, dict[str, Any]] | None:
     """The checkpoint to resume from and its steps and wall time so far, if any."""
     for path in (out / CHECKPOINT, out / f"{CHECKPOINT}.old"):
         if (path / PROGRESS).exists():
-            return path, json.loads((path / PROGRESS).read_text())
+            try:
+                so_far = json.loads((path / PROGRESS).read_text())
+                return path, {"timesteps": int(so_far["timesteps"]), "wall_time_s": float(so_far["wall_time_s"])}
+            except (ValueError, KeyError, TypeError) as e:
+                raise ValueError(f"{path / PROGRESS}: not a checkpoint's progress record ({e}); truncated or corrupted?") from None
     return None
 
 
@@ -136,7 +140,12 @@ def train(
         done, rows, previous_wall = 0, [], 0.0
     else:
         path, so_far = start
-        algo.restore_from_path(str(path))
+        try:
+            algo.restore_from_path(str(path))
+        except Exception as e:  # Ray's own errors, of many types, for a damaged checkpoint
+            algo.stop()
+            first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+            raise ValueError(f"{path}: cannot restore this RLlib checkpoint ({type(e).__name__}: {first}); truncated or corrupted?") from None
         done, previous_wall = int(so_far["timesteps"]), float(so_far["wall_time_s"])
         rows = _progress_rows(out / "progress.csv", done)
         print(f"resuming from {path} at {done} steps")

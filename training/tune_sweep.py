@@ -49,7 +49,7 @@ from flapmav_env.config import ppo_config
 HERE = Path(__file__).resolve().parent
 TRAINERS = ("sb3", "rllib")
 #: What a finished run leaves for evaluation, per trainer.
-SAVED = {"sb3": ("model.zip", "vecnormalize.pkl", "train_meta.json", "progress.csv"), "rllib": ("checkpoint", "train_meta.json", "progress.csv")}
+SAVED = {"sb3": ("model.zip", "vecnormalize.json", "train_meta.json", "progress.csv"), "rllib": ("checkpoint", "train_meta.json", "progress.csv")}
 
 
 @dataclass(frozen=True)

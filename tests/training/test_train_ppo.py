@@ -11,8 +11,6 @@ import pytest
 
 sb3 = pytest.importorskip("stable_baselines3")
 
-from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
-
 from flapmav_env.sb3 import FlapMavVecEnv  # noqa: E402
 
 
@@ -27,22 +25,23 @@ def test_ppo_smoke_trains_finitely_and_checkpoints_round_trip(tmp_path, run_trai
     meta = json.loads((tmp_path / "train_meta.json").read_text())
     assert meta["timesteps"] == 2048 and meta["seed"] == 3 and "cores" in meta["hardware"]
     assert list((tmp_path).glob("events.out.tfevents.*"))
-    # A checkpoint and its normalisation load back and act exactly as saved.
+    # A checkpoint and its normalisation load back, without unpickling, and act exactly as
+    # SB3's own (unpickling) loader and VecNormalize make them act.
     from stable_baselines3 import PPO
 
+    from flapmav_env.checkpoints import load_ppo, normalizer
+
     ckpt = tmp_path / "checkpoints" / "model_2048_steps.zip"
-    stats = tmp_path / "checkpoints" / "model_vecnormalize_2048_steps.pkl"
-    assert ckpt.exists() and stats.exists()
-    model = PPO.load(str(ckpt))
+    stats = tmp_path / "checkpoints" / "model_vecnormalize_2048_steps.json"
+    assert ckpt.exists() and stats.exists() and not list(tmp_path.rglob("*.pkl"))
+    venv = normalizer(stats, FlapMavVecEnv("FlapMAV-Hover-v4", 1), training=False)
+    model = load_ppo(ckpt, observation_space=venv.observation_space, action_space=venv.action_space)
     assert model.num_timesteps == 2048
-    model.save(str(tmp_path / "again.zip"))
-    again = PPO.load(str(tmp_path / "again.zip"))
-    venv = VecNormalize.load(str(stats), FlapMavVecEnv("FlapMAV-Hover-v4", 1))
-    venv.training = False
     obs = venv.reset()
     a = model.predict(obs, deterministic=True)[0]
-    np.testing.assert_array_equal(a, again.predict(obs, deterministic=True)[0])
-    assert np.isfinite(a).all() and np.isfinite(PPO.load(str(tmp_path / "model.zip")).predict(obs)[0]).all()
+    np.testing.assert_array_equal(a, PPO.load(str(ckpt)).predict(obs, deterministic=True)[0])
+    final = load_ppo(tmp_path / "model.zip", observation_space=venv.observation_space, action_space=venv.action_space)
+    assert np.isfinite(a).all() and np.isfinite(final.predict(obs)[0]).all()
 
 
 def test_resume_continues_the_step_count(tmp_path, run_train):

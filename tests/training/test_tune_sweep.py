@@ -1,8 +1,9 @@
-"""training/tune_sweep.py: sweep files, and a local Tune sweep interrupted and resumed
+"""training/tune_sweep.py: sweep files, and a local Tune sweep killed (SIGKILL) and resumed
 without rerunning its finished trial. (The sweep on a cluster, with the combined table:
 tests/training/test_cluster.py.)"""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -73,7 +74,7 @@ def _results(storage, trial):
     return [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
 
 
-def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path):
+def test_a_killed_sweep_resumes_without_rerunning_finished_trials(tmp_path):
     pytest.importorskip("ray")
     pytest.importorskip("stable_baselines3")
     (tmp_path / "two.toml").write_text(SWEEP)
@@ -81,7 +82,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path
     cmd = [sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "two.toml"), "--out", str(out),
            "--storage", str(storage), "--no-evaluate", "--max-concurrent", "1", "--quiet"]
     log = (tmp_path / "first.log").open("w")
-    first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+    first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         deadline = time.time() + 240
         # Interrupt once the short trial has finished and the long one has checkpointed.
@@ -90,11 +91,21 @@ def test_an_interrupted_sweep_resumes_without_rerunning_finished_trials(tmp_path
         ):
             assert first.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
             time.sleep(0.2)
-        first.send_signal(signal.SIGINT)
+        # SIGKILL, to the whole process group: the driver and Ray's processes die at once,
+        # with no chance to save anything.
+        os.killpg(first.pid, signal.SIGKILL)
         first.wait(timeout=120)
+        for _ in range(200):
+            try:
+                os.killpg(first.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            raise AssertionError("processes of the killed sweep outlived it")
     finally:
         if first.poll() is None:
-            first.kill()
+            os.killpg(first.pid, signal.SIGKILL)
             first.wait()
     finished = (storage / "two" / "hover_512_seed0" / "result.json").read_text()
     interrupted = _results(storage, "hover_12288_seed0")
