@@ -184,7 +184,8 @@ def build_parser() -> argparse.ArgumentParser:
         config=False,
     )
     ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR",
-                    help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable)")
+                    help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable). "
+                         "Load only policies you trust: SB3 models are read without unpickling, but RLlib checkpoints are pickles by Ray's design")
     ev.add_argument("--seeds", type=int, nargs="+", default=list(EVAL_SEEDS), metavar="S",
                     help=f"episode seeds (default {' '.join(map(str, EVAL_SEEDS))}, apart from the training runs')")
     ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
