@@ -29,7 +29,10 @@ from .envs import ENV_VERSION, REMOTE_ID, ArrayVectorEnv, FlapMavVectorEnv, step
 
 
 def _task_of(env_id: str) -> str:
-    spec = gym.spec(env_id)
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error as err:  # not registered, or a deprecated version: the caller's input
+        raise ValueError(f"env_id = {env_id!r} is not a flapmav environment (FlapMAV-<Task>-v{ENV_VERSION}): {err}") from None
     if spec.vector_entry_point != "flapmav_env.envs:FlapMavVectorEnv":
         raise ValueError(f"env_id = {env_id!r} is not a flapmav environment (FlapMAV-<Task>-v{ENV_VERSION})")
     task: str = spec.kwargs["task"]
@@ -62,6 +65,14 @@ class FlapMavVecEnv(VecEnv):
         self._own_attrs: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
+
+    def seed(self, seed: int | None = None) -> Sequence[None | int]:
+        """Seeds the next reset: sub-environment i with ``seed + i`` (SB3's rule), so that
+        every one must be a whole number in [0, 2**64); a random one for None."""
+        ok = isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)) and 0 <= int(seed) <= 2**64 - self.num_envs
+        if seed is not None and not ok:
+            raise ValueError(f"seed = {seed!r} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - self.num_envs}]")
+        return super().seed(None if seed is None else int(seed))
 
     def reset(self) -> np.ndarray:
         seeds = self._seeds

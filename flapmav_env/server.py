@@ -131,23 +131,35 @@ def _invalid(message: str) -> RequestError:
     return RequestError(code_pb2.INVALID_ARGUMENT, message)
 
 
+def _show(value: Any) -> str:
+    """A value for an error message: its repr on one line, cut at 80 characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _unpack(name: str, tensor: pb.Tensor) -> Any:
+    """A setting's tensor as NumPy (:func:`wire.unpack`); a tensor that does not decode (a
+    shape that does not fit its payload, a broadcast too large) is refused by name."""
+    try:
+        return wire.unpack(tensor)
+    except (ValueError, TypeError) as err:
+        raise _invalid(f"setting {name!r} with shape {list(tensor.shape)}: {err}") from None
+
+
 def _scalar(name: str, tensor: pb.Tensor, kind: type) -> Any:
-    value = wire.unpack(tensor)
+    value = _unpack(name, tensor)
     if np.ndim(value) != 0:
         raise _invalid(f"setting {name!r} must be a scalar, got shape {list(tensor.shape)}")
     value = value.item() if isinstance(value, np.generic) else value
     ok = isinstance(value, kind) and not (kind is int and isinstance(value, bool))
     if not ok:
-        raise _invalid(f"setting {name!r} = {value!r} must be a {kind.__name__}")
+        raise _invalid(f"setting {name!r} = {_show(value)} must be a {kind.__name__}")
     return value
 
 
 def _python(name: str, tensor: pb.Tensor) -> Any:
     """An environment argument's value: a Python scalar, or a list for a 1-D tensor."""
-    try:
-        value = wire.unpack(tensor)
-    except (ValueError, TypeError) as err:
-        raise _invalid(f"setting {name!r}: {err}") from None
+    value = _unpack(name, tensor)
     if isinstance(value, np.ndarray):
         if value.ndim != 1:
             raise _invalid(f"setting {name!r} must be a scalar or 1-D, got shape {list(value.shape)}")
@@ -159,10 +171,11 @@ def _seeds(settings: Mapping[str, pb.Tensor], num_envs: int) -> Any:
     """A ``seed`` setting: None, an int (vehicle i gets seed + i) or one per vehicle."""
     if "seed" not in settings:
         return None
-    value = wire.unpack(settings["seed"])
+    value = _unpack("seed", settings["seed"])
     if np.ndim(value) == 0:
-        if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or value < 0:
-            raise _invalid(f"setting 'seed' = {value!r} must be a whole number >= 0")
+        if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or not 0 <= int(value) <= 2**64 - num_envs:
+            # vehicle i gets seed + i: the last one's must fit 64 bits too
+            raise _invalid(f"setting 'seed' = {_show(value)} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - num_envs}]")
         return int(value)
     if value.shape != (num_envs,) or value.dtype.kind not in "iu" or (value < 0).any():
         raise _invalid(f"setting 'seed' must be a whole number or {num_envs} whole numbers >= 0 (one per vehicle), got {value.dtype} {list(value.shape)}")
@@ -172,7 +185,7 @@ def _seeds(settings: Mapping[str, pb.Tensor], num_envs: int) -> Any:
 def _reset_mask(settings: Mapping[str, pb.Tensor], num_envs: int) -> np.ndarray | None:
     if "reset_mask" not in settings:
         return None
-    mask = np.asarray(wire.unpack(settings["reset_mask"]))
+    mask = np.asarray(_unpack("reset_mask", settings["reset_mask"]))
     if mask.dtype != np.bool_ or mask.shape != (num_envs,):
         raise _invalid(f"setting 'reset_mask' must be bool [{num_envs}], got {mask.dtype} {list(mask.shape)}")
     return mask

@@ -28,6 +28,7 @@ of its cost; everything else goes through ``tensor_utils``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -95,16 +96,25 @@ def pack(array: Any, out: pb.Tensor | None = None) -> pb.Tensor:
 
 
 _FAST = {"floats": np.float32, "doubles": np.float64, "bools": np.bool_}
+#: The most elements a single value may broadcast to (dm_env_rpc's rule): 4 Mi, far above
+#: any world's tensors, and a bound on what a few bytes of a request can make a server allocate.
+MAX_BROADCAST = 2**22
 
 
 def unpack(tensor: pb.Tensor) -> Any:
     """A ``Tensor`` as a NumPy array (a scalar for an empty shape), by dm_env_rpc's rules:
-    one variable dimension (-1) is inferred, and a single value broadcasts to the shape."""
-    dtype = _FAST.get(tensor.WhichOneof("payload") or "")
+    one variable dimension (-1) is inferred, and a single value broadcasts to the shape (of
+    at most ``MAX_BROADCAST`` elements). A shape that does not fit the payload is a ``ValueError``."""
+    kind = tensor.WhichOneof("payload") or ""
+    dtype = _FAST.get(kind)
     if dtype is None:
-        return tensor_utils.unpack_tensor(tensor)
-    flat: np.ndarray = np.array(getattr(tensor, tensor.WhichOneof("payload")).array, dtype=dtype)  # the buffer, copied once
-    return tensor_utils.reshape_array(flat, tensor.shape)
+        flat = tensor_utils.unpack_proto(tensor)
+    else:
+        flat = np.array(getattr(tensor, kind).array, dtype=dtype)  # the buffer, copied once
+    shape = list(tensor.shape)
+    if shape and len(flat) == 1 and math.prod(max(d, 1) for d in shape) > MAX_BROADCAST:
+        raise ValueError(f"shape = {shape}: a single value broadcasts to at most MAX_BROADCAST = {MAX_BROADCAST} elements")
+    return tensor_utils.reshape_array(flat, shape)
 
 
 def action_spec(num_envs: int, action_dim: int) -> pb.TensorSpec:
