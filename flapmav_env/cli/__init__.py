@@ -15,6 +15,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav coupling``: the decoupling study around hover (:mod:`.coupling`).
 - ``flapmav serve``: the dm_env_rpc environment server (:mod:`.serve`).
 - ``flapmav bench-server``: the server under load, against stepping in process (:mod:`.serve`).
+- ``flapmav soak``: many vehicles for minutes: memory, throughput, non-finite values, replays (:mod:`.soak`).
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
 ends the command with exit status 2 and one line on stderr. The commands are the only
@@ -40,6 +41,7 @@ from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
 from .coupling import add_parser as add_coupling_parser
 from .serve import add_parsers as add_serve_parsers
+from .soak import add_parser as add_soak_parser
 from .sysid import add_parser as add_sysid_parser
 from .sweep import cmd_sweep
 from .thesis import cmd_thesis
@@ -197,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sysid_parser(add, _finite)
     add_coupling_parser(add, _finite)
     add_serve_parsers(add, _finite)
+    add_soak_parser(add, _finite)
     return parser
 
 
