@@ -27,7 +27,8 @@ def plot_soak(timeline: list[dict[str, Any]], path: Path) -> Path:
     speed.set_ylim(bottom=0)
     speed.legend(fontsize=8, ncol=3)
     memory.set(xlabel="time (s)", ylabel="resident memory (MB)")
-    memory.legend(fontsize=8)
+    if memory.get_legend_handles_labels()[0]:  # the server's line, when there was a server phase
+        memory.legend(fontsize=8)
     for ax in (speed, memory):
         ax.grid(True, alpha=0.3)
     fig.savefig(path, dpi=110)
