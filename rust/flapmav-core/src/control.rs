@@ -46,6 +46,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_field, Error, Range};
+use crate::fields::{json_error, toml_error};
 use crate::maneuver::Reference;
 use crate::params::Params;
 use crate::trim::trim;
@@ -182,14 +183,14 @@ impl Default for FlightConfig {
 impl FlightConfig {
     /// Parses and checks a complete flight config.
     pub fn from_toml_str(text: &str) -> Result<Self, Error> {
-        let c: FlightConfig = toml::from_str(text).map_err(|e| Error::Config(e.message().to_owned()))?;
+        let c: FlightConfig = toml::from_str(text).map_err(|e| toml_error::<FlightConfig>(text, e))?;
         c.validate()?;
         Ok(c)
     }
 
     /// Parses and checks a complete flight config given as JSON.
     pub fn from_json_str(text: &str) -> Result<Self, Error> {
-        let c: FlightConfig = serde_json::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
+        let c: FlightConfig = serde_json::from_str(text).map_err(|e| json_error::<FlightConfig>(text, e))?;
         c.validate()?;
         Ok(c)
     }

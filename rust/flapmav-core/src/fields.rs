@@ -185,14 +185,14 @@ pub trait Table: Serialize + DeserializeOwned + Default {
 
     /// Parses a TOML document of overrides and validates the result.
     fn from_toml_str(text: &str) -> Result<Self, Error> {
-        let c: Self = toml::from_str(text).map_err(|e| Error::Config(e.message().to_owned()))?;
+        let c: Self = toml::from_str(text).map_err(|e| toml_error::<Self>(text, e))?;
         c.validate()?;
         Ok(c)
     }
 
     /// Parses a JSON object of overrides and validates the result.
     fn from_json_str(text: &str) -> Result<Self, Error> {
-        let c: Self = serde_json::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
+        let c: Self = serde_json::from_str(text).map_err(|e| json_error::<Self>(text, e))?;
         c.validate()?;
         Ok(c)
     }
@@ -212,6 +212,104 @@ pub trait Table: Serialize + DeserializeOwned + Default {
             e => e,
         })
     }
+}
+
+/// The error of a TOML document that does not parse as a `T`, as one line that names the key
+/// at fault: serde's message for a value of the wrong type or out of its integer type's
+/// range ("invalid type: integer `0`, expected a boolean") names none.
+pub(crate) fn toml_error<T: DeserializeOwned + Serialize + Default>(text: &str, e: toml::de::Error) -> Error {
+    let message = one_line(e.message());
+    let at_fault = toml::from_str::<toml::Table>(text).ok().and_then(|doc| {
+        let base = toml::Value::try_from(T::default()).ok()?;
+        key_at_fault(&base, &toml::Value::Table(doc), "", &|v: toml::Value| v.try_into::<T>().is_ok())
+    });
+    Error::Config(with_key(at_fault, message))
+}
+
+/// [`toml_error`] for a JSON document.
+pub(crate) fn json_error<T: DeserializeOwned + Serialize + Default>(text: &str, e: serde_json::Error) -> Error {
+    let message = one_line(&e.to_string());
+    let at_fault = serde_json::from_str::<Value>(text).ok().filter(Value::is_object).and_then(|doc| {
+        let base = serde_json::to_value(T::default()).ok()?;
+        key_at_fault(&base, &doc, "", &|v: Value| serde_json::from_value::<T>(v).is_ok())
+    });
+    Error::Config(with_key(at_fault, message))
+}
+
+fn one_line(m: &str) -> String {
+    m.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn with_key(key: Option<String>, message: String) -> String {
+    match key {
+        Some(k) if !message.contains(&k) => format!("{k}: {message}"),
+        _ => message,
+    }
+}
+
+/// A document value that [`key_at_fault`] walks: a TOML or a JSON value.
+trait Doc: Clone {
+    fn entries(&self) -> Option<Vec<(String, Self)>>;
+    fn entry_mut(&mut self, key: &str) -> Option<&mut Self>;
+    fn insert(&mut self, key: &str, value: Self);
+}
+
+impl Doc for toml::Value {
+    fn entries(&self) -> Option<Vec<(String, Self)>> {
+        self.as_table().map(|t| t.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+    }
+    fn entry_mut(&mut self, key: &str) -> Option<&mut Self> {
+        self.as_table_mut()?.get_mut(key)
+    }
+    fn insert(&mut self, key: &str, value: Self) {
+        if let Some(t) = self.as_table_mut() {
+            t.insert(key.to_owned(), value);
+        }
+    }
+}
+
+impl Doc for Value {
+    fn entries(&self) -> Option<Vec<(String, Self)>> {
+        self.as_object().map(|m| m.iter().map(|(k, v)| (k.clone(), v.clone())).collect())
+    }
+    fn entry_mut(&mut self, key: &str) -> Option<&mut Self> {
+        self.as_object_mut()?.get_mut(key)
+    }
+    fn insert(&mut self, key: &str, value: Self) {
+        if let Some(m) = self.as_object_mut() {
+            m.insert(key.to_owned(), value);
+        }
+    }
+}
+
+/// The first key of `doc` (a dotted path into nested tables) that, set alone into the
+/// defaults `base`, makes them fail to parse (`parses`).
+fn key_at_fault<D: Doc>(base: &D, doc: &D, prefix: &str, parses: &dyn Fn(D) -> bool) -> Option<String> {
+    for (key, value) in doc.entries()? {
+        let path = format!("{prefix}{key}");
+        let mut trial = base.clone();
+        match trial.entry_mut(&key) {
+            // A nested table over a nested table: look inside it.
+            Some(inner) if inner.entries().is_some() && value.entries().is_some() => {
+                let sub = inner.clone();
+                let found = key_at_fault(&sub, &value, &format!("{path}."), &|v: D| {
+                    let mut whole = base.clone();
+                    whole.insert(&key, v);
+                    parses(whole)
+                });
+                if found.is_some() {
+                    return found;
+                }
+            }
+            _ => {
+                trial.insert(&key, value);
+                if !parses(trial) {
+                    return Some(path);
+                }
+            }
+        }
+    }
+    None
 }
 
 /// One named part of a flat array (a vehicle's state, an observation): the single source

@@ -11,7 +11,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Error;
+use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record};
 
 /// Where the vehicle should be at one instant, in world axes.
@@ -164,6 +164,13 @@ pub struct Maneuver {
     segments: Vec<Segment>,
 }
 
+/// The shortest leg between two waypoints (s). Far below a stroke cycle; it keeps the
+/// reference's acceleration finite.
+pub const MIN_LEG_S: f64 = 1e-6;
+
+/// The largest |X|, |Y|, |Z| of a waypoint (m): 1000 km.
+pub const MAX_COORDINATE_M: f64 = 1e6;
+
 /// The names of the built-in maneuvers (§7), in the order of the thesis.
 /// "turn" is not the thesis's: it needs the steering mode of §6.2.1.
 pub const MANEUVERS: [&str; 7] = ["hover", "square", "line", "circle", "takeoff-descent", "forward", "turn"];
@@ -277,6 +284,18 @@ impl Maneuver {
                     w.t
                 )));
             }
+            // A leg shorter than MIN_LEG_S, or a coordinate beyond MAX_COORDINATE_M, would give a
+            // reference whose acceleration d s''/T^2 overflows (or T^2 underflows to 0): a NaN.
+            if w.t - t_prev < MIN_LEG_S {
+                return Err(Error::Invalid(format!(
+                    "waypoint {i}: t = {:?} s must be at least {MIN_LEG_S:?} s later than {t_prev:?} s (the start, or the waypoint before)",
+                    w.t
+                )));
+            }
+            for (axis, v) in [("x", w.x), ("y", w.y), ("z", w.z)] {
+                let range = Range::Closed(-MAX_COORDINATE_M, MAX_COORDINATE_M);
+                check_field(&format!("waypoint {i}: {axis}"), v, range, "m")?;
+            }
             let to = Vector3::new(w.x, w.y, w.z);
             segments.push(Segment::Move { t0: t_prev, t1: w.t, from, to });
             (t_prev, from) = (w.t, to);
@@ -382,6 +401,23 @@ mod tests {
             assert!(((circle.reference(t).position - p3(0.0, 0.5)).norm() - 0.5).abs() < 1e-12);
         }
         assert!(Maneuver::builtin("loop").unwrap_err().to_string().contains("\"square\""));
+    }
+
+    #[test]
+    fn waypoints_whose_reference_would_not_be_finite_are_refused() {
+        // Found by tests/properties.rs: a leg of 1e-300 s gave T^2 = 0 and a NaN acceleration;
+        // coordinates of 1e308 m overflowed the move's length.
+        let w = |t: f64, x: f64| Waypoint { t, x, y: 0.0, z: 0.0 };
+        let e = Maneuver::from_waypoints("p", &[w(1e-300, 5e-309)]).unwrap_err().to_string();
+        assert!(e.contains("waypoint 0: t = ") && e.contains("at least 1e-6 s"), "{e}");
+        let e = Maneuver::from_waypoints("p", &[w(1.0, 1e308), w(2.0, -1e308)]).unwrap_err().to_string();
+        assert!(e.starts_with("waypoint 0: x = 1e308 m") && e.contains("[-1000000, 1000000] m"), "{e}");
+        let m = Maneuver::from_waypoints("p", &[w(MIN_LEG_S, MAX_COORDINATE_M), w(2.0 * MIN_LEG_S, -MAX_COORDINATE_M)])
+            .unwrap();
+        for t in [0.0, 0.5e-6, 1e-6, 1.5e-6, 2e-6, 1.0] {
+            let r = m.reference(t);
+            assert!(r.position.iter().chain(&r.velocity).chain(&r.acceleration).all(|x| x.is_finite()), "{t}: {r:?}");
+        }
     }
 
     #[test]

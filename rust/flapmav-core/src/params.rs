@@ -168,6 +168,32 @@ mod tests {
     }
 
     #[test]
+    fn a_value_of_the_wrong_type_is_refused_by_name() {
+        // Found by tests/properties.rs: serde's message named no key ("invalid value: integer
+        // `4294967296`, expected u32").
+        for (text, key) in [
+            ("substeps_per_cycle = 4294967296", "substeps_per_cycle"),
+            ("rho = 1.2\nwarmup_cycles = -1", "warmup_cycles"),
+            ("airflow = 3", "airflow"),
+            ("rho = \"x\"", "rho"),
+        ] {
+            let e = Params::from_toml_str(text).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("config: {key}: ")) && !e.contains('\n'), "{e}");
+        }
+        let e = Params::from_json_str(r#"{"rho": 1.2, "substeps_per_cycle": 7.5}"#).unwrap_err().to_string();
+        assert!(e.starts_with("config: substeps_per_cycle: "), "{e}");
+        // Unknown keys and syntax errors keep serde's message (it names the key, or a place).
+        assert!(!Params::from_toml_str("rhoo = 1").unwrap_err().to_string().contains("rhoo: "));
+        assert!(Params::from_json_str("{").is_err());
+        let e = crate::control::FlightConfig::from_toml_str(
+            &crate::control::DEFAULT_FLIGHT_TOML.replace("kp = 10.0", "kp = \"fast\""),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("config: pitch.kp: "), "{e}");
+    }
+
+    #[test]
     fn json_round_trips() {
         let p = Params { c_rot: PI / 2.0, ..Params::default() };
         let text = serde_json::to_string(&p).unwrap();

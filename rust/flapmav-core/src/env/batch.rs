@@ -30,6 +30,11 @@ const ENVS_PER_THREAD: usize = 8;
 use super::reward::{self, StepInfo};
 use super::spaces::{self, OBS_DIM};
 
+/// The most sub-environments one batch holds (refused beyond, before any allocation). A
+/// slot is about 2 kB with its caller's buffers, so this is some 2 GB; RL batches are
+/// thousands.
+pub const MAX_ENVS: usize = 1 << 20;
+
 /// One sub-environment.
 #[derive(Clone, Debug)]
 struct Slot {
@@ -158,8 +163,10 @@ impl BatchEnv {
         params.validate()?;
         flight.validate()?;
         cfg.validate()?;
-        if n == 0 {
-            return Err(Error::Invalid("num_envs = 0 must be at least 1".into()));
+        // Checked before anything is allocated: a huge n would abort the process on the
+        // allocation of its slots (and of the caller's buffers), not fail.
+        if !(1..=MAX_ENVS).contains(&n) {
+            return Err(Error::Invalid(format!("num_envs = {n} is outside the allowed range [1, {MAX_ENVS}]")));
         }
         let k_op = trim(&params)?.k_op;
         // Every action's zero (hover) must lie inside its range.
@@ -467,6 +474,17 @@ fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_huge_batch_is_refused_before_it_is_allocated() {
+        // It aborted the process (from Python: num_envs = 10**12) allocating its slots.
+        for n in [0, MAX_ENVS + 1, 1_000_000_000_000, usize::MAX] {
+            let r =
+                BatchEnv::new(Params::default(), FlightConfig::default(), EnvConfig::default(), n, Autoreset::Disabled);
+            let e = r.unwrap_err().to_string();
+            assert_eq!(e, format!("num_envs = {n} is outside the allowed range [1, {MAX_ENVS}]"));
+        }
+    }
 
     #[test]
     fn random_paths_are_three_dimensional_gentle_and_sometimes_dashes() {
