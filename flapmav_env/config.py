@@ -58,8 +58,48 @@ def flight_config(gains: str | Path | Mapping[str, Any] | FlightConfig | None) -
     if gains is None or isinstance(gains, FlightConfig):
         return gains
     if isinstance(gains, Mapping):
+        _check_flight_types(gains)
         return FlightConfig(**gains)
-    return FlightConfig.from_file(Path(gains))
+    if not isinstance(gains, (str, Path)):
+        raise TypeError(f"gains = {_short(gains)} must be a flight config file, a dict of its sections, a FlightConfig or None")
+    try:
+        return FlightConfig.from_file(Path(gains))
+    except ValueError as e:  # the core's TOML errors span two lines
+        raise ValueError(" ".join(str(e).split())) from None
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to ``limit`` characters, for an error message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+_FLIGHT_DEFAULTS: dict[str, Any] = {}
+
+
+def _check_flight_types(gains: Mapping[str, Any]) -> None:
+    """The sections, keys and types of a flight config given as a dict, checked against the
+    shipped one's so that an error names the setting (the core's type errors do not)."""
+    if not _FLIGHT_DEFAULTS:
+        _FLIGHT_DEFAULTS.update(FlightConfig().to_dict())
+    for section, entries in gains.items():
+        if section not in _FLIGHT_DEFAULTS:
+            raise ValueError(f"flight config: unknown section {_short(section)}; the sections are {', '.join(_FLIGHT_DEFAULTS)}")
+        if not isinstance(entries, Mapping):
+            raise TypeError(f"flight config: {section} = {_short(entries)} must be a table of {', '.join(_FLIGHT_DEFAULTS[section])}")
+        for key, value in entries.items():
+            if key not in _FLIGHT_DEFAULTS[section]:
+                raise ValueError(f"flight config: unknown key {section}.{_short(key)}; the keys are {', '.join(_FLIGHT_DEFAULTS[section])}")
+            default = _FLIGHT_DEFAULTS[section][key]
+            if isinstance(default, list):
+                if not (isinstance(value, (list, tuple)) and len(value) == len(default) and all(map(_is_number, value))):
+                    raise TypeError(f"flight config: {section}.{key} = {_short(value)} must be a list of {len(default)} numbers")
+            elif not _is_number(value):
+                raise TypeError(f"flight config: {section}.{key} = {_short(value)} must be a number")
 
 
 def default_flight_config() -> dict[str, Any]:
@@ -102,21 +142,54 @@ def ppo_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any
     by the PPO profile of ``flapmav bench-throughput``."""
     path = Path(path)
     cfg: dict[str, Any] = json.loads(json.dumps(PPO_DEFAULTS))
-    for key, value in tomllib.loads(path.read_text()).items():
-        if isinstance(value, dict):
-            cfg.setdefault(key, {}).update(value)
+    try:
+        loaded = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:  # both ValueErrors; say which file
+        raise ValueError(f"{path}: {' '.join(str(e).split())}") from None
+    for key, value in loaded.items():
+        _check_ppo_key(key, str(path))
+        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
+            cfg[key].update(value)
         else:
             cfg[key] = value
     for item in overrides:
-        if "=" not in item:
+        if not isinstance(item, str) or "=" not in item:
             raise ValueError(f"--set {item!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
         key, raw = item.split("=", 1)
-        value = tomllib.loads(f"v = {raw}")["v"]
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError as e:
+            raise ValueError(f"--set {item!r}: the value is not a TOML value ({' '.join(str(e).split())})") from None
         *sections, leaf = key.split(".")
+        if not all((*sections, leaf)):
+            raise ValueError(f"--set {item!r}: the key {key!r} has an empty part; expected e.g. ppo.learning_rate=1e-4")
+        _check_ppo_key(sections[0] if sections else leaf, f"--set {item!r}")
         node = cfg
-        for section in sections:
+        for depth, section in enumerate(sections):
             node = node.setdefault(section, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"--set {item!r}: {'.'.join(sections[: depth + 1])} is {_short(node)}, not a table")
         node[leaf] = value
     if "env_id" not in cfg:
         raise ValueError(f'{path}: the config must name env_id (e.g. env_id = "FlapMAV-Hover-v4")')
+    for key, value in cfg.items():
+        if key in PPO_DEFAULTS and isinstance(PPO_DEFAULTS[key], dict):
+            if not isinstance(value, dict):
+                raise ValueError(f"{path}: {key} = {_short(value)} must be a table ([{key}])")
+        elif key == "env_id":
+            if not isinstance(value, str):
+                raise ValueError(f"{path}: env_id = {_short(value)} must be a string (e.g. \"FlapMAV-Hover-v4\")")
+        else:
+            low = 0 if key == "total_timesteps" else 1
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise ValueError(f"{path}: {key} = {_short(value)} is outside the allowed range: whole numbers >= {low}")
     return cfg
+
+
+#: The keys of a PPO config.
+PPO_KEYS: tuple[str, ...] = ("env_id", *PPO_DEFAULTS)
+
+
+def _check_ppo_key(key: str, where: str) -> None:
+    if key not in PPO_KEYS:
+        raise ValueError(f"{where}: unknown key {key!r}; a PPO config's keys are {', '.join(PPO_KEYS)}")

@@ -151,6 +151,7 @@ import json
 import math
 import os
 import sys
+import threading
 from collections.abc import Iterator, Mapping, MutableMapping
 from typing import Any
 
@@ -382,10 +383,52 @@ class _Window:
 def _actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     """``actions`` as a contiguous float32 array of exactly ``shape`` (no reshaping: an array
     of the right size and the wrong shape is an error, not reinterpreted)."""
+    if type(actions) is not np.ndarray or actions.dtype.kind not in "fiub":
+        try:
+            actions = np.asarray(actions)
+        except (ValueError, TypeError) as e:  # ragged, or not numbers at all
+            raise ValueError(f"actions = {_short(actions)} is not an array of numbers of shape {shape} in [-1, 1] ({' '.join(str(e).split())})") from None
+        if actions.dtype.kind not in "fiub":  # complex would lose its imaginary part, strings would be parsed
+            raise TypeError(f"actions have dtype {actions.dtype}, expected real numbers (float32) of shape {shape} in [-1, 1]")
     a = np.ascontiguousarray(actions, dtype=np.float32)
     if a.shape != shape:
         raise ValueError(f"actions have shape {a.shape}, expected {shape}")
     return a
+
+
+#: The largest seed: the core seeds its generators with an unsigned 64-bit integer.
+MAX_SEED = 2**64 - 1
+
+
+def _seed(seed: Any, name: str = "seed") -> int:
+    """A seed as a Python int in [0, MAX_SEED] (a NumPy integer too), or a clean error."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"{name} = {_short(seed)} must be an int in [0, 2**64 - 1] or None")
+    value = int(seed)
+    if not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{name} = {value} is outside the allowed range [0, 2**64 - 1]")
+    return value
+
+
+#: The most vehicles one in-process vector env holds (about 1.5 kB each, with its arrays):
+#: a larger batch is refused before the core tries to allocate it.
+MAX_NUM_ENVS = 2**20
+
+
+def _busy(env: Any, method: str) -> RuntimeError:
+    """The error of a reset or step on an environment that another thread is resetting or
+    stepping: the core releases the GIL while it steps, so the two would interleave on the
+    same arrays. Each thread needs its own environment."""
+    return RuntimeError(
+        f"{type(env).__name__} is in use by another thread: {method}() was called while another thread "
+        "is resetting or stepping it; use one environment per thread"
+    )
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to ``limit`` characters, for an error message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def spaces(obs_dim: int, action_dim: int) -> tuple[gym.spaces.Box, gym.spaces.Box]:
@@ -440,25 +483,37 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         self._truncated = np.zeros(1, dtype=bool)
         self._info = np.zeros((1, len(INFO_FIELDS)))
         self._closed = False
+        self._in_use = threading.RLock()  # one reset or step at a time (see _busy)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("reset() after close(): make a new environment")
-        super().reset(seed=seed)
-        self._batch.reset([seed], self._obs)
-        if self._renderer is not None:
-            self._after_step()
-        return self._obs[0].copy(), {}
+        seed = None if seed is None else _seed(seed)
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "reset")
+        try:
+            super().reset(seed=seed)
+            self._batch.reset([seed], self._obs)
+            if self._renderer is not None:
+                self._after_step()
+            return self._obs[0].copy(), {}
+        finally:
+            self._in_use.release()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("step() after close(): make a new environment")
         a = _actions(action, (self._batch.action_dim,)).reshape(1, -1)
-        self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
-        if self._renderer is not None:
-            self._after_step()
-        ended = bool(self._terminated[0] or self._truncated[0])
-        return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info, 0, ended))
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "step")
+        try:
+            self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, 1)
+            if self._renderer is not None:
+                self._after_step()
+            ended = bool(self._terminated[0] or self._truncated[0])
+            return self._obs[0].copy(), float(self._reward[0]), bool(self._terminated[0]), bool(self._truncated[0]), dict(StepInfo(self._info, 0, ended))
+        finally:
+            self._in_use.release()
 
     def _after_step(self) -> None:
         # The path of the frames, and the window of the "human" mode.
@@ -518,21 +573,29 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._truncated = np.zeros(n, dtype=bool)
         self._info = np.zeros((n, len(INFO_FIELDS)))
         self._done = np.ones(n, dtype=bool)  # for NEXT_STEP: which ended on the last step
+        self._in_use = threading.RLock()  # one reset or step at a time (see _busy)
 
     @staticmethod
     def _seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:
         """Sub-environment i's seed: s + i for an int s, as ``SyncVectorEnv`` does."""
-        if isinstance(seed, int):
-            return [seed + i for i in range(n)]
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            first = _seed(seed)
+            if first + n - 1 > MAX_SEED:
+                raise ValueError(f"seed = {first} is outside the allowed range [0, {MAX_SEED - n + 1}] for num_envs = {n} (sub-environment i is seeded with seed + i <= 2**64 - 1)")
+            return [first + i for i in range(n)]
         if seed is None:
             return [None] * n
+        if isinstance(seed, (str, bytes, Mapping)) or not hasattr(seed, "__iter__"):
+            raise TypeError(f"seed = {_short(seed)} must be an int, None or a list of num_envs = {n} seeds")
         seeds = list(seed)
         if len(seeds) != n:
             raise ValueError(f"seed must be an int, None or a list of num_envs = {n} seeds, got a list of {len(seeds)}")
-        return seeds
+        return [None if s is None else _seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]
 
     @staticmethod
     def _reset_mask(options: dict[str, Any] | None, n: int) -> np.ndarray | None:
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"options = {_short(options)} must be None or a dict (e.g. {{'reset_mask': mask}})")
         mask = (options or {}).get("reset_mask")
         if mask is None:
             return None
@@ -557,6 +620,14 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return []
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "step")
+        try:
+            return self._step(actions)
+        finally:
+            self._in_use.release()
+
+    def _step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         stepped = ~self._done
         self.step_arrays(actions)
         ended = self._terminated | self._truncated
@@ -631,8 +702,15 @@ class FlapMavVectorEnv(ArrayVectorEnv):
     ):
         params = _params(params)
         self.render_mode = _render_mode(render_mode)
-        if num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, inf)")
+        if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs = {_short(num_envs)} must be an int in [1, {MAX_NUM_ENVS}]")
+        if not 1 <= num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, {MAX_NUM_ENVS}]")
+        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)):
+            raise TypeError(f"threads = {_short(threads)} must be an int in [0, 65535] (0: all cores)")
+        if not 0 <= threads <= 65535:
+            raise ValueError(f"threads = {threads} is outside the allowed range [0, 65535] (0: all cores)")
+        num_envs, threads = int(num_envs), int(threads)
         self.task = task
         self.threads = threads
         self._batch = _batch(task, num_envs, autoreset_name(autoreset_mode), params, gains, config)
@@ -646,27 +724,37 @@ class FlapMavVectorEnv(ArrayVectorEnv):
         if self.closed:
             raise RuntimeError("reset() after close(): make a new environment")
         seeds = self._seeds(seed, self.num_envs)
-        if isinstance(seed, int):
-            self._np_random_seed = seed
         mask = self._reset_mask(options, self.num_envs)
-        if mask is None:
-            self._batch.reset(seeds, self._obs)
-            self._done[:] = False
-        else:
-            for j in np.flatnonzero(mask).tolist():
-                self._batch.reset_one(j, seeds[j], self._obs[j])
-            self._done[mask] = False
-        if self._renderers:
-            self._after_step()
-        return self._out(self._obs), {}
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "reset")
+        try:
+            if isinstance(seed, int):
+                self._np_random_seed = seed
+            if mask is None:
+                self._batch.reset(seeds, self._obs)
+                self._done[:] = False
+            else:
+                for j in np.flatnonzero(mask).tolist():
+                    self._batch.reset_one(j, seeds[j], self._obs[j])
+                self._done[mask] = False
+            if self._renderers:
+                self._after_step()
+            return self._out(self._obs), {}
+        finally:
+            self._in_use.release()
 
     def step_arrays(self, actions: np.ndarray) -> None:
         if self.closed:
             raise RuntimeError("step() after close(): make a new environment")
         a = _actions(actions, (self.num_envs, self._batch.action_dim))
-        self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
-        if self._renderers:
-            self._after_step()
+        if not self._in_use.acquire(blocking=False):  # held already when called by step()
+            raise _busy(self, "step")
+        try:
+            self._batch.step(a, self._obs, self._reward, self._terminated, self._truncated, self._info, self._final_obs, self.threads)
+            if self._renderers:
+                self._after_step()
+        finally:
+            self._in_use.release()
 
     def _after_step(self) -> None:
         self._poses = [_pose(self._batch, self._obs, i) for i in range(self.num_envs)]
