@@ -396,6 +396,23 @@ def _actions(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
+def _observations(obs: Any, dim: int, single: bool) -> np.ndarray:
+    """Observations for a baseline controller: real, finite numbers, ``dim`` of them (one
+    vehicle) or rows of ``dim`` (a batch, flat or not), as a contiguous float32 n x dim."""
+    try:
+        a = np.asarray(obs)
+    except (ValueError, TypeError) as e:
+        raise ValueError(f"obs = {_short(obs)} is not an array of numbers ({' '.join(str(e).split())})") from None
+    if a.dtype.kind not in "fiub":
+        raise TypeError(f"obs has dtype {a.dtype}, expected real numbers (float32)")
+    if (a.size != dim) if single else (a.size == 0 or a.size % dim):
+        raise ValueError(f"obs has shape {a.shape}, expected ({dim},)" if single else f"obs has shape {a.shape}, expected (n, {dim})")
+    a = np.ascontiguousarray(a, dtype=np.float32).reshape(-1, dim)
+    if not np.isfinite(a).all():
+        raise ValueError(f"obs holds a non-finite value (at {tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])}); observations are finite")
+    return a
+
+
 #: The largest seed: the core seeds its generators with an unsigned 64-bit integer.
 MAX_SEED = 2**64 - 1
 
@@ -443,7 +460,11 @@ _AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "sa
 
 def autoreset_name(mode: AutoresetMode | str) -> str:
     """The core's name of a Gymnasium autoreset mode ("next_step", "same_step", "disabled")."""
-    return _AUTORESET[AutoresetMode(mode)]
+    try:
+        return _AUTORESET[AutoresetMode(mode)]
+    except (ValueError, TypeError):
+        allowed = ", ".join(f"AutoresetMode.{m.name} ({m.value!r})" for m in AutoresetMode)
+        raise ValueError(f"autoreset_mode = {_short(mode)} is not one of {allowed}") from None
 
 
 def autoreset_mode(name: str) -> AutoresetMode:
@@ -544,7 +565,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""
         out = np.zeros((1, self._batch.action_dim), dtype=np.float32)
-        self._batch.baseline_actions(controller, np.asarray(obs, dtype=np.float32).reshape(1, -1), out)
+        self._batch.baseline_actions(controller, _observations(obs, self._batch.obs_dim, single=True), out)
         return out[0]
 
 
@@ -787,7 +808,7 @@ class FlapMavVectorEnv(ArrayVectorEnv):
 
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The actions the hand-tuned baseline ("mim" or "scfm") takes on ``obs`` (n x OBS_DIM)."""
-        obs = np.ascontiguousarray(obs, dtype=np.float32).reshape(-1, self._batch.obs_dim)
+        obs = _observations(obs, self._batch.obs_dim, single=False)
         out = np.zeros((obs.shape[0], self._batch.action_dim), dtype=np.float32)
         self._batch.baseline_actions(controller, obs, out)
         return out
