@@ -524,7 +524,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("step() after close(): make a new environment")
-        a = _actions(action, (self._batch.action_dim,)).reshape(1, -1)
+        a = _actions(action, self.action_space.shape).reshape(1, -1)  # not the batch's: another thread may hold it
         if not self._in_use.acquire(blocking=False):
             raise _busy(self, "step")
         try:
@@ -564,8 +564,14 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""
-        out = np.zeros((1, self._batch.action_dim), dtype=np.float32)
-        self._batch.baseline_actions(controller, _observations(obs, self._batch.obs_dim, single=True), out)
+        out = np.zeros((1, self.action_space.shape[0]), dtype=np.float32)
+        obs = _observations(obs, self.observation_space.shape[0], single=True)
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "baseline_action")
+        try:
+            self._batch.baseline_actions(controller, obs, out)
+        finally:
+            self._in_use.release()
         return out[0]
 
 
@@ -767,7 +773,7 @@ class FlapMavVectorEnv(ArrayVectorEnv):
     def step_arrays(self, actions: np.ndarray) -> None:
         if self.closed:
             raise RuntimeError("step() after close(): make a new environment")
-        a = _actions(actions, (self.num_envs, self._batch.action_dim))
+        a = _actions(actions, (self.num_envs, self.action_dim))
         if not self._in_use.acquire(blocking=False):  # held already when called by step()
             raise _busy(self, "step")
         try:
@@ -808,9 +814,14 @@ class FlapMavVectorEnv(ArrayVectorEnv):
 
     def baseline_actions(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The actions the hand-tuned baseline ("mim" or "scfm") takes on ``obs`` (n x OBS_DIM)."""
-        obs = _observations(obs, self._batch.obs_dim, single=False)
-        out = np.zeros((obs.shape[0], self._batch.action_dim), dtype=np.float32)
-        self._batch.baseline_actions(controller, obs, out)
+        obs = _observations(obs, self.obs_dim, single=False)
+        out = np.zeros((obs.shape[0], self.action_dim), dtype=np.float32)
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "baseline_actions")
+        try:
+            self._batch.baseline_actions(controller, obs, out)
+        finally:
+            self._in_use.release()
         return out
 
 
