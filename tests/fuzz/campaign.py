@@ -99,15 +99,40 @@ def parse_output(text: str) -> tuple[int, int]:
     return (max(runs) if runs else 0, cov[-1] if cov else 0)
 
 
-def still_crashes(name: str, path: Path, timeout_s: float = 60.0) -> bool:
-    """Whether the input at ``path`` still crashes target ``name`` (replayed in a fresh
-    process, without tolerating known issues)."""
-    code = f"import sys; from tests.fuzz import targets; targets.TARGETS[{name!r}](open(sys.argv[1], 'rb').read())"
+_REPLAY = """
+import sys
+from tests.fuzz import targets
+target = targets.TARGETS[sys.argv[1]]
+for path in sys.argv[2:]:
     try:
-        proc = subprocess.run([sys.executable, "-c", code, str(path)], cwd=ROOT, capture_output=True, timeout=timeout_s, env=_env(False))
+        target(open(path, "rb").read())
+    except BaseException:
+        print("CRASH", path, flush=True)
+    else:
+        print("OK", path, flush=True)
+"""
+
+
+def still_crashing(name: str, paths: list[Path], timeout_s: float = 120.0) -> list[Path]:
+    """Those of the inputs at ``paths`` that still crash target ``name``, replayed in a fresh
+    process without tolerating known issues (in one process; an input that kills it, or
+    hangs, and the ones after it, are replayed alone)."""
+    if not paths:
+        return []
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-c", _REPLAY, name, *map(str, paths)], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s, env=_env(False)
+        )
+        verdicts = dict(line.split(" ", 1)[::-1] for line in proc.stdout.splitlines() if line.startswith(("OK ", "CRASH ")))
     except subprocess.TimeoutExpired:
-        return True
-    return proc.returncode != 0
+        verdicts = {}
+    if len(verdicts) == len(paths):
+        return [p for p in paths if verdicts[str(p)] == "CRASH"]
+    done = [p for p in paths if str(p) in verdicts]
+    rest = [p for p in paths if str(p) not in verdicts]
+    first, others = rest[0], rest[1:]
+    alone = len(paths) == 1
+    return [p for p in done if verdicts[str(p)] == "CRASH"] + ([first] if alone else still_crashing(name, [first], timeout_s)) + still_crashing(name, others, timeout_s)
 
 
 def _env(tolerate: bool) -> dict[str, str]:
@@ -118,7 +143,7 @@ def _env(tolerate: bool) -> dict[str, str]:
     return env
 
 
-def run_target(name: str, seconds: float, work: Path, log: Path | None = None) -> Result:
+def run_target(name: str, seconds: float, work: Path, log: Path | None = None, tolerate: bool = True) -> Result:
     """One target under atheris for ``seconds`` (wall time, the import included), from its
     committed corpus into ``work``; its new crashes copied into ``crashes/<name>/``."""
     corpus = work / "corpus" / name
@@ -154,7 +179,7 @@ def run_target(name: str, seconds: float, work: Path, log: Path | None = None) -
                 text=True,
                 errors="replace",
                 timeout=left + 60,
-                env=_env(True),
+                env=_env(tolerate),
             )
             output += proc.stderr + proc.stdout
         except subprocess.TimeoutExpired as err:
@@ -179,7 +204,7 @@ def run_target(name: str, seconds: float, work: Path, log: Path | None = None) -
             dest.write_bytes(data)
             committed.append(dest)
     known = sorted(p for p in (CRASHES / name).glob("*") if p.is_file()) if (CRASHES / name).is_dir() else []
-    open_ = sum(still_crashes(name, p) for p in known)
+    open_ = len(still_crashing(name, known))
     return Result(name, elapsed, inputs, coverage, len(known), open_, committed)  # the committed ones include this run's new ones
 
 
@@ -215,6 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="where fuzz.csv and fuzz.md go")
     parser.add_argument("--targets", default=",".join(TARGET_NAMES), help="comma-separated names (default: all)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--strict", action="store_true", help="do not tolerate the known issues (targets.KNOWN_ISSUES): to find inputs for them again")
     parser.add_argument("--keep", type=Path, default=None, help="keep the grown corpus and logs in this folder (default: a temporary one, removed)")
     args = parser.parse_args(argv)
     names = [n for n in args.targets.split(",") if n]
@@ -228,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     try:
         for name in names:
-            r = run_target(name, per, work, work / f"{name}.log")
+            r = run_target(name, per, work, work / f"{name}.log", tolerate=not args.strict)
             results.append(r)
             if not args.quiet:
                 extra = "".join(f"\n  new crash: {p.relative_to(ROOT)}" for p in r.new_crashes)

@@ -622,7 +622,7 @@ def _hostile_request(fdp: atheris.FuzzedDataProvider, pb: Any, name: str, action
         if kind == 2:
             request.actions[wire.ACTION_UID].CopyFrom(wire.pack(np.clip(np.array([[fdp.ConsumeFloatInRange(-1, 1) for _ in range(action_dim)] for _ in range(2)], np.float32), -1, 1)))
         elif kind == 3 or fdp.ConsumeBool():
-            request.actions[fdp.PickValueInList([wire.ACTION_UID, wire.ACTION_UID, 0, 2, -1])].CopyFrom(_tensor(fdp, pb))
+            request.actions[fdp.PickValueInList([wire.ACTION_UID, wire.ACTION_UID, 0, 2, 2**64 - 1])].CopyFrom(_tensor(fdp, pb))
         return pb.EnvironmentRequest(step=request)
     settings = {fdp.PickValueInList(["seed", "reset_mask", "seed", "other"]): _tensor(fdp, pb) for _ in range(fdp.ConsumeIntInRange(0, 2))}
     if kind == 6:
@@ -648,11 +648,11 @@ KNOWN_ISSUES: list[dict[str, Any]] = [
         "where": "rust/flapmav-py (conv.rs): an integer setting past 64 bits (Params substeps_per_cycle, warmup_cycles) raises OverflowError, not ValueError",
     },
     {
-        "id": "seed-overflow",
+        "id": "init-offset-inf",
         "targets": ("env_step",),
-        "type": "OverflowError",
-        "match": ("can't convert negative int to unsigned", "int too big to convert"),
-        "where": "flapmav_env/envs.py FlapMavVectorEnv.reset: a seed < 0 or >= 2**64 (also seed + i past 2**64) reaches the Rust batch unchecked and raises OverflowError, not ValueError",
+        "type": "Crash",
+        "match": "observation is not finite",
+        "where": "rust/flapmav-core env: init_position_m (allowed [0, inf)) of 5e307 gives inf positions, so reset's and step's observations hold +-inf, with no error",
     },
     {
         "id": "batch-nan",
