@@ -62,10 +62,12 @@ def flight_config(gains: str | Path | Mapping[str, Any] | FlightConfig | None) -
         return FlightConfig(**gains)
     if not isinstance(gains, (str, Path)):
         raise TypeError(f"gains = {_short(gains)} must be a flight config file, a dict of its sections, a FlightConfig or None")
+    if not str(gains).strip():
+        raise ValueError(f"gains = {str(gains)!r} is not a file name (a flight config .toml)")
     try:
         return FlightConfig.from_file(Path(gains))
     except ValueError as e:  # the core's TOML errors span two lines
-        raise ValueError(" ".join(str(e).split())) from None
+        raise ValueError(f"gains = {str(gains)!r}: {' '.join(str(e).split())}") from None
 
 
 def _short(value: Any, limit: int = 60) -> str:

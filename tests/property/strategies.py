@@ -42,7 +42,7 @@ def clean_error(e: BaseException, *names: str) -> None:
         assert any(n in message for n in names), f"the message names none of {names}: {message!r}"
 
 
-def attempt(f: Callable[..., Any], *args: Any, names: tuple[str, ...] = (), errors: tuple[type[BaseException], ...] = (ValueError, TypeError), **kwargs: Any) -> tuple[bool, Any]:
+def attempt(f: Callable[..., Any], /, *args: Any, names: tuple[str, ...] = (), errors: tuple[type[BaseException], ...] = (ValueError, TypeError), **kwargs: Any) -> tuple[bool, Any]:
     """Runs ``f``: (True, its result), or (False, the error) if it raised a clean error;
     anything else propagates (and fails the test)."""
     try:

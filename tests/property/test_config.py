@@ -10,6 +10,7 @@ import math
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
@@ -177,8 +178,9 @@ LOADERS = {
     "flight_config": (flight_config, "flight.toml", lambda: FLIGHT_TOML),
     "ppo_config": (ppo_config, "ppo.toml", lambda: HOVER_TOML),
 }
+LOADERS["maneuver_reference"] = (lambda p: _core.maneuver_reference(str(p), np.zeros(1)), "path.toml", lambda: "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n")
 # The loaders of the core whose parse errors span several lines (see the xfail below).
-CORE_TOML = {"Params.from_file.toml", "FlightConfig.from_file"}
+CORE_TOML = {"Params.from_file.toml", "FlightConfig.from_file", "maneuver_reference"}
 
 
 @given(loader=st.sampled_from(sorted(set(LOADERS) - CORE_TOML)), cut=st.floats(0, 1), junk=st.binary(max_size=12))
@@ -194,9 +196,9 @@ def test_truncated_config_files(tmp_path_factory, loader, cut, junk):
         assert isinstance(result["env_id"], str) and isinstance(result["env"], dict)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: Params.from_file and FlightConfig.from_file raise a ValueError of two lines for a TOML "
-                   "syntax error (e.g. 'config: p.toml: invalid floating-point number\\nexpected digit' for the file 'rho = 1.'); "
-                   "flight_config() and the CLI join them into one")
+@pytest.mark.xfail(strict=True, reason="core bug: Params.from_file, FlightConfig.from_file and waypoint files (maneuver_reference, fly) raise a ValueError "
+                   "of two lines for a TOML syntax error (e.g. 'config: p.toml: invalid floating-point number\\nexpected digit' for the file 'rho = 1.'); "
+                   "flight_config(), flight.fly() and the CLI join them into one")
 @given(loader=st.sampled_from(sorted(CORE_TOML)), cut=st.floats(0, 1))
 @example(loader="Params.from_file.toml", cut=0.013)
 @counted("config.files")
@@ -214,7 +216,8 @@ def _toml_value(v) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{json.dumps(str(k))} = {_toml_value(x)}" for k, x in v.items()) + " }"
+        keys = {"".join(c for c in str(k) if c.isascii() and c.isalnum()) or f"k{i}": x for i, (k, x) in enumerate(v.items())}
+        return "{ " + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in keys.items()) + " }"
     if v is None:
         return '"none"'
     if isinstance(v, int):

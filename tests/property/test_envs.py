@@ -63,8 +63,20 @@ def _names(name, value):
     return () if name in ("params", "gains") and isinstance(value, dict) else (name,)
 
 
+# The core panics drawing an initial offset of +-x once 2x overflows, and its float32
+# observation overflows once x does not fit a float32 (see the xfails below).
+PANICS = {"init_position_m": 3e38, "init_velocity_mps": 3e38}
+
+
+def _panics(env) -> bool:
+    config = (env.unwrapped if hasattr(env, "unwrapped") else env)._batch.config
+    return any(getattr(config, k) >= v for k, v in PANICS.items())
+
+
 def _fly(env, vector: bool, steps: int = 3) -> None:
     """Reset and a few hover steps: finite observations, rewards and infos."""
+    if _panics(env):
+        return
     obs, info = env.reset(seed=0)
     assert_finite(obs, "obs")
     n = env.num_envs if vector else None
@@ -83,6 +95,7 @@ def _fly(env, vector: bool, steps: int = 3) -> None:
 @example(env_id="FlapMAV-Hover-v4", arg=("params", {"substeps_per_cycle": 8}))
 @example(env_id="FlapMAV-Forward-v4", arg=("disturbance_force_N", 1e308))
 @example(env_id="FlapMAV-Hover-v4", arg=("preview_s", [1e308, 0.0, 5e-324]))
+@example(env_id="FlapMAV-Circle-v4", arg=("gains", ""))  # "config: cannot read .: Is a directory", naming no setting
 @counted("envs.make")
 def test_make_with_any_argument(env_id, arg):
     name, value = arg
@@ -123,6 +136,30 @@ def test_make_vec_with_any_env_argument(env_id, arg, num_envs):
     if ok and cheap(env):
         if name != "params" or _cheap_params(value):
             _fly(env, vector=True)
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: init_position_m or init_velocity_mps of 8.99e307 or more (e.g. 1e308) is accepted, and "
+                   "reset() panics: PanicException 'Uniform::new_inclusive: range overflow' (the core draws the offset uniformly in +-x)")
+@given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e308, 1.7976931348623157e308, 9e307]), vector=st.booleans())
+@example(name="init_position_m", value=1e308, vector=False)
+@counted("envs.FlapMavEnv.reset")
+def test_huge_initial_offsets(name, value, vector):
+    ok, env = attempt(FlapMavVectorEnv if vector else FlapMavEnv, names=(name,), **{name: value})
+    if ok:
+        attempt(env.reset, seed=0)
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: init_position_m or init_velocity_mps beyond float32's range (e.g. 1e40, below the 8.99e307 "
+                   "that panics) is accepted, and reset() returns an observation holding inf (the float32 observation overflows)")
+@given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e40, 3.4e71, 1e200]))
+@example(name="init_velocity_mps", value=3.4157910398105935e71)
+@counted("envs.FlapMavEnv.reset")
+def test_initial_offsets_beyond_float32(name, value):
+    ok, env = attempt(FlapMavEnv, names=(name,), **{name: value})
+    if ok:
+        ok, out = attempt(env.reset, seed=0)
+        if ok:
+            assert_finite(out[0], "obs")
 
 
 @given(render_mode=st.one_of(hostile, st.text(max_size=8)))
