@@ -52,7 +52,7 @@ def _make(kind):
 
 
 def _steady(kind):
-    """A hover long enough that 80 steps of zero action never end it."""
+    """A hover that 40 steps of zero action never end (open loop, it is lost after 63)."""
     return FlapMavEnv("Hover", duration_s=60.0) if kind == "single" else FlapMavVectorEnv("Hover", num_envs=3, duration_s=60.0)
 
 
@@ -122,7 +122,7 @@ def test_two_threads_hammering_one_env_never_corrupt_it(kind):
     barrier = threading.Barrier(2)
 
     def run(thread):
-        for k in range(40):
+        for k in range(20):
             barrier.wait(30)
             try:
                 env.step(np.zeros_like(_action(env, kind, 0)))
@@ -136,7 +136,7 @@ def test_two_threads_hammering_one_env_never_corrupt_it(kind):
         t.start()
     for t in threads:
         t.join(60)
-    assert len(done) + len(refused) == 80
+    assert len(done) + len(refused) == 40
     reference = _steady(kind)
     reference.reset(seed=3)
     for _ in done:
