@@ -46,7 +46,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_field, Error, Range};
-use crate::fields::{json_error, toml_error};
+use crate::fields::{json_error, toml_error, value_error};
 use crate::maneuver::Reference;
 use crate::params::Params;
 use crate::trim::trim;
@@ -213,8 +213,8 @@ impl FlightConfig {
             _ => unreachable!("a flight config serialises to an object"),
         };
         map.extend(sections);
-        let c: FlightConfig =
-            serde_json::from_value(serde_json::Value::Object(map)).map_err(|e| Error::Config(e.to_string()))?;
+        let doc = serde_json::Value::Object(map);
+        let c: FlightConfig = serde_json::from_value(doc.clone()).map_err(|e| value_error::<FlightConfig>(&doc, e))?;
         c.validate()?;
         Ok(c)
     }
@@ -259,6 +259,7 @@ impl FlightConfig {
             ("steer.mim_lateral[1]", st.mim_lateral[1], Range::NonNegative, "rad*s/m"),
             ("steer.mim_roll_max", st.mim_roll_max, Range::Open(0.0, half_pi), "rad"),
             ("scfm.omega_min", s.omega_min, Range::Positive, "rad/s"),
+            ("scfm.omega_max", s.omega_max, Range::Positive, "rad/s"),
             ("scfm.split_min", s.split_min, Range::Open(0.0, 1.0), "1"),
             ("scfm.split_max", s.split_max, Range::Open(0.0, 1.0), "1"),
             ("limits.max_tilt", l.max_tilt, Range::Closed(0.0, std::f64::consts::PI), "rad"),
@@ -605,6 +606,30 @@ mod tests {
         assert!(msg.contains("pitch.thrust_share = 1.5") && msg.contains("[0, 1]"), "{msg}");
         let unknown = format!("{DEFAULT_FLIGHT_TOML}\n[extra]\nx = 1\n");
         assert!(FlightConfig::from_toml_str(&unknown).is_err());
+    }
+
+    #[test]
+    fn a_section_with_a_value_of_the_wrong_type_is_refused_by_name() {
+        // Found from Python: FlightConfig(pitch={"kp": "x"}) said "config: invalid type:
+        // string \"x\", expected f64", naming no field.
+        let c = FlightConfig::default();
+        let mut pitch = serde_json::to_value(&c.pitch).unwrap();
+        pitch["kp"] = serde_json::json!("x");
+        let e = c.with_sections([("pitch".to_owned(), pitch)]).unwrap_err().to_string();
+        assert!(e.starts_with("config: pitch.kp: invalid type: string"), "{e}");
+        let e = c.with_sections([("pitch".to_owned(), serde_json::json!({"kp": 1.0}))]).unwrap_err().to_string();
+        assert!(e.contains("missing field"), "{e}");
+    }
+
+    #[test]
+    fn a_nan_omega_max_is_refused_by_name() {
+        // Found by tests/properties.rs: scfm.omega_max = NaN passed (NaN fails every
+        // comparison, so omega_min < omega_max did not catch it) and SCFM's clamp panicked.
+        for bad in ["nan", "inf", "-1.0", "0.0"] {
+            let text = DEFAULT_FLIGHT_TOML.replace("omega_max = 179.0707812546182", &format!("omega_max = {bad}"));
+            let e = FlightConfig::from_toml_str(&text).unwrap_err().to_string();
+            assert!(e.starts_with("flight config: scfm.omega_max = ") && e.contains("(0, inf) rad/s"), "{e}");
+        }
     }
 
     #[test]

@@ -228,11 +228,20 @@ pub(crate) fn toml_error<T: DeserializeOwned + Serialize + Default>(text: &str, 
 
 /// [`toml_error`] for a JSON document.
 pub(crate) fn json_error<T: DeserializeOwned + Serialize + Default>(text: &str, e: serde_json::Error) -> Error {
+    match serde_json::from_str::<Value>(text) {
+        Ok(doc) => value_error::<T>(&doc, e),
+        Err(_) => Error::Config(one_line(&e.to_string())),
+    }
+}
+
+/// [`toml_error`] for a JSON value (a document already parsed, or built from Python's
+/// arguments).
+pub(crate) fn value_error<T: DeserializeOwned + Serialize + Default>(doc: &Value, e: serde_json::Error) -> Error {
     let message = one_line(&e.to_string());
-    let at_fault = serde_json::from_str::<Value>(text).ok().filter(Value::is_object).and_then(|doc| {
-        let base = serde_json::to_value(T::default()).ok()?;
-        key_at_fault(&base, &doc, "", &|v: Value| serde_json::from_value::<T>(v).is_ok())
-    });
+    let at_fault = serde_json::to_value(T::default())
+        .ok()
+        .filter(|_| doc.is_object())
+        .and_then(|base| key_at_fault(&base, doc, "", &|v: Value| serde_json::from_value::<T>(v).is_ok()));
     Error::Config(with_key(at_fault, message))
 }
 

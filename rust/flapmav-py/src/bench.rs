@@ -5,7 +5,7 @@ use flapmav_core::error::check_field;
 use flapmav_core::simd::Build;
 use flapmav_core::vehicle::{Stepper, EXP_PER_SUBSTEP, FLOP_PER_SUBSTEP, SIN_COS_PER_SUBSTEP};
 use flapmav_core::{CycleCommand, Range, VehicleState};
-use numpy::PyReadwriteArray2;
+use numpy::PyArray2;
 use pyo3::prelude::*;
 
 use crate::errors::to_py;
@@ -20,7 +20,7 @@ use crate::params::{or_default, PyParams};
 #[allow(clippy::too_many_arguments)]
 fn time_step_batch(
     py: Python<'_>,
-    mut states: PyReadwriteArray2<'_, f64>,
+    states: &Bound<'_, PyArray2<f64>>,
     krot: f64,
     psi0: f64,
     omega: f64,
@@ -33,6 +33,7 @@ fn time_step_batch(
 ) -> PyResult<f64> {
     let p = or_default(params);
     let stepper = if plain { Stepper::Plain } else { Stepper::Lanes };
+    let mut states = crate::conv::readwrite("states", states)?;
     let flat = states.as_slice_mut()?;
     let mut vehicles = VehicleState::from_rows(flat).map_err(to_py)?;
     let cmd = CycleCommand::symmetric(krot, psi0, omega, split, bias);
@@ -45,10 +46,16 @@ fn time_step_batch(
 
 /// The measured peak double-precision rate of this CPU (GFLOP/s) on `threads` threads (0:
 /// all cores), from a kernel of fused multiply-adds run for about `seconds`.
+/// The most threads `peak_gflops` probes (0: all cores).
+const MAX_PROBE_THREADS: usize = 4096;
+
 #[pyfunction]
 #[pyo3(signature = (threads, seconds))]
 fn peak_gflops(py: Python<'_>, threads: usize, seconds: f64) -> PyResult<f64> {
     check_field("seconds", seconds, Range::Positive, "s").map_err(to_py)?;
+    // One probe per thread, each a part of the pool's work list: a huge count (2**40) grew
+    // that list until the process was killed for its memory.
+    check_field("threads", threads as f64, Range::Closed(0.0, MAX_PROBE_THREADS as f64), "1").map_err(to_py)?;
     Ok(py.allow_threads(|| flapmav_bench::peak_gflops(threads, seconds)))
 }
 

@@ -3,7 +3,9 @@
 //! schema: every name, default and unit comes from the core's tables.
 
 use flapmav_core::{Column, FieldInfo, Record, Setting, Span, Table};
-use numpy::PyArray1;
+use numpy::ndarray::Dimension;
+use numpy::{Element, PyArray, PyArray1, PyArrayMethods, PyReadonlyArray, PyReadwriteArray};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::{Map, Number, Value};
@@ -23,6 +25,25 @@ pub(crate) use py_dict;
 
 /// A Python value as an override of the config field `name`: a JSON value, or a non-finite
 /// number (which the core refuses with the field's range).
+/// A read-only view of the array argument `name`. numpy's own extraction of a
+/// `PyReadonlyArray` panics (a PanicException in Python) when the array is being written
+/// elsewhere (the same array passed as an output too); this is a ValueError naming it.
+pub fn readonly<'py, T: Element, D: Dimension>(
+    name: &str,
+    a: &Bound<'py, PyArray<T, D>>,
+) -> PyResult<PyReadonlyArray<'py, T, D>> {
+    a.try_readonly().map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
+}
+
+/// A writable view of the array argument `name`: a ValueError naming it, not a panic, when the
+/// array is not writeable or is borrowed already (e.g. the same array passed twice).
+pub fn readwrite<'py, T: Element, D: Dimension>(
+    name: &str,
+    a: &Bound<'py, PyArray<T, D>>,
+) -> PyResult<PyReadwriteArray<'py, T, D>> {
+    a.try_readwrite().map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
+}
+
 pub fn to_setting(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Setting> {
     if let Ok(x) = v.extract::<f64>() {
         if !x.is_finite() && !v.is_instance_of::<PyBool>() {
@@ -40,7 +61,11 @@ pub fn to_json(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Value> {
     } else if v.is_instance_of::<PyBool>() {
         Value::Bool(v.extract()?)
     } else if v.is_instance_of::<PyInt>() {
-        Value::Number(Number::from(v.extract::<i64>()?))
+        match (v.extract::<i64>(), v.extract::<u64>()) {
+            (Ok(i), _) => Value::Number(Number::from(i)),
+            (_, Ok(u)) => Value::Number(Number::from(u)),
+            _ => return Err(PyValueError::new_err(format!("{name} = {v} is outside the range of a 64-bit integer"))),
+        }
     } else if v.is_instance_of::<PyString>() {
         Value::String(v.extract()?)
     } else if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {

@@ -7,7 +7,7 @@ use flapmav_core::env::{
     Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_VERSION,
     INFO_FIELDS, OBS_DIM, OBS_FIELDS,
 };
-use numpy::{PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -111,15 +111,16 @@ impl PyBatchEnv {
     }
 
     /// Resets every sub-environment (seeds: one int or None each) into `obs` (n x obs_dim).
-    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, mut obs: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, obs: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
+        let mut obs = conv::readwrite("obs", obs)?;
         let obs = obs.as_slice_mut()?;
         py.allow_threads(|| self.inner.reset(&seeds, obs)).map_err(to_py)
     }
 
     /// Resets sub-environment `i` into `obs` (obs_dim values).
     #[pyo3(signature = (i, seed, obs))]
-    fn reset_one(&mut self, i: usize, seed: Option<u64>, mut obs: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
-        self.inner.reset_one(i, seed, obs.as_slice_mut()?).map_err(to_py)
+    fn reset_one(&mut self, i: usize, seed: Option<u64>, obs: &Bound<'_, PyArray1<f32>>) -> PyResult<()> {
+        self.inner.reset_one(i, seed, conv::readwrite("obs", obs)?.as_slice_mut()?).map_err(to_py)
     }
 
     /// Steps every sub-environment, with the GIL released, writing observations, rewards,
@@ -129,15 +130,20 @@ impl PyBatchEnv {
     fn step(
         &mut self,
         py: Python<'_>,
-        actions: PyReadonlyArray2<'_, f32>,
-        mut obs: PyReadwriteArray2<'_, f32>,
-        mut reward: PyReadwriteArray1<'_, f64>,
-        mut terminated: PyReadwriteArray1<'_, bool>,
-        mut truncated: PyReadwriteArray1<'_, bool>,
-        mut info: PyReadwriteArray2<'_, f64>,
-        mut final_obs: PyReadwriteArray2<'_, f32>,
+        actions: &Bound<'_, PyArray2<f32>>,
+        obs: &Bound<'_, PyArray2<f32>>,
+        reward: &Bound<'_, PyArray1<f64>>,
+        terminated: &Bound<'_, PyArray1<bool>>,
+        truncated: &Bound<'_, PyArray1<bool>>,
+        info: &Bound<'_, PyArray2<f64>>,
+        final_obs: &Bound<'_, PyArray2<f32>>,
         threads: usize,
     ) -> PyResult<()> {
+        let actions = conv::readonly("actions", actions)?;
+        let (mut obs, mut final_obs) = (conv::readwrite("obs", obs)?, conv::readwrite("final_obs", final_obs)?);
+        let (mut reward, mut info) = (conv::readwrite("reward", reward)?, conv::readwrite("info", info)?);
+        let mut terminated = conv::readwrite("terminated", terminated)?;
+        let mut truncated = conv::readwrite("truncated", truncated)?;
         let actions = actions.as_slice()?;
         let info_out = info.as_slice_mut()?;
         let out = StepOut {
@@ -158,9 +164,10 @@ impl PyBatchEnv {
     fn baseline_actions(
         &mut self,
         controller: &str,
-        obs: PyReadonlyArray2<'_, f32>,
-        mut actions: PyReadwriteArray2<'_, f32>,
+        obs: &Bound<'_, PyArray2<f32>>,
+        actions: &Bound<'_, PyArray2<f32>>,
     ) -> PyResult<()> {
+        let (obs, mut actions) = (conv::readonly("obs", obs)?, conv::readwrite("actions", actions)?);
         if !self.baselines.contains_key(controller) {
             let c = self.inner.baseline(controller).map_err(to_py)?;
             self.baselines.insert(controller.to_owned(), c);

@@ -4,7 +4,7 @@ use flapmav_core::control::{FlightConfig, BASELINES};
 use flapmav_core::flight::LOG_COLUMNS;
 use flapmav_core::maneuver::{Maneuver, Reference, MANEUVERS};
 use flapmav_core::{Error, Record};
-use numpy::PyReadonlyArray1;
+use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -74,8 +74,9 @@ pub fn or_default_flight(flight: Option<&PyFlightConfig>) -> FlightConfig {
 fn maneuver_reference<'py>(
     py: Python<'py>,
     maneuver: &str,
-    t: PyReadonlyArray1<'py, f64>,
+    t: &Bound<'py, PyArray1<f64>>,
 ) -> PyResult<(Bound<'py, PyDict>, f64)> {
+    let t = conv::readonly("t", t)?;
     let m = Maneuver::named(maneuver).map_err(to_py)?;
     let refs: Vec<Reference> = t.as_slice()?.iter().map(|&t| m.reference(t)).collect();
     Ok((conv::columns(py, Reference::COLUMNS, &refs)?, m.duration))

@@ -3,7 +3,7 @@
 use flapmav_core::response::{CycleResponse, Excitation, MovingResponse, ResponseSetup, Sine, SETTLE_CYCLES};
 use flapmav_core::vehicle::STATE_FIELDS;
 use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand};
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -55,8 +55,8 @@ fn stroke_average(
 #[allow(clippy::too_many_arguments)]
 fn stroke_average_batch<'py>(
     py: Python<'py>,
-    krot: PyReadonlyArray1<'py, f64>,
-    psi0: PyReadonlyArray1<'py, f64>,
+    krot: &Bound<'py, PyArray1<f64>>,
+    psi0: &Bound<'py, PyArray1<f64>>,
     bias: Option<f64>,
     amplitude: Option<f64>,
     omega: Option<f64>,
@@ -66,13 +66,15 @@ fn stroke_average_batch<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = or_default(params);
     let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
+    let (krot, psi0) = (conv::readonly("krot", krot)?, conv::readonly("psi0", psi0)?);
     let cmds = WingCommand::grid(krot.as_slice()?, psi0.as_slice()?, stroke).map_err(to_py)?;
     let out = py.allow_threads(|| flapmav_core::stroke_average_batch(&p, &cmds, threads)).map_err(to_py)?;
     conv::columns(py, StrokeAverages::COLUMNS, &out)
 }
 
-fn sines(name: &str, rows: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<Vec<Sine>> {
+fn sines(name: &str, rows: Option<&Bound<'_, PyArray2<f64>>>) -> PyResult<Vec<Sine>> {
     let Some(rows) = rows else { return Ok(vec![]) };
+    let rows = conv::readonly(name, rows)?;
     let a = rows.as_array();
     if a.ncols() != 3 {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
@@ -100,8 +102,8 @@ fn cycle_response<'py>(
     cycles: u32,
     filter: bool,
     moving: bool,
-    delta_k: Option<PyReadonlyArray2<'py, f64>>,
-    psi0_sines: Option<PyReadonlyArray2<'py, f64>>,
+    delta_k: Option<&Bound<'py, PyArray2<f64>>>,
+    psi0_sines: Option<&Bound<'py, PyArray2<f64>>>,
     settle_cycles: Option<u32>,
     bias: Option<f64>,
     amplitude: Option<f64>,

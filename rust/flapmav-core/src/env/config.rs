@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Range};
+use crate::error::{check_field, Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
 
 /// What the agent commands (the action layouts are in [`super::spaces`]).
@@ -216,9 +216,23 @@ impl Table for EnvConfig {
     const NOUN: &'static str = "environment argument";
 
     fn validate(&self) -> Result<(), Error> {
-        self.check_fields()
+        self.check_fields()?;
+        // The initial offsets are drawn uniformly from [-half, half]: see MAX_OFFSET. The
+        // table's [0, inf) is bounded here.
+        for (name, half, unit) in
+            [("init_position_m", self.init_position_m, "m"), ("init_velocity_mps", self.init_velocity_mps, "m/s")]
+        {
+            check_field(name, half, Range::Closed(0.0, MAX_OFFSET), unit)?;
+        }
+        Ok(())
     }
 }
+
+/// The largest initial offset (half the width of its draw), far past any flight: beyond
+/// about 9e307 the draw panicked, and beyond about 1e154 the tracking error |p - p_ref|
+/// overflowed to an infinite reward term and info (its square does), and beyond 3.4e38 the
+/// f32 observation did.
+pub const MAX_OFFSET: f64 = 1e9;
 
 #[cfg(test)]
 mod tests {
@@ -247,6 +261,22 @@ mod tests {
         for (name, mode) in Autoreset::ALL {
             assert_eq!(Autoreset::from_name(name).unwrap(), mode);
         }
+    }
+
+    #[test]
+    fn an_offset_too_wide_to_draw_from_is_refused_by_name() {
+        // Found by tests/properties.rs: init_position_m = 1.8e308 passed and reset() panicked
+        // in the uniform draw ("range overflow"); 1e300 gave an infinite tracking error.
+        let c = EnvConfig { init_position_m: f64::MAX, ..EnvConfig::default() };
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.starts_with("init_position_m = 1.7976931348623157e308 m is outside the allowed range [0, "), "{e}");
+        let c = EnvConfig { init_velocity_mps: 1e308, ..EnvConfig::default() };
+        assert!(c.validate().unwrap_err().to_string().starts_with("init_velocity_mps = 1e308 m/s"));
+        let widest = EnvConfig { init_position_m: MAX_OFFSET, init_velocity_mps: MAX_OFFSET, ..EnvConfig::default() };
+        let (p, f) = (crate::Params::default(), crate::control::FlightConfig::default());
+        let mut env = super::super::BatchEnv::new(p, f, widest, 1, Autoreset::Disabled).unwrap();
+        let mut obs = [0f32; super::super::OBS_DIM];
+        env.reset(&[Some(3)], &mut obs).unwrap();
     }
 
     #[test]

@@ -125,8 +125,11 @@ pub(crate) fn observe(cfg: &EnvConfig, k_op: f64, state: &VehicleState, maneuver
     for (ahead, tau) in v[obs::PREVIEW.indices()].chunks_mut(3).zip(cfg.preview_s) {
         ahead.copy_from_slice((maneuver.reference(s.time + tau).position - r.position).as_slice());
     }
+    // A finite state can lie beyond f32's range (a vehicle flung away by a huge disturbance
+    // or initial offset, which has lost control): its observation saturates at +-f32::MAX
+    // rather than become infinite. Within f32's range the conversion is unchanged.
     for (o, x) in out.iter_mut().zip(v) {
-        *o = x as f32;
+        *o = (x as f32).clamp(-f32::MAX, f32::MAX);
     }
 }
 
@@ -355,6 +358,20 @@ mod tests {
     fn the_observation_spans_tile_the_observation() {
         assert!(crate::fields::tiles(&OBS_FIELDS, OBS_DIM));
         assert_eq!(obs::PREVIEW.len, 3 * EnvConfig::default().preview_s.len());
+    }
+
+    #[test]
+    fn an_observation_beyond_f32_saturates_instead_of_becoming_infinite() {
+        // Found by tests/properties.rs: init_position_m = 1e300 gave an infinite observation.
+        let p = Params::default();
+        let k_op = crate::trim::trim(&p).unwrap().k_op;
+        let mut s = VehicleState::hovering(&p, k_op).unwrap();
+        s.position = Vector3::new(1e300, -1e60, 0.5);
+        let m = Maneuver::builtin("hover").unwrap();
+        let mut out = [0f32; OBS_DIM];
+        observe(&EnvConfig::default(), k_op, &s, &m, &mut out);
+        assert_eq!(out[obs::POSITION_ERROR.indices()], [f32::MAX, -f32::MAX, 0.5]);
+        assert!(out.iter().all(|x| x.is_finite()));
     }
 
     #[test]
