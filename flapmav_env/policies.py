@@ -23,7 +23,7 @@ class BaselinePolicy:
     """A baseline controller with SB3's ``predict`` interface."""
 
     def __init__(self, controller: str, env: Any):
-        if controller not in ACTUATION:
+        if not isinstance(controller, str) or controller not in ACTUATION:
             raise ValueError(f"controller = {controller!r} is not one of {', '.join(ACTUATION)}")
         self.controller = controller
         self.env = env
@@ -31,7 +31,13 @@ class BaselinePolicy:
     def predict(
         self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[np.ndarray, None]:
-        obs = np.asarray(observation, dtype=np.float32)
+        try:
+            obs = np.asarray(observation)  # the env checks its dtype, shape and values
+        except (ValueError, TypeError) as e:
+            raise ValueError(f"observation is not an array of numbers ({' '.join(str(e).split())})") from None
+        if obs.dtype.kind not in "fiub":
+            raise TypeError(f"observation has dtype {obs.dtype}, expected real numbers (float32)")
+        obs = obs.astype(np.float32, copy=False)
         if hasattr(self.env, "baseline_actions"):
             actions = self.env.baseline_actions(self.controller, obs)
         else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 import platform
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,9 +23,10 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]
             cells = {}
             for k in columns:
                 v = r[k]
+                if isinstance(v, numbers.Real) and not isinstance(v, numbers.Integral) and not math.isfinite(v):
+                    # any real: a NumPy float32 is not a float, and its NaN was written as "nan"
+                    raise ValueError(f"{path.name}: {k} = {v} is not finite (row {r})")
                 if isinstance(v, float):
-                    if not math.isfinite(v):
-                        raise ValueError(f"{path.name}: {k} = {v} is not finite (row {r})")
                     v = f"{v:.6g}"
                 cells[k] = "" if v is None else v
             w.writerow(cells)
