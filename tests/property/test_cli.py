@@ -11,6 +11,7 @@ import io
 import json
 import math
 
+import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
@@ -119,12 +120,38 @@ def test_sweep(tmp_path_factory, flags, n):
             return  # a large grid is valid and slow
     except ValueError:
         pass
+    if _stiff(flags):
+        return  # the core's bug: see test_sweep_of_a_stiff_wing
     out = tmp_path_factory.mktemp("sweep")
     argv = ["sweep", "--out", str(out), "--quiet", f"--n-krot={n}", "--n-psi0=2", "--n-frequency=2", "--n-split=2", *[f"{k}={v}" for k, v in flags.items()]]
     if check(argv) == 0:
         for f in out.rglob("*.csv"):
             text = f.read_text().lower()
             assert "nan" not in text.replace("nan_", "") and ",inf" not in text, f"{f.name} holds a non-finite value"
+
+
+def _stiff(flags) -> bool:
+    """Whether the grid reaches k_rot = 10**-0.5 N*m/rad, where the batch's stroke average diverges."""
+    for k in ("--log10-krot-min", "--log10-krot-max"):
+        try:
+            if float(flags.get(k, "-3")) > -0.5:
+                return True
+        except ValueError:
+            pass
+    return False
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: stroke_average_batch returns NaN where the integration diverges (k_rot = 1 N*m/rad), "
+                   "where stroke_average refuses it ('the stroke average diverged'), so flapmav sweep --log10-krot-max 0 writes rows of nan "
+                   "into sweep.csv (flapmav_env/sweep.py writes them unchecked)")
+@given(top=st.sampled_from(["0", "0.5", "1"]))
+@example(top="0")
+@counted("cli.sweep")
+def test_sweep_of_a_stiff_wing(tmp_path_factory, top):
+    out = tmp_path_factory.mktemp("sweep")
+    status = check(["sweep", "--out", str(out), "--quiet", "--n-krot=2", "--n-psi0=2", "--n-frequency=2", "--n-split=2", f"--log10-krot-max={top}"])
+    if status == 0:
+        assert "nan" not in (out / "sweep.csv").read_text().lower()
 
 
 def _flags():

@@ -46,9 +46,11 @@ def _settings(name, value):
 
 argument = st.one_of(
     st.tuples(st.sampled_from(ENV_FIELDS), hostile),
+    st.tuples(st.sampled_from(sorted(dict(_core.DEPRECATED_ENV_NAMES))), hostile),  # the old names, with a DeprecationWarning
     st.tuples(st.just("params"), st.one_of(wrong_types, st.builds(lambda k, v: {k: v}, st.sampled_from(PARAM_FIELDS), hostile))),
     st.tuples(st.just("gains"), st.one_of(hostile, st.builds(lambda k, v: {k: v}, st.sampled_from(["pitch", "limits", "x"]), hostile))),
-    st.tuples(st.just("render_mode"), st.one_of(st.none(), st.text(max_size=10), st.sampled_from(["rgb_array", "human", "ansi"]))),
+    # (gymnasium's make formats an unknown render_mode into a warning with %: see the xfail below)
+    st.tuples(st.just("render_mode"), st.one_of(st.none(), st.text(max_size=10).filter(lambda t: "%" not in t), st.sampled_from(["rgb_array", "human", "ansi"]))),
 )
 
 
@@ -170,8 +172,9 @@ def test_render_mode_of_the_constructor(render_mode):
 
 
 @pytest.mark.xfail(strict=True, reason="gymnasium's make reads render_mode before the environment does: gym.make(id, render_mode=0.0) raises "
-                   "AttributeError (\"'float' object has no attribute 'endswith'\"); FlapMavEnv(render_mode=0.0) itself raises a ValueError")
-@given(render_mode=st.sampled_from([0.0, 1, [1.0], {}, True]))
+                   "AttributeError (\"'float' object has no attribute 'endswith'\"), and gym.make(id, render_mode='%') a TypeError from its "
+                   "logger ('not enough arguments for format string'); FlapMavEnv(render_mode=...) itself raises a ValueError")
+@given(render_mode=st.sampled_from([0.0, 1, [1.0], {}, True, "%", "%s%d"]))
 @example(render_mode=0.0)
 @counted("envs.make")
 def test_render_mode_through_gym_make(render_mode):
