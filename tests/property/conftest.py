@@ -18,6 +18,9 @@ from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, settings
+from hypothesis.errors import Frozen, StopTest, UnsatisfiedAssumption
+
+_CONTROL = (StopTest, Frozen, UnsatisfiedAssumption)
 
 _RELAXED = [HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large, HealthCheck.large_base_example]
 settings.register_profile("ci", max_examples=100, deadline=None, suppress_health_check=_RELAXED, print_blob=True)
@@ -36,7 +39,8 @@ _CURRENT: dict[str, str] = {"nodeid": "?"}
 
 
 def counted(entry_point: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
-    """Counts the examples a property test runs, and those that failed (raised), under its
+    """Counts the examples a property test runs (every call of its body: explicit examples,
+    generated ones and the replays of shrinking), and those that failed (raised), under its
     pytest node id. Goes between ``@given`` and the function, so that every example
     (explicit ones, generated ones, shrinking) passes through it."""
 
@@ -47,7 +51,9 @@ def counted(entry_point: str) -> Callable[[Callable[..., Any]], Callable[..., An
             row[1] += 1
             try:
                 return f(*args, **kwargs)
-            except BaseException:
+            except _CONTROL:  # hypothesis's own control flow (a draw past the data's end, assume())
+                raise
+            except BaseException:  # PyO3's PanicException derives from BaseException
                 row[2] += 1
                 raise
 

@@ -34,6 +34,13 @@ HOVER_TOML = (ROOT / "training" / "configs" / "hover.toml").read_text()
 CHEAP = {"substeps_per_cycle": 400, "warmup_cycles": 40}
 
 
+def _params(**fields):
+    """A vehicle from its fields as the envs make it (``params={...}``)."""
+    from flapmav_env.envs import _params as from_dict
+
+    return from_dict(fields)
+
+
 def cheap(p: Params) -> bool:
     return all(getattr(p, k) <= v for k, v in CHEAP.items())
 
@@ -42,9 +49,10 @@ def cheap(p: Params) -> bool:
 @example(name="rho", value=math.nan)
 @example(name="substeps_per_cycle", value=7.5)
 @example(name="airflow", value=None)
+@example(name="airflow", value="a\nb")  # echoed raw by the core: see test_strings_with_newlines
 @counted("config.Params")
 def test_params_fields(name, value):
-    ok, p = attempt(Params, names=(name,), **{name: value})
+    ok, p = attempt(_params, names=(name,), **{name: value})
     if not ok:
         return
     assert same_value(value, getattr(p, name)), f"{name} = {value!r} was stored as {getattr(p, name)!r}"
@@ -64,6 +72,7 @@ def test_params_fields(name, value):
 @example(name="cycles_per_step", value=0)
 @example(name="preview_s", value=[math.nan, 0.1, 0.2])
 @example(name="duration_s", value=math.inf)
+@example(name="actuation", value="\n")  # a message of two lines before
 @counted("config.EnvConfig")
 def test_env_config_fields(name, value):
     ok, c = attempt(env_config, names=(name,), **{name: value})
@@ -126,6 +135,17 @@ def test_unknown_settings_are_refused(extra, value):
     if extra not in ENV_FIELDS and extra not in dict(_core.DEPRECATED_ENV_NAMES):
         ok, _ = attempt(env_config, names=(extra,), **{extra: value})
         assert not ok
+
+
+@pytest.mark.xfail(strict=True, reason="core bug: a string setting holding a newline is echoed raw in the error, which then spans two "
+                   "lines: Params(airflow='a\\nb'), EnvConfig(task='a\\nb') or EnvConfig(actuation='\\n') ('unknown variant `a<newline>b`'); "
+                   "env_config() and the envs join it into one")
+@given(which=st.sampled_from([("Params", "airflow"), ("EnvConfig", "task"), ("EnvConfig", "actuation")]), text=st.sampled_from(["a\nb", "\n", "x\r\ny"]))
+@example(which=("EnvConfig", "actuation"), text="\n")
+@counted("config.Params")
+def test_strings_with_newlines(which, text):
+    cls, name = which
+    attempt(Params if cls == "Params" else EnvConfig, names=(name,), **{name: text})
 
 
 @pytest.mark.xfail(strict=True, reason="core bug: an int beyond 64 bits for any field of Params, EnvConfig or FlightConfig raises OverflowError "
