@@ -124,8 +124,20 @@ fn finite(a: StrokeAverages, cmd: &WingCommand) -> Result<StrokeAverages, Error>
 }
 
 /// [`stroke_average`] for many commands at once, over `threads` threads (0: all cores).
-/// Each command is independent, so the result does not depend on the thread count.
+/// Each command is independent, so the result does not depend on the thread count. Like
+/// [`stroke_average`], it refuses a result that is not finite (a diverged integration).
 pub fn stroke_average_batch(p: &Params, cmds: &[WingCommand], threads: usize) -> Result<Vec<StrokeAverages>, Error> {
+    let out = stroke_average_batch_unchecked(p, cmds, threads)?;
+    out.into_iter().zip(cmds).map(|(a, c)| finite(a, c)).collect()
+}
+
+/// [`stroke_average_batch`] without the check that the results are finite: the trim's scan
+/// (which has always read diverged averages as such, and must keep its numbers).
+pub(crate) fn stroke_average_batch_unchecked(
+    p: &Params,
+    cmds: &[WingCommand],
+    threads: usize,
+) -> Result<Vec<StrokeAverages>, Error> {
     p.validate()?;
     for c in cmds {
         c.validate()?;
@@ -234,6 +246,9 @@ mod tests {
         c.stroke.split = 1e-300;
         assert!(matches!(stroke_average(&p, &c), Err(Error::NoSolution(_))));
         assert!(stroke_average_batch(&p, &[], 0).unwrap().is_empty());
+        // Found from Python: the batch returned NaN lifts and infinite pitch extremes here.
+        let e = stroke_average_batch(&p, &[cmd(5e-3, 0.0), c], 1).unwrap_err();
+        assert!(matches!(e, Error::NoSolution(_)) && e.to_string().contains("diverged"), "{e}");
     }
 
     #[test]

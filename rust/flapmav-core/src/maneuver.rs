@@ -315,7 +315,8 @@ impl Maneuver {
                 struct File {
                     waypoint: Vec<Waypoint>,
                 }
-                toml::from_str::<File>(&text).map_err(|e| in_file(e.message().to_owned()))?.waypoint
+                let one_line = |e: toml::de::Error| e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+                toml::from_str::<File>(&text).map_err(|e| in_file(one_line(e)))?.waypoint
             }
             Some("csv") => parse_csv(&text).map_err(in_file)?,
             other => return Err(in_file(format!("extension {other:?} is not one of \"toml\", \"csv\""))),

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::average::{stroke_average_batch, WingCommand};
+use crate::average::{stroke_average_batch_unchecked, WingCommand};
 use crate::error::Error;
 use crate::fields::{Column, Record, Table};
 use crate::params::Params;
@@ -50,7 +50,7 @@ fn lifts(p: &Params, log10_k: &[f64]) -> Result<Vec<f64>, Error> {
         .iter()
         .map(|&x| WingCommand { impedance: ImpedanceCommand { krot: 10f64.powf(x), psi0: 0.0 }, stroke })
         .collect();
-    Ok(stroke_average_batch(p, &cmds, 1)?.iter().map(|a| a.lift_N).collect())
+    Ok(stroke_average_batch_unchecked(p, &cmds, 1)?.iter().map(|a| a.lift_N).collect())
 }
 
 fn lift(p: &Params, log10_k: f64) -> Result<f64, Error> {

@@ -171,6 +171,13 @@ impl VehicleState {
             start.velocity -= s.position / period;
             start.rates -= s.attitude.scaled_axis() / period;
         }
+        // A vehicle whose open-loop cycle diverges (e.g. b_omega = 9e307) has no hover start:
+        // its corrections came out NaN.
+        if !start.is_finite() {
+            return Err(Error::NoSolution(format!(
+                "no hover start at k_rot = {krot:e} N*m/rad: the open-loop hover cycle diverged (its state is not finite)"
+            )));
+        }
         Ok(start)
     }
 
@@ -930,6 +937,16 @@ mod tests {
         assert!(last_energy < plain.energy.total());
         let err = step_part_of_cycle(&p, &mut start.clone(), &cmd, &d, 1.5).unwrap_err().to_string();
         assert!(err.contains("fraction = 1.5"), "{err}");
+    }
+
+    #[test]
+    fn a_vehicle_whose_hover_cycle_diverges_has_no_hover_start_rather_than_a_nan_one() {
+        // Found by the Python fuzzing (tests/fuzz/targets.py, hover-start-nan): b_omega =
+        // 9e307 (allowed: [0, inf)) gave NaN start velocities with no error.
+        let p = Params { b_omega: 9e307, ..Params::default() };
+        let e = VehicleState::hover_start(&p).unwrap_err();
+        assert!(matches!(e, Error::NoSolution(_)) && e.to_string().contains("no hover start"), "{e}");
+        assert!(VehicleState::hover_start(&Params::default()).unwrap().is_finite());
     }
 
     #[test]

@@ -130,9 +130,39 @@ fn json_finite(what: &str, v: &serde_json::Value) -> Outcome {
     }
 }
 
+/// A flight config that parsed: valid, finite, and both baselines command finite numbers
+/// from a few inputs (their limits and clamps run on the config's numbers).
 fn flight_finite(f: &FlightConfig) -> Outcome {
+    use flapmav_core::control::{ControlInput, Controller, Mim, Scfm};
+    use nalgebra::Vector3;
     f.validate().map_err(|e| format!("flight config accepted but invalid: {e}"))?;
-    json_finite("flight config", &serde_json::to_value(f).unwrap_or_default())
+    json_finite("flight config", &serde_json::to_value(f).unwrap_or_default())?;
+    let p = Params::default();
+    let controllers: [Box<dyn Controller>; 2] =
+        [Box::new(Mim::trimmed(&p, f, 4.1e-3)), Box::new(Scfm::trimmed(&p, f, 4.1e-3))];
+    for (error, roll) in
+        [(Vector3::zeros(), 0.0), (Vector3::new(-3.0, 2.0, -1.0), 0.1), (Vector3::new(1e3, -1e3, 1e3), -0.5)]
+    {
+        let input = ControlInput {
+            error,
+            error_rate: error * 0.5,
+            ref_velocity: Vector3::new(1.0, 0.0, 0.0),
+            ref_acceleration: Vector3::zeros(),
+            heading: 0.3,
+            roll,
+            pitch: 0.1,
+            pitch_rate: -0.2,
+            dk_filtered: 0.05,
+            psi0_filtered: -0.02,
+        };
+        for c in &controllers {
+            let cmd = c.command_from(&input);
+            let numbers = [cmd.omega, cmd.bias, cmd.split[0], cmd.split[1]];
+            let imp = cmd.impedance.iter().flat_map(|i| [i.krot, i.psi0]);
+            finite(c.name(), numbers.into_iter().chain(imp))?;
+        }
+    }
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ use proptest::prelude::*;
 use proptest::test_runner::Config;
 
 /// Cases per property unless `PROPTEST_CASES` says otherwise.
-const CASES: u32 = 48;
+const CASES: u32 = 256;
 
 fn config(default_cases: u32) -> Config {
     // `Config::default()` reads PROPTEST_CASES; only a run that did not set it gets ours.
@@ -60,6 +60,9 @@ fn nasty_f64() -> impl Strategy<Value = f64> {
         Just(1e300),
         Just(-1e300),
         Just(1e-300),
+        Just(1e9),
+        Just(1e20),
+        Just(3.5e38),
         Just(0.0),
         Just(-0.0),
         Just(-1.0),
@@ -440,6 +443,13 @@ proptest! {
             Err(Error::OutOfRange { name, .. }) => prop_assert!(["krot", "psi0", "amplitude", "omega", "split", "bias"].contains(&name.as_str()), "{name}"),
             Err(_) => {}
         }
+        // The batch, with a nominal command beside it, on any thread count.
+        let nominal = WingCommand { impedance: ImpedanceCommand { krot: 4e-3, psi0: 0.0 }, stroke: n };
+        for threads in [0, 1, 2] {
+            if let Ok(out) = no_panic("stroke_average_batch", || flapmav_core::stroke_average_batch(&p, &[nominal, cmd], threads))? {
+                prop_assert!(out.iter().all(averages_finite), "{out:?} for {cmd:?}");
+            }
+        }
         // A Params float field scaled by 10^scale (and negated sometimes).
         let f = &FIELDS[field];
         let mut map = p.to_map();
@@ -478,7 +488,13 @@ proptest! {
         };
         let Some(q) = q else { return Ok(()) };
         match no_panic("trim", || trim(&q))? {
-            Ok(t) => prop_assert!(all_finite([t.k_op, t.lift_N, t.k_peak, t.peak_lift_N]), "{t:?} for {q:?}"),
+            Ok(t) => {
+                prop_assert!(all_finite([t.k_op, t.lift_N, t.k_peak, t.peak_lift_N]), "{t:?} for {q:?}");
+                // Where every flight starts: refused, or finite.
+                if let Ok(s) = no_panic("hovering", || flapmav_core::VehicleState::hovering(&q, t.k_op))? {
+                    prop_assert!(s.is_finite(), "{s:?} for {q:?}");
+                }
+            }
             Err(Error::OutOfRange { name, .. }) => prop_assert_eq!(name, f.name),
             Err(_) => {}
         }
