@@ -481,7 +481,10 @@ def autoreset_mode(name: str) -> AutoresetMode:
 
 
 class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
-    """One flapping-wing vehicle flying a task. See the module docs for spaces and reward."""
+    """One flapping-wing vehicle flying a task. See the module docs for spaces and reward.
+
+    One thread at a time: a ``reset`` or ``step`` while another thread is inside one raises
+    ``RuntimeError`` (the core steps with the GIL released); give each thread its own env."""
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
 
@@ -714,7 +717,9 @@ class FlapMavVectorEnv(ArrayVectorEnv):
     seeds sub-environment i with s + i, as ``SyncVectorEnv`` does; with a ``reset_mask``
     only the masked ones are reset (and seeded), and the others keep their episodes. ``threads`` (0: all
     cores) never changes the numbers. ``copy=False`` returns the internal observation array
-    itself, which the next step overwrites.
+    itself, which the next step overwrites. ``num_envs`` is at most ``MAX_NUM_ENVS`` (2**20).
+    One thread at a time, as :class:`FlapMavEnv`: a second thread's reset or step raises
+    ``RuntimeError``; separate envs in separate threads step in parallel.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
