@@ -38,8 +38,11 @@ const DEFAULT_INPUTS: usize = 1500;
 /// What a target says of one input: Ok, or why its output is bad (a crash).
 type Outcome = Result<(), String>;
 
-/// The targets: name and the function of the bytes.
-const TARGETS: [(&str, fn(&[u8]) -> Outcome); 6] = [
+/// A target: the function of the bytes.
+type Target = fn(&[u8]) -> Outcome;
+
+/// The targets, by name.
+const TARGETS: [(&str, Target); 6] = [
     ("config_toml", config_toml),
     ("config_json", config_json),
     ("waypoints", waypoints),
@@ -498,7 +501,7 @@ fn hash_name(data: &[u8]) -> String {
 }
 
 /// Runs one input: None if it is fine, Some(why) if it crashes.
-fn run(target: fn(&[u8]) -> Outcome, data: &[u8]) -> Option<String> {
+fn run(target: Target, data: &[u8]) -> Option<String> {
     REACHED.store(false, Ordering::Relaxed);
     let result = catch_unwind(AssertUnwindSafe(|| target(data)));
     if REACHED.load(Ordering::Relaxed) {
@@ -526,7 +529,7 @@ struct Report {
     open: Vec<String>,
 }
 
-fn fuzz_target(name: &str, target: fn(&[u8]) -> Outcome, budget: Option<Duration>) -> Report {
+fn fuzz_target(name: &str, target: Target, budget: Option<Duration>) -> Report {
     let t0 = Instant::now();
     let checked0 = CHECKED.load(Ordering::Relaxed);
     let crashes_dir = fuzz_dir().join("crashes").join(name);
