@@ -387,6 +387,7 @@ def sb3_adapter(data: bytes) -> None:
     if venv is None:
         return
     shape = (n, venv.action_space.shape[0])
+    given: set[Any] = set()  # attributes set_attr gave a value, which get_attr returns as it is (NaN too)
     try:
         for _ in range(fdp.ConsumeIntInRange(1, 14)):
             what = fdp.ConsumeIntInRange(0, 9)
@@ -424,11 +425,14 @@ def sb3_adapter(data: bytes) -> None:
                 elif what in (6, 7):
                     name = fdp.PickValueInList(["render_mode", "num_envs", "threads", "copy", "task", "autoreset_mode", "foo", "", 3, "_obs", "closed"])
                     try:
-                        finite("get_attr", [v for v in venv.get_attr(name, indices=_indices(fdp, n)) if isinstance(v, (int, float, np.ndarray))])
+                        values = venv.get_attr(name, indices=_indices(fdp, n))
+                        if name not in given:
+                            finite("get_attr", [v for v in values if isinstance(v, (int, float, np.ndarray))])
                     except (AttributeError, IndexError) as err:
                         _check_message(err)
                 else:
                     name = fdp.PickValueInList(["render_mode", "threads", "copy", "foo", "my_flag", "", 3])
+                    given.add(name)
                     try:
                         venv.set_attr(name, _odd_value(fdp), indices=_indices(fdp, n))
                     except IndexError as err:
