@@ -175,10 +175,12 @@ pub trait Table: Serialize + DeserializeOwned + Default {
             };
             map.insert(key.clone(), value.clone());
             serde_json::from_value::<Self>(Value::Object(map.clone())).map_err(|e| {
+                let e = escape_controls(&e.to_string());
                 Error::Invalid(format!("{key} = {value}: {e}; the allowed range is {} ({})", info.range, info.unit))
             })?;
         }
-        let c: Self = serde_json::from_value(Value::Object(map)).map_err(|e| Error::Invalid(e.to_string()))?;
+        let c: Self =
+            serde_json::from_value(Value::Object(map)).map_err(|e| Error::Invalid(escape_controls(&e.to_string())))?;
         c.validate()?;
         Ok(c)
     }
@@ -243,6 +245,12 @@ pub(crate) fn value_error<T: DeserializeOwned + Serialize + Default>(doc: &Value
         .filter(|_| doc.is_object())
         .and_then(|base| key_at_fault(&base, doc, "", &|v: Value| serde_json::from_value::<T>(v).is_ok()));
     Error::Config(with_key(at_fault, message))
+}
+
+/// serde's message with its control characters escaped: it echoes a string value raw
+/// ("unknown variant `a<newline>b`"), and a message is one line.
+fn escape_controls(m: &str) -> String {
+    m.chars().map(|c| if c.is_control() { c.escape_default().to_string() } else { c.to_string() }).collect()
 }
 
 fn one_line(m: &str) -> String {

@@ -194,6 +194,17 @@ mod tests {
     }
 
     #[test]
+    fn a_string_with_a_newline_is_echoed_on_one_line() {
+        // Found by the Python property tests (tests/property/test_config.py): serde echoed
+        // airflow = "a\nb" raw, and the message spanned two lines.
+        let set = |v: &str| [("airflow".to_owned(), crate::Setting::Json(serde_json::json!(v)))];
+        let e = Params::default().with_overrides(set("a\nb")).unwrap_err().to_string();
+        assert!(e.starts_with("airflow = \"a\\nb\": unknown variant `a\\nb`") && !e.contains('\n'), "{e}");
+        let e = Params::from_toml_str("airflow = \"x\\r\\ny\"").unwrap_err().to_string();
+        assert!(e.contains("airflow") && !e.contains('\n') && !e.contains('\r'), "{e}");
+    }
+
+    #[test]
     fn json_round_trips() {
         let p = Params { c_rot: PI / 2.0, ..Params::default() };
         let text = serde_json::to_string(&p).unwrap();
