@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from flapmav_env import _core
 from flapmav_env.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
 
+from .known import CORE_BUGS
 from .conftest import counted, scaled
 from .strategies import assert_finite, attempt, clean_error, hostile, same_value
 
@@ -116,7 +117,7 @@ def test_flight_config_sections_and_unknown_keys(section, value, extra):
         assert not ok, f"the unknown section {extra} was accepted"
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: FlightConfig(**sections) names no setting in a type error, e.g. FlightConfig(limits=5e-324) "
+@pytest.mark.xfail(CORE_BUGS["flight_type_errors"], strict=True, reason="core bug (while the extension predates its fix): FlightConfig(**sections) names no setting in a type error, e.g. FlightConfig(limits=5e-324) "
                    "raises 'config: invalid type: floating point `5e-324`, expected struct FlightLimits', and "
                    "pitch.kp = 'x' gives 'config: invalid type: string \"x\", expected f64' (flight_config() checks the types first)")
 @given(section=st.sampled_from(sorted(FLIGHT_DEFAULTS)), value=st.one_of(st.text(max_size=3), st.none(), st.floats()))
@@ -137,7 +138,7 @@ def test_unknown_settings_are_refused(extra, value):
         assert not ok
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: a string setting holding a newline is echoed raw in the error, which then spans two "
+@pytest.mark.xfail(CORE_BUGS["newline_echoed"], strict=True, reason="core bug (while the extension predates its fix): a string setting holding a newline is echoed raw in the error, which then spans two "
                    "lines: Params(airflow='a\\nb'), EnvConfig(task='a\\nb') or EnvConfig(actuation='\\n') ('unknown variant `a<newline>b`'); "
                    "env_config() and the envs join it into one")
 @given(which=st.sampled_from([("Params", "airflow"), ("EnvConfig", "task"), ("EnvConfig", "actuation")]), text=st.sampled_from(["a\nb", "\n", "x\r\ny"]))
@@ -148,7 +149,7 @@ def test_strings_with_newlines(which, text):
     attempt(Params if cls == "Params" else EnvConfig, names=(name,), **{name: text})
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: an int beyond 64 bits for any field of Params, EnvConfig or FlightConfig raises OverflowError "
+@pytest.mark.xfail(CORE_BUGS["ints_beyond_64_bits"], strict=True, reason="core bug (while the extension predates its fix): an int beyond 64 bits for any field of Params, EnvConfig or FlightConfig raises OverflowError "
                    "('Python int too large to convert to C long'), which names no parameter, instead of a ValueError")
 @given(which=st.sampled_from(["Params", "EnvConfig", "FlightConfig"]), value=st.sampled_from([2**64, 2**70, -(2**65)]))
 @example(which="Params", value=2**70)
@@ -216,7 +217,7 @@ def test_truncated_config_files(tmp_path_factory, loader, cut, junk):
         assert isinstance(result["env_id"], str) and isinstance(result["env"], dict)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: Params.from_file, FlightConfig.from_file and waypoint files (maneuver_reference, fly) raise a ValueError "
+@pytest.mark.xfail(CORE_BUGS["multiline_toml"], strict=True, reason="core bug (while the extension predates its fix): Params.from_file, FlightConfig.from_file and waypoint files (maneuver_reference, fly) raise a ValueError "
                    "of two lines for a TOML syntax error (e.g. 'config: p.toml: invalid floating-point number\\nexpected digit' for the file 'rho = 1.'); "
                    "flight_config(), flight.fly() and the CLI join them into one")
 @given(loader=st.sampled_from(sorted(CORE_TOML)), cut=st.floats(0, 1))

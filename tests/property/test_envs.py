@@ -21,6 +21,7 @@ from flapmav_env import _core
 from flapmav_env.config import EnvConfig, Params
 from flapmav_env.envs import REMOTE_ID, FlapMavEnv, FlapMavVectorEnv
 
+from .known import CORE_BUGS
 from .conftest import counted
 from .strategies import NASTY_FLOATS, assert_finite, attempt, floats, hostile, ints, wrong_types
 
@@ -140,7 +141,7 @@ def test_make_vec_with_any_env_argument(env_id, arg, num_envs):
             _fly(env, vector=True)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: init_position_m or init_velocity_mps of 8.99e307 or more (e.g. 1e308) is accepted, and "
+@pytest.mark.xfail(CORE_BUGS["huge_init_offsets"], strict=True, reason="core bug (while the extension predates its fix): init_position_m or init_velocity_mps of 8.99e307 or more (e.g. 1e308) is accepted, and "
                    "reset() panics: PanicException 'Uniform::new_inclusive: range overflow' (the core draws the offset uniformly in +-x)")
 @given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e308, 1.7976931348623157e308, 9e307]), vector=st.booleans())
 @example(name="init_position_m", value=1e308, vector=False)
@@ -151,7 +152,7 @@ def test_huge_initial_offsets(name, value, vector):
         attempt(env.reset, seed=0)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: init_position_m or init_velocity_mps beyond float32's range (e.g. 1e40, below the 8.99e307 "
+@pytest.mark.xfail(CORE_BUGS["init_offsets_beyond_float32"], strict=True, reason="core bug (while the extension predates its fix): init_position_m or init_velocity_mps beyond float32's range (e.g. 1e40, below the 8.99e307 "
                    "that panics) is accepted, and reset() returns an observation holding inf (the float32 observation overflows)")
 @given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e40, 3.4e71, 1e200]))
 @example(name="init_velocity_mps", value=3.4157910398105935e71)

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from flapmav_env import _core
 from flapmav_env.flight import CONTROLLERS, MANEUVERS, MAX_DURATION_S, fly
 
+from .known import CORE_BUGS
 from .conftest import counted, scaled
 from .strategies import NASTY_FLOATS, assert_finite, attempt, hostile
 
@@ -94,7 +95,7 @@ def test_waypoint_files(tmp_path_factory, points, fmt, controller, truncate):
         assert not ok
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: a waypoint file with a segment of a subnormal or tiny duration (t,x,z / 5e-324,0,0 or "
+@pytest.mark.xfail(CORE_BUGS["tiny_waypoint_segments"], strict=True, reason="core bug (while the extension predates its fix): a waypoint file with a segment of a subnormal or tiny duration (t,x,z / 5e-324,0,0 or "
                    "1e-300,1,1) is accepted, and the flight fails with 'bias = NaN rad ... is outside the allowed range': the minimum-jerk "
                    "reference divides by the segment's duration, and a NaN command reaches the controller's check instead of the file "
                    "being refused by name")
