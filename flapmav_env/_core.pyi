@@ -21,6 +21,7 @@ __all__ = [
     "INFO_FIELDS",
     "LOG_COLUMNS",
     "MANEUVERS",
+    "MAX_DURATION_S",
     "OBS_DIM",
     "OBS_FIELDS",
     "REFERENCE_COLUMNS",
@@ -48,6 +49,7 @@ __all__ = [
 __version__: str
 MANEUVERS: list[str]
 CONTROLLERS: list[str]
+MAX_DURATION_S: float
 TASKS: list[str]
 ENV_VERSION: int
 AUTORESET_MODES: list[str]

@@ -83,7 +83,12 @@ def stats_of(norm: Any) -> Stats:
         ret_mean=float(norm.ret_rms.mean),
         ret_var=float(norm.ret_rms.var),
         ret_count=float(norm.ret_rms.count),
-        **{k: t(getattr(norm, k)) for k, t in _SETTINGS.items()},
+        norm_obs=bool(norm.norm_obs),
+        norm_reward=bool(norm.norm_reward),
+        clip_obs=float(norm.clip_obs),
+        clip_reward=float(norm.clip_reward),
+        gamma=float(norm.gamma),
+        epsilon=float(norm.epsilon),
     )
 
 
@@ -148,7 +153,20 @@ def read_stats(path: Path) -> Stats:
         ok = isinstance(v, bool) if t is bool else (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v))
         if not ok:
             raise ValueError(f"{path}: {k} = {v!r} must be a {'boolean' if t is bool else 'finite number'}")
-    return Stats(obs_mean=mean, obs_var=var, **fields, **{k: t(settings[k]) for k, t in _SETTINGS.items()})
+    return Stats(
+        obs_mean=mean,
+        obs_var=var,
+        obs_count=fields["obs_count"],
+        ret_mean=fields["ret_mean"],
+        ret_var=fields["ret_var"],
+        ret_count=fields["ret_count"],
+        norm_obs=bool(settings["norm_obs"]),
+        norm_reward=bool(settings["norm_reward"]),
+        clip_obs=float(settings["clip_obs"]),
+        clip_reward=float(settings["clip_reward"]),
+        gamma=float(settings["gamma"]),
+        epsilon=float(settings["epsilon"]),
+    )
 
 
 def _check_obs_dim(path: Path, stats: Stats, space: gym.Space[Any]) -> None:
@@ -165,7 +183,8 @@ def normalizer(path: Path, venv: Any, *, training: bool = True) -> Any:
     stats = read_stats(path)
     _check_obs_dim(Path(path), stats, venv.observation_space)
     norm = VecNormalize(venv, training=training, **{k: getattr(stats, k) for k in _SETTINGS})
-    norm.obs_rms.mean, norm.obs_rms.var, norm.obs_rms.count = stats.obs_mean.copy(), stats.obs_var.copy(), stats.obs_count
+    obs_rms: Any = norm.obs_rms  # a RunningMeanStd: the observations are a Box
+    obs_rms.mean, obs_rms.var, obs_rms.count = stats.obs_mean.copy(), stats.obs_var.copy(), stats.obs_count
     norm.ret_rms.mean, norm.ret_rms.var, norm.ret_rms.count = np.array(stats.ret_mean), np.array(stats.ret_var), stats.ret_count
     return norm
 

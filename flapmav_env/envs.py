@@ -107,7 +107,7 @@ actuation              'impedance'        1     What the action commands: "imped
                                                 beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
                                                 of "impedance", "scfm".
 cycles_per_step        1                  1     Stroke cycles per step: one action is held this long.
-                                                Allowed: whole numbers >= 1.
+                                                Allowed: whole numbers in [1, 1000].
 duration_s             None               s     Episode length; none: the maneuver's own. Allowed: (0, inf).
 w_alive                2.0                1     Reward for each step under control. Allowed: [0, inf).
 w_position             1.0                1     Largest penalty of the position error. Allowed: [0, inf).
@@ -123,9 +123,9 @@ velocity_scale_mps     1.0                m/s   Velocity error at which its pena
 w_energy               2.0                1     Reward weight of the energy above hover's, per unit of hover
                                                 energy of the step. Allowed: [0, inf).
 init_position_m        0.02               m     Initial position offset, uniform in +-this along X and Z.
-                                                Allowed: [0, inf).
+                                                Allowed: [0, 1000000000].
 init_velocity_mps      0.05               m/s   Initial velocity offset, uniform in +-this along X and Z.
-                                                Allowed: [0, inf).
+                                                Allowed: [0, 1000000000].
 init_pitch             0.0349066 (2 deg)  rad   Initial pitch offset, uniform in +-this. Allowed: [0,
                                                 0.7853981633974483].
 init_lateral           False              1     Whether the initial offsets also act along Y. The baselines
@@ -153,7 +153,7 @@ import os
 import sys
 import threading
 from collections.abc import Iterator, Mapping, MutableMapping
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -532,7 +532,7 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("step() after close(): make a new environment")
-        a = _actions(action, self.action_space.shape).reshape(1, -1)  # not the batch's: another thread may hold it
+        a = _actions(action, cast(tuple[int, ...], self.action_space.shape)).reshape(1, -1)  # not the batch's: another thread may hold it
         if not self._in_use.acquire(blocking=False):
             raise _busy(self, "step")
         try:
@@ -572,8 +572,8 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline ("mim" or "scfm") takes on ``obs``."""
-        out = np.zeros((1, self.action_space.shape[0]), dtype=np.float32)
-        obs = _observations(obs, self.observation_space.shape[0], single=True)
+        out = np.zeros((1, cast(tuple[int, ...], self.action_space.shape)[0]), dtype=np.float32)
+        obs = _observations(obs, cast(tuple[int, ...], self.observation_space.shape)[0], single=True)
         if not self._in_use.acquire(blocking=False):
             raise _busy(self, "baseline_action")
         try:
@@ -622,7 +622,7 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             return [None] * n
         if isinstance(seed, (str, bytes, Mapping)) or not hasattr(seed, "__iter__"):
             raise TypeError(f"seed = {_short(seed)} must be an int, None or a list of num_envs = {n} seeds")
-        seeds = list(seed)
+        seeds = list(cast(list[Any], seed))
         if len(seeds) != n:
             raise ValueError(f"seed must be an int, None or a list of num_envs = {n} seeds, got a list of {len(seeds)}")
         return [None if s is None else _seed(s, f"seed[{i}]") for i, s in enumerate(seeds)]

@@ -143,7 +143,6 @@ def fly(
         warnings.warn("fly(duration=...) is now fly(duration_s=...)", DeprecationWarning, stacklevel=2)
         duration_s = deprecated["duration"]
     try:
-        _check_duration(str(maneuver), duration_s)
         name, summary, history = _core.fly(
             controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains), record=True
         )
@@ -152,25 +151,6 @@ def fly(
             raise
         raise ValueError(" ".join(str(e).split())) from None  # the core's TOML errors span two lines
     return Flight(controller, name, summary, history)
-
-
-#: The longest flight ``fly`` flies (s): an hour, 90,000 stroke cycles and about ten seconds
-#: of computing. A longer one (a waypoint at t = 1e6 s, or ``duration_s=1e308``) would run
-#: for days in the core, uninterruptibly, and is refused.
-MAX_DURATION_S = 3600.0
-
-
-def _check_duration(maneuver: str, duration_s: Any) -> None:
-    """Refuses a flight longer than ``MAX_DURATION_S`` up front: the given duration, or the
-    maneuver's own (a waypoint file's last time plus its settling second)."""
-    if duration_s is None:
-        _, own = _core.maneuver_reference(maneuver, np.zeros(1))  # the core's error for a bad maneuver
-        if own > MAX_DURATION_S:
-            raise ValueError(
-                f"the maneuver {maneuver!r} lasts {own:g} s, outside the allowed range (0, {MAX_DURATION_S:g}] s (give a shorter duration_s)"
-            )
-    elif isinstance(duration_s, (int, float)) and not isinstance(duration_s, bool) and duration_s > MAX_DURATION_S:
-        raise ValueError(f"duration_s = {duration_s!r} s is outside the allowed range (0, {MAX_DURATION_S:g}] s")
 
 
 # The columns of the benchmark table (``energy_per_maneuver.csv``), one row per flight.

@@ -44,7 +44,7 @@ from google.rpc import code_pb2
 from gymnasium.vector import AutoresetMode
 
 from . import wire
-from .envs import ArrayVectorEnv, StepInfo, _actions, autoreset_name, env_id_of, spaces
+from .envs import ArrayVectorEnv, StepInfo, _actions, _busy, autoreset_name, env_id_of, spaces
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 DEFAULT_TASK = env_id_of("Hover")
@@ -225,30 +225,40 @@ class RemoteVectorEnv(ArrayVectorEnv):
         mask = self._reset_mask(options, self.num_envs)
         if mask is not None:
             settings["reset_mask"] = wire.pack(mask)
-        if isinstance(seed, int):
-            self._np_random_seed = seed
-        self._send(pb.ResetRequest(settings=settings))
-        # The step that starts the sequence returns the reset observations.
-        response = self._send(pb.StepRequest(requested_observations=[wire.OBSERVATION_UID["observation"]]))
-        obs = wire.unpack(response.observations[wire.OBSERVATION_UID["observation"]])
-        if mask is None:
-            self._obs[:] = obs
-            self._done[:] = False
-        else:
-            self._obs[mask] = obs[mask]
-            self._done[mask] = False
-        return self._out(self._obs), {}
+        if not self._in_use.acquire(blocking=False):
+            raise _busy(self, "reset")
+        try:
+            if isinstance(seed, int):
+                self._np_random_seed = seed
+            self._send(pb.ResetRequest(settings=settings))
+            # The step that starts the sequence returns the reset observations.
+            response = self._send(pb.StepRequest(requested_observations=[wire.OBSERVATION_UID["observation"]]))
+            obs = wire.unpack(response.observations[wire.OBSERVATION_UID["observation"]])
+            if mask is None:
+                self._obs[:] = obs
+                self._done[:] = False
+            else:
+                self._obs[mask] = obs[mask]
+                self._done[mask] = False
+            return self._out(self._obs), {}
+        finally:
+            self._in_use.release()
 
     def step_arrays(self, actions: np.ndarray) -> None:
         if self.closed:
             raise RuntimeError("step() after close(): make a new environment")
         a = _actions(actions, (self.num_envs, self.action_dim))
-        envelope = pb.EnvironmentRequest()
-        wire.pack(a, envelope.step.actions[wire.ACTION_UID])  # built in place, not copied
-        envelope.step.requested_observations[:] = self._requested
-        response = self._exchange(envelope, "step")
-        for uid, tensor in response.observations.items():
-            self._targets[uid][...] = wire.unpack(tensor)
+        if not self._in_use.acquire(blocking=False):  # held already when called by step()
+            raise _busy(self, "step")
+        try:
+            envelope = pb.EnvironmentRequest()
+            wire.pack(a, envelope.step.actions[wire.ACTION_UID])  # built in place, not copied
+            envelope.step.requested_observations[:] = self._requested
+            response = self._exchange(envelope, "step")
+            for uid, tensor in response.observations.items():
+                self._targets[uid][...] = wire.unpack(tensor)
+        finally:
+            self._in_use.release()
 
     def close_extras(self, **kwargs: Any) -> None:
         """Leaves and destroys the world, and closes the connection."""

@@ -162,7 +162,7 @@ def test_disturbances_push_the_vehicle():
 
 
 @pytest.mark.parametrize("kwargs, needle", [
-    (dict(cycles_per_step=0), "cycles_per_step = 0.0 is outside the allowed range whole numbers >= 1"),
+    (dict(cycles_per_step=0), "cycles_per_step = 0.0 is outside the allowed range whole numbers in [1, 1000]"),
     (dict(w_energy=-1.0), "w_energy = -1.0 is outside"),
     (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
     (dict(actuation="pwm"), "unknown variant `pwm`"),

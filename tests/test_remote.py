@@ -148,6 +148,35 @@ def test_errors_read_as_the_local_envs_do(server):
         venv.step(np.zeros((2, 5), np.float32))
 
 
+def test_a_second_thread_is_refused_while_one_steps_or_resets(server):
+    import threading
+
+    venv = RemoteVectorEnv(server.address, HOVER, 2)
+    try:
+        venv.reset(seed=1)
+        held, release = threading.Event(), threading.Event()
+
+        def hold():  # the state a step in another thread is in, for as long as the test needs
+            with venv._in_use:
+                held.set()
+                release.wait(10)
+
+        other = threading.Thread(target=hold)
+        other.start()
+        held.wait(10)
+        try:
+            with pytest.raises(RuntimeError, match="in use by another thread"):
+                venv.step_arrays(np.zeros((2, venv.action_dim), np.float32))
+            with pytest.raises(RuntimeError, match="in use by another thread"):
+                venv.reset(seed=1)
+        finally:
+            release.set()
+            other.join()
+        venv.step(np.zeros((2, venv.action_dim), np.float32))  # free again
+    finally:
+        venv.close()
+
+
 def test_a_dead_server_is_a_clear_error_and_a_restarted_one_serves_again():
     with ServerProcess() as first:
         address = first.address

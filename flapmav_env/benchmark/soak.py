@@ -45,7 +45,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
@@ -215,7 +215,12 @@ def _nonfinite(*arrays: np.ndarray) -> int:
     return sum(int(a.size - np.count_nonzero(np.isfinite(a))) for a in arrays)
 
 
-def _step_s(env: FlapMavVectorEnv) -> float:
+def _shape(space: Any) -> tuple[int, ...]:
+    """A Box space's shape."""
+    return cast(tuple[int, ...], space.shape)
+
+
+def _step_s(env: Any) -> float:
     """The simulated time of one env step (s): its frame period, as the env renders it."""
     return 1 / float(env.metadata["render_fps"])
 
@@ -226,7 +231,7 @@ def soak_vector(task: str, mode: AutoresetMode, vehicles: int, seconds: float, r
     env = FlapMavVectorEnv(task, vehicles, autoreset_mode=mode)
     meter = _Meter(r, seconds, interval_s, t0)
     tracked = Tracked(int(rng.integers(vehicles)))
-    shape = (vehicles, *env.single_action_space.shape)
+    shape = (vehicles, *_shape(env.single_action_space))
     try:
         seed = int(rng.integers(2**31))
         obs, _ = env.reset(seed=seed)
@@ -267,12 +272,12 @@ def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator,
     env = FlapMavVecEnv(env_id, vehicles)
     meter = _Meter(r, seconds, interval_s, t0)
     tracked = Tracked(int(rng.integers(vehicles)))
-    shape = (vehicles, *env.action_space.shape)
+    shape = (vehicles, *_shape(env.action_space))
 
     def seeded_reset() -> None:
         seed = int(rng.integers(2**31))
         env.seed(seed)
-        tracked.seeded(seed, env.reset())
+        tracked.seeded(seed, cast(np.ndarray, env.reset()))
         r.seeded_resets += 1
 
     try:
@@ -282,6 +287,7 @@ def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator,
                 seeded_reset()
             actions = rng.uniform(-1, 1, shape).astype(np.float32)
             obs, rew, done, _ = env.step(actions)
+            obs = cast(np.ndarray, obs)
             tracked.stepped(actions, obs, rew, done)
             meter.add(1, vehicles, int(done.sum()), _nonfinite(obs, rew))
         meter.finish(_step_s(env.venv))
@@ -294,9 +300,10 @@ def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator,
         for kind, value in tracked.events:
             if kind == "seed":
                 one.seed(value)
-                digest.update(one.reset()[0].tobytes())
+                digest.update(cast(np.ndarray, one.reset())[0].tobytes())
             else:
                 obs, rew, done, _ = one.step(value[None])
+                obs = cast(np.ndarray, obs)
                 for a in (obs, rew, done):
                     digest.update(np.ascontiguousarray(a[0]).tobytes())
     finally:
@@ -330,7 +337,7 @@ def soak_server(task: str, vehicles: int, seconds: float, rng: np.random.Generat
                     try:
                         seed = int(crng.integers(2**31))
                         tracked.seeded(seed, env.reset(seed=seed)[0])
-                        shape = (per_client, *env.single_action_space.shape)
+                        shape = (per_client, *_shape(env.single_action_space))
                         for _ in range(int(crng.integers(50, 400))):
                             if meter.done():
                                 break

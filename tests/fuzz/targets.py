@@ -638,48 +638,13 @@ def _hostile_request(fdp: atheris.FuzzedDataProvider, pb: Any, name: str, action
     return pb.EnvironmentRequest(destroy_world=pb.DestroyWorldRequest(world_name=world))
 
 
-#: Crashes found, reported and not fixable here (they are in files this folder's owner may
-#: not edit): the target, the exception's type name, a piece of its message, and where the
-#: bug is. Their inputs are committed under ``crashes/<target>/`` and replayed as strict
-#: xfails; a campaign tolerates them (``tolerated``) so that one known bug does not stop it
-#: from finding the next.
-KNOWN_ISSUES: list[dict[str, Any]] = [
-    {
-        "id": "int-overflow",
-        "targets": ("trim", "stroke_average", "env_step", "config_json", "config_toml"),
-        "type": "OverflowError",
-        "match": "too large to convert",
-        "where": "rust/flapmav-py (conv.rs): an integer setting past 64 bits (Params substeps_per_cycle, warmup_cycles) raises OverflowError, not ValueError",
-    },
-    {
-        "id": "init-offset-inf",
-        "targets": ("env_step",),
-        "type": "Crash",
-        "match": "observation is not finite",
-        "where": "rust/flapmav-core env: init_position_m (allowed [0, inf)) of 5e307 gives inf positions, so reset's and step's observations hold +-inf, with no error",
-    },
-    {
-        "id": "batch-nan",
-        "targets": ("stroke_average",),
-        "type": "Crash",
-        "match": "stroke_average_batch[",
-        "where": "rust/flapmav-core/src/average.rs stroke_average_batch: a diverged stroke average (e.g. krot >= 1 N*m/rad) comes back as NaN, where stroke_average refuses it with a ValueError",
-    },
-    {
-        "id": "hover-start-nan",
-        "targets": ("trim",),
-        "type": "Crash",
-        "match": "hover_start is not finite",
-        "where": "rust/flapmav-core hover_start: a vehicle with a huge but allowed b_omega (9e307, range [0, inf)) starts with NaN velocities, with no error",
-    },
-    {
-        "id": "toml-multiline",
-        "targets": ("config_toml", "waypoints"),
-        "type": "Crash",
-        "match": "without a one-line message",
-        "where": "rust/flapmav-core (params.rs, flight.rs): a TOML syntax error's ValueError message spans several lines (the toml crate's 'expected ...' line)",
-    },
-]
+#: Crashes found and not yet fixed: the target, the exception's type name, a piece of its
+#: message, and where the bug is. Their inputs are committed under ``crashes/<target>/``
+#: (named ``<id>-...``) and replayed as strict xfails; a campaign tolerates them so that one
+#: known bug does not stop it from finding the next. Empty: the five found by the first
+#: campaigns (int-overflow, init-offset-inf, batch-nan, hover-start-nan, toml-multiline)
+#: are fixed, and their inputs replay as plain regressions.
+KNOWN_ISSUES: list[dict[str, Any]] = []
 
 
 def known_issue(target: str, err: BaseException) -> dict[str, Any] | None:

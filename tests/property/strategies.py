@@ -16,7 +16,7 @@ NASTY_FLOATS = [math.nan, math.inf, -math.inf, 5e-324, -5e-324, 2.22507385850720
 
 #: Any float, the edges first: NaN, infinities, subnormals, huge and tiny values.
 floats = st.one_of(st.sampled_from(NASTY_FLOATS), st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True))
-#: Integers a C long holds (larger ones are their own test: see test_config's xfail).
+#: Integers a C long holds (larger ones have a test of their own in test_config).
 ints = st.one_of(st.sampled_from([0, 1, -1, 7, 8, 2**31, 2**32 - 1, 2**32, 2**63 - 1, -(2**63)]), st.integers(-(2**63), 2**63 - 1))
 #: The wrong types: str, None, list, bool, dict (and bytes, a tuple, a complex).
 wrong_types = st.one_of(

@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 from flapmav_env.cli import build_parser, main
 from flapmav_env.flight import CONTROLLERS, MANEUVERS
 
-from .known import CORE_BUGS
 from .conftest import counted, scaled
 from .strategies import NASTY_FLOATS, assert_finite
 
@@ -142,9 +141,6 @@ def _stiff(flags) -> bool:
     return False
 
 
-@pytest.mark.xfail(CORE_BUGS["stiff_batch_nan"], strict=True, reason="core bug (while the extension predates its fix): stroke_average_batch returns NaN where the integration diverges (k_rot = 1 N*m/rad), "
-                   "where stroke_average refuses it ('the stroke average diverged'), so flapmav sweep --log10-krot-max 0 writes rows of nan "
-                   "into sweep.csv (flapmav_env/sweep.py writes them unchecked)")
 @given(top=st.sampled_from(["0", "0.5", "1"]))
 @example(top="0")
 @counted("cli.sweep")

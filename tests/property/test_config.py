@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 from flapmav_env import _core
 from flapmav_env.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
 
-from .known import CORE_BUGS
 from .conftest import counted, scaled
 from .strategies import assert_finite, attempt, clean_error, hostile, same_value
 
@@ -117,9 +116,6 @@ def test_flight_config_sections_and_unknown_keys(section, value, extra):
         assert not ok, f"the unknown section {extra} was accepted"
 
 
-@pytest.mark.xfail(CORE_BUGS["flight_type_errors"], strict=True, reason="core bug (while the extension predates its fix): FlightConfig(**sections) names no setting in a type error, e.g. FlightConfig(limits=5e-324) "
-                   "raises 'config: invalid type: floating point `5e-324`, expected struct FlightLimits', and "
-                   "pitch.kp = 'x' gives 'config: invalid type: string \"x\", expected f64' (flight_config() checks the types first)")
 @given(section=st.sampled_from(sorted(FLIGHT_DEFAULTS)), value=st.one_of(st.text(max_size=3), st.none(), st.floats()))
 @example(section="limits", value=5e-324)
 @counted("config.FlightConfig")
@@ -138,9 +134,6 @@ def test_unknown_settings_are_refused(extra, value):
         assert not ok
 
 
-@pytest.mark.xfail(CORE_BUGS["newline_echoed"], strict=True, reason="core bug (while the extension predates its fix): a string setting holding a newline is echoed raw in the error, which then spans two "
-                   "lines: Params(airflow='a\\nb'), EnvConfig(task='a\\nb') or EnvConfig(actuation='\\n') ('unknown variant `a<newline>b`'); "
-                   "env_config() and the envs join it into one")
 @given(which=st.sampled_from([("Params", "airflow"), ("EnvConfig", "task"), ("EnvConfig", "actuation")]), text=st.sampled_from(["a\nb", "\n", "x\r\ny"]))
 @example(which=("EnvConfig", "actuation"), text="\n")
 @counted("config.Params")
@@ -149,8 +142,6 @@ def test_strings_with_newlines(which, text):
     attempt(Params if cls == "Params" else EnvConfig, names=(name,), **{name: text})
 
 
-@pytest.mark.xfail(CORE_BUGS["ints_beyond_64_bits"], strict=True, reason="core bug (while the extension predates its fix): an int beyond 64 bits for any field of Params, EnvConfig or FlightConfig raises OverflowError "
-                   "('Python int too large to convert to C long'), which names no parameter, instead of a ValueError")
 @given(which=st.sampled_from(["Params", "EnvConfig", "FlightConfig"]), value=st.sampled_from([2**64, 2**70, -(2**65)]))
 @example(which="Params", value=2**70)
 @counted("config.Params")
@@ -163,9 +154,6 @@ def test_ints_beyond_64_bits(which, value):
         attempt(FlightConfig, names=("kp", "pitch"), pitch={**FLIGHT_DEFAULTS["pitch"], "kp": value})
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: substeps_per_cycle, warmup_cycles and cycles_per_step have no upper bound: "
-                   "substeps_per_cycle = 4294967295 (or cycles_per_step = 4294967295) is accepted, and one stroke average or step then "
-                   "runs for hours, uninterruptibly (a hang)")
 @given(setting=st.sampled_from([("Params", "substeps_per_cycle"), ("Params", "warmup_cycles"), ("EnvConfig", "cycles_per_step")]))
 @example(setting=("Params", "substeps_per_cycle"))
 @counted("config.Params")
@@ -200,7 +188,7 @@ LOADERS = {
     "ppo_config": (ppo_config, "ppo.toml", lambda: HOVER_TOML),
 }
 LOADERS["maneuver_reference"] = (lambda p: _core.maneuver_reference(str(p), np.zeros(1)), "path.toml", lambda: "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n")
-# The loaders of the core whose parse errors span several lines (see the xfail below).
+# The core's loaders, whose parse errors once spanned several lines (a regression test below).
 CORE_TOML = {"Params.from_file.toml", "FlightConfig.from_file", "maneuver_reference"}
 
 
@@ -217,9 +205,6 @@ def test_truncated_config_files(tmp_path_factory, loader, cut, junk):
         assert isinstance(result["env_id"], str) and isinstance(result["env"], dict)
 
 
-@pytest.mark.xfail(CORE_BUGS["multiline_toml"], strict=True, reason="core bug (while the extension predates its fix): Params.from_file, FlightConfig.from_file and waypoint files (maneuver_reference, fly) raise a ValueError "
-                   "of two lines for a TOML syntax error (e.g. 'config: p.toml: invalid floating-point number\\nexpected digit' for the file 'rho = 1.'); "
-                   "flight_config(), flight.fly() and the CLI join them into one")
 @given(loader=st.sampled_from(sorted(CORE_TOML)), cut=st.floats(0, 1))
 @example(loader="Params.from_file.toml", cut=0.013)
 @counted("config.files")

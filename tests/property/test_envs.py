@@ -21,7 +21,6 @@ from flapmav_env import _core
 from flapmav_env.config import EnvConfig, Params
 from flapmav_env.envs import REMOTE_ID, FlapMavEnv, FlapMavVectorEnv
 
-from .known import CORE_BUGS
 from .conftest import counted
 from .strategies import NASTY_FLOATS, assert_finite, attempt, floats, hostile, ints, wrong_types
 
@@ -30,7 +29,7 @@ IDS = sorted(i for i in gym.registry if i.startswith("FlapMAV-") and i != REMOTE
 ENV_FIELDS = [f["name"] for f in EnvConfig.fields() if f["name"] != "task"]
 PARAM_FIELDS = [f["name"] for f in Params.fields()]
 VECTOR_ARGS = ["num_envs", "autoreset_mode", "threads", "copy", "render_mode"]
-# Beyond these a step is valid but slow (see test_config's xfail on the cost of a cycle).
+# Beyond these a step is valid but slow (test_config checks the upper bounds of the cost of a cycle).
 MAX_CYCLES = {"cycles_per_step": 20, "substeps_per_cycle": 400}
 
 
@@ -66,8 +65,8 @@ def _names(name, value):
     return () if name in ("params", "gains") and isinstance(value, dict) else (name,)
 
 
-# The core panics drawing an initial offset of +-x once 2x overflows, and its float32
-# observation overflows once x does not fit a float32 (see the xfails below).
+# The core panicked drawing an initial offset of +-x once 2x overflowed, and its float32
+# observation overflowed once x did not fit a float32 (regression tests below).
 PANICS = {"init_position_m": 3e38, "init_velocity_mps": 3e38}
 
 
@@ -141,8 +140,6 @@ def test_make_vec_with_any_env_argument(env_id, arg, num_envs):
             _fly(env, vector=True)
 
 
-@pytest.mark.xfail(CORE_BUGS["huge_init_offsets"], strict=True, reason="core bug (while the extension predates its fix): init_position_m or init_velocity_mps of 8.99e307 or more (e.g. 1e308) is accepted, and "
-                   "reset() panics: PanicException 'Uniform::new_inclusive: range overflow' (the core draws the offset uniformly in +-x)")
 @given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e308, 1.7976931348623157e308, 9e307]), vector=st.booleans())
 @example(name="init_position_m", value=1e308, vector=False)
 @counted("envs.FlapMavEnv.reset")
@@ -152,8 +149,6 @@ def test_huge_initial_offsets(name, value, vector):
         attempt(env.reset, seed=0)
 
 
-@pytest.mark.xfail(CORE_BUGS["init_offsets_beyond_float32"], strict=True, reason="core bug (while the extension predates its fix): init_position_m or init_velocity_mps beyond float32's range (e.g. 1e40, below the 8.99e307 "
-                   "that panics) is accepted, and reset() returns an observation holding inf (the float32 observation overflows)")
 @given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e40, 3.4e71, 1e200]))
 @example(name="init_velocity_mps", value=3.4157910398105935e71)
 @counted("envs.FlapMavEnv.reset")

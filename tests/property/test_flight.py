@@ -14,9 +14,9 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from flapmav_env import _core
-from flapmav_env.flight import CONTROLLERS, MANEUVERS, MAX_DURATION_S, fly
+from flapmav_env._core import MAX_DURATION_S
+from flapmav_env.flight import CONTROLLERS, MANEUVERS, fly
 
-from .known import CORE_BUGS
 from .conftest import counted, scaled
 from .strategies import NASTY_FLOATS, assert_finite, attempt, hostile
 
@@ -52,8 +52,8 @@ def _check_flight(flight):
     assert isinstance(flight.lost_control, bool)
 
 
-# The core's bug (see the xfail below) is left out of this test: segments of under a
-# microsecond, which give NaN reference accelerations.
+# Segments of under a microsecond (which gave NaN reference accelerations, and are now
+# refused) have a regression test of their own below; this test leaves them out.
 def _no_tiny_segments(points) -> bool:
     times = [p[0] for p in points if isinstance(p[0], float) and math.isfinite(p[0])]
     prev = 0.0
@@ -83,7 +83,7 @@ def test_waypoint_files(tmp_path_factory, points, fmt, controller, truncate):
     path.write_text(text)
     try:
         duration = _core.maneuver_reference(str(path), np.zeros(1))[1]
-    except ValueError:  # the core's message may span two lines (test_config's xfail); fly's must not
+    except ValueError:  # refused by the core: fly must refuse it too, on one line
         ok, _ = attempt(fly, controller, path)
         assert not ok
         return
@@ -95,10 +95,6 @@ def test_waypoint_files(tmp_path_factory, points, fmt, controller, truncate):
         assert not ok
 
 
-@pytest.mark.xfail(CORE_BUGS["tiny_waypoint_segments"], strict=True, reason="core bug (while the extension predates its fix): a waypoint file with a segment of a subnormal or tiny duration (t,x,z / 5e-324,0,0 or "
-                   "1e-300,1,1) is accepted, and the flight fails with 'bias = NaN rad ... is outside the allowed range': the minimum-jerk "
-                   "reference divides by the segment's duration, and a NaN command reaches the controller's check instead of the file "
-                   "being refused by name")
 @given(t=st.sampled_from([5e-324, 1e-300, 1e-12]))
 @example(t=5e-324)
 @counted("flight.fly.waypoints")
@@ -110,8 +106,6 @@ def test_waypoints_of_tiny_segments(tmp_path_factory, t):
         _check_flight(flight)
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: a CSV waypoint row with more cells than the header (t,x,z / 1,0,0,0) is accepted, the extra "
-                   "cell silently dropped")
 @given(extra=st.sampled_from(["0", "nan", "x"]))
 @example(extra="0")
 @counted("flight.fly.waypoints")

@@ -82,8 +82,9 @@ pub enum Range {
     Open(f64, f64),
     /// Finite and between the two bounds, both included.
     Closed(f64, f64),
-    /// A whole number, at least this.
-    AtLeast(u32),
+    /// A whole number between the two bounds, both included. Whole-number settings are
+    /// bounded above too, so that no accepted value makes a call run for hours.
+    Whole(u32, u32),
     /// One of the named choices (serde checks it when parsing).
     OneOf(&'static str),
 }
@@ -97,7 +98,7 @@ impl Range {
                 Range::NonNegative => x >= 0.0,
                 Range::Open(lo, hi) => lo < x && x < hi,
                 Range::Closed(lo, hi) => lo <= x && x <= hi,
-                Range::AtLeast(n) => x >= f64::from(n),
+                Range::Whole(lo, hi) => f64::from(lo) <= x && x <= f64::from(hi),
                 Range::OneOf(_) => true,
             }
     }
@@ -125,7 +126,7 @@ impl fmt::Display for Range {
             Range::NonNegative => write!(f, "[0, inf)"),
             Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
             Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
-            Range::AtLeast(n) => write!(f, "whole numbers >= {n}"),
+            Range::Whole(lo, hi) => write!(f, "whole numbers in [{lo}, {hi}]"),
             Range::OneOf(choices) => write!(f, "one of {choices}"),
         }
     }

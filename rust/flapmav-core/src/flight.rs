@@ -248,6 +248,11 @@ impl Record for Sample {
     const COLUMNS: &'static [Column<Self>] = &LOG_COLUMNS;
 }
 
+/// The longest flight [`fly`] flies (s): an hour, 90,000 stroke cycles and some ten seconds
+/// of computing. A longer one (a waypoint at t = 1e6 s, or a duration of 1e308 s) would run
+/// for days, uninterruptibly, and is refused.
+pub const MAX_DURATION_S: f64 = 3600.0;
+
 /// Flies the built-in maneuver or waypoint file `maneuver` (see [`Maneuver::named`]) with
 /// the baseline `controller` ("mim" or "scfm") from the periodic hover start, for
 /// `duration_s` (default: the maneuver's own). Returns the maneuver (for its name) and the log.
@@ -262,8 +267,14 @@ pub fn fly(
     p.validate()?;
     flight.validate()?;
     let m = Maneuver::named(maneuver)?;
+    if duration_s.is_none() && m.duration > MAX_DURATION_S {
+        return Err(Error::Invalid(format!(
+            "the maneuver {maneuver:?} lasts {} s, longer than a flight may: give a duration_s in (0, {MAX_DURATION_S}] s",
+            m.duration
+        )));
+    }
     let until = duration_s.unwrap_or(m.duration);
-    check_field("duration_s", until, Range::Positive, "s")?;
+    check_field("duration_s", until, Range::Closed(f64::MIN_POSITIVE, MAX_DURATION_S), "s")?;
     let c = baseline(controller, p, flight)?;
     let start = VehicleState::hover_start(p)?;
     let log = fly_from(p, c.as_ref(), &m, &flight.limits, start, until, &Disturbance::default(), record)?;

@@ -346,12 +346,12 @@ fn parse_csv(text: &str) -> Result<Vec<Waypoint>, String> {
         .enumerate()
         .map(|(i, line)| {
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+            if cells.len() != header.len() {
+                return Err(format!("row {}: {} columns, where the header has {}", i + 1, cells.len(), header.len()));
+            }
             let get = |c: usize| -> Result<f64, String> {
-                cells
-                    .get(c)
-                    .ok_or(format!("row {}: too few columns", i + 1))?
-                    .parse()
-                    .map_err(|e| format!("row {}, column {:?}: {e}", i + 1, header[c]))
+                // In range: the row has as many cells as the header, which named column c.
+                cells[c].parse().map_err(|e| format!("row {}, column {:?}: {e}", i + 1, header[c]))
             };
             Ok(Waypoint { t: get(ct)?, x: get(cx)?, y: cy.map(get).transpose()?.unwrap_or(0.0), z: get(cz)? })
         })
@@ -436,6 +436,11 @@ mod tests {
         check_smooth(&a);
         std::fs::write(&csv, "t,x,z\n2,0,1\n1,1,1\n").unwrap();
         assert!(Maneuver::from_path(&csv).unwrap_err().to_string().contains("must be later"));
+        std::fs::write(&csv, "t,x,z\n2,0,1,7\n").unwrap();
+        assert!(Maneuver::from_path(&csv)
+            .unwrap_err()
+            .to_string()
+            .contains("row 1: 4 columns, where the header has 3"));
         std::fs::write(&csv, "t,x\n2,0\n").unwrap();
         assert!(Maneuver::from_path(&csv).unwrap_err().to_string().contains("t, x and z"));
         std::fs::remove_dir_all(&dir).unwrap();

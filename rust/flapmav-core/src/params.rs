@@ -103,12 +103,12 @@ field_table! {
     /// The default is the smallest setting of `flapmav bench-throughput`'s accuracy table at
     /// which the stroke-averaged lift, thrust and stroke power are all within 1e-5 of a
     /// converged integration (README, "Throughput").
-    substeps_per_cycle: u32 = 70, "1", Range::AtLeast(8);
+    substeps_per_cycle: u32 = 70, "1", Range::Whole(8, 20_000);
     /// How the air meets the wings in flight (§3.4): "hover" (the thesis's model) or "relative".
     airflow: Airflow = Airflow::Hover, "1", Range::OneOf("\"hover\", \"relative\"");
     /// Cycles flown from rest before a stroke average is taken, so that the motion is
     /// periodic (§2.5); the pitch transient decays with 2 J_psi / b_psi, about 6 ms.
-    warmup_cycles: u32 = 5, "1", Range::AtLeast(0);
+    warmup_cycles: u32 = 5, "1", Range::Whole(0, 1000);
 }
 
 impl Table for Params {

@@ -114,6 +114,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fly, m)?)?;
     m.add("MANEUVERS", MANEUVERS.to_vec())?;
     m.add("CONTROLLERS", BASELINES.to_vec())?;
+    m.add("MAX_DURATION_S", flapmav_core::flight::MAX_DURATION_S)?;
     m.add("LOG_COLUMNS", conv::column_table(py, &LOG_COLUMNS)?)?;
     m.add("REFERENCE_COLUMNS", conv::column_table(py, Reference::COLUMNS)?)?;
     Ok(())

@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{check_field, Error, Range};
+use crate::error::{Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
 
 /// What the agent commands (the action layouts are in [`super::spaces`]).
@@ -161,7 +161,7 @@ field_table! {
     /// What the action commands: "impedance" (k_rot, psi0, beta_phi) or "scfm" (omega, delta, beta_phi).
     actuation: Actuation = Actuation::Impedance, "1", Range::OneOf("\"impedance\", \"scfm\"");
     /// Stroke cycles per step: one action is held this long.
-    cycles_per_step: u32 = 1, "1", Range::AtLeast(1);
+    cycles_per_step: u32 = 1, "1", Range::Whole(1, 1000);
     /// Episode length; none: the maneuver's own.
     duration_s: Option<f64> = None, "s", Range::Positive;
     /// Reward for each step under control.
@@ -181,9 +181,9 @@ field_table! {
     /// Reward weight of the energy above hover's, per unit of hover energy of the step.
     w_energy: f64 = 2.0, "1", Range::NonNegative;
     /// Initial position offset, uniform in +-this along X and Z.
-    init_position_m: f64 = 0.02, "m", Range::NonNegative;
+    init_position_m: f64 = 0.02, "m", Range::Closed(0.0, MAX_OFFSET);
     /// Initial velocity offset, uniform in +-this along X and Z.
-    init_velocity_mps: f64 = 0.05, "m/s", Range::NonNegative;
+    init_velocity_mps: f64 = 0.05, "m/s", Range::Closed(0.0, MAX_OFFSET);
     /// Initial pitch offset, uniform in +-this.
     init_pitch: f64 = 2f64.to_radians(), "rad", Range::Closed(0.0, PI / 4.0);
     /// Whether the initial offsets also act along Y. The baselines do not control the
@@ -216,19 +216,11 @@ impl Table for EnvConfig {
     const NOUN: &'static str = "environment argument";
 
     fn validate(&self) -> Result<(), Error> {
-        self.check_fields()?;
-        // The initial offsets are drawn uniformly from [-half, half]: see MAX_OFFSET. The
-        // table's [0, inf) is bounded here.
-        for (name, half, unit) in
-            [("init_position_m", self.init_position_m, "m"), ("init_velocity_mps", self.init_velocity_mps, "m/s")]
-        {
-            check_field(name, half, Range::Closed(0.0, MAX_OFFSET), unit)?;
-        }
-        Ok(())
+        self.check_fields()
     }
 }
 
-/// The largest initial offset (half the width of its draw), far past any flight: beyond
+/// The largest initial offset (half the width of its uniform draw), far past any flight: beyond
 /// about 9e307 the draw panicked, and beyond about 1e154 the tracking error |p - p_ref|
 /// overflowed to an infinite reward term and info (its square does), and beyond 3.4e38 the
 /// f32 observation did.
