@@ -9,9 +9,13 @@ PIP    := $(PY) -m pip
 OUT    ?= results
 # The thesis's figures, for the comparison table (shared/ stands beside the repository).
 FIGURES ?= ../shared/THESIS_FIGURES.md
+# Reliability: the fuzzing campaigns' and the soak's time (s), and where their figures go.
+FUZZ_S ?= 600
+SOAK_S ?= 600
+REL    := training/results/reliability
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train build-scale build-all demo results throughput scale trainers policies evaluation server test test-rust test-python lint clean
+.PHONY: help venv build build-train build-scale build-all demo results throughput scale trainers policies evaluation server fuzz soak test test-rust test-python lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -78,6 +82,20 @@ evaluation: build-train  ## Score the study and the baselines (videos into $(OUT
 server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process, and the Rust client (two minutes) into training/results/server; refresh the README
 	FLAPMAV_PYTHON=$(abspath $(PY)) cargo build --release --locked --quiet --manifest-path rust/flapmav-client/Cargo.toml
 	$(VENV)/bin/flapmav bench-server --out training/results/server --rust-client rust/flapmav-client/target/release/flapmav-client
+	$(PY) training/update_readme.py
+
+fuzz: build-all  ## Fuzz for FUZZ_S s (default 600): atheris on the Python entry points (70 %), the Rust harness (30 %), then the property tests' fuzz profile (a few minutes more); into training/results/reliability; refresh the README
+	rm -f $(REL)/fuzz_rust.csv
+	$(PY) -m tests.fuzz.campaign --seconds $$(( $(FUZZ_S) * 7 / 10 )) --out $(REL) --quiet
+	FLAPMAV_FUZZ_S=$$(( $(FUZZ_S) * 3 / 10 / 6 )) FLAPMAV_FUZZ_CSV=$(REL)/fuzz_rust.csv \
+	  cargo test --release -p flapmav-core --test fuzz -- --nocapture --test-threads 1
+	HYPOTHESIS_PROFILE=fuzz FLAPMAV_PROPERTY_CSV=$(REL)/property_examples.csv $(PY) -m pytest -q -p no:cacheprovider tests/property
+	$(PY) -m tests.fuzz.summary --dir $(REL) > /dev/null
+	$(PY) training/update_readme.py
+
+soak: build-all  ## The soak (SOAK_S s, default 600: 1024 vehicles in the vector env, the SB3 adapter and the server) and SB3 and RLlib runs killed and resumed; into training/results/reliability; refresh the README
+	$(VENV)/bin/flapmav soak --out $(REL) --seconds $(SOAK_S) --quiet
+	$(PY) training/kill_resume.py --out $(REL)
 	$(PY) training/update_readme.py
 
 test: build-all test-rust test-python  ## Set up (every extra), then run cargo test and pytest (the server's Rust client included)
