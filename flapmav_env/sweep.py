@@ -190,7 +190,14 @@ POWERS = ("stroke_power_W", "impedance_power_W")
 
 
 def _cells(data: dict[str, np.ndarray], i: int, j: int, weight: float) -> list[str]:
-    return [*(f"{data[key][i, j] / weight:.8f}" for key, _ in FORCES), *(f"{data[key][i, j]:.8f}" for key in POWERS)]
+    """One grid point's forces (in body weights) and powers; a non-finite one is refused (the
+    core refuses a diverged average; this keeps a NaN out of the table whatever its source)."""
+    values = [*(data[key][i, j] / weight for key, _ in FORCES), *(data[key][i, j] for key in POWERS)]
+    names = [*(key for key, _ in FORCES), *POWERS]
+    for name, v in zip(names, values):
+        if not math.isfinite(v):
+            raise ValueError(f"{name} = {v} at grid point ({i}, {j}) is not finite: no NaN goes into a sweep table")
+    return [f"{v:.8f}" for v in values]
 
 
 @dataclass(frozen=True)

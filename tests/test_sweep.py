@@ -56,6 +56,14 @@ def test_the_cross_sections_go_through_hover():
     assert s.along_krot["lift_N"][0] == fm.stroke_average(10.0 ** s.log10_krot[0]).lift_N
 
 
+def test_a_non_finite_point_never_reaches_the_sweep_table(tmp_path):
+    grid = SweepGrid(n_krot=3, n_psi0=2)
+    data = compute_grid(fm.Params(), grid, progress=False)
+    data["stroke_power_W"][1, 2] = math.nan
+    with pytest.raises(ValueError, match=r"stroke_power_W = nan at grid point \(1, 2\) is not finite"):
+        write_sweep_csv(tmp_path / "sweep.csv", grid, data, W)
+
+
 def test_sweep_csv_is_one_row_per_grid_point_in_body_weights(tmp_path):
     grid = SweepGrid(n_krot=3, n_psi0=2)
     data = compute_grid(fm.Params(), grid, progress=False)
