@@ -132,6 +132,7 @@ def train(
     import torch
     from tqdm import tqdm
 
+    out = out.resolve()  # RLlib saves to URIs: a relative path has no scheme
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)  # the learner's; the environments use the other core
     algo = rllib.build_algorithm(cfg, seed, env_runners)
