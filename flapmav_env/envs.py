@@ -743,11 +743,7 @@ class FlapMavVectorEnv(ArrayVectorEnv):
             raise TypeError(f"num_envs = {_short(num_envs)} must be an int in [1, {MAX_NUM_ENVS}]")
         if not 1 <= num_envs <= MAX_NUM_ENVS:
             raise ValueError(f"num_envs = {num_envs} is outside the allowed range [1, {MAX_NUM_ENVS}]")
-        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)):
-            raise TypeError(f"threads = {_short(threads)} must be an int in [0, 65535] (0: all cores)")
-        if not 0 <= threads <= 65535:
-            raise ValueError(f"threads = {threads} is outside the allowed range [0, 65535] (0: all cores)")
-        num_envs, threads = int(num_envs), int(threads)
+        num_envs = int(num_envs)
         self.task = task
         self.threads = threads
         self._batch = _batch(task, num_envs, autoreset_name(autoreset_mode), params, gains, config)
@@ -756,6 +752,20 @@ class FlapMavVectorEnv(ArrayVectorEnv):
         self._renderers = [Renderer(params) for _ in range(num_envs)] if render_mode else []
         self._poses: list[Pose] = []
         self._window: _Window | None = None
+
+    @property
+    def threads(self) -> int:
+        """Threads that step the batch (0: all cores), checked whenever it is set, also
+        through SB3's ``set_attr``."""
+        return self._threads
+
+    @threads.setter
+    def threads(self, threads: int) -> None:
+        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)):
+            raise TypeError(f"threads = {_short(threads)} must be an int in [0, 65535] (0: all cores)")
+        if not 0 <= threads <= 65535:
+            raise ValueError(f"threads = {threads} is outside the allowed range [0, 65535] (0: all cores)")
+        self._threads = int(threads)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if self.closed:
