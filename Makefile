@@ -87,7 +87,7 @@ server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,0
 fuzz: build-all  ## Fuzz for FUZZ_S s (default 600): atheris on the Python entry points (70 %), the Rust harness (30 %), then the property tests' fuzz profile (a few minutes more); into training/results/reliability; refresh the README
 	rm -f $(REL)/fuzz_rust.csv
 	$(PY) -m tests.fuzz.campaign --seconds $$(( $(FUZZ_S) * 7 / 10 )) --out $(REL) --quiet
-	FLAPMAV_FUZZ_S=$$(( $(FUZZ_S) * 3 / 10 / 6 )) FLAPMAV_FUZZ_CSV=$(REL)/fuzz_rust.csv \
+	FLAPMAV_FUZZ_S=$$(( $(FUZZ_S) * 3 / 10 / 6 )) FLAPMAV_FUZZ_CSV=$(abspath $(REL))/fuzz_rust.csv \
 	  cargo test --release -p flapmav-core --test fuzz -- --nocapture --test-threads 1
 	HYPOTHESIS_PROFILE=fuzz FLAPMAV_PROPERTY_CSV=$(REL)/property_examples.csv $(PY) -m pytest -q -p no:cacheprovider tests/property
 	$(PY) -m tests.fuzz.summary --dir $(REL) > /dev/null
