@@ -44,17 +44,7 @@ def env_config(**settings: Any) -> EnvConfig:
             if new in settings:
                 raise ValueError(f"give {new!r} or its old name {old!r}, not both")
             settings[new] = settings.pop(old)
-    try:
-        return EnvConfig(**settings)
-    except ValueError as e:
-        raise one_line(e) from None
-
-
-def one_line(e: ValueError) -> ValueError:
-    """``e`` itself, or, if its message spans lines (the core's TOML errors, or a value of the
-    user's with a newline echoed raw in it), the same error on one line."""
-    message = str(e)
-    return e if "\n" not in message.strip() else type(e)(" ".join(message.split()))
+    return EnvConfig(**settings)
 
 
 def default_env_config() -> dict[str, Any]:

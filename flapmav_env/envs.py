@@ -162,7 +162,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _core
 from .render import Pose, Renderer, tile
-from .config import EnvConfig, default_env_config, env_config, flight_config, one_line, rst_table  # noqa: F401 (default_env_config: its old home)
+from .config import EnvConfig, default_env_config, env_config, flight_config, rst_table  # noqa: F401 (default_env_config: its old home)
 
 TASKS: tuple[str, ...] = tuple(_core.TASKS)
 #: The version of every environment (``FlapMAV-<Task>-v<ENV_VERSION>``); the core's
@@ -353,10 +353,7 @@ def _params(params: _core.Params | Mapping[str, Any] | None) -> _core.Params | N
     """The vehicle: a :class:`Params`, or one made from a dict of its fields."""
     if not isinstance(params, Mapping):
         return params
-    try:
-        return _core.Params(**params)
-    except ValueError as e:
-        raise one_line(e) from None
+    return _core.Params(**params)
 
 
 def _render_fps(params: _core.Params | None, config: EnvConfig) -> float:

@@ -142,14 +142,9 @@ def fly(
             raise TypeError(f"fly() got unexpected keyword argument(s) {sorted(set(deprecated) - {'duration'})}")
         warnings.warn("fly(duration=...) is now fly(duration_s=...)", DeprecationWarning, stacklevel=2)
         duration_s = deprecated["duration"]
-    try:
-        name, summary, history = _core.fly(
-            controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains), record=True
-        )
-    except ValueError as e:
-        if "\n" not in str(e):
-            raise
-        raise ValueError(" ".join(str(e).split())) from None  # the core's TOML errors span two lines
+    name, summary, history = _core.fly(
+        controller, str(maneuver), duration_s=duration_s, params=params, flight=flight_config(gains), record=True
+    )
     return Flight(controller, name, summary, history)
 
 
