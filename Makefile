@@ -1,12 +1,28 @@
 # flapmav: `make demo` and `make test` are all a fresh clone needs.
-# Both create .venv/ at the repo root, install maturin and the dependencies into it, and
-# build the Rust extension into it (release mode).
+# Both create .venv/ at the repo root, install the locked dependencies into it
+# (requirements/*.txt: every package at one version, with its hashes) and build the Rust
+# extension into it (release mode). `make lock` refreshes the locks.
 
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 PIP    := $(PY) -m pip
+UV     := $(VENV)/bin/uv
 OUT    ?= results
+# The locks: the demo's packages, and make test's (every extra), made by `make lock`
+# from pyproject.toml and requirements/build.in. The demo's lock is drawn within the
+# test lock, so the two agree on every package they share.
+LOCK_DEMO := requirements/demo.txt
+LOCK_TEST := requirements/test.txt
+LOCK_UV   := requirements/uv.txt
+# make lock refreshes every package to its newest release; LOCK_FLAGS= keeps today's
+# pins and resolves only what pyproject.toml changed.
+LOCK_FLAGS ?= --upgrade
+LOCK_FOR   := --python-version 3.11 --python-platform x86_64-unknown-linux-gnu --generate-hashes --custom-compile-command "make lock" --quiet
+# make test-latest: a second environment, without the lock and without Ray.
+LATEST := .venv-latest
+# uv checks certificates against the system's store (a proxy's CA lives there).
+export UV_SYSTEM_CERTS := 1
 # The thesis's figures, for the comparison table (shared/ stands beside the repository).
 FIGURES ?= ../shared/THESIS_FIGURES.md
 # Reliability: the fuzzing campaigns' and the soak's time (s), and where their figures go.
@@ -15,37 +31,39 @@ SOAK_S ?= 600
 REL    := training/results/reliability
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-train build-scale build-all demo results throughput scale trainers policies evaluation server fuzz soak test test-rust test-python lint clean
+.PHONY: help venv build build-all lock demo results throughput scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
 
-$(VENV)/.ready: pyproject.toml
+# The virtual environment, with the locked uv in it (the one package pip installs).
+$(UV): $(LOCK_UV)
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
-	$(PIP) install --quiet "maturin>=1.5,<2"
+	$(PIP) install --quiet --require-hashes -r $(LOCK_UV)
 	touch $@
 
-venv: $(VENV)/.ready  ## Create the virtual environment
+venv: $(UV)  ## Create the virtual environment
 
-build: venv  ## Build the extension and install the package (with test extras) into .venv
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test
+build: venv  ## Install the demo's locked dependencies and build the extension into .venv
+	$(UV) pip install --quiet --python $(PY) -r $(LOCK_DEMO)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
 
-build-train: venv  ## The same, with the train extra (torch, stable-baselines3: several GB)
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train
+build-all: venv  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server)
+	$(UV) pip sync --quiet --python $(PY) $(LOCK_TEST)
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
 
-build-scale: venv  ## The same, with the scale extra too (Ray RLlib and Tune: under 1 GB)
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train,scale
-
-build-all: venv  ## Every extra: test, train, scale and server (dm_env_rpc, gRPC)
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --extras test,train,scale,server
+lock: venv  ## Refresh the locks to today's newest releases (then rerun the results and commit both together)
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server \
+	  $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_TEST)
+	$(UV) pip compile pyproject.toml requirements/build.in -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_DEMO)
+	echo uv | $(UV) pip compile - -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_UV)
 
 demo: build  ## Set up, print the hover trim, write the force sweep and fly the benchmark into $(OUT)/
 	$(VENV)/bin/flapmav trim
 	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
 	$(VENV)/bin/flapmav bench --out $(OUT)/bench
 
-results: build  ## Regenerate the committed results that the README shows, and its tables
+results: build-all  ## Regenerate the committed results that the README shows, and its tables
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
 	$(VENV)/bin/flapmav bench --out training/results/baselines --quiet
 	$(VENV)/bin/flapmav sysid --out training/results/sysid > /dev/null
@@ -55,24 +73,24 @@ results: build  ## Regenerate the committed results that the README shows, and i
 	else echo "skipped the thesis comparison: no $(FIGURES) (set FIGURES=path/to/THESIS_FIGURES.md)"; fi
 	$(PY) training/update_readme.py
 
-throughput: build-train  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README
+throughput: build-all  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
 	$(PY) training/update_readme.py
 
-scale: build-scale  ## RLlib's sampling (0, 1, 2 env runners) against SB3 on the hover config (a minute) into training/results/scale; refresh the README
+scale: build-all  ## RLlib's sampling (0, 1, 2 env runners) against SB3 on the hover config (a minute) into training/results/scale; refresh the README
 	$(VENV)/bin/flapmav bench-scale --ppo-config training/configs/hover.toml --out training/results/scale
 	$(PY) training/update_readme.py
 
-trainers: build-scale  ## SB3 against RLlib on the hover config (3 seeds each, about half an hour on 2 cores) with Ray Tune, scored on Hover; refresh the README
+trainers: build-all  ## SB3 against RLlib on the hover config (3 seeds each, about half an hour on 2 cores) with Ray Tune, scored on Hover; refresh the README
 	$(PY) training/tune_sweep.py training/sweeps/trainers.toml --out training/policies/trainers \
 	  --tasks Hover --results training/results/trainers --quiet
 	$(PY) training/plot_learning.py training/policies/trainers --out training/results/trainers/learning_curves.png
 	$(PY) training/update_readme.py
 
-policies: build-scale  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) with Ray Tune into training/policies/study/
+policies: build-all  ## Train the published study (5 groups x 5 seeds of PPO, about an hour on 2 cores) with Ray Tune into training/policies/study/
 	$(PY) training/tune_sweep.py training/sweeps/study.toml --out training/policies/study --no-evaluate
 
-evaluation: build-train  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
+evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
 	$(VENV)/bin/flapmav evaluate --policy training/policies/study --out training/results/evaluation \
 	  --video $(OUT)/videos --side-by-side Square --quiet
 	cp $(OUT)/videos/square_ppo-mim-w2_vs_mim.gif training/results/evaluation/
@@ -98,13 +116,25 @@ soak: build-all  ## The soak (SOAK_S s, default 600: 1024 vehicles in the vector
 	$(PY) training/kill_resume.py --out $(REL)
 	$(PY) training/update_readme.py
 
-test: build-all test-rust test-python  ## Set up (every extra), then run cargo test and pytest (the server's Rust client included)
+test: build-all test-rust test-python  ## Set up (make test's lock), then run cargo test and pytest (the server's Rust client included)
 
 test-rust:
 	cargo test --release
 
 test-python:
 	$(PY) -m pytest -q
+
+# The newest releases, as a plain `pip install .[train,server]` gets them today (no lock, no
+# Ray: Ray pins an older gymnasium), in $(LATEST)/; what was resolved is kept in
+# $(LATEST)/requirements.txt. Ray's tests skip there; the published tables compare within
+# their tolerance (tests/published.py).
+test-latest: venv  ## Run pytest on the newest releases of every dependency (no lock, no Ray) in .venv-latest
+	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server \
+	  --upgrade --quiet --python $(LATEST)/bin/python -o $(LATEST)/requirements.txt
+	$(UV) pip sync --quiet --python $(LATEST)/bin/python $(LATEST)/requirements.txt
+	VIRTUAL_ENV=$(abspath $(LATEST)) $(LATEST)/bin/maturin develop --release --quiet
+	$(LATEST)/bin/python -m pytest -q
 
 lint:  ## clippy, rustfmt and the stub check (the server's Rust client too)
 	cargo clippy --workspace --all-targets -- -D warnings
@@ -114,4 +144,4 @@ lint:  ## clippy, rustfmt and the stub check (the server's Rust client too)
 	$(PY) -m mypy.stubtest flapmav_env._core
 
 clean:  ## Remove build products and the virtual environment
-	rm -rf target $(VENV) $(OUT)
+	rm -rf target $(VENV) $(LATEST) $(OUT)

@@ -162,7 +162,7 @@ def python_vec(batch: int, impl: str = "python-vec") -> Meter:
     import gymnasium as gym
 
     sb3, settings, params = PYTHON_PATHS[impl]
-    kwargs = dict(settings, max_error_m=1e6, params=_core.Params(**params))
+    kwargs: dict[str, Any] = dict(settings, max_error_m=1e6, params=_core.Params(**params))
     if sb3:
         from ..sb3 import FlapMavVecEnv
 
