@@ -46,11 +46,11 @@ venv: $(UV)  ## Create the virtual environment
 
 build: venv  ## Install the demo's locked dependencies and build the extension into .venv
 	$(UV) pip install --quiet --python $(PY) -r $(LOCK_DEMO)
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
 build-all: venv  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server)
 	$(UV) pip sync --quiet --python $(PY) $(LOCK_TEST)
-	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
 lock: venv  ## Refresh the locks to today's newest releases (then rerun the results and commit both together)
 	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server \
@@ -133,7 +133,8 @@ test-latest: venv  ## Run pytest on the newest releases of every dependency (no 
 	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server \
 	  --upgrade --quiet --python $(LATEST)/bin/python -o $(LATEST)/requirements.txt
 	$(UV) pip sync --quiet --python $(LATEST)/bin/python $(LATEST)/requirements.txt
-	VIRTUAL_ENV=$(abspath $(LATEST)) $(LATEST)/bin/maturin develop --release --quiet
+	VIRTUAL_ENV=$(abspath $(LATEST)) $(LATEST)/bin/maturin develop --release --quiet --uv
+	@echo "test-latest on: $$(grep -oE '^(numpy|gymnasium|torch|stable-baselines3|mypy)==[^ ]+' $(LATEST)/requirements.txt | tr '\n' ' ')"
 	$(LATEST)/bin/python -m pytest -q
 
 lint:  ## clippy, rustfmt and the stub check (the server's Rust client too)

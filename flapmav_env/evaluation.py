@@ -42,7 +42,7 @@ from .config import EnvConfig
 from .envs import FlapMavVectorEnv, flown_env_id, task_of
 from .flight import with_roll_loop
 from .policies import ACTUATION, BaselinePolicy
-from .tables import write_csv
+from .tables import write_csv, write_versions
 
 MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
 COLUMNS = (
@@ -280,4 +280,5 @@ def evaluate(
         (out / "evaluation.md").write_text(aggregate.markdown_table(agg))
         (out / "pareto.md").write_text(aggregate.pareto_table(agg))
         (out / "actuation.md").write_text(aggregate.actuation_table(agg))
+        write_versions(out)
     return rows

@@ -11,6 +11,20 @@ sys.path.insert(0, str(Path(__file__).parent))
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_report_header(config):
+    """Which libraries this run tests: the lock's (make test) or others (make test-latest)."""
+    import re
+
+    from flapmav_env.tables import NUMERIC_LIBRARIES, library_versions
+
+    found = library_versions(NUMERIC_LIBRARIES.values())
+    pins = dict(re.findall(r"^([\w.-]+)==(\S+)", (ROOT / "requirements" / "test.txt").read_text(), re.M))
+    differ = [f"{k} {v} (lock {pins.get(k, 'none')})" for k, v in found.items() if pins.get(k, v) != v]
+    missing = [k for k in NUMERIC_LIBRARIES.values() if k not in found]
+    said = "the versions of requirements/test.txt" if not differ else "not the lock's: " + ", ".join(differ)
+    return [f"libraries: {', '.join(f'{k} {v}' for k, v in found.items())}", f"  {said}" + (f"; not installed: {', '.join(missing)}" if missing else "")]
+
+
 @pytest.fixture
 def perturbed_states():
     """``perturbed_states(n, seed=0)``: n hover states of the vehicle, perturbed at random."""

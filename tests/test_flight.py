@@ -20,6 +20,7 @@ from flapmav_env.flight import (
     markdown_table,
     table_rows,
 )
+from tests.published import assert_reproduces, physics
 
 
 @pytest.mark.parametrize("controller", ["mim", "scfm"])
@@ -84,7 +85,7 @@ def test_tight_limits_make_lost_control_data_not_a_crash():
 
 def test_the_committed_benchmark_table_is_what_the_code_computes():
     committed = Path(__file__).resolve().parents[1] / "training" / "results" / "baselines" / "energy_per_maneuver.md"
-    assert markdown_table(table_rows(fly_all(progress=False))) == committed.read_text()
+    assert_reproduces(markdown_table(table_rows(fly_all(progress=False))), committed, physics)
 
 
 def test_write_csv_holds_the_history_in_the_units_of_its_header(tmp_path):

@@ -8,6 +8,7 @@ import pytest
 
 import flapmav_env as fm
 from flapmav_env.thesis import compare, hover_regime, markdown, read_figures
+from tests.published import assert_reproduces, physics
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_FIGURES = ROOT.parent / "shared" / "THESIS_FIGURES.md"
@@ -73,4 +74,4 @@ def test_the_hover_regime_is_measured_and_consistent():
 @pytest.mark.skipif(not SHARED_FIGURES.exists(), reason="shared/THESIS_FIGURES.md is not beside the repository")
 def test_the_committed_comparison_is_what_the_code_computes():
     committed = ROOT / "training" / "results" / "thesis" / "thesis_comparison.md"
-    assert markdown(compare(read_figures(SHARED_FIGURES)), hover_regime()) == committed.read_text()
+    assert_reproduces(markdown(compare(read_figures(SHARED_FIGURES)), hover_regime()), committed, physics)

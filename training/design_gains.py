@@ -51,6 +51,7 @@ from pathlib import Path
 import numpy as np
 
 import flapmav_env as fm
+from flapmav_env.tables import write_versions
 
 CONFIG = Path(__file__).resolve().parents[1] / "rust" / "flapmav-core" / "config" / "flight.toml"
 
@@ -278,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         table = compare(fm.Params(), args.from_sysid, args.pos_m, args.vel_mps, args.force_bw)
         args.compare.parent.mkdir(parents=True, exist_ok=True)
         args.compare.write_text(table)
+        write_versions(args.compare.parent)
         print(table, end="")
         return 0
     current = tomllib.loads(CONFIG.read_text())

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..coupling import AVERAGINGS, COLUMNS, CouplingSetup, markdown, study
 from ..plots.coupling import plot_surfaces
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from .common import load_params
 
 
@@ -32,6 +32,7 @@ def cmd_coupling(args: argparse.Namespace) -> None:
     out = Path(args.out)
     files = [write_csv(out / "coupling.csv", rows, COLUMNS), plot_surfaces(rows, out / "coupling.png")]
     (out / "coupling.md").write_text(markdown(rows, setup))
+    files.append(write_versions(out))
     print((out / "coupling.md").read_text(), end="")
     for f in [*files, out / "coupling.md"]:
         print(f)

@@ -24,4 +24,4 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     rows = evaluate(args.policy, args.seeds, out, tasks=tasks, progress=not args.quiet, video=args.video, side_by_side=side)
     plot_pareto(aggregate(rows), out / "pareto.png")
     print((out / "evaluation.md").read_text(), end="")
-    print(f"wrote {out}/runs.csv, evaluation.csv, evaluation.md, pareto.md, actuation.md and pareto.png")
+    print(f"wrote {out}/runs.csv, evaluation.csv, evaluation.md, pareto.md, actuation.md, pareto.png and versions.json")

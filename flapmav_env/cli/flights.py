@@ -48,7 +48,7 @@ from ..flight import (
 from ..plots.bench import plot_energy_bars
 from ..plots.flight import plot_flight
 from ..render import history_frames, video
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from .common import load_params, print_result
 
 
@@ -100,6 +100,7 @@ def run_bench(
         fast += [fast_flight_row(fly(c, "forward", params=relative, gains=gains), "relative") for c in CONTROLLERS]
         write_csv(out_dir / "fast_flight.csv", fast, FAST_COLUMNS)
         (out_dir / "fast_flight.md").write_text(fast_markdown(fast))
+    write_versions(out_dir)
     return rows
 
 
@@ -107,4 +108,4 @@ def cmd_bench(args: argparse.Namespace) -> None:
     out = Path(args.out)
     run_bench(out, params=load_params(args.config), gains=args.gains, progress=not args.quiet)
     print((out / "energy_per_maneuver.md").read_text(), end="")
-    print(f"wrote {out}/energy_per_maneuver.csv, .md, .png and plots/")
+    print(f"wrote {out}/energy_per_maneuver.csv, .md, .png, versions.json and plots/")

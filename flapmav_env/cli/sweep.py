@@ -39,7 +39,7 @@ from ..sweep import (
     write_scfm_csv,
     write_sweep_csv,
 )
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from .common import load_params
 
 
@@ -63,6 +63,7 @@ def run_sweep(params: _core.Params, grid: SweepGrid, out_dir: Path, progress: bo
         plot_power([mim, plane], weight, out_dir / "sweep_power.png"),
         write_csv(out_dir / "force_costs.csv", costs, COST_COLUMNS),
         out_dir / "force_costs.md",
+        write_versions(out_dir),
     ]
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from ..plots.sysid import plot_bode
 from ..sysid import COLUMNS, MODEL_COLUMNS, SysidSetup, identify, models_markdown
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from .common import load_params
 
 
@@ -42,6 +42,7 @@ def cmd_sysid(args: argparse.Namespace) -> None:
         plot_bode(lines, models, out / "sysid_bode.png"),
     ]
     (out / "sysid_models.md").write_text(models_markdown(models, setup))
+    files.append(write_versions(out))
     print((out / "sysid_models.md").read_text(), end="")
     for f in [*files, out / "sysid_models.md"]:
         print(f)

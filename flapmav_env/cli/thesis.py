@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from ..thesis import COLUMNS, compare, hover_regime, markdown, read_figures
 from .common import load_params
 
@@ -17,5 +17,6 @@ def cmd_thesis(args: argparse.Namespace) -> None:
     out = Path(args.out)
     write_csv(out / "thesis_comparison.csv", rows, COLUMNS)
     (out / "thesis_comparison.md").write_text(markdown(rows, hover_regime(params)))
+    write_versions(out)
     print((out / "thesis_comparison.md").read_text(), end="")
-    print(f"wrote {out}/thesis_comparison.csv and .md")
+    print(f"wrote {out}/thesis_comparison.csv, .md and versions.json")

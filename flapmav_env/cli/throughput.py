@@ -14,7 +14,7 @@ from pathlib import Path
 from ..benchmark import ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
 from ..config import ppo_config
-from ..tables import write_csv
+from ..tables import write_csv, write_versions
 from ..plots.throughput import plot_throughput
 from .common import CliError
 
@@ -52,6 +52,7 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         (out / "ppo_profile.md").write_text(ppo_profile.markdown(profiles, TARGET_ENV_SHARE))
         print((out / "ppo_profile.md").read_text(), end="")
         print(f"wrote {out}/ppo_profile.csv and .md")
+    print(f"wrote {write_versions(out)}")
 
 
 def cmd_bench_scale(args: argparse.Namespace) -> None:

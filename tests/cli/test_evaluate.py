@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.published import assert_reproduces, learned
+
 sb3 = pytest.importorskip("stable_baselines3")
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,7 +43,7 @@ def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committe
     )
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("evaluation.md", "pareto.md", "actuation.md", "evaluation.csv", "runs.csv"):
-        assert (tmp_path / name).read_text() == (published / name).read_text(), name
+        assert_reproduces((tmp_path / name).read_text(), published / name, learned)
 
 
 def test_tasks_narrow_the_evaluation_and_bad_ones_are_named(tmp_path, capsys):
@@ -65,4 +67,4 @@ def test_the_published_trainer_comparison_is_what_flapmav_evaluate_gives(tmp_pat
     )
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("evaluation.md", "evaluation.csv", "runs.csv"):
-        assert (tmp_path / name).read_text() == (published / name).read_text(), name
+        assert_reproduces((tmp_path / name).read_text(), published / name, learned)
