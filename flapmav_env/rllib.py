@@ -322,6 +322,7 @@ class RLlibPolicy:
         from ray.rllib.utils.filter import RunningStat
 
         torch.set_num_threads(1)  # the same arithmetic on every machine and run
+        checkpoint = Path(checkpoint).resolve()  # Ray reads paths as URIs: a relative one has no scheme
         self.module = RLModule.from_checkpoint(checkpoint / "learner_group" / "learner" / "rl_module" / "default_policy")
         self.filter: dict[str, Any] | None = None
         path = checkpoint / "env_runner" / "env_to_module_connector" / "MeanStdFilter"

@@ -73,6 +73,16 @@ def test_a_run_trains_checkpoints_and_resumes(run):
     assert float(rows_before[0]["train/entropy"]) == pytest.approx(5 * (0.5 * math.log(2 * math.pi * math.e) - 1.0), abs=0.1)
 
 
+def test_a_checkpoint_given_by_a_relative_path_loads(run, monkeypatch):
+    # Ray reads a path as a URI, and a relative one has no scheme ("URI has empty scheme"):
+    # flapmav evaluate --policy training/policies/trainers failed so.
+    out, *_ = run
+    monkeypatch.chdir(out.parent)
+    obs, _ = FlapMavVectorEnv("Hover", 2).reset(seed=[5, 6])
+    relative = rllib.RLlibPolicy(Path(out.name) / "checkpoint").predict(obs)[0]
+    np.testing.assert_array_equal(relative, rllib.RLlibPolicy(out / "checkpoint").predict(obs)[0])
+
+
 def test_the_policy_acts_as_rllib_would_and_is_scored_like_an_sb3_one(run):
     out, cfg, *_ = run
     policy = rllib.RLlibPolicy(out / "checkpoint")
