@@ -23,8 +23,6 @@ macro_rules! py_dict {
 }
 pub(crate) use py_dict;
 
-/// A Python value as an override of the config field `name`: a JSON value, or a non-finite
-/// number (which the core refuses with the field's range).
 /// A read-only view of the array argument `name`. numpy's own extraction of a
 /// `PyReadonlyArray` panics (a PanicException in Python) when the array is being written
 /// elsewhere (the same array passed as an output too); this is a ValueError naming it.
@@ -44,6 +42,8 @@ pub fn readwrite<'py, T: Element, D: Dimension>(
     a.try_readwrite().map_err(|e| PyValueError::new_err(format!("{name}: {e}")))
 }
 
+/// A Python value as an override of the config field `name`: a JSON value, or a non-finite
+/// number (which the core refuses with the field's range).
 pub fn to_setting(name: &str, v: &Bound<'_, PyAny>) -> PyResult<Setting> {
     if let Ok(x) = v.extract::<f64>() {
         if !x.is_finite() && !v.is_instance_of::<PyBool>() {
