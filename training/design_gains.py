@@ -18,7 +18,7 @@ How the gains are found
    both controllers nearly the same closed loop, so they track the same references about
    equally well, which is how the thesis tuned them; what differs is the MIM filter lag.
 4. The force feed-forward (``lift_ff``, ``thrust_ff``): the inverse of the same slopes,
-   so that the lift and thrust that the pitch reference asks for (``control.rs``) are
+   so that the lift and thrust that the pitch reference asks for (``control/allocation.rs``) are
    commanded before any error builds up.
 5. The SCFM yaw gain gives the same yaw torque per radian of deviation as MIM's: the two
    wings set apart by +-u make a yaw torque in proportion to u times the thrust slope of
