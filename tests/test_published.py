@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from flapmav_env import tables
 from flapmav_env.tables import library_versions, write_versions
 from tests.published import RTOL_TRACKING, ToleranceWarning, assert_reproduces, differences, learned, physics
 
@@ -94,8 +95,10 @@ def test_a_folder_without_its_versions_is_an_error(tmp_path):
         assert_reproduces(TABLE, tmp_path / "table.md", learned)
 
 
-def test_write_versions_records_the_loaded_libraries_and_keeps_earlier_ones(tmp_path):
-    (tmp_path / "versions.json").write_text(json.dumps({"scipy": "1.0"}))
+def test_write_versions_records_the_loaded_libraries_and_keeps_earlier_ones(tmp_path, monkeypatch):
+    # design_gains.py writes into flapmav sysid's folder: what the other command recorded stays.
+    monkeypatch.setattr(tables, "NUMERIC_LIBRARIES", {"numpy": "numpy"})
+    (tmp_path / "versions.json").write_text(json.dumps({"control": "0.0.1", "numpy": "0.0.1"}))
     recorded = json.loads(write_versions(tmp_path).read_text())
-    assert recorded["numpy"] == library_versions(["numpy"])["numpy"] and recorded["scipy"] == "1.0"
-    assert {"python", "flapmav"} <= set(recorded)
+    assert recorded["numpy"] == library_versions(["numpy"])["numpy"] != "0.0.1" and recorded["control"] == "0.0.1"
+    assert {"python", "flapmav", "cpu_vendor"} <= set(recorded) and "torch" not in recorded
