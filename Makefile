@@ -111,9 +111,10 @@ fuzz: build-all  ## Fuzz for FUZZ_S s (default 600): atheris on the Python entry
 	$(PY) -m tests.fuzz.summary --dir $(REL) > /dev/null
 	$(PY) training/update_readme.py
 
-soak: build-all  ## The soak (SOAK_S s, default 600: 1024 vehicles in the vector env, the SB3 adapter and the server) and SB3 and RLlib runs killed and resumed; into training/results/reliability; refresh the README
+soak: build-all  ## The soak (SOAK_S s, default 600: 1024 vehicles in the vector env, the SB3 adapter and the server) SB3 and RLlib runs killed and resumed, and a Tune sweep killed at every stage of a checkpoint (about 15 min); into training/results/reliability; refresh the README
 	$(VENV)/bin/flapmav soak --out $(REL) --seconds $(SOAK_S) --quiet
 	$(PY) training/kill_resume.py --out $(REL)
+	$(PY) training/tune_kill_points.py --out $(REL) --quiet
 	$(PY) training/update_readme.py
 
 test: build-all test-rust test-python  ## Set up (make test's lock), then run cargo test and pytest (the server's Rust client included)

@@ -1,13 +1,13 @@
-"""training/tune_sweep.py: sweep files, and a local Tune sweep killed (SIGKILL) and resumed
-without rerunning its finished trial. (The sweep on a cluster, with the combined table:
-tests/training/test_cluster.py.)"""
+"""training/tune_sweep.py: sweep files, and a local Tune sweep killed (SIGKILL, by its test
+seam, at the instant Tune registers a checkpoint) and resumed without rerunning its
+finished trial. (The sweep on a cluster, with the combined table:
+tests/training/test_cluster.py; kills at every stage of a checkpoint's writing:
+training/tune_kill_points.py.)"""
 
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -67,62 +67,105 @@ def test_grid_points_become_named_groups(tmp_path):
     assert sweep.groups[1].overrides == ("env.w_energy=0.5", 'env.actuation="scfm"', "num_envs=4")
 
 
-SWEEP = sweep_file("hover_{total_timesteps}", "total_timesteps = [512, 12288]")
+SWEEP = sweep_file("hover_{total_timesteps}", "total_timesteps = [512, 4096]")
+LONG = "hover_4096_seed0"
+#: The long trial's 12th checkpoint (of 16), the instant Tune has registered it: where
+#: Tune's num_to_keep=1 deleted the 11th, which the experiment state on storage still named
+#: until the driver's next save (the bug: the resume then found the checkpoint gone).
+KILL = tune_sweep.KillPoint("registered", LONG, 12)
+
 
 def _results(storage, trial):
     path = storage / "two" / trial / "result.json"
     return [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
 
 
-def test_a_killed_sweep_resumes_without_rerunning_finished_trials(tmp_path):
+def test_a_sweep_killed_as_tune_registers_a_checkpoint_resumes_without_rerunning_finished_trials(tmp_path):
     pytest.importorskip("ray")
     pytest.importorskip("stable_baselines3")
+    import tune_kill_points
+
     (tmp_path / "two.toml").write_text(SWEEP)
     storage, out = tmp_path / "tune", tmp_path / "pol"
     cmd = [sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "two.toml"), "--out", str(out),
            "--storage", str(storage), "--no-evaluate", "--max-concurrent", "1", "--quiet"]
-    log = (tmp_path / "first.log").open("w")
-    first = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    try:
-        deadline = time.time() + 240
-        # Interrupt once the short trial has finished and the long one has checkpointed.
-        while time.time() < deadline and not (
-            any(r.get("done") for r in _results(storage, "hover_512_seed0")) and len(_results(storage, "hover_12288_seed0")) >= 2
-        ):
-            assert first.poll() is None, (tmp_path / "first.log").read_text()[-3000:]
-            time.sleep(0.2)
-        # SIGKILL, to the whole process group: the driver and Ray's processes die at once,
-        # with no chance to save anything.
-        os.killpg(first.pid, signal.SIGKILL)
-        first.wait(timeout=120)
-        for _ in range(200):
-            try:
-                os.killpg(first.pid, 0)
-            except ProcessLookupError:
-                break
-            time.sleep(0.05)
-        else:
-            raise AssertionError("processes of the killed sweep outlived it")
-    finally:
-        if first.poll() is None:
-            os.killpg(first.pid, signal.SIGKILL)
-            first.wait()
-    finished = (storage / "two" / "hover_512_seed0" / "result.json").read_text()
-    interrupted = _results(storage, "hover_12288_seed0")
-    assert interrupted and not interrupted[-1]["done"], "the long trial was cut short"
-    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    # The finished trial was not run again; the other continued from its checkpoint.
-    assert (storage / "two" / "hover_512_seed0" / "result.json").read_text() == finished
-    # (It may repeat the steps after its last persisted checkpoint, never go back to the start.)
-    steps = [r["timesteps"] for r in _results(storage, "hover_12288_seed0")]
-    assert steps == sorted(steps) and steps.count(256) == 1 and steps[-1] == 12288, steps
-    assert len(steps) > len(interrupted)
-    for group, total in (("hover_512", 512), ("hover_12288", 12288)):
+    # The sweep SIGKILLs its own process group at the kill point (the seam); this waits for
+    # it and for every process of its session (Ray's workers too) to be gone.
+    first = tune_kill_points.run_once(cmd, tmp_path / "first.log", KILL, timeout_s=300)
+    assert first.returncode == -signal.SIGKILL, first.log[-3000:]
+    killed = tune_kill_points.snapshot(storage / "two")
+    # What --resume reads: the short trial finished, the long one at a checkpoint that exists.
+    assert killed.trials is not None and killed.finished() == ["hover_512_seed0"], killed.trials
+    assert not killed.missing, f"the experiment state names checkpoints that are gone: {killed.missing}"
+    restart = killed.named_steps.get(LONG, 0)
+    assert restart < killed.newest_steps[LONG] == 12 * 256
+    again = tune_kill_points.run_once([*cmd, "--resume"], tmp_path / "again.log", None, timeout_s=300)
+    assert again.returncode == 0, again.log[-3000:]
+    # The finished trial was not run again; the other continued from the checkpoint the
+    # state named (it repeats the steps after it, never goes back before it) to its total.
+    assert (storage / "two" / "hover_512_seed0" / "result.json").read_text() == killed.results["hover_512_seed0"]
+    rows = _results(storage, LONG)
+    starts = [r["timesteps"] for r in rows if r["iterations_since_restore"] == 1]  # each run's first checkpoint
+    assert starts[0] == 256 and starts[-1] == restart + 256 and rows[-1]["timesteps"] == 4096, (starts, restart)
+    # One checkpoint a trial is left, the last; the policies and the record are whole.
+    for trial in ("hover_512_seed0", LONG):
+        assert [d.name for d in (storage / "two" / trial).glob("checkpoint_*")] == [_results(storage, trial)[-1]["checkpoint_dir_name"]]
+    for group, total in (("hover_512", 512), ("hover_4096", 4096)):
         meta = json.loads((out / group / "seed0" / "train_meta.json").read_text())
         assert meta["timesteps"] == total and (out / group / "seed0" / "model.zip").exists()
+    assert not list(out.glob("*/.seed*")), "a partial policy copy was left"
     study = json.loads((out / "study.json").read_text())
-    assert list(study["groups"]) == ["hover_512", "hover_12288"] and study["groups"]["hover_512"]["trainer"] == "sb3"
+    assert list(study["groups"]) == ["hover_512", "hover_4096"] and study["groups"]["hover_512"]["trainer"] == "sb3"
+
+
+@pytest.mark.parametrize(
+    "text, parsed",
+    [
+        ("registered:hover_512_seed0:3", tune_sweep.KillPoint("registered", "hover_512_seed0", 3)),
+        ("complete:a", tune_sweep.KillPoint("complete", "a", 1)),
+        ("persisted:a:last+0.5", tune_sweep.KillPoint("persisted", "a", 0, 0.5)),
+        ("nope:a", "not STAGE:TRIAL"),
+        ("registered:a:0", "N = 0 must be"),
+        ("registered:a:x", "N must be a whole number"),
+        ("reported:a:2+-1", "SECONDS = -1 must be"),
+    ],
+)
+def test_the_kill_seam_says_where_it_kills(text, parsed):
+    if isinstance(parsed, str):
+        with pytest.raises(ValueError, match=parsed):
+            tune_sweep.KillPoint.parse(text)
+    else:
+        assert tune_sweep.KillPoint.parse(text) == parsed and tune_sweep.KillPoint.parse(str(parsed)) == parsed
+
+
+def test_the_kill_seam_is_refused_where_its_kill_would_reach_other_processes(tmp_path, monkeypatch, capsys):
+    (tmp_path / "s.toml").write_text(sweep_file("a", '"env.w_energy" = [2.0]'))
+    monkeypatch.setenv(tune_sweep.KILL_AT, "registered:a_seed0:2")
+    with pytest.raises(SystemExit):
+        tune_sweep.main([str(tmp_path / "s.toml"), "--out", str(tmp_path / "o"), "--address", "auto"])
+    assert "only for a local sweep" in capsys.readouterr().err
+    monkeypatch.setenv(tune_sweep.KILL_AT, "registered")
+    with pytest.raises(SystemExit):
+        tune_sweep.main([str(tmp_path / "s.toml"), "--out", str(tmp_path / "o")])
+    assert "not STAGE:TRIAL" in capsys.readouterr().err
+
+
+def test_checkpoints_are_pruned_only_below_the_one_the_state_names(tmp_path):
+    fs = pytest.importorskip("pyarrow.fs").LocalFileSystem()
+    for trial, n in (("a", 5), ("b", 3), ("c", 2)):
+        for i in range(n):
+            (tmp_path / trial / f"checkpoint_{i:06d}").mkdir(parents=True)
+        (tmp_path / trial / "result.json").write_text("")
+
+    def left():
+        return {t: sorted(d.name[-1] for d in (tmp_path / t).glob("checkpoint_*")) for t in "abc"}
+
+    P = tune_sweep.Persisted
+    named = {"a": P("checkpoint_000002", "RUNNING"), "b": P("checkpoint_000002", "TERMINATED"), "c": P(None, "PENDING")}
+    tune_sweep.prune_checkpoints(fs, str(tmp_path), named)  # while running: newer ones may be named next
+    assert left() == {"a": ["2", "3", "4"], "b": ["2"], "c": ["0", "1"]}
+    tune_sweep.prune_checkpoints(fs, str(tmp_path), named, orphans=True)  # before a resume: a killed run's go
+    assert left() == {"a": ["2"], "b": ["2"], "c": []} and (tmp_path / "a" / "result.json").exists()
 
 
 def test_a_sweep_trains_with_rllib_too(tmp_path):
