@@ -28,7 +28,7 @@ How the gains are found
    attenuation (the thesis's eta), the limits of SCFM and the flight box are kept from
    the current file (chosen by simulation; see the README).
 
-Run ``python training/design_gains.py`` (after ``make build``); ``--check`` only compares
+Run ``python training/design_gains.py`` (after ``make build-all``: it needs python-control); ``--check`` only compares
 with the committed file and fails if they differ (the test suite runs that).
 
 From the identified models (thesis §5.3.1)
