@@ -79,6 +79,8 @@ def parse_label(text: str) -> tuple[str, int, float]:
     KillPoint.parse(f"{stage}:t:{n or 'last'}" + (f"+{delay:g}" if delay else ""))  # the seam's own checks
     if n == 0 and stage == "started":
         raise ValueError(f"{text!r}: 'started' comes before any checkpoint: use started@1")
+    if n == 0 and stage == "reported":
+        raise ValueError(f"{text!r}: a trial's last report does not return (Tune stops the trial while it waits): use result@last")
     return stage, n, delay
 
 

@@ -36,17 +36,18 @@ every node (README, "Scale out").
 
 A test seam: ``FLAPMAV_TUNE_KILL_AT=STAGE:TRIAL[:N|:last][+SECONDS]`` SIGKILLs the sweep's
 whole process group at STAGE of the Nth checkpoint (default 1) that trial TRIAL reports in
-this run, or of its last (its finished run's), or SECONDS after it, so a test kills at the
-instant it means rather than at a time (tests/training/test_tune_sweep.py,
+this run, or of its last (its finished run's), or SECONDS (< 60) after it, so a test kills
+at the instant it means rather than at a time (tests/training/test_tune_sweep.py,
 training/tune_kill_points.py). The stages, in order: ``started`` (the trial's function
 began, its checkpoint restored), ``staged`` (the checkpoint written to a local folder),
 ``reported`` (``tune.report`` returned: the checkpoint is on storage, its result on its way
-to the driver), ``result`` (the driver has the result), ``registered`` (Tune has registered
-the checkpoint: with ``num_to_keep=1`` it deleted the previous one here), ``pruned``
-(:func:`keeper` has deleted what the state on storage no longer names), ``persisted`` (the
-state on storage names the checkpoint) and ``complete`` (the trial finished). Only for a
-local sweep that leads its own session (``setsid``, ``start_new_session=True``): the kill
-takes the session's process group.
+to the driver; not for the last, whose report Tune never lets return), ``result`` (the
+driver has the result), ``registered`` (Tune has registered the checkpoint: with
+``num_to_keep=1`` it deleted the previous one here), ``pruned`` (:func:`keeper` has
+deleted what the state on storage no longer names), ``persisted`` (the state on storage
+names the checkpoint) and ``complete`` (the trial finished). Only for a local sweep that
+leads its own session (``setsid``, ``start_new_session=True``): the kill takes the
+session's process group.
 """
 
 from __future__ import annotations
@@ -60,7 +61,6 @@ import shutil
 import signal
 import sys
 import tempfile
-import threading
 import time
 import tomllib
 from collections import Counter
@@ -179,8 +179,8 @@ class KillPoint:
             raise ValueError(f"{KILL_AT}={text!r}: N must be a whole number or 'last', SECONDS a number") from None
         if at.n < 1 and n != "last":
             raise ValueError(f"{KILL_AT}={text!r}: N = {n} must be a whole number >= 1 or 'last'")
-        if not 0 <= at.delay_s < 3600:
-            raise ValueError(f"{KILL_AT}={text!r}: SECONDS = {delay} must be in [0, 3600)")
+        if not 0 <= at.delay_s < 60:
+            raise ValueError(f"{KILL_AT}={text!r}: SECONDS = {delay} must be in [0, 60)")
         return at
 
     def __str__(self) -> str:
@@ -205,13 +205,34 @@ def _kill_sweep() -> None:
     os.kill(os.getpid(), signal.SIGKILL)
 
 
+#: The seam's delayed kill: a process of its own, as the trial that starts it may end first,
+#: and Ray ends a finished worker's children and process group with it; so it forks once
+#: more and its parent exits, in a session of its own. It gives up if the sweep's process
+#: group ends before the deadline.
+_KILL_LATER = (
+    "import os, signal, sys, time\n"
+    "if os.fork():\n"
+    "    sys.exit(0)\n"
+    "deadline, group = float(sys.argv[1]), int(sys.argv[2])\n"
+    "while time.time() < deadline:\n"
+    "    try:\n"
+    "        os.killpg(group, 0)\n"
+    "    except ProcessLookupError:\n"
+    "        sys.exit(0)\n"
+    "    time.sleep(0.01)\n"
+    "os.killpg(group, signal.SIGKILL)\n"
+)
+
+
 def _reached(stage: str, trial: str, n: int = 1, last: bool = False) -> None:
     """The test seam: kills the sweep if it is to die here (see the module docs)."""
     at = kill_point()
     if at is None or not at.at(stage, trial, n, last):
         return
     if at.delay_s:
-        threading.Timer(at.delay_s, _kill_sweep).start()
+        import subprocess
+
+        subprocess.run([sys.executable, "-c", _KILL_LATER, repr(time.time() + at.delay_s), str(os.getsid(0))], start_new_session=True, check=True)
     else:
         _kill_sweep()
 

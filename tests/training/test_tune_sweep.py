@@ -128,6 +128,7 @@ def test_a_sweep_killed_as_tune_registers_a_checkpoint_resumes_without_rerunning
         ("registered:a:0", "N = 0 must be"),
         ("registered:a:x", "N must be a whole number"),
         ("reported:a:2+-1", "SECONDS = -1 must be"),
+        ("reported:a:2+90", "SECONDS = 90 must be in"),
     ],
 )
 def test_the_kill_seam_says_where_it_kills(text, parsed):
