@@ -48,26 +48,25 @@ def write_csv(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str]
     return path
 
 
-def cpu_model() -> str:
-    """The CPU's model name (from /proc/cpuinfo where there is one)."""
+def _cpuinfo(key: str) -> str | None:
+    """The first ``key`` line of /proc/cpuinfo, where there is one."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
+            if line.startswith(key):
                 return line.split(":", 1)[1].strip()
     except OSError:
         pass
-    return platform.processor() or "unknown CPU"
+    return None
+
+
+def cpu_model() -> str:
+    """The CPU's model name (from /proc/cpuinfo where there is one)."""
+    return _cpuinfo("model name") or platform.processor() or "unknown CPU"
 
 
 def cpu_vendor() -> str:
     """The CPU's vendor (``GenuineIntel``, ``AuthenticAMD``; from /proc/cpuinfo where there is one)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("vendor_id"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.machine() or "unknown"
+    return _cpuinfo("vendor_id") or platform.machine() or "unknown"
 
 
 def library_versions(distributions: Iterable[str] | None = None) -> dict[str, str]:
