@@ -15,7 +15,7 @@ def pytest_report_header(config):
     """Which libraries this run tests: the lock's (make test) or others (make test-latest)."""
     import re
 
-    from flapmav_env.tables import NUMERIC_LIBRARIES, library_versions
+    from flapmav_env.study.tables import NUMERIC_LIBRARIES, library_versions
 
     found = library_versions(NUMERIC_LIBRARIES.values())
     pins = dict(re.findall(r"^([\w.-]+)==(\S+)", (ROOT / "requirements" / "test.txt").read_text(), re.M))

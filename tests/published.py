@@ -1,7 +1,7 @@
 """Comparing a table made now with the committed one that the README shows.
 
 Each committed results folder holds ``versions.json``: the libraries its tables were made with
-(:func:`flapmav_env.tables.write_versions`). Where the installed versions are those, a
+(:func:`flapmav_env.study.tables.write_versions`). Where the installed versions are those, a
 reproduction must give the published text bit for bit. Where they are not (``make
 test-latest``, or a lock refreshed before its results), it must give the same text around the
 numbers and every number within the tolerance of its column; the test then says so with a
@@ -37,7 +37,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from flapmav_env.tables import library_versions
+from flapmav_env.study.tables import library_versions
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,9 @@ import grpc
 import numpy as np
 from dm_env_rpc.v1 import connection
 
-from flapmav_env import env_id_of, wire
-from flapmav_env.server import Limits, Security, Server, serve
+from flapmav_env import env_id_of
+from flapmav_env.serving import wire
+from flapmav_env.serving.server import Limits, Security, Server, serve
 
 HOVER = env_id_of("Hover")
 

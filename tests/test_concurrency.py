@@ -87,7 +87,7 @@ def test_a_second_thread_is_refused_while_one_steps(kind, first, second):
     reference.step(_action(reference, kind, 0))
     out = calls_ref = {"step": lambda: reference.step(_action(reference, kind, 1)), "reset": lambda: reference.reset(seed=11)}[first]()
     assert _states(env) == _states(reference)
-    np.testing.assert_array_equal(env._obs, reference._obs)
+    np.testing.assert_array_equal(env.buffers.obs, reference.buffers.obs)
     # and both go on alike.
     a, b = env.step(_action(env, kind, 2)), reference.step(_action(reference, kind, 2))
     np.testing.assert_array_equal(a[0], b[0])

@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from flapmav_env import tables
-from flapmav_env.tables import library_versions, write_versions
+from flapmav_env.study import tables
+from flapmav_env.study.tables import library_versions, write_versions
 from tests.published import RTOL_TRACKING, ToleranceWarning, assert_reproduces, differences, learned, physics
 
 TABLE = """| maneuver | agent | runs | energy (J) [95 % CI] | RMS error (cm) [95 % CI] | lost control |

@@ -1,6 +1,6 @@
 """Convert the pickled VecNormalize statistics of runs trained before flapmav wrote them as
 JSON (``vecnormalize.pkl``, ``checkpoints/model_vecnormalize_<steps>_steps.pkl``) into
-``.json`` beside them (:mod:`flapmav_env.checkpoints`), and remove the pickles.
+``.json`` beside them (:mod:`flapmav_env.study.checkpoints`), and remove the pickles.
 
     python training/convert_vecnormalize.py training/policies/study
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flapmav_env.checkpoints import read_stats, save_stats, stats_of
+from flapmav_env.study.checkpoints import read_stats, save_stats, stats_of
 
 
 def convert(pkl: Path) -> Path:

@@ -51,7 +51,7 @@ from pathlib import Path
 import numpy as np
 
 import flapmav_env as fm
-from flapmav_env.tables import write_versions
+from flapmav_env.study.tables import write_versions
 
 CONFIG = Path(__file__).resolve().parents[1] / "rust" / "flapmav-core" / "config" / "flight.toml"
 

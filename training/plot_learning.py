@@ -4,8 +4,8 @@
         --out training/results/evaluation/learning_curves.png
 
 Each argument is a policy, a group of ``seed<S>/`` policies or a study of groups
-(:func:`flapmav_env.evaluation.policy_folders`); policies of one name
-(:func:`flapmav_env.evaluation.policy_name`) form one curve. Reads each policy's
+(:func:`flapmav_env.study.evaluation.policy_folders`); policies of one name
+(:func:`flapmav_env.study.evaluation.policy_name`) form one curve. Reads each policy's
 ``progress.csv`` (SB3's CSV log, or train_rllib.py's with SB3's column names) and
 ``train_meta.json`` (written by train_ppo.py or train_rllib.py). Writes
 the plot (drawn by :mod:`flapmav_env.plots.learning`): per group the mean episode return
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flapmav_env.evaluation import policy_folders, policy_name
+from flapmav_env.study.evaluation import policy_folders, policy_name
 from flapmav_env.plots.learning import Curve, plot_learning_curves
-from flapmav_env.stats import bootstrap_ci
+from flapmav_env.study.stats import bootstrap_ci
 
 POINTS = 100  # steps of the common grid
 

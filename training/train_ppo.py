@@ -21,7 +21,7 @@
 - Logs: ``progress.csv`` and tensorboard event files in the output folder, and a progress bar.
 - At the end: ``model.zip``, ``vecnormalize.json`` and ``train_meta.json`` (seed, steps,
   wall time, hardware, versions, the resolved config). The statistics and the metadata are
-  JSON; the model zip is read back without unpickling (:mod:`flapmav_env.checkpoints`).
+  JSON; the model zip is read back without unpickling (:mod:`flapmav_env.study.checkpoints`).
 
 Requires the ``train`` extra: ``pip install -e .[train]``.
 """
@@ -43,13 +43,13 @@ from typing import Any
 import numpy as np
 
 import flapmav_env  # noqa: F401  (registers the environments)
-from flapmav_env.checkpoints import load_ppo, normalizer, save_stats
-from flapmav_env.config import ppo_config
-from flapmav_env.sb3 import FlapMavVecEnv
-from flapmav_env.tables import cpu_model
+from flapmav_env.study.checkpoints import load_ppo, normalizer, save_stats
+from flapmav_env.envs.config import ppo_config
+from flapmav_env.envs.sb3 import FlapMavVecEnv
+from flapmav_env.study.tables import cpu_model
 
 def load_config(path: Path, overrides: list[str]) -> dict[str, Any]:
-    """The config (see :func:`flapmav_env.config.ppo_config`), or the reason it is not one."""
+    """The config (see :func:`flapmav_env.envs.config.ppo_config`), or the reason it is not one."""
     try:
         return ppo_config(path, overrides)
     except ValueError as e:

@@ -3,15 +3,15 @@ as training/train_ppo.py.
 
     python training/train_rllib.py --config training/configs/hover.toml --seed 0 --out training/runs/hover_rllib
 
-- The config (training/configs/*.toml, :func:`flapmav_env.config.ppo_config`) is turned into
-  RLlib's ``PPOConfig`` by :func:`flapmav_env.rllib.algorithm_config`: the same environment,
+- The config (training/configs/*.toml, :func:`flapmav_env.envs.config.ppo_config`) is turned into
+  RLlib's ``PPOConfig`` by :func:`flapmav_env.envs.rllib.algorithm_config`: the same environment,
   the same network, SB3's hyperparameters under RLlib's names, SB3's observation and reward
   normalisation. ``--timesteps``, ``--num-envs`` and ``--set key=value`` override it.
 - ``--env-runners N`` samples in N Ray actors, each stepping its share of the ``num_envs``
   vehicles in one Rust call (0, the default, samples in this process). ``--address`` joins a
   running Ray cluster (``auto``, or ``host:port``); without it a local Ray is started.
 - Seeded by ``--seed``: RLlib's torch and runner seeds, and every vehicle of every runner from
-  its own stream (:func:`flapmav_env.rllib.runner_seeds`). Sampling in this process (no env
+  its own stream (:func:`flapmav_env.envs.rllib.runner_seeds`). Sampling in this process (no env
   runners), a rerun gives the same bits, whatever the environment's thread count (checked on
   the hover config, seed 0, 2M steps: this script and a Tune trial of it with another thread
   count trained the same policy). With remote env runners that was not checked.
@@ -44,7 +44,7 @@ from typing import Any
 from train_ppo import _progress_rows, _write_progress, add_arguments, config_of, hardware, load_config, versions
 
 import flapmav_env  # noqa: F401  (registers the environments)
-from flapmav_env import rllib
+from flapmav_env.envs import rllib
 
 CHECKPOINT = "checkpoint"
 PROGRESS = "flapmav_progress.json"  # in a checkpoint: its steps and the wall time up to it

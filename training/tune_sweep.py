@@ -26,7 +26,7 @@ together, into one table with means and confidence intervals over the seeds.
 - Each finished run's policy goes to ``<out>/<group>/seed<S>/`` (what ``flapmav evaluate``
   reads), and ``<out>/study.json`` records the groups (with their trainers), seeds and wall time.
 - Then, unless ``--no-evaluate``, every policy and the baselines are scored on every
-  maneuver (:func:`flapmav_env.evaluation.evaluate`) into ``--results`` (default
+  maneuver (:func:`flapmav_env.study.evaluation.evaluate`) into ``--results`` (default
   ``<out>/evaluation``): ``evaluation.md``, the table of means and 95 % intervals over seeds,
   with ``pareto.md`` and ``actuation.md``.
 
@@ -68,7 +68,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flapmav_env.config import ppo_config
+from flapmav_env.envs.config import ppo_config
 
 HERE = Path(__file__).resolve().parent
 TRAINERS = ("sb3", "rllib")
@@ -611,7 +611,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, help="the evaluation's tables (default: <out>/evaluation)")
     parser.add_argument("--no-evaluate", action="store_true", help="train only")
     parser.add_argument("--tasks", nargs="+", help="evaluate on these maneuvers only (default: all)")
-    parser.add_argument("--eval-seeds", type=int, nargs="+", help="the evaluation's episode seeds (default: flapmav_env.evaluation.EVAL_SEEDS)")
+    parser.add_argument("--eval-seeds", type=int, nargs="+", help="the evaluation's episode seeds (default: flapmav_env.study.evaluation.EVAL_SEEDS)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     try:
@@ -622,7 +622,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--max-concurrent = {args.max_concurrent} must be >= 0 (0: as the CPUs allow)")
     if args.timesteps is not None and args.timesteps < 1:
         parser.error(f"--timesteps = {args.timesteps} must be at least 1")
-    from flapmav_env.evaluation import MANEUVER_TASKS
+    from flapmav_env.study.evaluation import MANEUVER_TASKS
 
     unknown = sorted(set(args.tasks or ()) - set(MANEUVER_TASKS))
     if unknown:
@@ -665,7 +665,7 @@ def main(argv: list[str] | None = None) -> int:
     if failed:
         return 1
     if not args.no_evaluate:
-        from flapmav_env.evaluation import EVAL_SEEDS, MANEUVER_TASKS, evaluate
+        from flapmav_env.study.evaluation import EVAL_SEEDS, MANEUVER_TASKS, evaluate
 
         results_dir = args.results or args.out / "evaluation"
         tasks = tuple(args.tasks or MANEUVER_TASKS)

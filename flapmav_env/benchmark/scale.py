@@ -22,11 +22,11 @@ COLUMNS = ("trainer", "env_runners", "num_envs", "steps_per_iteration", "iterati
 
 
 def rllib(cfg: dict[str, Any], env_runners: int, iterations: int = 3, seed: int = 0) -> dict[str, Any]:
-    """RLlib PPO (:func:`flapmav_env.rllib.build_algorithm`) with ``env_runners`` remote
+    """RLlib PPO (:func:`flapmav_env.envs.rllib.build_algorithm`) with ``env_runners`` remote
     runners (0: sampling in this process)."""
     import torch
 
-    from .. import rllib as rl
+    from ..envs import rllib as rl
 
     torch.set_num_threads(1)
     algo = rl.build_algorithm(cfg, seed, env_runners)
@@ -51,7 +51,7 @@ def sb3(cfg: dict[str, Any], iterations: int = 3, seed: int = 0) -> dict[str, An
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from ..sb3 import FlapMavVecEnv
+    from ..envs.sb3 import FlapMavVecEnv
 
     class Clock(BaseCallback):
         def __init__(self) -> None:

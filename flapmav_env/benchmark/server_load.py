@@ -5,7 +5,7 @@ stepped in process.
 - **remote**: a ``flapmav serve`` subprocess on the loopback (one step thread per world),
   and ``clients`` client processes, each with a world of ``vehicles`` vehicles of ``task``.
   After a warm-up they start together (a barrier), and each sends ``steps`` Step requests
-  through :meth:`flapmav_env.remote.RemoteVectorEnv.step_arrays` (the path the SB3 adapter
+  through :meth:`flapmav_env.serving.remote.RemoteVectorEnv.step_arrays` (the path the SB3 adapter
   takes), with random actions in [-0.5, 0.5].
 - **in process**: the same: ``clients`` threads, each with a
   :class:`flapmav_env.envs.FlapMavVectorEnv` of ``vehicles`` vehicles stepped on one thread
@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..envs import FlapMavVectorEnv, env_id_of, task_of
-from ..server import ServerProcess
+from ..serving.server import ServerProcess
 from .throughput import cpu_name, versions
 
 #: The columns of server_load.csv.
@@ -78,7 +78,7 @@ def _drive(env: Any, actions: np.ndarray, barrier: Any) -> tuple[float, float, n
 
 
 def _remote_client(address: str, task: str, vehicles: int, steps: int, seed: int, barrier: Any, results: Any) -> None:
-    from ..remote import RemoteVectorEnv
+    from ..serving.remote import RemoteVectorEnv
 
     env = RemoteVectorEnv(address, task, vehicles, timeout_s=60.0)
     try:
@@ -148,7 +148,7 @@ def no_op(address: str, requests: int) -> dict[str, Any]:
     """The round trip of a request the server answers without work (LeaveWorld, joined to nothing)."""
     from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
 
-    from ..remote import RemoteConnection
+    from ..serving.remote import RemoteConnection
 
     with RemoteConnection(address) as conn:
         for _ in range(WARMUP_STEPS):
@@ -168,9 +168,9 @@ def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
     """The servicer's own time per Step request, called in process (no gRPC)."""
     from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
 
-    from .. import wire
-    from ..remote import world_settings
-    from ..server import Servicer, _Connection
+    from ..serving import wire
+    from ..serving.remote import world_settings
+    from ..serving.server import Servicer, _Connection
 
     servicer, conn = Servicer(), _Connection(0, None, "in process")
 
@@ -273,7 +273,7 @@ def markdown(rows: list[dict[str, Any]], task: str) -> str:
 
 def write(out: Path, rows: list[dict[str, Any]], task: str) -> None:
     """server_load.csv and server_load.md in ``out``."""
-    from ..tables import write_csv
+    from ..study.tables import write_csv
 
     write_csv(out / "server_load.csv", rows, COLUMNS)
     (out / "server_load.md").write_text(markdown(rows, task))

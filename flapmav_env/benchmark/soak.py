@@ -10,7 +10,7 @@ of ``task`` (default Hover):
   :class:`flapmav_env.envs.FlapMavVectorEnv` in NEXT_STEP, SAME_STEP and DISABLED autoreset
   (in DISABLED, the vehicles that ended are reset through ``reset_mask``, with a random few
   more);
-- **sb3** (15 %): the SB3 adapter, :class:`flapmav_env.sb3.FlapMavVecEnv` (needs the
+- **sb3** (15 %): the SB3 adapter, :class:`flapmav_env.envs.sb3.FlapMavVecEnv` (needs the
   ``train`` extra);
 - **server** (35 %): a ``flapmav serve`` subprocess on the loopback and
   :data:`SERVER_CLIENTS` client threads holding ``vehicles / SERVER_CLIENTS`` vehicles each,
@@ -265,7 +265,7 @@ def soak_vector(task: str, mode: AutoresetMode, vehicles: int, seconds: float, r
 
 def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float) -> PhaseResult:
     """The SB3 adapter's phase (SB3's same-step autoreset)."""
-    from ..sb3 import FlapMavVecEnv
+    from ..envs.sb3 import FlapMavVecEnv
 
     env_id = env_id_of(task)
     r = PhaseResult("sb3", autoreset_name(AutoresetMode.SAME_STEP), vehicles=vehicles)
@@ -314,8 +314,8 @@ def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator,
 
 def soak_server(task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float) -> PhaseResult:
     """The server phase: clients that connect, step and leave, against one server."""
-    from ..remote import RemoteVectorEnv
-    from ..server import ServerProcess
+    from ..serving.remote import RemoteVectorEnv
+    from ..serving.server import ServerProcess
 
     per_client = max(1, vehicles // SERVER_CLIENTS)
     r = PhaseResult("server", autoreset_name(AutoresetMode.NEXT_STEP), vehicles=per_client * SERVER_CLIENTS)

@@ -13,7 +13,7 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
   ``python-vec-scfm`` is the same with ``actuation="scfm"`` (every vehicle its own stroke
   frequency and splits), ``python-vec-relative`` with ``airflow = "relative"``.
-- ``python-sb3``: ``flapmav_env.sb3.FlapMavVecEnv(...).step``, the SB3 adapter (needs the
+- ``python-sb3``: ``flapmav_env.envs.sb3.FlapMavVecEnv(...).step``, the SB3 adapter (needs the
   ``train`` extra; left out without it).
 - ``numpy``: the same model in NumPy, vectorised over the batch
   (:mod:`flapmav_env.benchmark.numpy_ref`), on the same machine: at the default substeps
@@ -50,7 +50,7 @@ import numpy as np
 
 from .. import _core
 from ..envs import env_id_of
-from ..tables import cpu_model, write_csv
+from ..study.tables import cpu_model, write_csv
 from .numpy_ref import NumpyVehicles
 
 BATCHES = (1, 16, 256, 1024, 4096)
@@ -164,7 +164,7 @@ def python_vec(batch: int, impl: str = "python-vec") -> Meter:
     sb3, settings, params = PYTHON_PATHS[impl]
     kwargs: dict[str, Any] = dict(settings, max_error_m=1e6, params=_core.Params(**params))
     if sb3:
-        from ..sb3 import FlapMavVecEnv
+        from ..envs.sb3 import FlapMavVecEnv
 
         env: Any = FlapMavVecEnv(env_id_of("Hover"), batch, **kwargs)
         env.reset()

@@ -32,9 +32,9 @@ from pathlib import Path
 
 from .. import _core
 from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
-from ..evaluation import EVAL_SEEDS, MANEUVER_TASKS
-from ..flight import CONTROLLERS, MANEUVERS
-from ..sweep import ScfmGrid, SweepGrid
+from ..study.evaluation import EVAL_SEEDS, MANEUVER_TASKS
+from ..study.flight import CONTROLLERS, MANEUVERS
+from ..study.sweep import ScfmGrid, SweepGrid
 from .common import CliError
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly

@@ -1,4 +1,4 @@
-"""``flapmav coupling``: the decoupling study (:mod:`flapmav_env.coupling`).
+"""``flapmav coupling``: the decoupling study (:mod:`flapmav_env.study.coupling`).
 
 Writes into the output folder ``coupling.csv`` (the four correlations at every grid point,
 per averaging), ``coupling.md`` (the decoupled bandwidth per averaging) and
@@ -10,9 +10,9 @@ import argparse
 from collections.abc import Callable
 from pathlib import Path
 
-from ..coupling import AVERAGINGS, COLUMNS, CouplingSetup, markdown, study
+from ..study.coupling import AVERAGINGS, COLUMNS, CouplingSetup, markdown, study
 from ..plots.coupling import plot_surfaces
-from ..tables import write_csv, write_versions
+from ..study.tables import write_csv, write_versions
 from .common import load_params
 
 

@@ -1,15 +1,15 @@
 """``flapmav evaluate``: saved PPO policies (single ones, groups of seeds or a whole study)
-and the hand-tuned baselines (MIM, MIM+roll, SCFM) on every maneuver, over seeds (:mod:`flapmav_env.evaluation`): the rows
+and the hand-tuned baselines (MIM, MIM+roll, SCFM) on every maneuver, over seeds (:mod:`flapmav_env.study.evaluation`): the rows
 (``runs.csv``), the aggregates with their intervals (``evaluation.csv``), the tables of
-:mod:`flapmav_env.aggregate` and the Pareto plot (``pareto.png``)."""
+:mod:`flapmav_env.study.aggregate` and the Pareto plot (``pareto.png``)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from ..aggregate import aggregate
-from ..evaluation import MANEUVER_TASKS, evaluate
+from ..study.aggregate import aggregate
+from ..study.evaluation import MANEUVER_TASKS, evaluate
 from .common import CliError
 from ..plots.pareto import plot_pareto
 

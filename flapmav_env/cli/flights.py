@@ -1,5 +1,5 @@
 """``flapmav fly`` and ``flapmav bench``: flights of the baseline controllers (MODEL.md §6,
-§7), flown by :mod:`flapmav_env.flight` and drawn by :mod:`flapmav_env.plots.flight` and
+§7), flown by :mod:`flapmav_env.study.flight` and drawn by :mod:`flapmav_env.plots.flight` and
 :mod:`flapmav_env.plots.bench`.
 
 ``flapmav bench`` flies every maneuver of MODEL.md §7 with both baselines and writes into
@@ -11,7 +11,7 @@ the output folder:
 - ``plots/<maneuver>_<controller>.png``: the thesis's panels for each run;
 - ``turn.csv`` and ``turn.md``: the turn's lateral drift, time to reach and energy, for
   both controllers as the thesis has them, and for MIM with its roll loop
-  (:data:`flapmav_env.flight.ROLL_LOOP`);
+  (:data:`flapmav_env.study.flight.ROLL_LOOP`);
 - ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
   airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy;
 - ``active_pitch.csv`` and ``active_pitch.md``: per maneuver, the energy SCFM would spend
@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import _core
-from ..flight import (
+from ..study.flight import (
     ACTIVE_PITCH_COLUMNS,
     CONTROLLERS,
     FAST_COLUMNS,
@@ -47,8 +47,8 @@ from ..flight import (
 )
 from ..plots.bench import plot_energy_bars
 from ..plots.flight import plot_flight
-from ..render import history_frames, video
-from ..tables import write_csv, write_versions
+from ..envs.render import history_frames, video
+from ..study.tables import write_csv, write_versions
 from .common import load_params, print_result
 
 

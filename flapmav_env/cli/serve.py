@@ -1,4 +1,4 @@
-"""``flapmav serve``: the dm_env_rpc server (:mod:`flapmav_env.server`) in the foreground,
+"""``flapmav serve``: the dm_env_rpc server (:mod:`flapmav_env.serving.server`) in the foreground,
 until SIGINT or SIGTERM. It prints one line when it is ready (its address, with the port it
 bound), logs one line per world created or destroyed on stderr, and on a signal stops
 taking requests, destroys every world and exits with status 0.
@@ -25,7 +25,7 @@ TOKEN_ENV = "FLAPMAV_SERVER_TOKEN"
 
 def _server_extra() -> Any:
     try:
-        from .. import server
+        from ..serving import server
     except ImportError as e:
         raise CliError(f"this command needs the server extra (pip install -e .[server]): {e}") from None
     return server
@@ -68,7 +68,7 @@ def add_parsers(add: Any, finite: Any) -> None:
     """The ``serve`` and ``bench-server`` subcommands (``add`` is the parser's own helper).
     Without the server extra they are listed, and say what they need when run."""
     try:
-        from ..server import DEFAULT_ADDRESS, Limits
+        from ..serving.server import DEFAULT_ADDRESS, Limits
     except ImportError:
         for name in ("serve", "bench-server"):
             p = add(name, lambda args: _server_extra(), "(needs the server extra: pip install -e .[server])", config=False)

@@ -15,7 +15,7 @@ from .common import CliError
 def cmd_soak(args: argparse.Namespace) -> None:
     from ..benchmark.soak import COLUMNS, PHASES, TIMELINE_COLUMNS, available, markdown, rows, run_soak, timeline
     from ..plots.soak import plot_soak
-    from ..tables import write_csv
+    from ..study.tables import write_csv
 
     phases = tuple(args.phases.split(",")) if args.phases else PHASES
     unknown = [p for p in phases if p not in PHASES]

@@ -1,4 +1,4 @@
-"""``flapmav sweep``: the force sweeps computed (:mod:`flapmav_env.sweep`), written as CSV,
+"""``flapmav sweep``: the force sweeps computed (:mod:`flapmav_env.study.sweep`), written as CSV,
 and drawn (:mod:`flapmav_env.plots.sweep`).
 
 Writes into the output folder:
@@ -12,7 +12,7 @@ Writes into the output folder:
   for the SCFM plane, the stroke frequency x the split at k_rot = k_op and psi0 = 0;
 - ``sweep_power.png``: the stroke power over both planes, with the hover-lift line;
 - ``force_costs.csv`` and ``.md``: what a newton of lift and of thrust costs each method
-  at hover (:func:`flapmav_env.sweep.force_costs`).
+  at hover (:func:`flapmav_env.study.sweep.force_costs`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from pathlib import Path
 
 from .. import _core
 from ..plots.sweep import plot_heatmaps, plot_power, plot_sections
-from ..sweep import (
+from ..study.sweep import (
     COST_COLUMNS,
     ScfmGrid,
     SweepGrid,
@@ -39,7 +39,7 @@ from ..sweep import (
     write_scfm_csv,
     write_sweep_csv,
 )
-from ..tables import write_csv, write_versions
+from ..study.tables import write_csv, write_versions
 from .common import load_params
 
 

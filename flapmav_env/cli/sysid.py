@@ -1,5 +1,5 @@
 """``flapmav sysid``: the system identification of the wing around hover
-(:mod:`flapmav_env.sysid`), with the impedance filter in the loop and bypassed.
+(:mod:`flapmav_env.study.sysid`), with the impedance filter in the loop and bypassed.
 
 Writes into the output folder:
 
@@ -17,8 +17,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ..plots.sysid import plot_bode
-from ..sysid import COLUMNS, MODEL_COLUMNS, SysidSetup, identify, models_markdown
-from ..tables import write_csv, write_versions
+from ..study.sysid import COLUMNS, MODEL_COLUMNS, SysidSetup, identify, models_markdown
+from ..study.tables import write_csv, write_versions
 from .common import load_params
 
 

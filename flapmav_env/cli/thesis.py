@@ -1,4 +1,4 @@
-"""``flapmav thesis``: the thesis's figures beside the model's (:mod:`flapmav_env.thesis`),
+"""``flapmav thesis``: the thesis's figures beside the model's (:mod:`flapmav_env.study.thesis`),
 written as ``thesis_comparison.csv`` and ``thesis_comparison.md``."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..tables import write_csv, write_versions
-from ..thesis import COLUMNS, compare, hover_regime, markdown, read_figures
+from ..study.tables import write_csv, write_versions
+from ..study.thesis import COLUMNS, compare, hover_regime, markdown, read_figures
 from .common import load_params
 
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from ..benchmark import ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
-from ..config import ppo_config
-from ..tables import write_csv, write_versions
+from ..envs.config import ppo_config
+from ..study.tables import write_csv, write_versions
 from ..plots.throughput import plot_throughput
 from .common import CliError
 

@@ -5,8 +5,8 @@ maneuver), :mod:`.sweep` (the force sweeps), :mod:`.sysid` (the identified wing'
 plots), :mod:`.coupling` (the decoupling study's surfaces), :mod:`.throughput` (the throughput
 benchmark), :mod:`.soak` (the soak's throughput and memory over time), :mod:`.learning` (learning curves) and :mod:`.pareto` (energy against tracking
 error of learned and hand-tuned agents). They draw data computed elsewhere
-(:mod:`flapmav_env.flight`, :mod:`flapmav_env.sweep`, :mod:`flapmav_env.benchmark`,
-:mod:`flapmav_env.aggregate`); only
+(:mod:`flapmav_env.study.flight`, :mod:`flapmav_env.study.sweep`, :mod:`flapmav_env.benchmark`,
+:mod:`flapmav_env.study.aggregate`); only
 the commands (:mod:`flapmav_env.cli`, training/plot_learning.py) call them.
 """
 

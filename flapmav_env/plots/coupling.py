@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ..coupling import AVERAGINGS, SURFACES
+from ..study.coupling import AVERAGINGS, SURFACES
 from . import pyplot
 
 _TITLES = {

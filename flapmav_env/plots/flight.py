@@ -11,7 +11,7 @@ import numpy as np
 from . import pyplot
 
 if TYPE_CHECKING:
-    from ..flight import Flight
+    from ..study.flight import Flight
 
 
 def plot_flight(flight: Flight, path: str | Path) -> Path:

@@ -1,5 +1,5 @@
 """The energy-tracking Pareto front (``flapmav evaluate``): per maneuver, energy against RMS
-tracking error of every agent, with the 95 % intervals of :mod:`flapmav_env.aggregate`.
+tracking error of every agent, with the 95 % intervals of :mod:`flapmav_env.study.aggregate`.
 Learned policies of one actuation are joined in the order of their energy weight; the
 baselines are single points."""
 
@@ -18,7 +18,7 @@ _STYLE = {"MIM": ("tab:blue", "s"), "MIM+roll": ("tab:cyan", "^"), "SCFM": ("tab
 
 
 def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
-    """One panel per maneuver of ``agg`` (rows of :func:`flapmav_env.aggregate.aggregate`).
+    """One panel per maneuver of ``agg`` (rows of :func:`flapmav_env.study.aggregate.aggregate`).
     A hollow marker: the agent lost control in some episode (its energy is of shorter
     flights)."""
     plt = pyplot()

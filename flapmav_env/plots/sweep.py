@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..sweep import FORCES, Line, Plane
+from ..study.sweep import FORCES, Line, Plane
 from . import pyplot
 
 

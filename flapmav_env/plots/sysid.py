@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..sysid import CHANNELS
+from ..study.sysid import CHANNELS
 from . import pyplot
 
 _TITLES = {

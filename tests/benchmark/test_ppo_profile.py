@@ -5,7 +5,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from flapmav_env.benchmark.ppo_profile import PPO_COLUMNS, markdown, profile  # noqa: E402
-from flapmav_env.config import PPO_DEFAULTS  # noqa: E402
+from flapmav_env.envs.config import PPO_DEFAULTS  # noqa: E402
 
 
 def test_profile_times_ppo_and_its_environment_and_keeps_the_rollout_size():

@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 
 from flapmav_env.benchmark import scale  # noqa: E402
 from flapmav_env.cli import main  # noqa: E402
-from flapmav_env.config import ppo_config  # noqa: E402
+from flapmav_env.envs.config import ppo_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1"]

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from flapmav_env.cli.flights import run_bench
-from flapmav_env.flight import CSV_COLUMNS, markdown_table
+from flapmav_env.study.flight import CSV_COLUMNS, markdown_table
 
 
 def test_fly_cli_json_csv_and_plot(tmp_path, cli):

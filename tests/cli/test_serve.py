@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("dm_env_rpc")
 
-from flapmav_env.remote import RemoteVectorEnv  # noqa: E402
+from flapmav_env.serving.remote import RemoteVectorEnv  # noqa: E402
 from tests.servers import HOVER  # noqa: E402
 
 

@@ -8,7 +8,7 @@ other than INTERNAL. Anything else propagates: another exception, PyO3's
 ``PanicException`` (a ``BaseException``, so never caught here), a NaN or inf in an output,
 a response that is not a valid dm_env_rpc message. :data:`TARGETS` maps their names to them.
 
-The targets need no network: the server target drives :class:`flapmav_env.server.Servicer`
+The targets need no network: the server target drives :class:`flapmav_env.serving.server.Servicer`
 in process. Files a target writes go to one temporary folder per process.
 """
 
@@ -31,7 +31,7 @@ from gymnasium.vector import AutoresetMode
 
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env import _core
-from flapmav_env.config import EnvConfig, FlightConfig, Params, env_config, ppo_config
+from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, ppo_config
 from flapmav_env.envs import TASKS, FlapMavVectorEnv, env_id_of, task_of
 
 
@@ -369,9 +369,9 @@ def _odd_value(fdp: atheris.FuzzedDataProvider) -> Any:
 
 
 def sb3_adapter(data: bytes) -> None:
-    """``flapmav_env.sb3.FlapMavVecEnv``: seed, reset, step_async/step_wait, env_method,
+    """``flapmav_env.envs.sb3.FlapMavVecEnv``: seed, reset, step_async/step_wait, env_method,
     get_attr and set_attr with odd arguments."""
-    from flapmav_env.sb3 import FlapMavVecEnv
+    from flapmav_env.envs.sb3 import FlapMavVecEnv
 
     fdp = atheris.FuzzedDataProvider(data)
     env_id = fdp.PickValueInList([env_id_of("Hover"), env_id_of("Square"), env_id_of("RandomWaypoints"), "CartPole-v1", "FlapMAV-Hover-v3"])
@@ -500,7 +500,7 @@ def _check_response(response: Any, pb: Any) -> Any:
     UNKNOWN, or a payload whose tensors are finite."""
     from google.rpc import code_pb2
 
-    from flapmav_env import wire
+    from flapmav_env.serving import wire
 
     if not isinstance(response, pb.EnvironmentResponse):
         raise Crash(f"the response is a {type(response).__name__}, not an EnvironmentResponse")
@@ -520,7 +520,7 @@ def _check_response(response: Any, pb: Any) -> Any:
 
 
 def _create(pb: Any, num_envs: int = 2, **more: Any) -> Any:
-    from flapmav_env import wire
+    from flapmav_env.serving import wire
 
     settings = {"task": wire.pack(np.str_(env_id_of("Hover"))), "num_envs": wire.pack(np.int64(num_envs))}
     settings.update({k: wire.pack(np.asarray(v)) for k, v in more.items()})
@@ -528,7 +528,7 @@ def _create(pb: Any, num_envs: int = 2, **more: Any) -> Any:
 
 
 def _valid_step(pb: Any, num_envs: int, action_dim: int) -> Any:
-    from flapmav_env import wire
+    from flapmav_env.serving import wire
 
     request = pb.StepRequest(requested_observations=range(1, len(wire.OBSERVATION_NAMES) + 1))
     request.actions[wire.ACTION_UID].CopyFrom(wire.pack(np.zeros((num_envs, action_dim), np.float32)))
@@ -541,7 +541,7 @@ _SERVICER: Any = None
 def _servicer() -> Any:
     global _SERVICER
     if _SERVICER is None:
-        from flapmav_env.server import Limits, Servicer
+        from flapmav_env.serving.server import Limits, Servicer
 
         _SERVICER = Servicer(Limits(max_vehicles=8, max_worlds=8, max_connections=4, max_message_bytes=2**20), world_threads=1)
     return _SERVICER
@@ -558,8 +558,8 @@ def server_request(data: bytes) -> None:
 
     from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
 
-    from flapmav_env import wire
-    from flapmav_env.server import _Connection
+    from flapmav_env.serving import wire
+    from flapmav_env.serving.server import _Connection
 
     servicer = _servicer()
     conn = _Connection(0, _Context(), "fuzz:0")
@@ -606,7 +606,7 @@ def server_request(data: bytes) -> None:
 
 
 def _hostile_request(fdp: atheris.FuzzedDataProvider, pb: Any, name: str, action_dim: int) -> Any:
-    from flapmav_env import wire
+    from flapmav_env.serving import wire
 
     kind = fdp.ConsumeIntInRange(0, 9)
     world = fdp.PickValueInList([name, name, "", "world-0000000000000000", "w" * 300])

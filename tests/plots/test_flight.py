@@ -1,6 +1,6 @@
 """flapmav_env.plots.flight: the panels of one flight as a PNG."""
 
-from flapmav_env.flight import fly
+from flapmav_env.study.flight import fly
 from flapmav_env.plots.flight import plot_flight
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -13,7 +13,7 @@ def test_plot_flight_writes_a_png_for_either_controller(tmp_path):
 
 
 def test_plot_flight_takes_a_string_path_and_marks_a_lost_control(tmp_path):
-    from flapmav_env.flight import default_flight_config
+    from flapmav_env.study.flight import default_flight_config
 
     gains = default_flight_config()
     gains["limits"]["error_box_m"][0] = 0.01

@@ -1,6 +1,6 @@
 """flapmav_env.plots.pareto: the energy-tracking front, one panel per maneuver, as a PNG."""
 
-from flapmav_env.aggregate import aggregate
+from flapmav_env.study.aggregate import aggregate
 from flapmav_env.plots.pareto import plot_pareto
 from tests.test_aggregate import study
 

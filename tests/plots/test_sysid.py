@@ -1,7 +1,7 @@
 """flapmav_env.plots.sysid: the Bode plots as a PNG."""
 
 import flapmav_env as fm
-from flapmav_env import sysid
+from flapmav_env.study import sysid
 from flapmav_env.plots.sysid import plot_bode
 
 

@@ -16,7 +16,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from flapmav_env.cli import build_parser, main
-from flapmav_env.flight import CONTROLLERS, MANEUVERS
+from flapmav_env.study.flight import CONTROLLERS, MANEUVERS
 
 from .conftest import counted, scaled
 from .strategies import NASTY_FLOATS, assert_finite

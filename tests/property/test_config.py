@@ -1,4 +1,4 @@
-"""Property tests of the configs (flapmav_env.config): every field of Params, EnvConfig and
+"""Property tests of the configs (flapmav_env.envs.config): every field of Params, EnvConfig and
 FlightConfig (read from the classes, so that a new field is covered without a change
 here) with hostile values, and the config files (TOML and JSON, for Params.from_file,
 FlightConfig.from_file, ppo_config): unknown keys, wrong types, truncated bytes."""
@@ -16,7 +16,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from flapmav_env import _core
-from flapmav_env.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
+from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
 
 from .conftest import counted, scaled
 from .strategies import assert_finite, attempt, clean_error, hostile, same_value
@@ -36,9 +36,7 @@ CHEAP = {"substeps_per_cycle": 400, "warmup_cycles": 40}
 
 def _params(**fields):
     """A vehicle from its fields as the envs make it (``params={...}``)."""
-    from flapmav_env.envs import _params as from_dict
-
-    return from_dict(fields)
+    return Params(**fields)
 
 
 def cheap(p: Params) -> bool:

@@ -18,7 +18,7 @@ from hypothesis.extra import numpy as hnp
 
 import flapmav_env
 from flapmav_env import _core
-from flapmav_env.config import EnvConfig, Params
+from flapmav_env.envs.config import EnvConfig, Params
 from flapmav_env.envs import REMOTE_ID, FlapMavEnv, FlapMavVectorEnv
 
 from .conftest import counted

@@ -1,4 +1,4 @@
-"""Property tests of the flights (flapmav_env.flight): ``fly`` with any controller,
+"""Property tests of the flights (flapmav_env.study.flight): ``fly`` with any controller,
 maneuver name, duration, vehicle and gains, and waypoint files (the format of ``flapmav
 fly --maneuver FILE``: TOML ``[[waypoint]]`` tables of t, x, z and optional y, or a CSV
 with a header naming t, x, z): non-monotone and duplicate times, NaN, empty, huge. Losing
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from flapmav_env import _core
 from flapmav_env._core import MAX_DURATION_S
-from flapmav_env.flight import CONTROLLERS, MANEUVERS, fly
+from flapmav_env.study.flight import CONTROLLERS, MANEUVERS, fly
 
 from .conftest import counted, scaled
 from .strategies import NASTY_FLOATS, assert_finite, attempt, hostile

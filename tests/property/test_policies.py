@@ -1,4 +1,4 @@
-"""Property tests of the baseline policies (flapmav_env.policies.BaselinePolicy): any
+"""Property tests of the baseline policies (flapmav_env.envs.policies.BaselinePolicy): any
 controller name, any observation, single or vector env: a clean error or finite actions
 in [-1, 1]."""
 
@@ -11,7 +11,7 @@ from hypothesis.extra import numpy as hnp
 
 from flapmav_env import _core
 from flapmav_env.envs import FlapMavEnv, FlapMavVectorEnv
-from flapmav_env.policies import BaselinePolicy
+from flapmav_env.envs.policies import BaselinePolicy
 
 from .conftest import counted
 from .strategies import NASTY_FLOATS, assert_finite, attempt, wrong_types

@@ -1,4 +1,4 @@
-"""Property tests of the result tables (flapmav_env.tables.write_csv): no NaN or infinity
+"""Property tests of the result tables (flapmav_env.study.tables.write_csv): no NaN or infinity
 reaches a table, whatever its type (Python or NumPy floats)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from flapmav_env.tables import write_csv
+from flapmav_env.study.tables import write_csv
 
 from .conftest import counted
 from .strategies import NASTY_FLOATS, attempt

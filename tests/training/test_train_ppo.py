@@ -11,7 +11,7 @@ import pytest
 
 sb3 = pytest.importorskip("stable_baselines3")
 
-from flapmav_env.sb3 import FlapMavVecEnv  # noqa: E402
+from flapmav_env.envs.sb3 import FlapMavVecEnv  # noqa: E402
 
 
 def test_ppo_smoke_trains_finitely_and_checkpoints_round_trip(tmp_path, run_train):
@@ -29,7 +29,7 @@ def test_ppo_smoke_trains_finitely_and_checkpoints_round_trip(tmp_path, run_trai
     # SB3's own (unpickling) loader and VecNormalize make them act.
     from stable_baselines3 import PPO
 
-    from flapmav_env.checkpoints import load_ppo, normalizer
+    from flapmav_env.study.checkpoints import load_ppo, normalizer
 
     ckpt = tmp_path / "checkpoints" / "model_2048_steps.zip"
     stats = tmp_path / "checkpoints" / "model_vecnormalize_2048_steps.json"

@@ -21,8 +21,9 @@ sys.path.insert(0, str(ROOT / "training"))
 
 import train_rllib  # noqa: E402
 
-from flapmav_env import FlapMavVectorEnv, rllib  # noqa: E402
-from flapmav_env.evaluation import learned_agent, score  # noqa: E402
+from flapmav_env import FlapMavVectorEnv  # noqa: E402
+from flapmav_env.envs import rllib  # noqa: E402
+from flapmav_env.study.evaluation import learned_agent, score  # noqa: E402
 from tests.training.small import OVERRIDES  # noqa: E402
 
 SMALL = [*OVERRIDES, "ppo.n_epochs=2"]

@@ -195,7 +195,7 @@ def test_groups_may_have_trainers_of_their_own(tmp_path):
 def test_a_grid_may_sweep_the_vehicle(tmp_path):
     # Vehicle parameters are config keys too ([env.params]): each run flies its own vehicle.
     from flapmav_env import FlapMavVectorEnv
-    from flapmav_env.config import ppo_config
+    from flapmav_env.envs.config import ppo_config
 
     path = tmp_path / "s.toml"
     path.write_text('[[group]]\nname = "rho{env.params.rho}"\nconfig = "hover.toml"\ngrid = { "env.params.rho" = [1.0, 1.2] }\n')

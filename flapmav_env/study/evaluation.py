@@ -1,0 +1,285 @@
+"""Score learned policies and the MIM and SCFM baselines on every maneuver, over seeds.
+
+Every agent flies every maneuver task through the same environment code
+(:class:`flapmav_env.envs.FlapMavVectorEnv`, one sub-environment per evaluation seed,
+randomised initial states): a learned policy (a folder written by training/train_ppo.py,
+with its ``model.zip``, ``vecnormalize.json`` and ``train_meta.json``, read without unpickling:
+:mod:`flapmav_env.study.checkpoints`) and the hand-tuned
+baselines acting through :class:`flapmav_env.envs.policies.BaselinePolicy` (:func:`baseline_agents`:
+MIM and SCFM as the thesis steers, and MIM with its roll loop, ``MIM+roll``). A row of
+:func:`score` holds, for one maneuver and agent, the mean over the evaluation seeds of the
+episode energy (MODEL.md §4), the mean power, the RMS and maximum tracking error and the
+lost-control rate, and the per-seed energies and RMS errors;
+:mod:`flapmav_env.study.aggregate` turns the rows of policies trained alike but for their seed
+into means with confidence intervals over the training seeds.
+
+A folder given to :func:`policy_folders` is a policy, a group of policies (a folder of
+``seed<S>/`` policies, as training/tune_sweep.py writes) or a study (a folder of groups).
+A policy is named by what it flies and its energy weight: ``PPO-MIM w2`` is a policy that
+commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 2 on
+RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
+was trained on Hover.
+
+``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds S ...] --out DIR`` runs it;
+scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
+the first evaluation seed's episode of every run of the baselines and of each group's first
+policy (``<maneuver>_<agent>.mp4``, a frame per step, drawn by :mod:`flapmav_env.envs.render`),
+and an animation of that policy beside MIM on the ``--side-by-side`` maneuver
+(``<maneuver>_<agent>_vs_mim.gif``); videos need the ``video`` extra.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..envs.config import EnvConfig
+from ..envs import FlapMavVectorEnv, flown_env_id, task_of
+from .flight import with_roll_loop
+from ..envs.policies import ACTUATION, BaselinePolicy
+from .tables import write_csv, write_versions
+
+MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
+COLUMNS = (
+    "maneuver",
+    "agent",
+    "training_seed",
+    "seeds",
+    "energy_J",
+    "energy_std_J",
+    "duration_s",
+    "mean_power_W",
+    "rms_error_m",
+    "max_error_m",
+    "lost_control_rate",
+)
+
+Act = Callable[[np.ndarray], np.ndarray]
+
+#: The evaluation's episode seeds by default: apart from every training run's (training
+#: seed s seeds its sub-environment i with s + i, and the study's seeds are 0 to 4, with
+#: 16 sub-environments each).
+EVAL_SEEDS = (1000, 1001, 1002, 1003, 1004)
+
+
+@dataclass
+class Agent:
+    """Something that acts: a name, its environment settings, an act(obs) function, and for
+    a learned policy the seed it was trained with (policies of one name differ only in it)."""
+
+    name: str
+    env_kwargs: dict[str, Any]
+    make_act: Callable[[FlapMavVectorEnv], Act]
+    training_seed: int | None = None
+
+
+def baseline_agent(controller: str, roll_loop: bool = False) -> Agent:
+    """A hand-tuned controller, with the shipped gains: as the thesis steers, or for MIM with
+    the roll loop of :data:`flapmav_env.study.flight.ROLL_LOOP` too (``MIM+roll``)."""
+
+    def make(env: FlapMavVectorEnv) -> Act:
+        policy = BaselinePolicy(controller, env)
+        return lambda obs: policy.predict(obs)[0]
+
+    kwargs: dict[str, Any] = {"actuation": ACTUATION[controller]}
+    if roll_loop:
+        if controller != "mim":
+            raise ValueError(f"roll_loop is MIM's; controller = {controller!r}")
+        kwargs["gains"] = with_roll_loop()
+    return Agent(controller.upper() + ("+roll" if roll_loop else ""), kwargs, make)
+
+
+def baseline_agents() -> list[Agent]:
+    """The hand-tuned agents every evaluation scores: MIM and SCFM as the thesis steers, and
+    MIM with its roll loop (the best hand-tuned flier of the turn)."""
+    return [baseline_agent("mim"), baseline_agent("mim", roll_loop=True), baseline_agent("scfm")]
+
+
+_DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}
+
+
+def policy_name(meta: dict[str, Any]) -> str:
+    """The name of a policy from its ``train_meta.json`` (see the module docs)."""
+    env_cfg = meta["config"].get("env", {})
+    actuation = env_cfg.get("actuation", _DEFAULTS["actuation"])
+    controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
+    task = task_of(flown_env_id(meta["env_id"], env_cfg))
+    notes = [task] if task != "RandomWaypoints" else []
+    if meta.get("trainer") == "rllib":
+        notes.append("RLlib")
+    own = f" ({', '.join(notes)})" if notes else ""
+    return f"PPO-{controller} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
+
+
+def learned_agent(folder: Path) -> Agent:
+    """A PPO policy saved by training/train_ppo.py (SB3: needs the ``train`` extra) or by
+    training/train_rllib.py (``"trainer": "rllib"`` in its ``train_meta.json``: needs the
+    ``scale`` extra too)."""
+    import torch
+
+    torch.set_num_threads(1)  # the same arithmetic on every machine and run
+    meta = json.loads((folder / "train_meta.json").read_text())
+    env_cfg = meta["config"].get("env", {})
+    # Only what changes the meaning of observations and actions, and the vehicle, is kept:
+    # the maneuver, its length and the reward weights are the evaluation's own.
+    kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s", "params") if k in env_cfg}
+    if meta.get("trainer") == "rllib":
+        from ..envs.rllib import RLlibPolicy
+
+        policy = RLlibPolicy(folder / "checkpoint")
+
+        def make(env: FlapMavVectorEnv) -> Act:
+            return lambda obs: policy.predict(obs)[0]
+
+        return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
+
+    from .checkpoints import load_ppo, read_stats
+
+    stats = read_stats(folder / "vecnormalize.json")
+    probe = FlapMavVectorEnv(task_of(flown_env_id(meta["env_id"], env_cfg)), 1, **kwargs)
+    spaces = {"observation_space": probe.single_observation_space, "action_space": probe.single_action_space}
+    probe.close()
+    model = load_ppo(folder / "model.zip", device="cpu", **spaces)
+
+    def make_sb3(env: FlapMavVectorEnv) -> Act:
+        return lambda obs: model.predict(stats.normalize_obs(obs), deterministic=True)[0]
+
+    return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]))
+
+
+def policy_folders(path: Path) -> list[Path]:
+    """The policies in ``path``: itself if it is one, else those of its ``seed<S>`` folders
+    (a group), else those of its groups (a study), in the order of the study's
+    ``study.json`` where there is one, else by name. Seeds go in numeric order."""
+
+    def seeds(group: Path) -> list[Path]:
+        found = [d for d in group.glob("seed*") if (d / "train_meta.json").exists() and d.name[4:].isdigit()]
+        return sorted(found, key=lambda d: int(d.name[4:]))
+
+    if (path / "train_meta.json").exists():
+        return [path]
+    if seeds(path):
+        return seeds(path)
+    order = json.loads((path / "study.json").read_text())["groups"] if (path / "study.json").exists() else {}
+    rank = {name: i for i, name in enumerate(order)}
+    groups = sorted((d for d in path.iterdir() if d.is_dir() and seeds(d)), key=lambda d: (rank.get(d.name, len(rank)), d.name))
+    if not groups:
+        raise ValueError(f"{path} holds no policy (a train_meta.json), no seed<S>/ policies and no groups of them")
+    return [p for g in groups for p in seeds(g)]
+
+
+# Lost control as in ``flapmav bench``: tilt, flight box or a non-finite state, but not the
+# training environments' tracking-error cut-off (a baseline lags the forward flight's
+# reference by several metres without losing control).
+EVAL_ENV = {"max_error_m": 1e6}
+
+
+def score(agent: Agent, task: str, seeds: Sequence[int], frames: list[np.ndarray] | None = None) -> dict[str, Any]:
+    """One episode per seed of ``task`` flown by ``agent``; the row of the table. If
+    ``frames`` is a list, the first seed's episode is drawn into it, a frame per step."""
+    render = {} if frames is None else {"render_mode": "rgb_array"}
+    env = FlapMavVectorEnv(task, len(seeds), autoreset_mode="SameStep", **{**EVAL_ENV, **agent.env_kwargs, **render})
+    act = agent.make_act(env)
+    obs, _ = env.reset(seed=list(seeds))
+    if frames is not None:
+        frames.extend(env.frames([0]))
+    n = len(seeds)
+    done = np.zeros(n, dtype=bool)
+    energy, rms, duration = np.zeros(n), np.zeros(n), np.zeros(n)
+    max_err = np.zeros(n)
+    lost = np.zeros(n, dtype=bool)
+    while not done.all():
+        obs, _, terminated, truncated, info = env.step(act(obs))
+        live = ~done
+        if "tracking_error_m" in info:
+            step_live = live & info["_tracking_error_m"]
+            max_err[step_live] = np.maximum(max_err[step_live], info["tracking_error_m"][step_live])
+        ended = (terminated | truncated) & live
+        if frames is not None and live[0] and not ended[0]:  # (an ended episode was reset already)
+            frames.extend(env.frames([0]))
+        if ended.any():
+            fin = info["final_info"]
+            for i in np.flatnonzero(ended):
+                energy[i] = fin["episode_energy_J"][i]
+                rms[i] = fin["episode_rms_error_m"][i]
+                duration[i] = fin["time_s"][i]
+                max_err[i] = max(max_err[i], fin["tracking_error_m"][i])
+                lost[i] = bool(fin["lost_control"][i])
+            done |= ended
+    return {
+        "maneuver": task,
+        "agent": agent.name,
+        "training_seed": agent.training_seed,
+        "seeds": n,
+        "energy_J": float(energy.mean()),
+        "energy_std_J": float(energy.std()),
+        "duration_s": float(duration.mean()),
+        "mean_power_W": float((energy / duration).mean()),
+        "rms_error_m": float(rms.mean()),
+        "max_error_m": float(max_err.mean()),
+        "lost_control_rate": float(lost.mean()),
+        "energy_per_seed_J": energy.tolist(),
+        "rms_per_seed_m": rms.tolist(),
+        "lost_per_seed": lost.tolist(),
+    }
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in name.lower()).strip("-").replace("--", "-")
+
+
+def evaluate(
+    policies: Sequence[Path],
+    seeds: Sequence[int],
+    out: Path | None = None,
+    tasks: Sequence[str] = MANEUVER_TASKS,
+    progress: bool = True,
+    video: Path | None = None,
+    side_by_side: str = "Square",
+) -> list[dict[str, Any]]:
+    """Scores every policy in ``policies`` (each a policy, a group or a study:
+    :func:`policy_folders`) and the :func:`baseline_agents` on ``tasks``, over the evaluation ``seeds``;
+    returns the rows of :func:`score`. If ``out`` is given, writes there ``runs.csv`` (those
+    rows), ``evaluation.csv`` (:func:`flapmav_env.study.aggregate.aggregate`) and the tables of
+    :mod:`flapmav_env.study.aggregate`: ``evaluation.md``, ``pareto.md`` and ``actuation.md``. If
+    ``video`` is given, writes the videos there (see the module docs)."""
+    from tqdm import tqdm
+
+    from . import aggregate
+    from ..envs import render
+
+    if side_by_side not in tasks:
+        raise ValueError(f"side_by_side = {side_by_side!r} is not one of the evaluated tasks {', '.join(tasks)}")
+    learned = [learned_agent(p) for path in policies for p in policy_folders(path)]
+    agents = learned + baseline_agents()
+    filmed = {a.name: a for a in reversed(agents)}  # each name's first agent
+    jobs = [(t, a) for t in tasks for a in agents]
+    rows, films = [], {}
+    for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress):
+        frames: list[np.ndarray] | None = [] if video is not None and filmed[a.name] is a else None
+        rows.append(score(a, t, seeds, frames))
+        if frames:
+            films[t, a.name] = frames
+    if video is not None:
+        video.mkdir(parents=True, exist_ok=True)
+        fps = FlapMavVectorEnv.metadata["render_fps"]  # the default vehicle's stroke frequency
+        for (t, name), frames in films.items():
+            render.video(frames, str(video / f"{_slug(t)}_{_slug(name)}.mp4"), fps)
+        for name in dict.fromkeys(a.name for a in learned):
+            pair = {name: films[side_by_side, name], "MIM": films[side_by_side, "MIM"]}
+            render.side_by_side(pair, str(video / f"{_slug(side_by_side)}_{_slug(name)}_vs_mim.gif"), fps)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_csv(out / "runs.csv", rows, COLUMNS)
+        agg = aggregate.aggregate(rows)
+        write_csv(out / "evaluation.csv", agg, aggregate.COLUMNS)
+        (out / "evaluation.md").write_text(aggregate.markdown_table(agg))
+        (out / "pareto.md").write_text(aggregate.pareto_table(agg))
+        (out / "actuation.md").write_text(aggregate.actuation_table(agg))
+        write_versions(out)
+    return rows

@@ -1,0 +1,189 @@
+"""Flights of the baseline controllers through the Python API (flapmav_env.study.flight): fly,
+the flight's summary and history, fly_all and the benchmark table."""
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flapmav_env as fm
+from flapmav_env.study import flight
+from flapmav_env.envs.config import default_flight_config
+from flapmav_env.study.flight import (
+    CSV_COLUMNS,
+    TABLE_COLUMNS,
+    Flight,
+    fly,
+    fly_all,
+    markdown_table,
+    table_rows,
+)
+from tests.published import assert_reproduces, physics
+
+
+@pytest.mark.parametrize("controller", ["mim", "scfm"])
+def test_hover_holds_position_within_millimetres(controller):
+    f = fly(controller, "hover", duration_s=4.0)
+    assert not f.lost_control
+    assert f.summary["max_error_m"] < 6e-3
+    assert f.summary["final_speed_mps"] < 1e-2
+
+
+@pytest.mark.parametrize("controller", ["mim", "scfm"])
+def test_equal_commands_keep_the_flight_mirror_symmetric(controller):
+    h = fly(controller, "square").history
+    for key in ("y_m", "vy_mps", "roll", "yaw", "rate_x", "rate_z"):
+        assert np.abs(h[key]).max() < 1e-12, key
+    assert np.array_equal(h["cmd_krot_r"], h["cmd_krot_l"]) and np.array_equal(h["cmd_split_r"], h["cmd_split_l"])
+
+
+def test_energy_is_positive_and_grows_with_time():
+    f = fly("mim", "square")
+    e = f.history["energy_J"]
+    assert e[0] == 0.0 and np.all(np.diff(e) > 0)
+    # E_IM = E_stroke + the impedance term, which is tiny (MODEL.md §4: under 1 %) but there;
+    # its three terms are checked in test_core_physics.
+    impedance = f.summary["energy_J"] - f.summary["energy_stroke_J"]
+    assert 0 < impedance < 0.01 * f.summary["energy_J"]
+    assert np.all(np.diff(f.history["energy_impedance_J"]) >= 0) and f.history["energy_impedance_J"][-1] <= impedance
+    # SCFM holds the impedance: its energy is E_stroke alone (MODEL.md §4).
+    s = fly("scfm", "square").summary
+    assert s["energy_J"] == s["energy_stroke_J"]
+
+
+def test_mim_tracks_a_climb_by_softening_the_spring():
+    h = fly("mim", "line").history
+    climbing = (h["t_s"] > 1.2) & (h["t_s"] < 1.8)
+    assert h["cmd_krot_r"][climbing].min() < fm.trim().k_op
+    assert np.all(h["cmd_krot_r"] >= fm.Params().krot_min)
+    assert np.abs(h["cmd_psi0_r"]).max() <= fm.Params().psi0_max + 1e-15
+
+
+def test_scfm_commands_stay_within_their_limits():
+    cfg = default_flight_config()["scfm"]
+    h = fly("scfm", "takeoff-descent").history
+    assert h["cmd_omega"].min() >= cfg["omega_min"] and h["cmd_omega"].max() <= cfg["omega_max"]
+    assert h["cmd_split_r"].min() >= cfg["split_min"] and h["cmd_split_r"].max() <= cfg["split_max"]
+    assert np.all(h["cmd_krot_r"] == fm.trim().k_op) and np.all(h["cmd_psi0_r"] == 0.0)
+
+
+def test_relative_airflow_flies_too():
+    f = fly("mim", "hover", params=fm.Params(airflow="relative"), duration_s=2.0)
+    assert not f.lost_control and f.summary["max_error_m"] < 2e-2
+
+
+def test_tight_limits_make_lost_control_data_not_a_crash():
+    gains = default_flight_config()
+    gains["limits"]["error_box_m"][0] = 0.01
+    f = fly("scfm", "forward", gains=gains)
+    r = f.report()
+    assert r["lost_control"] and "flight box" in r["lost_control_reason"]
+    assert all(math.isfinite(r[k]) for k in ("energy_J", "rms_error_m", "max_error_m", "final_speed_mps"))
+
+
+def test_the_committed_benchmark_table_is_what_the_code_computes():
+    committed = Path(__file__).resolve().parents[2] / "training" / "results" / "baselines" / "energy_per_maneuver.md"
+    assert_reproduces(markdown_table(table_rows(fly_all(progress=False))), committed, physics)
+
+
+def test_write_csv_holds_the_history_in_the_units_of_its_header(tmp_path):
+    f = fly("mim", "hover", duration_s=1.0)
+    path = f.write_csv(tmp_path / "sub" / "hover.csv")
+    with path.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == [c[0] for c in CSV_COLUMNS]
+    assert len(rows) == len(f.history["t_s"]) == 25
+    assert float(rows[-1]["pitch_deg"]) == pytest.approx(math.degrees(f.history["pitch"][-1]), rel=1e-8, abs=1e-12)
+
+
+def test_fly_all_flies_maneuver_by_maneuver_mim_then_scfm():
+    flights = fly_all(maneuvers=("hover", "line"), progress=False, workers=2)
+    assert [(f.maneuver, f.controller) for f in flights] == [("hover", "mim"), ("hover", "scfm"), ("line", "mim"), ("line", "scfm")]
+    rows = table_rows(flights)
+    assert all(tuple(r) == TABLE_COLUMNS for r in rows)
+    assert rows[2]["energy_J"] == flights[2].report()["energy_J"] and rows[2]["lost_control"] is False
+
+
+def test_the_history_is_the_cores_columns_and_the_docstring_tables_them():
+    f = fly("scfm", "hover", duration_s=0.2)
+    assert list(f.history) == list(flight.HISTORY_COLUMNS)
+    assert flight.history_table() in flight.__doc__, "paste flight.history_table() into the module docstring"
+    assert [c[0] for c in CSV_COLUMNS if c[1] == "cmd_krot_r"] == ["cmd_krot_r_Nm_per_rad"]
+    assert [c[0] for c in CSV_COLUMNS if c[1] == "roll"] == ["roll_deg"]
+
+
+def test_the_old_duration_argument_still_works_with_a_warning():
+    with pytest.warns(DeprecationWarning, match="duration_s"):
+        old = fly("mim", "hover", duration=0.2)
+    assert old.summary == fly("mim", "hover", duration_s=0.2).summary
+    with pytest.raises(TypeError, match="durations"):
+        fly("mim", "hover", durations=0.2)
+
+
+def test_a_flight_is_data_and_draws_nothing():
+    # Pictures are flapmav_env.plots.flight.plot_flight(flight, path), never a method of the data.
+    assert not hasattr(Flight, "plot")
+
+
+def _history(**columns):
+    """A flight's history of the given columns (the rest zero)."""
+    n = len(next(iter(columns.values())))
+    h = {name: np.zeros(n) for name in flight.HISTORY_COLUMNS}
+    h.update({k: np.asarray(v, dtype=float) for k, v in columns.items()})
+    return h
+
+
+def test_turn_row_measures_drift_reach_and_heading_from_the_history():
+    # Straight to the target (0, 2) with a 0.3 m bulge sideways, 0.05 m short at the end.
+    t = np.linspace(0.0, 4.0, 5)
+    h = _history(
+        t_s=t, x_m=[0, 0.1, 0.3, 0.1, 0.0], y_m=[0, 0.5, 1.0, 1.5, 1.95], x_ref_m=np.zeros(5), y_ref_m=[0, 0.5, 1, 1.5, 2],
+        yaw=[0.0, 1.5, 3.0, -3.0, -2.5],
+    )
+    summary = {"energy_J": 9.0, "lost_control": False}
+    r = flight.turn_row(Flight("mim", "turn", summary, h), "thesis")
+    assert r["drift_m"] == pytest.approx(0.3) and r["closest_m"] == pytest.approx(0.05)
+    assert r["reach_time_s"] == 4.0 and r["final_distance_m"] == pytest.approx(0.05)
+    # The yaw is unwrapped across +-pi: 3 -> -3 rad is a turn of 2 pi - 6 rad, not -6.
+    assert r["heading_change_deg"] == pytest.approx(math.degrees(2 * math.pi - 2.5))
+    never = flight.turn_row(Flight("scfm", "turn", summary, {**h, "x_m": h["x_m"] + 1.0}))
+    assert never["reach_time_s"] is None and "not reached" in flight.turn_markdown([never])
+
+
+def test_the_turn_is_flown_and_the_roll_loop_is_only_an_option():
+    assert fm.FlightConfig().to_dict()["steer"]["mim_roll_dk"] == 0.0, "the default is the thesis's MIM"
+    looped = flight.with_roll_loop(None).to_dict()["steer"]
+    assert {k: looped[k] for k in flight.ROLL_LOOP} == flight.ROLL_LOOP
+    r = flight.turn_row(fly("mim", "turn", gains=flight.with_roll_loop(None)), "roll loop")
+    assert r["reach_time_s"] is not None and r["drift_m"] < 0.2, r
+
+
+def test_fast_flight_row_reads_top_and_final_speed():
+    t = np.arange(0.0, 10.0, 1.0)
+    vx = np.minimum(t, 4.0)  # the last 5 s (t >= 4) at 4 m/s
+    summary = {"energy_J": 5.0, "duration_s": 10.0, "lost_control": False, "lost_control_reason": None}
+    r = flight.fast_flight_row(Flight("scfm", "forward", summary, _history(t_s=t, vx_mps=vx)), "relative")
+    assert (r["top_speed_mps"], r["final_speed_mps"], r["airflow"]) == (4.0, 4.0, "relative")
+    assert "| SCFM | relative | 4.00 | 4.00 |" in flight.fast_markdown([r])
+
+
+def test_the_active_pitch_energy_is_reported_apart_from_the_flights_energy():
+    f = fly("scfm", "hover", duration_s=0.3)
+    s = f.summary
+    assert s["energy_pitch_J"] > 0
+    assert s["energy_J"] == s["energy_stroke_J"]  # SCFM: no impedance term, and E_psi is not in it
+    assert f.history["energy_pitch_J"][-1] - f.history["energy_pitch_J"][0] <= s["energy_pitch_J"] + 1e-12
+    assert np.all(np.diff(f.history["energy_pitch_J"]) >= 0)
+
+
+def test_the_active_pitch_rows_add_e_psi_to_scfm_and_compare_mim():
+    flights = [fly(c, "hover", duration_s=0.3) for c in ("mim", "scfm")]
+    (row,) = flight.active_pitch_rows(flights)
+    scfm, mim = flights[1].summary, flights[0].summary
+    assert row["scfm_active_J"] == scfm["energy_stroke_J"] + scfm["energy_pitch_J"]
+    assert row["pitch_share"] == scfm["energy_pitch_J"] / scfm["energy_stroke_J"]
+    assert row["mim_saves_vs_active"] == 1 - mim["energy_J"] / row["scfm_active_J"]
+    table = flight.active_pitch_markdown([row])
+    assert table.startswith("| maneuver | SCFM E_stroke (J) |") and "| hover |" in table

@@ -1,0 +1,77 @@
+"""The thesis comparison (flapmav_env.study.thesis): the figures file is read, the model's values
+are computed under the stated conditions, and nothing is made up for an unknown figure."""
+
+import math
+from pathlib import Path
+
+import pytest
+
+import flapmav_env as fm
+from flapmav_env.study.thesis import compare, hover_regime, markdown, read_figures
+from tests.published import assert_reproduces, physics
+
+ROOT = Path(__file__).resolve().parents[2]
+SHARED_FIGURES = ROOT.parent / "shared" / "THESIS_FIGURES.md"
+
+FIGURES = """\
+# Figures
+
+| id | figure | conditions | thesis value | where |
+|---|---|---|---|---|
+| lift_kstar | mean lift per wing | k_rot = 1.5e-3 | 0.7 bw | §5.2 |
+| kstar | k_rot of the largest lift | psi0 = 0 | about 1.5e-3 N·m/rad | §5.2 |
+| thrust_psi15 | thrust | psi0 = -+15 deg | ±0.2 bw | §5.3 |
+| loop | a figure the model does not know | | 3 W | §9 |
+"""
+
+
+def write(tmp_path, text=FIGURES):
+    path = tmp_path / "figures.md"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_the_file_is_read_with_values_units_and_approximations(tmp_path):
+    figures = read_figures(write(tmp_path))
+    assert [f.id for f in figures] == ["lift_kstar", "kstar", "thrust_psi15", "loop"]
+    assert (figures[1].value, figures[1].unit, figures[1].approximate) == (1.5e-3, "N·m/rad", True)
+    assert (figures[2].value, figures[2].unit, figures[2].approximate) == (0.2, "bw", False)
+
+
+def test_the_model_is_computed_and_an_unknown_figure_is_not(tmp_path):
+    rows = compare(read_figures(write(tmp_path)))
+    by = {r["id"]: r for r in rows}
+    w = fm.Params().weight_N
+    assert by["lift_kstar"]["model"] == fm.stroke_average(1.5e-3).lift_N / w
+    assert by["lift_kstar"]["difference_pct"] == pytest.approx(100 * (by["lift_kstar"]["model"] / 0.7 - 1))
+    assert by["kstar"]["model"] == fm.trim().k_peak and by["kstar"]["note"]
+    assert by["thrust_psi15"]["model"] == pytest.approx(-fm.stroke_average(fm.trim().k_op, math.radians(15)).thrust_N / w)
+    assert by["loop"]["model"] is None and by["loop"]["difference_pct"] is None and "not computed" in by["loop"]["note"]
+    assert "not computed" in markdown(rows, hover_regime())
+
+
+def test_a_unit_the_model_does_not_give_or_a_malformed_file_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="the model computes 'bw'"):
+        compare(read_figures(write(tmp_path, FIGURES.replace("0.7 bw", "0.7 N"))))
+    with pytest.raises(ValueError, match="holds no table"):
+        read_figures(write(tmp_path, "# nothing\n"))
+    with pytest.raises(ValueError, match="does not start with a number"):
+        read_figures(write(tmp_path, FIGURES.replace("3 W", "large")))
+
+
+def test_the_hover_regime_is_measured_and_consistent():
+    r = hover_regime()
+    a = fm.stroke_average(fm.trim().k_op)
+    assert r["pitch_amplitude_deg"] == pytest.approx(math.degrees(a.pitch_max))
+    assert r["alpha_min_deg"] < r["alpha_max_deg"] <= 90 + r["pitch_amplitude_deg"]
+    assert r["stroke_power_W"] == 2 * a.stroke_power_W
+    assert 0 < r["figure_of_merit"] < 1
+    # The actuator disk: W^1.5 / sqrt(2 rho A), A = 2 A0 R^2 (both wings' sectors).
+    p = fm.Params()
+    assert r["ideal_power_W"] == pytest.approx(p.weight_N**1.5 / math.sqrt(4 * p.rho * p.stroke_amplitude * p.wing_span**2))
+
+
+@pytest.mark.skipif(not SHARED_FIGURES.exists(), reason="shared/THESIS_FIGURES.md is not beside the repository")
+def test_the_committed_comparison_is_what_the_code_computes():
+    committed = ROOT / "training" / "results" / "thesis" / "thesis_comparison.md"
+    assert_reproduces(markdown(compare(read_figures(SHARED_FIGURES)), hover_regime()), committed, physics)
