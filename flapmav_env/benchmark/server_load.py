@@ -170,40 +170,40 @@ def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
 
     from ..serving import wire
     from ..serving.remote import world_settings
-    from ..serving.server import Servicer, _Connection
+    from ..serving.server import Servicer
 
-    servicer, conn = Servicer(), _Connection(0, None, "in process")
+    servicer = Servicer()
+    with servicer.in_process() as conn:
 
-    def send(**request: Any) -> Any:
-        response = servicer.respond(conn, pb.EnvironmentRequest(**request))
-        if response.WhichOneof("payload") == "error":
-            raise RuntimeError(response.error.message)
-        return response
+        def send(**request: Any) -> Any:
+            response = servicer.respond(conn, pb.EnvironmentRequest(**request))
+            if response.WhichOneof("payload") == "error":
+                raise RuntimeError(response.error.message)
+            return response
 
-    name = send(create_world=pb.CreateWorldRequest(settings=world_settings(task, vehicles, "next_step", {}))).create_world.world_name
-    send(join_world=pb.JoinWorldRequest(world_name=name))
-    send(step=pb.StepRequest())
-    names = ["observation", "reward", "terminated", "truncated", "info_table"]  # what RemoteVectorEnv asks
-    uids = [wire.OBSERVATION_UID[n] for n in names]
-    action_dim = servicer._worlds[name].action_shape[1]
-    actions = _actions(np.random.default_rng(0), WARMUP_STEPS + steps, (vehicles, action_dim))
-    requests = []
-    for a in actions:
-        request = pb.EnvironmentRequest()
-        wire.pack(a, request.step.actions[wire.ACTION_UID])
-        request.step.requested_observations[:] = uids
-        requests.append(request)
-    for request in requests[:WARMUP_STEPS]:
-        servicer.respond(conn, request)
-    latencies = np.empty(steps)
-    start = time.perf_counter()
-    for k, request in enumerate(requests[WARMUP_STEPS:]):
-        t = time.perf_counter()
-        servicer.respond(conn, request)
-        latencies[k] = time.perf_counter() - t
-    row = _summary("handling (no gRPC)", 1, vehicles, steps, [(start, time.perf_counter(), latencies)])
-    servicer._disconnect(conn)
-    return row
+        name = send(create_world=pb.CreateWorldRequest(settings=world_settings(task, vehicles, "next_step", {}))).create_world.world_name
+        send(join_world=pb.JoinWorldRequest(world_name=name))
+        send(step=pb.StepRequest())
+        names = ["observation", "reward", "terminated", "truncated", "info_table"]  # what RemoteVectorEnv asks
+        uids = [wire.OBSERVATION_UID[n] for n in names]
+        world = servicer.world(name)
+        assert world is not None
+        actions = _actions(np.random.default_rng(0), WARMUP_STEPS + steps, (vehicles, world.action_shape[1]))
+        requests = []
+        for a in actions:
+            request = pb.EnvironmentRequest()
+            wire.pack(a, request.step.actions[wire.ACTION_UID])
+            request.step.requested_observations[:] = uids
+            requests.append(request)
+        for request in requests[:WARMUP_STEPS]:
+            servicer.respond(conn, request)
+        latencies = np.empty(steps)
+        start = time.perf_counter()
+        for k, request in enumerate(requests[WARMUP_STEPS:]):
+            t = time.perf_counter()
+            servicer.respond(conn, request)
+            latencies[k] = time.perf_counter() - t
+        return _summary("handling (no gRPC)", 1, vehicles, steps, [(start, time.perf_counter(), latencies)])
 
 
 def rust(client: Path, address: str, task: str, vehicles: int, steps: int, timeout_s: float) -> dict[str, Any]:

@@ -63,6 +63,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from concurrent import futures
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -257,7 +258,9 @@ class World:
 
 
 @dataclass
-class _Connection:
+class Connection:
+    """One client's stream: the worlds it created and the one it has joined."""
+
     id: int
     context: Any
     peer: str
@@ -274,12 +277,12 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         self.world_threads = world_threads
         self._lock = threading.Lock()
         self._worlds: dict[str, World] = {}
-        self._connections: dict[int, _Connection] = {}
+        self._connections: dict[int, Connection] = {}
         self._ids = itertools.count(1)
 
     # The stream: one per connection.
     def Process(self, request_iterator: Iterator[pb.EnvironmentRequest], context: Any) -> Iterator[pb.EnvironmentResponse]:
-        conn = _Connection(next(self._ids), context, context.peer())
+        conn = Connection(next(self._ids), context, context.peer())
         with self._lock:
             full = len(self._connections) >= self.limits.max_connections
             if not full:
@@ -294,7 +297,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         finally:
             self._disconnect(conn)
 
-    def respond(self, conn: _Connection, request: pb.EnvironmentRequest) -> pb.EnvironmentResponse:
+    def respond(self, conn: Connection, request: pb.EnvironmentRequest) -> pb.EnvironmentResponse:
         """The response to one request of ``conn``: its payload, or the error status."""
         kind = request.WhichOneof("payload")
         try:
@@ -317,7 +320,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             raise RequestError(code_pb2.NOT_FOUND, f"world_name = {name!r}: no such world")
         return world
 
-    def _joined(self, conn: _Connection, what: str) -> World:
+    def _joined(self, conn: Connection, what: str) -> World:
         world = conn.joined
         if world is None:
             raise RequestError(code_pb2.FAILED_PRECONDITION, f"{what} before JoinWorld: join a world first")
@@ -326,7 +329,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             raise RequestError(code_pb2.NOT_FOUND, f"world {world.name!r} was destroyed (its connection ended or idled out)")
         return world
 
-    def _create_world(self, conn: _Connection, request: pb.CreateWorldRequest, out: pb.CreateWorldResponse) -> None:
+    def _create_world(self, conn: Connection, request: pb.CreateWorldRequest, out: pb.CreateWorldResponse) -> None:
         settings = dict(request.settings)
         for required in ("task", "num_envs"):
             if required not in settings:
@@ -385,7 +388,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         log.info("created world %s: %s, %d vehicles, for connection %d (%s)", name, env_id, num_envs, conn.id, conn.peer)
         out.world_name = name
 
-    def _join_world(self, conn: _Connection, request: pb.JoinWorldRequest, out: pb.JoinWorldResponse) -> None:
+    def _join_world(self, conn: Connection, request: pb.JoinWorldRequest, out: pb.JoinWorldResponse) -> None:
         if request.settings:
             raise _invalid(f"JoinWorld takes no settings, got {sorted(request.settings)}")
         if conn.joined is not None and not conn.joined.destroyed:
@@ -399,13 +402,13 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         world.starting = True
         out.specs.CopyFrom(world.specs)
 
-    def _leave_world(self, conn: _Connection, request: pb.LeaveWorldRequest | None = None, out: pb.LeaveWorldResponse | None = None) -> None:
+    def _leave_world(self, conn: Connection, request: pb.LeaveWorldRequest | None = None, out: pb.LeaveWorldResponse | None = None) -> None:
         world, conn.joined = conn.joined, None
         if world is not None:
             with self._lock:
                 world.joined_by = None
 
-    def _step(self, conn: _Connection, request: pb.StepRequest, out: pb.StepResponse) -> None:
+    def _step(self, conn: Connection, request: pb.StepRequest, out: pb.StepResponse) -> None:
         world = self._joined(conn, "Step")
         with world.lock:
             try:
@@ -413,13 +416,13 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             except ValueError as err:  # the environments' own checks (of the actions, of an ended episode)
                 raise _invalid(str(err)) from None
 
-    def _reset(self, conn: _Connection, request: pb.ResetRequest, out: pb.ResetResponse) -> None:
+    def _reset(self, conn: Connection, request: pb.ResetRequest, out: pb.ResetResponse) -> None:
         world = self._joined(conn, "Reset")
         with world.lock:
             world.reset(request.settings)
         out.specs.CopyFrom(world.specs)
 
-    def _reset_world(self, conn: _Connection, request: pb.ResetWorldRequest, out: pb.ResetWorldResponse) -> None:
+    def _reset_world(self, conn: Connection, request: pb.ResetWorldRequest, out: pb.ResetWorldResponse) -> None:
         with self._lock:
             world = self._world(request.world_name)
             if conn.id not in (world.owner, world.joined_by):
@@ -427,7 +430,7 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         with world.lock:
             world.reset(request.settings)
 
-    def _destroy_world(self, conn: _Connection, request: pb.DestroyWorldRequest, out: pb.DestroyWorldResponse) -> None:
+    def _destroy_world(self, conn: Connection, request: pb.DestroyWorldRequest, out: pb.DestroyWorldResponse) -> None:
         with self._lock:
             world = self._world(request.world_name)
             if world.owner != conn.id:
@@ -451,7 +454,22 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             world.env.close()
         log.info("destroyed world %s (%s)", world.name, why)
 
-    def _disconnect(self, conn: _Connection, why: str = "its connection ended") -> None:
+    @contextmanager
+    def in_process(self, peer: str = "in process") -> Iterator[Connection]:
+        """A connection that calls :meth:`respond` in this process, with no gRPC (for the
+        benchmark of the servicer's own time); its worlds are destroyed when it ends."""
+        conn = Connection(next(self._ids), None, peer)
+        try:
+            yield conn
+        finally:
+            self._disconnect(conn)
+
+    def world(self, name: str) -> World | None:
+        """The world called ``name``, or None."""
+        with self._lock:
+            return self._worlds.get(name)
+
+    def _disconnect(self, conn: Connection, why: str = "its connection ended") -> None:
         self._leave_world(conn)
         with self._lock:
             self._connections.pop(conn.id, None)

@@ -559,10 +559,10 @@ def server_request(data: bytes) -> None:
     from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
 
     from flapmav_env.serving import wire
-    from flapmav_env.serving.server import _Connection
+    from flapmav_env.serving.server import Connection
 
     servicer = _servicer()
-    conn = _Connection(0, _Context(), "fuzz:0")
+    conn = Connection(0, _Context(), "fuzz:0")
     try:
         created = _check_response(servicer.respond(conn, _create(pb)), pb)
         name = created.create_world.world_name

@@ -2,7 +2,7 @@
 
 from flapmav_env.study.aggregate import aggregate
 from flapmav_env.plots.pareto import plot_pareto
-from tests.test_aggregate import study
+from tests.study.test_aggregate import study
 
 
 def test_plot_pareto_writes_a_png(tmp_path):

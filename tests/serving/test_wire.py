@@ -12,7 +12,7 @@ from dm_env_rpc.v1 import tensor_utils  # noqa: E402
 
 from flapmav_env.serving import wire  # noqa: E402
 from flapmav_env.envs import INFO_FIELDS, INFO_KIND  # noqa: E402
-from flapmav_env.serving.server import Servicer, _Connection  # noqa: E402
+from flapmav_env.serving.server import Connection, Servicer  # noqa: E402
 from tests.servers import settings  # noqa: E402
 
 VALUES = [
@@ -67,7 +67,7 @@ def test_the_specs_give_every_observation_its_dtype_and_shape():
 
 @pytest.mark.parametrize("n", [1, 64, 1000])
 def test_the_size_bound_holds_for_a_full_response(n):
-    servicer, conn = Servicer(), _Connection(1, None, "test")
+    servicer, conn = Servicer(), Connection(1, None, "test")
     name = servicer.respond(conn, pb.EnvironmentRequest(create_world=pb.CreateWorldRequest(settings=settings(num_envs=n)))).create_world.world_name
     servicer.respond(conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=name)))
     all_uids = list(range(1, len(wire.OBSERVATION_NAMES) + 1))
