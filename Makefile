@@ -138,7 +138,9 @@ test-latest: venv  ## Run pytest on the newest releases of every dependency (no 
 	@echo "test-latest on: $$(grep -oE '^(numpy|gymnasium|torch|stable-baselines3|mypy)==[^ ]+' $(LATEST)/requirements.txt | tr '\n' ' ')"
 	$(LATEST)/bin/python -m pytest -q
 
-lint:  ## clippy, rustfmt and the stub check (the server's Rust client too)
+lint:  ## ruff (format and lint), clippy, rustfmt and the stub check (the server's Rust client too)
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/ruff check .
 	cargo clippy --workspace --all-targets -- -D warnings
 	cargo fmt --check
 	cargo clippy --locked --manifest-path rust/flapmav-client/Cargo.toml -- -D warnings
