@@ -44,11 +44,20 @@
 //!
 //! The module is split by concern, one file each under `control/`: `config.rs` (the flight
 //! config: gains and limits), `input.rs` (what a controller sees, [`ControlInput`], and the
-//! [`Controller`] trait), `allocation.rs` (what both baselines compute alike: the force
-//! allocation and pitch reference, the pitch PD, the steering deviation), `mim.rs` and
-//! `scfm.rs` (the two controllers) and `registry.rs` (the baselines by name). Everything
-//! public is re-exported here, so every path is `control::X`.
+//! [`Controller`] trait), `actuation.rs` (what a controller commands, [`Actuation`]),
+//! `allocation.rs` (what both baselines compute alike: the force allocation and pitch
+//! reference, the pitch PD, the steering deviation), `mim.rs` and `scfm.rs` (the two
+//! controllers) and `registry.rs` (the controller registry, [`CONTROLLERS`]: one row per
+//! controller, with its name, actuation, constructor, gain sections and doc, and the lookups
+//! [`baseline`] and [`baseline_trimmed`]). Everything public is re-exported here, so every
+//! path is `control::X`.
+//!
+//! Adding a controller is one row of [`CONTROLLERS`] plus its constructor: a type that
+//! implements [`Controller`], in a file of its own under `control/`, with its gains in a
+//! section of [`FlightConfig`] (and `config/flight.toml`). The flights, the environments'
+//! `baseline_actions` and Python's `CONTROLLERS` and `CONTROLLER_TABLE` take it from the row.
 
+mod actuation;
 mod allocation;
 mod config;
 mod input;
@@ -58,9 +67,10 @@ mod scfm;
 #[cfg(test)]
 mod tests;
 
+pub use actuation::Actuation;
 pub use allocation::Allocation;
 pub use config::{FlightConfig, FlightLimits, MimGains, PitchGains, ScfmGains, SteerGains, DEFAULT_FLIGHT_TOML};
 pub use input::{heading_pitch_roll, ControlInput, Controller};
 pub use mim::Mim;
-pub use registry::{baseline, baseline_trimmed, BASELINES};
+pub use registry::{baseline, baseline_trimmed, ControllerSpec, CONTROLLERS};
 pub use scfm::Scfm;

@@ -5,12 +5,15 @@
 //! spec is:
 //!
 //! - [`config`]: the settings, one field table ([`ENV_FIELDS`]: meaning, unit, default and
-//!   range of each, written once), and the task, actuation and autoreset choices;
+//!   range of each, written once), and the task, actuation and autoreset choices (the tasks
+//!   are the rows of the task registry, [`crate::task::TASKS`]: a new task is a row there
+//!   and nothing here; the baselines that `baseline_actions` flies are the rows of
+//!   [`crate::control::CONTROLLERS`], each with its actuation);
 //! - [`spaces`]: the observation and action layouts ([`OBS_FIELDS`], [`ActionField`]),
 //!   named spans that the observation writer, the baselines' reader and the action scaling
 //!   share;
-//! - [`reward`]: the reward terms ([`StepInfo`], [`INFO_FIELDS`]), termination and
-//!   truncation;
+//! - [`reward`]: the reward terms ([`REWARD_TERMS`]: each term's formula and settings, the
+//!   one text of the info's docs; [`StepInfo`], [`INFO_FIELDS`]), termination and truncation;
 //! - [`batch`]: the slots, their resets and the stepping, over the crate's one parallel
 //!   helper ([`crate::parallel`]).
 //!
@@ -18,7 +21,8 @@
 //! [-1, 1] and mapped onto the control ranges (MODEL.md §2.4, §6); the impedance commands and
 //! the bias reach the wings through the vehicle's 10 Hz filters, inside the cycle.
 //!
-//! Reward per step, each term reported:
+//! Reward per step, the sum of the terms of [`REWARD_TERMS`] (each term's formula and the
+//! settings it reads, the source of the info's docs and of Python's), each reported:
 //!
 //! ```text
 //! w_alive - w_position  (1 - exp(-e / position_scale_m))
@@ -44,8 +48,6 @@ pub mod reward;
 pub mod spaces;
 
 pub use batch::{BatchEnv, StepOut};
-pub use config::{
-    Actuation, Autoreset, EnvConfig, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_FIELDS, ENV_VERSION,
-};
-pub use reward::{InfoField, Kind, StepInfo, INFO_FIELDS};
+pub use config::{Actuation, Autoreset, EnvConfig, Task, DEPRECATED_NAMES, ENV_FIELDS, ENV_VERSION};
+pub use reward::{InfoField, Kind, RewardTerm, StepInfo, INFO_FIELDS, REWARD_TERMS};
 pub use spaces::{ActionField, OBS_DIM, OBS_FIELDS};

@@ -87,6 +87,9 @@ pub enum Range {
     Whole(u32, u32),
     /// One of the named choices (serde checks it when parsing).
     OneOf(&'static str),
+    /// One of these names, from a registry's table (serde checks it when parsing); shown
+    /// quoted, as [`Range::OneOf`] shows its choices.
+    Names(&'static [&'static str]),
 }
 
 impl Range {
@@ -99,7 +102,7 @@ impl Range {
                 Range::Open(lo, hi) => lo < x && x < hi,
                 Range::Closed(lo, hi) => lo <= x && x <= hi,
                 Range::Whole(lo, hi) => f64::from(lo) <= x && x <= f64::from(hi),
-                Range::OneOf(_) => true,
+                Range::OneOf(_) | Range::Names(_) => true,
             }
     }
 }
@@ -128,6 +131,13 @@ impl fmt::Display for Range {
             Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
             Range::Whole(lo, hi) => write!(f, "whole numbers in [{lo}, {hi}]"),
             Range::OneOf(choices) => write!(f, "one of {choices}"),
+            Range::Names(names) => {
+                f.write_str("one of ")?;
+                for (i, name) in names.iter().enumerate() {
+                    write!(f, "{}{name:?}", if i == 0 { "" } else { ", " })?;
+                }
+                Ok(())
+            }
         }
     }
 }

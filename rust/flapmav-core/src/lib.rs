@@ -26,9 +26,20 @@
 //! [`wing`], [`energy`], [`average`], [`mod@trim`] and [`response`] (one wing, body fixed:
 //! held commands, and commands that change in time); [`vehicle`] (the
 //! 6-DoF body with both wings, and its lane kernel, built for the instruction set that
-//! [`simd`] detects), [`control`] (the MIM and SCFM baselines), [`maneuver`] (references)
-//! and [`flight`]; [`mod@env`] (N vehicles as RL environments); [`parallel`] (the one
-//! thread fan-out that every batch uses).
+//! [`simd`] detects), [`control`] (the MIM and SCFM baselines), [`maneuver`] (references:
+//! segments and waypoints), [`task`] (the built-in maneuvers and the tasks) and [`flight`];
+//! [`mod@env`] (N vehicles as RL environments); [`parallel`] (the one thread fan-out that
+//! every batch uses).
+//!
+//! - Registries: what a user picks by name is one row of one table, and every list, allowed
+//!   value, lookup and message that names it derives from that table.
+//!   [`task::TASKS`] holds the tasks (name, built-in maneuver, duration, doc, reference);
+//!   [`control::CONTROLLERS`] the baseline controllers (name, actuation, constructor, gain
+//!   sections, doc); [`env::REWARD_TERMS`] the reward's terms (name, settings, formula).
+//!   A new task is one row of `TASKS` and its reference function, in `task.rs`; a new
+//!   controller one row of `CONTROLLERS` (`control/registry.rs`) and its constructor, a
+//!   [`control::Controller`] in a file of its own under `control/`. Python reads the same
+//!   tables (`TASK_TABLE`, `CONTROLLER_TABLE`, `REWARD_TERMS`).
 //!
 //! This crate knows nothing of Python; `flapmav-py` wraps it.
 //!
@@ -56,6 +67,7 @@ pub mod params;
 pub mod response;
 pub mod simd;
 pub mod stroke;
+pub mod task;
 pub mod trim;
 pub mod vehicle;
 pub mod wing;

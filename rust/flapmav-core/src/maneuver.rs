@@ -1,11 +1,15 @@
-//! The thesis's maneuvers (MODEL.md §7) as smooth references, and user waypoints.
+//! Smooth references (MODEL.md §7): the segments that the thesis's maneuvers are made of,
+//! and user waypoints.
 //!
 //! Every maneuver starts hovering at the origin. A reference is a chain of segments, each
 //! smooth with continuous velocity and acceleration at its joints: minimum-jerk moves
 //! between points where the vehicle is at rest, an arc whose angle follows a minimum-jerk
 //! profile, and a cruise whose speed ramps up along a minimum-jerk profile.
+//!
+//! The built-in maneuvers are not listed here: each is a row of the task registry (the
+//! `task` module, one layer up), which builds it from these segments and looks it up by name
+//! (`Maneuver::builtin`, `Maneuver::named`, `MANEUVERS`).
 
-use std::f64::consts::PI;
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -37,7 +41,7 @@ impl Record for Reference {
 }
 
 impl Reference {
-    fn at_rest(position: Vector3<f64>) -> Self {
+    pub(crate) fn at_rest(position: Vector3<f64>) -> Self {
         Reference { position, velocity: Vector3::zeros(), acceleration: Vector3::zeros() }
     }
 }
@@ -66,7 +70,7 @@ fn min_jerk(tau: f64) -> (f64, f64, f64) {
 
 /// One piece of a reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-enum Segment {
+pub(crate) enum Segment {
     /// Rest to rest from `from` to `to` over [t0, t1].
     Move { t0: f64, t1: f64, from: Vector3<f64>, to: Vector3<f64> },
     /// Along the circle of `centre` and `radius` in the X-Z plane, the angle (from +X toward
@@ -171,16 +175,13 @@ pub const MIN_LEG_S: f64 = 1e-6;
 /// The largest |X|, |Y|, |Z| of a waypoint (m): 1000 km.
 pub const MAX_COORDINATE_M: f64 = 1e6;
 
-/// The names of the built-in maneuvers (§7), in the order of the thesis.
-/// "turn" is not the thesis's: it needs the steering mode of §6.2.1.
-pub const MANEUVERS: [&str; 7] = ["hover", "square", "line", "circle", "takeoff-descent", "forward", "turn"];
-
-fn p3(x: f64, z: f64) -> Vector3<f64> {
+/// A point of the X-Z plane (Y = 0).
+pub(crate) fn p3(x: f64, z: f64) -> Vector3<f64> {
     Vector3::new(x, 0.0, z)
 }
 
 /// Rest-to-rest moves through `points` = (t, X, Z), starting at the origin at t = 0.
-fn moves(points: &[(f64, f64, f64)]) -> Vec<Segment> {
+pub(crate) fn moves(points: &[(f64, f64, f64)]) -> Vec<Segment> {
     let mut segments = Vec::new();
     let mut prev = (0.0, Vector3::zeros());
     for &(t, x, z) in points {
@@ -194,67 +195,9 @@ fn moves(points: &[(f64, f64, f64)]) -> Vec<Segment> {
 }
 
 impl Maneuver {
-    /// A built-in maneuver by name (see [`MANEUVERS`]), or a waypoint file: a `.toml` or
-    /// `.csv` path (see [`Maneuver::from_path`]). Any other text is refused with the names
-    /// of the built-in maneuvers.
-    pub fn named(name_or_path: &str) -> Result<Self, Error> {
-        if !MANEUVERS.contains(&name_or_path) && (name_or_path.ends_with(".toml") || name_or_path.ends_with(".csv")) {
-            Self::from_path(Path::new(name_or_path))
-        } else {
-            Self::builtin(name_or_path)
-        }
-    }
-
-    /// A built-in maneuver of §7 by name (see [`MANEUVERS`]).
-    pub fn builtin(name: &str) -> Result<Self, Error> {
-        let (duration, segments) = match name {
-            // 1. Hover at the origin for 1 s.
-            "hover" => (1.0, Vec::new()),
-            // 2. A 1 m square in the X-Z plane: takeoff, forward, descent, back.
-            "square" => {
-                (10.0, moves(&[(0.5, 0.0, 0.0), (2.5, 0.0, 1.0), (4.5, 1.0, 1.0), (6.5, 1.0, 0.0), (8.5, 0.0, 0.0)]))
-            }
-            // 3. A line of slope 1: from t = 1 s to X = Z = 1 m by t = 3 s; hold to 4 s; back by 6 s.
-            "line" => (7.0, moves(&[(1.0, 0.0, 0.0), (3.0, 1.0, 1.0), (4.0, 1.0, 1.0), (6.0, 0.0, 0.0)])),
-            // 4. Three quarters of a 0.5 m circle in the X-Z plane, from the origin (its
-            //    lowest point) forward, up over the top and down to its back, then home.
-            "circle" => (
-                8.0,
-                vec![
-                    Segment::Arc { t0: 1.0, t1: 5.0, centre: p3(0.0, 0.5), radius: 0.5, from: -PI / 2.0, to: PI },
-                    Segment::Move { t0: 5.0, t1: 7.0, from: p3(-0.5, 0.5), to: Vector3::zeros() },
-                ],
-            ),
-            // 5. Takeoff to Z = 10 m within 4 s, hover 1 s, then a zigzag descent to 5 m
-            //    within 4 s, X going back and forth by 0.25 m; 15 s in all.
-            "takeoff-descent" => (15.0, {
-                let mut s = moves(&[(0.5, 0.0, 0.0), (4.5, 0.0, 10.0)]);
-                s.push(Segment::Zigzag {
-                    t0: 5.5,
-                    t1: 9.5,
-                    start: p3(0.0, 10.0),
-                    drop: 5.0,
-                    swings: vec![0.25, -0.25, 0.25, 0.0],
-                });
-                s
-            }),
-            // 6. Forward flight: accelerate to a sustained 10 m/s at constant height. MODEL.md
-            //    says about 15 s; 25 s shows the steady state (speed, height and pitch settled).
-            "forward" => return Ok(Self::cruise("forward", 1.0, 7.0, 10.0, 25.0)),
-            // 7. A turn: hover 1 s, then to a point 2 m to the left (world +Y, 90 deg off the
-            //    heading) by t = 5 s, and hold it until t = 10 s. Flying it needs steering.
-            "turn" => (
-                10.0,
-                vec![Segment::Move { t0: 1.0, t1: 5.0, from: Vector3::zeros(), to: Vector3::new(0.0, 2.0, 0.0) }],
-            ),
-            other => {
-                return Err(Error::Invalid(format!(
-                    "maneuver {other:?} is not one of {}",
-                    MANEUVERS.map(|m| format!("{m:?}")).join(", ")
-                )))
-            }
-        };
-        Ok(Maneuver { name: name.to_owned(), duration, segments })
+    /// The maneuver `name` of `duration` (s): the chain of `segments`.
+    pub(crate) fn from_segments(name: &str, duration: f64, segments: Vec<Segment>) -> Self {
+        Maneuver { name: name.to_owned(), duration, segments }
     }
 
     /// Forward flight: hover at the origin until `t0`, then along +X, the speed rising to
@@ -359,11 +302,11 @@ fn parse_csv(text: &str) -> Result<Vec<Waypoint>, String> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Velocity and acceleration are the derivatives of position, everywhere.
-    fn check_smooth(m: &Maneuver) {
+    pub(crate) fn check_smooth(m: &Maneuver) {
         let h = 1e-5;
         let mut t = 0.0;
         while t < m.duration {
@@ -374,34 +317,6 @@ mod tests {
             assert!((acc - b.acceleration).norm() < 1e-3 * (1.0 + b.acceleration.norm()), "{} a at {t}", m.name);
             t += 0.0123;
         }
-    }
-
-    #[test]
-    fn every_builtin_starts_at_rest_at_the_origin_and_is_smooth() {
-        for name in MANEUVERS {
-            let m = Maneuver::builtin(name).unwrap();
-            assert_eq!(m.reference(0.0), Reference::at_rest(Vector3::zeros()), "{name}");
-            check_smooth(&m);
-        }
-    }
-
-    #[test]
-    fn the_maneuvers_go_where_the_thesis_says() {
-        let line = Maneuver::builtin("line").unwrap();
-        assert!((line.reference(3.0).position - p3(1.0, 1.0)).norm() < 1e-12);
-        assert!(line.reference(6.5).position.norm() < 1e-12);
-        let td = Maneuver::builtin("takeoff-descent").unwrap();
-        assert!((td.reference(4.5).position.z - 10.0).abs() < 1e-12);
-        assert!((td.reference(12.0).position.z - 5.0).abs() < 1e-12);
-        let fwd = Maneuver::builtin("forward").unwrap();
-        assert!((fwd.reference(10.0).velocity.x - 10.0).abs() < 1e-12);
-        let turn = Maneuver::builtin("turn").unwrap();
-        assert!((turn.reference(5.0).position - Vector3::new(0.0, 2.0, 0.0)).norm() < 1e-12);
-        let circle = Maneuver::builtin("circle").unwrap();
-        for t in [1.5, 2.5, 3.5, 4.5] {
-            assert!(((circle.reference(t).position - p3(0.0, 0.5)).norm() - 0.5).abs() < 1e-12);
-        }
-        assert!(Maneuver::builtin("loop").unwrap_err().to_string().contains("\"square\""));
     }
 
     #[test]

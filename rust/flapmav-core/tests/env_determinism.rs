@@ -64,7 +64,7 @@ fn the_mim_baseline_through_the_env_hovers() {
 
 #[test]
 fn thread_count_does_not_change_results() {
-    let cfg = EnvConfig { task: Task::RandomWaypoints, gust_force_N: 1e-3, ..EnvConfig::default() };
+    let cfg = EnvConfig { task: Task::of("RandomWaypoints"), gust_force_N: 1e-3, ..EnvConfig::default() };
     // More environments than one thread takes (32), so that 2 and 3 threads split them.
     let n = 70;
     let run = |threads| {

@@ -506,7 +506,7 @@ proptest! {
     fn env_step_arbitrary(n in 1usize..4, scfm in any::<bool>(), seeds in proptest::collection::vec(any::<Option<u64>>(), 0..5),
                           actions in proptest::collection::vec(proptest::collection::vec(nasty_f32(), 0..24), 1..6),
                           threads in prop_oneof![Just(0usize), Just(1), Just(3), Just(usize::MAX)],
-                          autoreset in 0usize..3, task in 0usize..8, cycles in 1u32..3) {
+                          autoreset in 0usize..3, task in 0usize..flapmav_core::env::Task::ALL.len(), cycles in 1u32..3) {
         let cfg = EnvConfig {
             actuation: if scfm { flapmav_core::env::Actuation::Scfm } else { flapmav_core::env::Actuation::Impedance },
             task: flapmav_core::env::Task::ALL[task],

@@ -2,11 +2,11 @@
 
 use std::collections::HashMap;
 
-use flapmav_core::control::Controller;
+use flapmav_core::control::{Controller, CONTROLLERS};
 use flapmav_core::env::{
-    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, Task, BASELINE_ACTUATION, DEPRECATED_NAMES, ENV_VERSION,
-    INFO_FIELDS, OBS_DIM, OBS_FIELDS,
+    Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, DEPRECATED_NAMES, ENV_VERSION, INFO_FIELDS, OBS_DIM, OBS_FIELDS,
 };
+use flapmav_core::task::Task;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -194,13 +194,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PyEnvConfig>()?;
     m.add_class::<PyBatchEnv>()?;
-    m.add("TASKS", Task::ALL.map(Task::name).to_vec())?;
+    m.add("TASKS", Task::NAMES.to_vec())?;
     m.add("ENV_VERSION", ENV_VERSION)?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_FIELDS", conv::spans(py, &OBS_FIELDS)?)?;
     m.add("INFO_FIELDS", info_fields(py)?)?;
     m.add("AUTORESET_MODES", Autoreset::ALL.map(|(name, _)| name).to_vec())?;
-    m.add("BASELINE_ACTUATION", BASELINE_ACTUATION.map(|(c, a)| (c, a.name())).to_vec())?;
+    m.add("BASELINE_ACTUATION", CONTROLLERS.iter().map(|c| (c.name, c.actuation.name())).collect::<Vec<_>>())?;
     m.add("DEPRECATED_ENV_NAMES", DEPRECATED_NAMES.to_vec())?;
     Ok(())
 }

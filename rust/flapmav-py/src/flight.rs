@@ -1,8 +1,9 @@
 //! Flights of the baseline controllers, their gains and limits, and the maneuvers.
 
-use flapmav_core::control::{FlightConfig, BASELINES};
+use flapmav_core::control::{FlightConfig, CONTROLLERS};
 use flapmav_core::flight::LOG_COLUMNS;
-use flapmav_core::maneuver::{Maneuver, Reference, MANEUVERS};
+use flapmav_core::maneuver::{Maneuver, Reference};
+use flapmav_core::task::MANEUVERS;
 use flapmav_core::{Error, Record};
 use numpy::PyArray1;
 use pyo3::prelude::*;
@@ -113,7 +114,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(maneuver_reference, m)?)?;
     m.add_function(wrap_pyfunction!(fly, m)?)?;
     m.add("MANEUVERS", MANEUVERS.to_vec())?;
-    m.add("CONTROLLERS", BASELINES.to_vec())?;
+    m.add("CONTROLLERS", CONTROLLERS.iter().map(|c| c.name).collect::<Vec<_>>())?;
     m.add("MAX_DURATION_S", flapmav_core::flight::MAX_DURATION_S)?;
     m.add("LOG_COLUMNS", conv::column_table(py, &LOG_COLUMNS)?)?;
     m.add("REFERENCE_COLUMNS", conv::column_table(py, Reference::COLUMNS)?)?;

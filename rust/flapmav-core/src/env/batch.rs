@@ -12,7 +12,7 @@ use crate::average::{stroke_average, WingCommand};
 use crate::control::{baseline_trimmed, Controller, FlightConfig};
 use crate::error::Error;
 use crate::fields::Table;
-use crate::maneuver::{Maneuver, Waypoint};
+use crate::maneuver::Maneuver;
 use crate::parallel::{map_parts, Split};
 use crate::params::Params;
 use crate::stroke::Stroke;
@@ -20,7 +20,7 @@ use crate::trim::trim;
 use crate::vehicle::{step_each_part, CycleCommand, CyclePart, Disturbance, VehicleState};
 use crate::wing::ImpedanceCommand;
 
-use super::config::{Autoreset, EnvConfig, Task};
+use super::config::{Autoreset, EnvConfig};
 
 /// A thread steps whole multiples of this many environments: one lane group, so that groups
 /// stay whole and a batch of 16 already uses two threads (the pool's threads wait for work,
@@ -119,36 +119,6 @@ fn normal3(rng: &mut StdRng, std: f64) -> Vector3<f64> {
     Vector3::new(normal(rng), normal(rng), normal(rng)) * std
 }
 
-/// A random reference for RandomWaypoints, drawn from `rng`:
-/// - three episodes in four, a smooth 3-D path: 3 to 5 rest-to-rest waypoints within X, Y in
-///   [-1.5, 1.5] m and Z in [0, 1.5] m, and home at the end, each leg lasting 1 to 2 s plus
-///   1 s per metre (peak accelerations up to about 1.5 m/s^2, the square's is 1.4). A
-///   waypoint to the side needs a turn or a roll, as the Turn maneuver does;
-/// - one in four, a dash: hover for 1 s, then forward flight along +X to a speed uniform in
-///   [2, 10] m/s, reached over 0.6 s per m/s (the Forward maneuver's 10 m/s in 6 s) and held
-///   for 3 to 8 s.
-fn random_path(rng: &mut StdRng) -> Maneuver {
-    if rng.gen_range(0..4) == 0 {
-        let speed = rng.gen_range(2.0..=10.0);
-        let reached = 1.0 + 0.6 * speed;
-        return Maneuver::cruise("random-dash", 1.0, reached, speed, reached + rng.gen_range(3.0..8.0));
-    }
-    let n = rng.gen_range(3..=5);
-    let (mut t, mut at) = (0.5, Vector3::zeros());
-    let mut points = Vec::with_capacity(n + 1);
-    for i in 0..=n {
-        let to = if i < n {
-            Vector3::new(rng.gen_range(-1.5..1.5), rng.gen_range(-1.5..1.5), rng.gen_range(0.0..1.5))
-        } else {
-            Vector3::zeros()
-        };
-        t += rng.gen_range(1.0..2.0) + (to - at).norm();
-        points.push(Waypoint { t, x: to.x, y: to.y, z: to.z });
-        at = to;
-    }
-    Maneuver::from_waypoints("random-waypoints", &points).expect("the random path is well formed")
-}
-
 impl BatchEnv {
     /// `n` environments of `cfg` on the vehicle `params`, with the limits and baseline
     /// gains of `flight`. Each sub-environment starts unseeded (from OS entropy) until a
@@ -177,10 +147,8 @@ impl BatchEnv {
             WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: Stroke::nominal(&params) };
         let p_hover = 2.0 * stroke_average(&params, &hover)?.stroke_power_W;
         let start = VehicleState::hovering(&params, k_op)?;
-        let maneuver = match cfg.task.maneuver_name() {
-            Some(name) => Maneuver::builtin(name)?,
-            None => random_path(&mut StdRng::seed_from_u64(0)),
-        };
+        // Until the first reset: the task's maneuver, or a path drawn from seed 0.
+        let maneuver = cfg.task.spec().reference(&mut StdRng::seed_from_u64(0));
         let slot = Slot {
             state: start.clone(),
             maneuver,
@@ -446,8 +414,8 @@ impl BatchEnv {
     }
 }
 
-/// A fresh episode: the periodic hover start with random offsets, a new path for
-/// RandomWaypoints, and new steady disturbances.
+/// A fresh episode: the periodic hover start with random offsets, a new path for a task that
+/// draws one per episode (RandomWaypoints), and new steady disturbances.
 fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
     let rng = &mut slot.rng;
     let mut s = start.clone();
@@ -460,8 +428,8 @@ fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
     s.mean_velocity += dv;
     let pitch = if cfg.init_pitch > 0.0 { rng.gen_range(-cfg.init_pitch..=cfg.init_pitch) } else { 0.0 };
     s.attitude = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::y_axis(), pitch) * s.attitude;
-    if cfg.task == Task::RandomWaypoints {
-        slot.maneuver = random_path(rng);
+    if cfg.task.spec().is_random() {
+        slot.maneuver = cfg.task.spec().reference(rng);
     }
     slot.steady =
         Disturbance { force: normal3(rng, cfg.disturbance_force_N), torque: normal3(rng, cfg.disturbance_torque_Nm) };
@@ -484,33 +452,5 @@ mod tests {
             let e = r.unwrap_err().to_string();
             assert_eq!(e, format!("num_envs = {n} is outside the allowed range [1, {MAX_ENVS}]"));
         }
-    }
-
-    #[test]
-    fn random_paths_are_three_dimensional_gentle_and_sometimes_dashes() {
-        let mut rng = StdRng::seed_from_u64(7);
-        let (mut dashes, mut lateral) = (0, 0);
-        for _ in 0..400 {
-            let m = random_path(&mut rng);
-            let steps = (m.duration / 0.01) as usize;
-            let refs: Vec<_> = (0..=steps).map(|i| m.reference(i as f64 * 0.01)).collect();
-            let peak_accel = refs.iter().map(|r| r.acceleration.norm()).fold(0.0, f64::max);
-            let top_speed = refs.iter().map(|r| r.velocity.norm()).fold(0.0, f64::max);
-            let widest = refs.iter().map(|r| r.position.y.abs()).fold(0.0, f64::max);
-            // The Forward maneuver's peak is 1.875 * 10 m/s / 6 s = 3.125 m/s^2, a dash's too.
-            let most = if m.name == "random-dash" { 3.13 } else { 1.6 };
-            assert!(peak_accel < most, "{}: peak acceleration {peak_accel} m/s^2", m.name);
-            if m.name == "random-dash" {
-                dashes += 1;
-                assert!((2.0..=10.0 + 1e-9).contains(&top_speed), "dash at {top_speed} m/s");
-                assert_eq!(widest, 0.0);
-            } else {
-                assert!(top_speed < 2.0, "a waypoint path at {top_speed} m/s");
-                assert!(refs.last().unwrap().position.norm() < 1e-12, "the path ends at home");
-                lateral += usize::from(widest > 0.5);
-            }
-        }
-        assert!((70..130).contains(&dashes), "{dashes} dashes in 400");
-        assert!(lateral > 200, "only {lateral} of the waypoint paths go 0.5 m to the side");
     }
 }

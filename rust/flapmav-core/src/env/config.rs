@@ -1,23 +1,14 @@
 //! The settings of an environment: one field table (meaning, unit, default and range of
-//! every setting, written once), and the choices the settings name.
+//! every setting, written once), and the choices the settings name: the task (a row of the
+//! task registry, [`crate::task`], re-exported here), the actuation (the controllers', in
+//! [`crate::control`], re-exported here) and the autoreset mode.
 
 use std::f64::consts::PI;
 
-use serde::{Deserialize, Serialize};
-
+pub use crate::control::Actuation;
 use crate::error::{Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
-
-/// What the agent commands (the action layouts are in [`super::spaces`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Actuation {
-    /// Both wings' log10 k_rot and psi0, and beta_phi: the stroke stays nominal.
-    Impedance,
-    /// omega, both wings' delta, and beta_phi; k_rot = k_op and psi0 = 0. omega is shared
-    /// by both wings so that they stay in phase (the vehicle steps whole common cycles).
-    Scfm,
-}
+pub use crate::task::Task;
 
 /// The version of every environment, the `-v<N>` of its id. It goes up whenever an
 /// environment returns something else for the same seed and actions:
@@ -42,85 +33,12 @@ pub enum Actuation {
 ///   0.5); the energy term counts the energy above hover's (0 while hovering), so that a
 ///   large energy weight does not make ending an episode early pay; RandomWaypoints flies 3-D paths that need turns (Y no
 ///   longer 0) and, one episode in four, a dash: forward flight to 2-10 m/s.
+///
+/// A new task (a row of [`crate::task::TASKS`]) is a new environment id that leaves the
+/// others' returns alone: it does not change the version.
 pub const ENV_VERSION: u32 = 4;
 
-/// Which reference the episodes fly.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Task {
-    /// Hover at the origin.
-    Hover,
-    /// The 1 m square.
-    Square,
-    /// The line of slope 1.
-    Line,
-    /// The partial circle.
-    Circle,
-    /// Takeoff to 10 m and the zigzag descent.
-    TakeoffDescent,
-    /// Forward flight to 10 m/s.
-    Forward,
-    /// The turn to a point 2 m to the side.
-    Turn,
-    /// A new random smooth path every episode.
-    RandomWaypoints,
-}
-
-checked_by_serde!(Actuation, Task);
-
-impl Actuation {
-    /// Its name, as in configs: "impedance" or "scfm".
-    pub fn name(self) -> &'static str {
-        match self {
-            Actuation::Impedance => "impedance",
-            Actuation::Scfm => "scfm",
-        }
-    }
-}
-
-impl Task {
-    /// Every task, in the order of the environment ids.
-    pub const ALL: [Task; 8] = [
-        Task::Hover,
-        Task::Square,
-        Task::Line,
-        Task::Circle,
-        Task::TakeoffDescent,
-        Task::Forward,
-        Task::Turn,
-        Task::RandomWaypoints,
-    ];
-
-    /// Its name, as in the environment ids (`FlapMAV-<name>-v<ENV_VERSION>`) and in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Task::Hover => "Hover",
-            Task::Square => "Square",
-            Task::Line => "Line",
-            Task::Circle => "Circle",
-            Task::TakeoffDescent => "TakeoffDescent",
-            Task::Forward => "Forward",
-            Task::Turn => "Turn",
-            Task::RandomWaypoints => "RandomWaypoints",
-        }
-    }
-
-    /// The built-in maneuver of a task, if it has one.
-    pub fn maneuver_name(self) -> Option<&'static str> {
-        Some(match self {
-            Task::Hover => "hover",
-            Task::Square => "square",
-            Task::Line => "line",
-            Task::Circle => "circle",
-            Task::TakeoffDescent => "takeoff-descent",
-            Task::Forward => "forward",
-            Task::Turn => "turn",
-            Task::RandomWaypoints => return None,
-        })
-    }
-}
-
-/// Which actuation each baseline controller flies through the environment.
-pub const BASELINE_ACTUATION: [(&str, Actuation); 2] = [("mim", Actuation::Impedance), ("scfm", Actuation::Scfm)];
+checked_by_serde!(Actuation);
 
 /// How a vector of environments resets finished episodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -156,8 +74,7 @@ field_table! {
     #[allow(non_snake_case)]
     pub struct EnvConfig, table ENV_FIELDS;
     /// The task: which reference the episodes fly.
-    task: Task = Task::Hover, "1",
-        Range::OneOf("\"Hover\", \"Square\", \"Line\", \"Circle\", \"TakeoffDescent\", \"Forward\", \"Turn\", \"RandomWaypoints\"");
+    task: Task = Task::HOVER, "1", Task::RANGE;
     /// What the action commands: "impedance" (k_rot, psi0, beta_phi) or "scfm" (omega, delta, beta_phi).
     actuation: Actuation = Actuation::Impedance, "1", Range::OneOf("\"impedance\", \"scfm\"");
     /// Stroke cycles per step: one action is held this long.
@@ -276,7 +193,7 @@ mod tests {
         for t in Task::ALL {
             assert_eq!(serde_json::to_value(t).unwrap(), serde_json::Value::String(t.name().into()));
         }
-        for (_, a) in BASELINE_ACTUATION {
+        for a in crate::control::CONTROLLERS.iter().map(|c| c.actuation) {
             assert_eq!(serde_json::to_value(a).unwrap(), serde_json::Value::String(a.name().into()));
         }
     }

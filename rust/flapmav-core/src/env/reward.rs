@@ -92,26 +92,66 @@ const fn field(
     InfoField { name, unit, kind, episode, doc, get }
 }
 
+/// One term of the reward: a row of [`REWARD_TERMS`].
+#[derive(Clone, Copy, Debug)]
+pub struct RewardTerm {
+    /// The field of [`StepInfo`] that reports it, and its key in Python's `info`.
+    pub name: &'static str,
+    /// The settings of [`EnvConfig`] it reads: its weights and scales.
+    pub settings: &'static [&'static str],
+    /// Its value per step, as text: the doc of its entry of [`INFO_FIELDS`] (the
+    /// [`StepInfo`] field's doc says the same, held to it by a test).
+    pub formula: &'static str,
+    /// What it is for, in a line.
+    pub doc: &'static str,
+    /// Its value in an info.
+    pub get: fn(&StepInfo) -> f64,
+}
+
+/// The terms of the reward, in the order of [`StepInfo::reward`]'s sum (MODEL.md §4 for the
+/// energy E_step; P_hover is the hover power of both wings at k_op).
+pub const REWARD_TERMS: [RewardTerm; 4] = [
+    RewardTerm {
+        name: "reward_alive",
+        settings: &["w_alive"],
+        formula: "w_alive, or 0 on the step that loses control",
+        doc: "what a step under control earns",
+        get: |i| i.reward_alive,
+    },
+    RewardTerm {
+        name: "reward_position",
+        settings: &["w_position", "position_scale_m", "w_precision", "precision_scale_m", "max_error_m"],
+        formula: "-w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m)), e = min(|p - p_ref|, max_error_m)",
+        doc: "two kernels: the coarse one pulls the vehicle back from afar, the fine one makes centimetres count",
+        get: |i| i.reward_position,
+    },
+    RewardTerm {
+        name: "reward_velocity",
+        settings: &["w_velocity", "velocity_scale_mps"],
+        formula: "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))",
+        doc: "the velocity error against the reference's",
+        get: |i| i.reward_velocity,
+    },
+    RewardTerm {
+        name: "reward_energy",
+        settings: &["w_energy"],
+        formula: "-w_energy (E_step / (P_hover dt) - 1)",
+        doc: "the energy above hover's (MODEL.md §4): 0 while hovering",
+        get: |i| i.reward_energy,
+    },
+];
+
+/// The entry of [`INFO_FIELDS`] of a reward term: its doc is the term's formula.
+const fn term_field(t: &RewardTerm) -> InfoField {
+    field(t.name, "1", Kind::Float, false, t.formula, t.get)
+}
+
 /// The fields of [`StepInfo`], in the order of [`StepInfo::values`].
 pub const INFO_FIELDS: [InfoField; 11] = [
-    field("reward_alive", "1", Kind::Float, false, "w_alive, or 0 on the step that loses control", |i| i.reward_alive),
-    field(
-        "reward_position",
-        "1",
-        Kind::Float,
-        false,
-        "-w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e / precision_scale_m)), e = min(|p - p_ref|, max_error_m)",
-        |i| i.reward_position,
-    ),
-    field(
-        "reward_velocity",
-        "1",
-        Kind::Float,
-        false,
-        "-w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))",
-        |i| i.reward_velocity,
-    ),
-    field("reward_energy", "1", Kind::Float, false, "-w_energy (E_step / (P_hover dt) - 1)", |i| i.reward_energy),
+    term_field(&REWARD_TERMS[0]),
+    term_field(&REWARD_TERMS[1]),
+    term_field(&REWARD_TERMS[2]),
+    term_field(&REWARD_TERMS[3]),
     field("energy_J", "J", Kind::Float, false, "energy of the step (MODEL.md §4)", |i| i.energy_J),
     field("tracking_error_m", "m", Kind::Float, false, "|p - p_ref| at the end of the step", |i| i.tracking_error_m),
     field("time_s", "s", Kind::Float, false, "flight time at the end of the step", |i| i.time_s),
@@ -144,7 +184,7 @@ impl StepInfo {
         Ok(())
     }
 
-    /// The reward: the sum of the four terms.
+    /// The reward: the sum of the four terms ([`REWARD_TERMS`]).
     pub fn reward(&self) -> f64 {
         self.reward_alive + self.reward_position + self.reward_velocity + self.reward_energy
     }
@@ -222,6 +262,41 @@ mod tests {
         assert_eq!(keys, INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect::<Vec<_>>());
         let info = StepInfo { episode_steps: 7, lost_control: true, ..StepInfo::default() };
         assert_eq!((info.values()[7], info.values()[9]), (1.0, 7.0));
+    }
+
+    #[test]
+    fn the_reward_terms_are_the_reward_and_their_formulas_its_docs() {
+        let info = StepInfo {
+            reward_alive: 2.0,
+            reward_position: -0.3,
+            reward_velocity: -0.07,
+            reward_energy: 0.11,
+            ..StepInfo::default()
+        };
+        assert_eq!(REWARD_TERMS.iter().map(|t| (t.get)(&info)).sum::<f64>(), info.reward());
+        let settings: Vec<&str> = super::super::ENV_FIELDS.iter().map(|f| f.name).collect();
+        // The docs of StepInfo's fields, from this file: each term's starts with its formula.
+        let source = include_str!("reward.rs");
+        let block = source.split("pub struct StepInfo {").nth(1).and_then(|b| b.split("\n}").next()).unwrap();
+        let mut doc = String::new();
+        let mut docs = std::collections::HashMap::new();
+        for line in block.lines().map(str::trim) {
+            if let Some(text) = line.strip_prefix("///") {
+                doc = format!("{doc} {}", text.trim()).trim().to_owned();
+            } else if let Some(field) = line.strip_prefix("pub ").and_then(|l| l.split(':').next()) {
+                docs.insert(field.to_owned(), std::mem::take(&mut doc));
+            }
+        }
+        let env_docs = include_str!("../env.rs");
+        for (t, f) in REWARD_TERMS.iter().zip(&INFO_FIELDS) {
+            assert_eq!((f.name, f.doc, f.kind), (t.name, t.formula, Kind::Float));
+            assert!(docs[t.name].starts_with(t.formula), "StepInfo::{}: {:?} != {:?}", t.name, docs[t.name], t.formula);
+            for s in t.settings {
+                assert!(settings.contains(s), "{}: {s} is not a setting", t.name);
+                assert!(env_docs.contains(s), "the env docs' formula does not name {s}");
+            }
+            assert!(!t.doc.is_empty() && !t.doc.contains('\n'));
+        }
     }
 
     #[test]
