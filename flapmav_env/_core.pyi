@@ -13,6 +13,7 @@ __all__ = [
     "AUTORESET_MODES",
     "BASELINE_ACTUATION",
     "CONTROLLERS",
+    "CONTROLLER_TABLE",
     "CYCLE_RESPONSE_FIELDS",
     "DEPRECATED_ENV_NAMES",
     "ENV_VERSION",
@@ -25,9 +26,11 @@ __all__ = [
     "OBS_DIM",
     "OBS_FIELDS",
     "REFERENCE_COLUMNS",
+    "REWARD_TERMS",
     "SIN_COS_PER_SUBSTEP",
     "STATE_FIELDS",
     "TASKS",
+    "TASK_TABLE",
     "BatchEnv",
     "EnvConfig",
     "FlightConfig",
@@ -49,13 +52,16 @@ __all__ = [
 __version__: str
 MANEUVERS: list[str]
 CONTROLLERS: list[str]
+CONTROLLER_TABLE: list[dict[str, Any]]
 MAX_DURATION_S: float
 TASKS: list[str]
+TASK_TABLE: list[dict[str, Any]]
 ENV_VERSION: int
 AUTORESET_MODES: list[str]
 BASELINE_ACTUATION: list[tuple[str, str]]
 DEPRECATED_ENV_NAMES: list[tuple[str, str]]
 INFO_FIELDS: list[dict[str, Any]]
+REWARD_TERMS: list[dict[str, Any]]
 OBS_DIM: int
 OBS_FIELDS: list[dict[str, Any]]
 STATE_FIELDS: list[dict[str, Any]]

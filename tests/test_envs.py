@@ -208,6 +208,34 @@ def test_every_task_is_registered_at_the_classes():
     assert isinstance(gym.make("FlapMAV-Line-v4").unwrapped, fm.FlapMavEnv)
 
 
+def test_the_core_registries_agree_with_the_name_lists():
+    core = fm._core
+    assert [t["name"] for t in core.TASK_TABLE] == core.TASKS == list(TASKS)
+    assert [t["maneuver"] for t in core.TASK_TABLE if not t["random"]] == core.MANEUVERS
+    for t in core.TASK_TABLE:
+        assert set(t) == {"name", "maneuver", "duration_s", "doc", "random"} and t["doc"]
+        assert t["random"] == (t["maneuver"] is None) == (t["duration_s"] is None)
+        batch = core.BatchEnv(1, core.EnvConfig(task=t["name"]), params=None, flight=None, autoreset="disabled")
+        if not t["random"]:
+            assert core.maneuver_reference(t["maneuver"], np.zeros(1))[1] == t["duration_s"] == batch.duration(0)
+    assert [c["name"] for c in core.CONTROLLER_TABLE] == core.CONTROLLERS
+    assert [(c["name"], c["actuation"]) for c in core.CONTROLLER_TABLE] == core.BASELINE_ACTUATION
+    sections = fm.config.FlightConfig().to_dict()
+    for c in core.CONTROLLER_TABLE:
+        assert set(c) == {"name", "actuation", "gains", "doc"} and c["doc"] and set(c["gains"]) <= set(sections)
+    # The reward's terms are the first fields of the info, their formulas its docs, and they
+    # add up to the reward.
+    terms = core.REWARD_TERMS
+    assert [t["name"] for t in terms] == [f["name"] for f in core.INFO_FIELDS[: len(terms)]]
+    assert [t["formula"] for t in terms] == [f["doc"] for f in core.INFO_FIELDS[: len(terms)]]
+    settings = {f["name"] for f in fm.config.EnvConfig.fields()}
+    assert all(set(t) == {"name", "settings", "formula", "doc"} and set(t["settings"]) <= settings for t in terms)
+    env = fm.FlapMavEnv("Square", duration_s=0.2)
+    env.reset(seed=1)
+    _, reward, _, _, info = env.step(np.full(5, 0.3, np.float32))
+    assert reward == sum(info[t["name"]] for t in terms)
+
+
 def test_the_docstring_tables_are_made_from_the_core_layouts():
     import flapmav_env.envs as envs
 

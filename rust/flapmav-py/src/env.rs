@@ -5,8 +5,9 @@ use std::collections::HashMap;
 use flapmav_core::control::{Controller, CONTROLLERS};
 use flapmav_core::env::{
     Autoreset, BatchEnv, EnvConfig, StepInfo, StepOut, DEPRECATED_NAMES, ENV_VERSION, INFO_FIELDS, OBS_DIM, OBS_FIELDS,
+    REWARD_TERMS,
 };
-use flapmav_core::task::Task;
+use flapmav_core::task::{Task, TASKS};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -189,16 +190,43 @@ fn info_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
         .collect()
 }
 
+/// The task table: per task its name, the built-in maneuver it flies (None when it draws a
+/// path per episode), its default duration (s; None likewise), its doc, and whether it draws
+/// a new path every episode.
+fn task_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    TASKS
+        .iter()
+        .map(|t| {
+            conv::py_dict!(py, "name" => t.name, "maneuver" => t.maneuver_name(), "duration_s" => t.duration_s(),
+                "doc" => t.doc, "random" => t.is_random())
+        })
+        .collect()
+}
+
+/// The reward's terms: per term its name (its key in `info`), the settings it reads, its
+/// formula and its doc.
+fn reward_terms(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    REWARD_TERMS
+        .iter()
+        .map(|t| {
+            conv::py_dict!(py, "name" => t.name, "settings" => t.settings.to_vec(), "formula" => t.formula,
+                "doc" => t.doc)
+        })
+        .collect()
+}
+
 /// Registers this domain's classes and constants.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<PyEnvConfig>()?;
     m.add_class::<PyBatchEnv>()?;
     m.add("TASKS", Task::NAMES.to_vec())?;
+    m.add("TASK_TABLE", task_table(py)?)?;
     m.add("ENV_VERSION", ENV_VERSION)?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_FIELDS", conv::spans(py, &OBS_FIELDS)?)?;
     m.add("INFO_FIELDS", info_fields(py)?)?;
+    m.add("REWARD_TERMS", reward_terms(py)?)?;
     m.add("AUTORESET_MODES", Autoreset::ALL.map(|(name, _)| name).to_vec())?;
     m.add("BASELINE_ACTUATION", CONTROLLERS.iter().map(|c| (c.name, c.actuation.name())).collect::<Vec<_>>())?;
     m.add("DEPRECATED_ENV_NAMES", DEPRECATED_NAMES.to_vec())?;

@@ -107,6 +107,18 @@ fn fly<'py>(
     Ok((m.name, conv::serde_to_py(py, &log.summary)?, conv::columns(py, &LOG_COLUMNS, &log.samples)?))
 }
 
+/// The controller table: per baseline controller its name, the actuation it flies through an
+/// environment, the flight config's sections that hold its gains, and its doc.
+fn controller_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    CONTROLLERS
+        .iter()
+        .map(|c| {
+            conv::py_dict!(py, "name" => c.name, "actuation" => c.actuation.name(), "gains" => c.gains.to_vec(),
+                "doc" => c.doc)
+        })
+        .collect()
+}
+
 /// Registers this domain's classes and functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -115,6 +127,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fly, m)?)?;
     m.add("MANEUVERS", MANEUVERS.to_vec())?;
     m.add("CONTROLLERS", CONTROLLERS.iter().map(|c| c.name).collect::<Vec<_>>())?;
+    m.add("CONTROLLER_TABLE", controller_table(py)?)?;
     m.add("MAX_DURATION_S", flapmav_core::flight::MAX_DURATION_S)?;
     m.add("LOG_COLUMNS", conv::column_table(py, &LOG_COLUMNS)?)?;
     m.add("REFERENCE_COLUMNS", conv::column_table(py, Reference::COLUMNS)?)?;
