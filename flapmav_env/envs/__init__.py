@@ -64,13 +64,16 @@ index  name     meaning                                       unit   at -1      
 The commands reach the wings through the 10 Hz filters inside the cycle. An action
 outside [-1, 1], or not finite, is an error (no silent clipping).
 
-Reward per step, every term reported in ``info`` under its name::
+Reward per step, every term reported in ``info`` under its name (from the core's
+``REWARD_TERMS``)::
 
-    reward = w_alive                                                   (reward_alive; 0 when control is lost)
-           - w_position  * (1 - exp(-e / position_scale_m))            (reward_position: both kernels,
-           - w_precision * (1 - exp(-e / precision_scale_m))            e = min(|p - p_ref|, max_error_m))
-           - w_velocity  * (1 - exp(-|v - v_ref| / velocity_scale_mps)) (reward_velocity)
-           - w_energy * (E_step / (P_hover * dt) - 1)                  (reward_energy)
+    reward = reward_alive + reward_position + reward_velocity + reward_energy
+
+    reward_alive    = w_alive, or 0 on the step that loses control
+    reward_position = -w_position (1 - exp(-e / position_scale_m)) - w_precision (1 - exp(-e /
+                      precision_scale_m)), e = min(|p - p_ref|, max_error_m)
+    reward_velocity = -w_velocity (1 - exp(-|v - v_ref| / velocity_scale_mps))
+    reward_energy   = -w_energy (E_step / (P_hover dt) - 1)
 
 The weights and scales are arguments (below). The position term has two kernels: the coarse
 one (25 cm) pulls the vehicle back from afar, the fine one (2 cm) makes centimetres count: a

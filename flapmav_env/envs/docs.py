@@ -4,6 +4,7 @@ layouts and field tables; a test holds the package docstring to them."""
 from __future__ import annotations
 
 import math
+import textwrap
 
 from .. import _core
 from .config import EnvConfig, rst_table
@@ -48,6 +49,18 @@ def action_table(actuation: str) -> str:
     return rst_table(("index", "name", "meaning", "unit", "at -1", "at 0", "at +1"), rows)
 
 
+def reward_table() -> str:
+    """The reward as a literal block: the sum of the core's ``REWARD_TERMS``, then each term's
+    formula (the one text of it, naming the settings it reads)."""
+    terms = _core.REWARD_TERMS
+    width = max(len(t["name"]) for t in terms)
+    lines = ["    reward = " + " + ".join(t["name"] for t in terms), ""]
+    for t in terms:
+        lead = f"    {t['name']:<{width}} = "
+        lines += textwrap.wrap(t["formula"], width=96, initial_indent=lead, subsequent_indent=" " * len(lead), break_on_hyphens=False)
+    return "\n".join(lines)
+
+
 def docstring_tables() -> dict[str, str]:
     """The tables of the package docstring, made from the core's layouts and field table."""
     return {
@@ -55,4 +68,5 @@ def docstring_tables() -> dict[str, str]:
         "impedance_table": action_table("impedance"),
         "scfm_table": action_table("scfm"),
         "arguments_table": arguments_table(),
+        "reward_table": reward_table(),
     }

@@ -15,8 +15,10 @@ import numpy as np
 
 from .. import _core
 
-#: The actuation each baseline controller flies through (from the core).
-ACTUATION: dict[str, str] = dict(_core.BASELINE_ACTUATION)
+#: The baseline controllers, in the order of the core's controller table.
+CONTROLLERS: tuple[str, ...] = tuple(c["name"] for c in _core.CONTROLLER_TABLE)
+#: The actuation each baseline controller flies through (the core's controller table).
+ACTUATION: dict[str, str] = {c["name"]: c["actuation"] for c in _core.CONTROLLER_TABLE}
 
 
 class BaselinePolicy:

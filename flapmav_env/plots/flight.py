@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..envs.policies import ACTUATION
 from . import pyplot
 
 if TYPE_CHECKING:
@@ -23,7 +24,7 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     h = flight.history
     t = h["t_s"]
     deg = 180.0 / math.pi
-    mim = flight.controller == "mim"
+    impedance = ACTUATION[flight.controller] == "impedance"  # else the stroke carries the commands
     fig, axes = plt.subplots(4, 2, figsize=(12, 10), constrained_layout=True)
     ax = axes.ravel()
     ax[0].plot(t, h["x_m"], label="X")
@@ -34,7 +35,7 @@ def plot_flight(flight: Flight, path: str | Path) -> Path:
     ax[1].set_ylabel("Z (m)")
     # A flight off the sagittal plane (steering) shows both wings and a top view.
     lateral = bool(np.ptp(h["y_ref_m"]) > 0 or np.ptp(h["y_m"]) > 1e-3)
-    if mim:
+    if impedance:
         ax[2].plot(t, h["cmd_psi0_r"] * deg, label="command, right" if lateral else "command")
         ax[2].plot(t, h["psi0_r"] * deg, label="filtered, right" if lateral else "filtered")
         if lateral:

@@ -38,13 +38,16 @@ from typing import Any
 
 import numpy as np
 
+from .. import _core
 from ..envs.config import EnvConfig
 from ..envs import FlapMavVectorEnv, flown_env_id, task_of
 from .flight import with_roll_loop
-from ..envs.policies import ACTUATION, BaselinePolicy
+from ..envs.policies import ACTUATION, CONTROLLERS, BaselinePolicy
 from .tables import write_csv, write_versions
 
-MANEUVER_TASKS = ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
+#: The tasks that fly a maneuver of their own (the core's task table: every row but the
+#: per-episode random paths), in the table's order.
+MANEUVER_TASKS: tuple[str, ...] = tuple(t["name"] for t in _core.TASK_TABLE if not t["random"])
 COLUMNS = (
     "maneuver",
     "agent",
@@ -95,9 +98,15 @@ def baseline_agent(controller: str, roll_loop: bool = False) -> Agent:
 
 
 def baseline_agents() -> list[Agent]:
-    """The hand-tuned agents every evaluation scores: MIM and SCFM as the thesis steers, and
-    MIM with its roll loop (the best hand-tuned flier of the turn)."""
-    return [baseline_agent("mim"), baseline_agent("mim", roll_loop=True), baseline_agent("scfm")]
+    """The hand-tuned agents every evaluation scores: every controller of the core's table
+    (MIM and SCFM as the thesis steers them), and after MIM, MIM with its roll loop (the
+    best hand-tuned flier of the turn)."""
+    agents = []
+    for controller in CONTROLLERS:
+        agents.append(baseline_agent(controller))
+        if controller == "mim":
+            agents.append(baseline_agent("mim", roll_loop=True))
+    return agents
 
 
 _DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}

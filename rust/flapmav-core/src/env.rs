@@ -21,19 +21,11 @@
 //! [-1, 1] and mapped onto the control ranges (MODEL.md §2.4, §6); the impedance commands and
 //! the bias reach the wings through the vehicle's 10 Hz filters, inside the cycle.
 //!
-//! Reward per step, the sum of the terms of [`REWARD_TERMS`] (each term's formula and the
-//! settings it reads, the source of the info's docs and of Python's), each reported:
-//!
-//! ```text
-//! w_alive - w_position  (1 - exp(-e / position_scale_m))
-//!         - w_precision (1 - exp(-e / precision_scale_m))
-//!         - w_velocity  (1 - exp(-|v - v_ref| / velocity_scale_mps))
-//!         - w_energy    (E_step / (P_hover dt) - 1),      e = min(|p - p_ref|, max_error_m),
-//! ```
-//!
-//! with E_step the energy of the step from the energy model of §4 (the benchmark tables'
-//! cost) and P_hover the hover power of both wings at k_op, so the energy term is 0 while
-//! hovering. The coarse position kernel (25 cm) pulls the vehicle back from afar, the fine one
+//! Reward per step: the sum of the terms of [`REWARD_TERMS`], each reported in the info under
+//! its name. Each row holds its term's formula and the settings it reads, the one text of the
+//! info's docs and of Python's tables (`flapmav_env.envs`). E_step is the energy of the step
+//! from the energy model of §4 (the benchmark tables' cost) and P_hover the hover power of
+//! both wings at k_op, so the energy term is 0 while hovering. The coarse position kernel (25 cm) pulls the vehicle back from afar, the fine one
 //! (2 cm) makes a centimetre cost 0.24 a step. The tracking penalties are bounded (by 1.7 with
 //! the defaults) and the energy term counts only the energy above hover's, so with the
 //! defaults a step under control is worth more than nothing unless it spends 15 % more than
