@@ -261,7 +261,8 @@ mod tests {
         };
         assert_eq!(keys, INFO_FIELDS.iter().map(|f| f.name.to_owned()).collect::<Vec<_>>());
         let info = StepInfo { episode_steps: 7, lost_control: true, ..StepInfo::default() };
-        assert_eq!((info.values()[7], info.values()[9]), (1.0, 7.0));
+        let at = |name: &str| INFO_FIELDS.iter().position(|f| f.name == name).unwrap();
+        assert_eq!((info.values()[at("lost_control")], info.values()[at("episode_steps")]), (1.0, 7.0));
     }
 
     #[test]
@@ -287,13 +288,12 @@ mod tests {
                 docs.insert(field.to_owned(), std::mem::take(&mut doc));
             }
         }
-        let env_docs = include_str!("../env.rs");
         for (t, f) in REWARD_TERMS.iter().zip(&INFO_FIELDS) {
             assert_eq!((f.name, f.doc, f.kind), (t.name, t.formula, Kind::Float));
             assert!(docs[t.name].starts_with(t.formula), "StepInfo::{}: {:?} != {:?}", t.name, docs[t.name], t.formula);
             for s in t.settings {
                 assert!(settings.contains(s), "{}: {s} is not a setting", t.name);
-                assert!(env_docs.contains(s), "the env docs' formula does not name {s}");
+                assert!(t.formula.contains(s), "{}: the formula does not name {s}", t.name);
             }
             assert!(!t.doc.is_empty() && !t.doc.contains('\n'));
         }
