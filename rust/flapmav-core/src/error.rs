@@ -82,6 +82,10 @@ pub enum Range {
     Open(f64, f64),
     /// Finite and between the two bounds, both included.
     Closed(f64, f64),
+    /// Finite, above the lower bound and at most the upper one: (lo, hi].
+    OpenClosed(f64, f64),
+    /// Finite, at least the lower bound and below the upper one: [lo, hi).
+    ClosedOpen(f64, f64),
     /// A whole number between the two bounds, both included. Whole-number settings are
     /// bounded above too, so that no accepted value makes a call run for hours.
     Whole(u32, u32),
@@ -98,6 +102,8 @@ impl Range {
                 Range::NonNegative => x >= 0.0,
                 Range::Open(lo, hi) => lo < x && x < hi,
                 Range::Closed(lo, hi) => lo <= x && x <= hi,
+                Range::OpenClosed(lo, hi) => lo < x && x <= hi,
+                Range::ClosedOpen(lo, hi) => lo <= x && x < hi,
                 Range::Whole(lo, hi) => f64::from(lo) <= x && x <= f64::from(hi),
                 Range::OneOf(_) => true,
             }
@@ -110,6 +116,8 @@ impl Range {
         match self {
             Range::Open(lo, hi) => Range::Open(round_deg(lo), round_deg(hi)),
             Range::Closed(lo, hi) => Range::Closed(round_deg(lo), round_deg(hi)),
+            Range::OpenClosed(lo, hi) => Range::OpenClosed(round_deg(lo), round_deg(hi)),
+            Range::ClosedOpen(lo, hi) => Range::ClosedOpen(round_deg(lo), round_deg(hi)),
             r => r,
         }
     }
@@ -126,6 +134,8 @@ impl fmt::Display for Range {
             Range::NonNegative => write!(f, "[0, inf)"),
             Range::Open(lo, hi) => write!(f, "({lo}, {hi})"),
             Range::Closed(lo, hi) => write!(f, "[{lo}, {hi}]"),
+            Range::OpenClosed(lo, hi) => write!(f, "({lo}, {hi}]"),
+            Range::ClosedOpen(lo, hi) => write!(f, "[{lo}, {hi})"),
             Range::Whole(lo, hi) => write!(f, "whole numbers in [{lo}, {hi}]"),
             Range::OneOf(choices) => write!(f, "one of {choices}"),
         }

@@ -1,6 +1,6 @@
 //! Field tables: the one place where a config's fields are declared, each with its meaning,
-//! unit, default and allowed range (the model's `Params` and the environments' `EnvConfig`
-//! use it). The struct, its
+//! unit, default and allowed range (the model's `Params`, the environments' `EnvConfig` and
+//! the studies' `SysidSetup` and `CouplingSetup` use it). The struct, its
 //! `Default`, its range checks, its docs and the table that Python reads are all generated
 //! from one declaration, so none of them can drift from the others.
 //!

@@ -24,7 +24,8 @@
 //! The modules, from the wing up: [`error`] (the validation vocabulary, a leaf) and
 //! [`fields`] (field tables and layouts); [`params`] (the one config), [`stroke`], [`aero`],
 //! [`wing`], [`energy`], [`average`], [`mod@trim`] and [`response`] (one wing, body fixed:
-//! held commands, and commands that change in time); [`vehicle`] (the
+//! held commands, and commands that change in time); [`study`] (the setups of the two
+//! studies that drive [`response`], thesis §5.3); [`vehicle`] (the
 //! 6-DoF body with both wings, and its lane kernel, built for the instruction set that
 //! [`simd`] detects), [`control`] (the MIM and SCFM baselines), [`maneuver`] (references)
 //! and [`flight`]; [`mod@env`] (N vehicles as RL environments); [`parallel`] (the one
@@ -56,6 +57,7 @@ pub mod params;
 pub mod response;
 pub mod simd;
 pub mod stroke;
+pub mod study;
 pub mod trim;
 pub mod vehicle;
 pub mod wing;
