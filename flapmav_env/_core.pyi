@@ -6,6 +6,8 @@ from the core's tables; tests/test_stubs.py holds these lists to the tables."""
 from os import PathLike
 from typing import Any, final
 
+from typing_extensions import Self, disjoint_base
+
 import numpy as np
 import numpy.typing as npt
 
@@ -29,10 +31,12 @@ __all__ = [
     "STATE_FIELDS",
     "TASKS",
     "BatchEnv",
+    "CouplingSetup",
     "EnvConfig",
     "FlightConfig",
     "Params",
     "StrokeAverages",
+    "SysidSetup",
     "Trim",
     "cycle_response",
     "fly",
@@ -178,6 +182,70 @@ def cycle_response(
 ) -> dict[str, npt.NDArray[np.float64]]: ...
 
 CYCLE_RESPONSE_FIELDS: list[dict[str, str]]
+
+# The studies' setups (flapmav_core::study), subclassed by flapmav_env.study.sysid.SysidSetup
+# and flapmav_env.study.coupling.CouplingSetup.
+@disjoint_base
+class SysidSetup:
+    """The setup of the system identification around hover (thesis §5.3.1). Defaults come from the Rust core."""
+
+    def __new__(
+        cls,
+        *,
+        delta_k_amplitude: float = ...,
+        psi0_amplitude: float = ...,
+        f_min_hz: float = ...,
+        f_max_hz: float = ...,
+        period_cycles: int = ...,
+        periods: int = ...,
+        lines: int = ...,
+        settle_cycles: int = ...,
+        seed: int = ...,
+    ) -> Self: ...
+    def replace(self, **overrides: Any) -> Self: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @staticmethod
+    def fields() -> list[dict[str, Any]]: ...
+    # The fields, read through __getattr__ (see SysidSetup.fields() for units, docs and ranges).
+    delta_k_amplitude: float
+    psi0_amplitude: float
+    f_min_hz: float
+    f_max_hz: float
+    period_cycles: int
+    periods: int
+    lines: int
+    settle_cycles: int
+    seed: int
+
+@disjoint_base
+class CouplingSetup:
+    """The setup of the decoupling study around hover (thesis §5.3.2). Defaults come from the Rust core."""
+
+    def __new__(
+        cls,
+        *,
+        delta_k_amplitude: float = ...,
+        psi0_amplitude: float = ...,
+        f_min_hz: float = ...,
+        f_max_hz: float = ...,
+        n: int = ...,
+        duration_s: float = ...,
+        ideal_min: float = ...,
+        disturbance_max: float = ...,
+    ) -> Self: ...
+    def replace(self, **overrides: Any) -> Self: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    @staticmethod
+    def fields() -> list[dict[str, Any]]: ...
+    # The fields, read through __getattr__ (see CouplingSetup.fields() for units, docs and ranges).
+    delta_k_amplitude: float
+    psi0_amplitude: float
+    f_min_hz: float
+    f_max_hz: float
+    n: int
+    duration_s: float
+    ideal_min: float
+    disturbance_max: float
 
 def trim(params: Params | None = None) -> Trim: ...
 def hover_start(params: Params | None = None) -> npt.NDArray[np.float64]: ...

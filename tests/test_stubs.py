@@ -30,6 +30,8 @@ def test_the_stub_lists_the_fields_of_every_table_in_their_order():
     # the same ones, in the same order.
     assert _stub_attributes("Params") == [f["name"] for f in fm.Params.fields()]
     assert _stub_attributes("EnvConfig") == [f["name"] for f in fm.EnvConfig.fields()]
+    assert _stub_attributes("SysidSetup") == [f["name"] for f in _core.SysidSetup.fields()]
+    assert _stub_attributes("CouplingSetup") == [f["name"] for f in _core.CouplingSetup.fields()]
     assert _stub_attributes("StrokeAverages") == [c["name"] for c in _core.StrokeAverages.COLUMNS]
     assert _stub_attributes("Trim") == [c["name"] for c in _core.Trim.COLUMNS]
     a, t = fm.stroke_average(4e-3), fm.trim()

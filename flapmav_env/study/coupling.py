@@ -35,12 +35,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import _core
+
+if TYPE_CHECKING:
+    from typing_extensions import Self
 
 #: The four surfaces: (column, force, which run it is correlated with).
 SURFACES = (
@@ -53,34 +55,22 @@ COLUMNS = ("averaging", "f_k_hz", "f_psi_hz", *(s[0] for s in SURFACES))
 AVERAGINGS = ("cycle", "moving")
 
 
-@dataclass(frozen=True)
-class CouplingSetup:
-    """The study (see the module docs)."""
+class CouplingSetup(_core.CouplingSetup):
+    """The study (see the module docs): the core's ``CouplingSetup`` (``flapmav_core::study``),
+    whose field table holds every setting's unit, meaning, default and allowed range
+    (``CouplingSetup.fields()``), with the grid added.
 
-    delta_k_amplitude: float = 0.05
-    psi0_amplitude: float = 0.1
-    f_min_hz: float = 1.0
-    f_max_hz: float = 20.0
-    n: int = 20
-    """Grid points in each frequency, f_min_hz to f_max_hz."""
-    duration_s: float = 2.0
-    """Recorded time of each run, after the settling cycles."""
-    ideal_min: float = 0.9
-    disturbance_max: float = 0.3
+    ``CouplingSetup(**settings)`` starts from the defaults and refuses an unknown name, a
+    wrong type, a value out of its range or a combination that the core's rules refuse
+    (``f_min_hz`` not below ``f_max_hz``; too much work, n² · ``duration_s``) by name; the
+    settings are read as attributes, and ``to_dict()``, ``replace()``, ``==`` and
+    ``repr()`` come with the core's class. A setup is immutable."""
 
-    def __post_init__(self) -> None:
-        if not 0 < self.delta_k_amplitude <= 0.05:
-            raise ValueError(f"delta_k_amplitude = {self.delta_k_amplitude} is outside the allowed range (0, 0.05] (the thesis's limit)")
-        if not 0 < self.psi0_amplitude <= 0.1:
-            raise ValueError(f"psi0_amplitude = {self.psi0_amplitude} is outside the allowed range (0, 0.1] rad (the thesis's limit)")
-        if not 0 < self.f_min_hz < self.f_max_hz:
-            raise ValueError(f"f_min_hz = {self.f_min_hz} must be in (0, f_max_hz = {self.f_max_hz}) Hz")
-        if not 2 <= self.n <= 200:
-            raise ValueError(f"n = {self.n} is outside the allowed range [2, 200]")
-        if not 0 < self.duration_s <= 60:
-            raise ValueError(f"duration_s = {self.duration_s} is outside the allowed range (0, 60] s")
-        if not (0 < self.ideal_min <= 1 and 0 <= self.disturbance_max < 1):
-            raise ValueError(f"ideal_min = {self.ideal_min} must be in (0, 1] and disturbance_max = {self.disturbance_max} in [0, 1)")
+    __slots__ = ()
+
+    def replace(self, **changes: Any) -> Self:
+        """A copy with some settings changed."""
+        return type(self)(**{**self.to_dict(), **changes})
 
     def frequencies_hz(self) -> np.ndarray:
         return np.linspace(self.f_min_hz, self.f_max_hz, self.n)

@@ -44,11 +44,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .. import _core
+
+if TYPE_CHECKING:
+    from typing_extensions import Self
 
 #: The four channels: (name, input, output), the input a command, the output a force.
 CHANNELS = (
@@ -74,35 +77,23 @@ MODEL_COLUMNS = (
 )
 
 
-@dataclass(frozen=True)
-class SysidSetup:
-    """The experiment (see the module docs)."""
+class SysidSetup(_core.SysidSetup):
+    """The experiment (see the module docs): the core's ``SysidSetup`` (``flapmav_core::study``),
+    whose field table holds every setting's unit, meaning, default and allowed range
+    (``SysidSetup.fields()``).
 
-    delta_k_amplitude: float = 0.04
-    """Peak of the δK multisine (1); the thesis's limit is 0.05."""
-    psi0_amplitude: float = 0.08
-    """Peak of the psi0 multisine (rad); the thesis's limit is 0.1."""
-    f_min_hz: float = 0.1
-    f_max_hz: float = 12.0
-    period_cycles: int = 1000
-    """Stroke cycles per period of the multisine (1000 at 25 Hz: 40 s, lines every 0.025 Hz)."""
-    periods: int = 4
-    lines: int = 24
-    """Excited lines per input."""
-    settle_cycles: int = 50
-    seed: int = 0
+    ``SysidSetup(**settings)`` starts from the defaults and refuses an unknown name, a wrong
+    type, a value out of its range or a combination that the core's rules refuse
+    (``f_min_hz`` not below ``f_max_hz``; more recorded cycles, ``periods *
+    period_cycles``, than one response records) by name; the settings are read as
+    attributes, and ``to_dict()``, ``replace()``, ``==`` and ``repr()`` come with the core's
+    class. A setup is immutable."""
 
-    def __post_init__(self) -> None:
-        if not 0 < self.delta_k_amplitude < 0.05:
-            raise ValueError(f"delta_k_amplitude = {self.delta_k_amplitude} is outside the allowed range (0, 0.05) (the thesis's limit)")
-        if not 0 < self.psi0_amplitude < 0.1:
-            raise ValueError(f"psi0_amplitude = {self.psi0_amplitude} is outside the allowed range (0, 0.1) rad (the thesis's limit)")
-        if not 0 < self.f_min_hz < self.f_max_hz:
-            raise ValueError(f"f_min_hz = {self.f_min_hz} must be in (0, f_max_hz = {self.f_max_hz}) Hz")
-        for name, low in (("period_cycles", 64), ("periods", 2), ("lines", 2), ("settle_cycles", 0)):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < low:
-                raise ValueError(f"{name} = {value!r} is outside the allowed range: whole numbers >= {low}")
+    __slots__ = ()
+
+    def replace(self, **changes: Any) -> Self:
+        """A copy with some settings changed."""
+        return type(self)(**{**self.to_dict(), **changes})
 
 
 @dataclass(frozen=True)

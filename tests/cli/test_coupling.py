@@ -14,4 +14,4 @@ def test_coupling_writes_the_surfaces_the_table_and_the_plot(tmp_path, cli):
 
 def test_coupling_refuses_a_bad_grid(tmp_path, cli):
     r = cli("coupling", "--out", str(tmp_path), "--n", "1", check=False)
-    assert r.returncode == 2 and "n = 1 is outside the allowed range [2, 200]" in r.stderr
+    assert r.returncode == 2 and "n = 1.0 is outside the allowed range whole numbers in [2, 200]" in r.stderr

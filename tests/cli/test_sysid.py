@@ -17,4 +17,4 @@ def test_sysid_writes_the_estimates_the_models_and_the_bode_plots(tmp_path, cli)
 
 def test_sysid_refuses_a_bad_amplitude(tmp_path, cli):
     r = cli("sysid", "--out", str(tmp_path), "--psi0-amplitude", "0.3", check=False)
-    assert r.returncode == 2 and "psi0_amplitude = 0.3 is outside the allowed range (0, 0.1) rad" in r.stderr
+    assert r.returncode == 2 and "psi0_amplitude = 0.3 rad (17.188734 deg) is outside the allowed range (0, 0.1) rad" in r.stderr

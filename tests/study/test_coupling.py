@@ -5,7 +5,10 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
+from flapmav_env import _core
 from flapmav_env.study import coupling
+
+from .setups import check_ranges
 
 
 def test_the_correlation_of_a_signal_with_itself_is_one():
@@ -45,10 +48,46 @@ def test_without_the_other_input_the_overall_force_is_the_ideal_one():
     assert coupling.correlation(alone["lift_N"], again["lift_N"]) == pytest.approx(1.0, abs=1e-12)
 
 
+#: The setup's fields and their allowed ranges, as the core's table must give them.
+RANGES = {
+    "delta_k_amplitude": "(0, 0.05]",
+    "psi0_amplitude": "(0, 0.1]",
+    "f_min_hz": "(0, inf)",
+    "f_max_hz": "(0, inf)",
+    "n": "whole numbers in [2, 200]",
+    "duration_s": "(0, 60]",
+    "ideal_min": "(0, 1]",
+    "disturbance_max": "[0, 1)",
+}
+
+
+def test_the_setup_is_the_cores_with_its_defaults():
+    table = _core.CouplingSetup.fields()
+    assert {f["name"]: f["range"] for f in table} == RANGES and all(f["doc"] and f["unit"] for f in table)
+    setup = coupling.CouplingSetup()
+    assert isinstance(setup, _core.CouplingSetup) and setup == _core.CouplingSetup()
+    assert setup.to_dict() == {f["name"]: f["default"] for f in table}
+    for f in table:
+        assert getattr(setup, f["name"]) == f["default"] and type(getattr(setup, f["name"])) is type(f["default"])
+    assert np.array_equal(setup.frequencies_hz(), np.linspace(setup.f_min_hz, setup.f_max_hz, setup.n))
+    assert repr(coupling.CouplingSetup(n=3)) == "CouplingSetup(n=3)"
+    changed = setup.replace(n=3)
+    assert type(changed) is coupling.CouplingSetup and len(changed.frequencies_hz()) == 3
+    with pytest.raises(AttributeError):
+        setup.n = 3  # immutable, as the dataclass was
+
+
+def test_every_range_is_enforced():
+    assert check_ranges(coupling.CouplingSetup, {"f_max_hz": {"f_min_hz": 1e-13}}) == 28  # 4 a bounded range, 2 a half-line
+
+
 @pytest.mark.parametrize("kwargs, needle", [
-    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 is outside the allowed range (0, 0.1] rad"),
-    (dict(n=1), "n = 1 is outside the allowed range [2, 200]"),
-    (dict(f_min_hz=0.0), "f_min_hz = 0.0 must be in (0, f_max_hz = 20.0) Hz"),
+    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1] rad"),
+    (dict(n=1), "n = 1.0 is outside the allowed range whole numbers in [2, 200]"),
+    (dict(f_min_hz=0.0), "f_min_hz = 0.0 Hz is outside the allowed range (0, inf) Hz"),
+    (dict(f_min_hz=20.0), "f_min_hz = 20.0 Hz is outside the allowed range (0, f_max_hz = 20.0) Hz"),
+    (dict(disturbance_max=1.0), "disturbance_max = 1.0 is outside the allowed range [0, 1)"),
+    (dict(n=200, duration_s=2.5), "n^2 * duration_s = 200^2 * 2.5 s = 100000.0 s of recorded runs is outside the allowed range (0, 80000] s"),
 ])
 def test_a_bad_setup_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
+from flapmav_env import _core
 from flapmav_env.study import sysid
+
+from .setups import check_ranges
 
 SMALL = sysid.SysidSetup(period_cycles=400, periods=2, lines=12, f_min_hz=0.2, settle_cycles=20)
 
@@ -102,11 +105,48 @@ def test_static_slopes_are_central_differences_of_the_stroke_averages():
     assert abs(slopes["dZ_Psi"]) < 1e-9  # lift is even in psi0
 
 
+#: The setup's fields and their allowed ranges, as the core's table must give them.
+RANGES = {
+    "delta_k_amplitude": "(0, 0.05)",
+    "psi0_amplitude": "(0, 0.1)",
+    "f_min_hz": "(0, inf)",
+    "f_max_hz": "(0, inf)",
+    "period_cycles": "whole numbers in [64, 10000]",
+    "periods": "whole numbers in [2, 1000]",
+    "lines": "whole numbers in [2, 100]",
+    "settle_cycles": "whole numbers in [0, 10000]",
+    "seed": "whole numbers in [0, 4294967295]",
+}
+
+
+def test_the_setup_is_the_cores_with_its_defaults():
+    table = _core.SysidSetup.fields()
+    assert {f["name"]: f["range"] for f in table} == RANGES and all(f["doc"] and f["unit"] for f in table)
+    setup = sysid.SysidSetup()
+    assert isinstance(setup, _core.SysidSetup) and setup == _core.SysidSetup()
+    assert setup.to_dict() == {f["name"]: f["default"] for f in table}
+    for f in table:
+        assert getattr(setup, f["name"]) == f["default"] and type(getattr(setup, f["name"])) is type(f["default"])
+    assert repr(sysid.SysidSetup(lines=4)) == "SysidSetup(lines=4)"
+    changed = SMALL.replace(seed=3)
+    assert type(changed) is sysid.SysidSetup and changed.seed == 3 and changed.lines == SMALL.lines
+    with pytest.raises(AttributeError):
+        setup.lines = 3  # immutable, as the dataclass was
+
+
+def test_every_range_is_enforced():
+    assert check_ranges(sysid.SysidSetup, {"f_max_hz": {"f_min_hz": 1e-13}, "periods": {"period_cycles": 64}}) == 32  # 4 a bounded range, 2 a half-line
+
+
 @pytest.mark.parametrize("kwargs, needle", [
     (dict(delta_k_amplitude=0.05), "delta_k_amplitude = 0.05 is outside the allowed range (0, 0.05)"),
-    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 is outside the allowed range (0, 0.1) rad"),
-    (dict(f_min_hz=5.0, f_max_hz=2.0), "f_min_hz = 5.0 must be in (0, f_max_hz = 2.0) Hz"),
-    (dict(periods=1), "periods = 1 is outside the allowed range: whole numbers >= 2"),
+    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1) rad"),
+    (dict(f_min_hz=5.0, f_max_hz=2.0), "f_min_hz = 5.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
+    (dict(f_min_hz=2.0, f_max_hz=2.0), "f_min_hz = 2.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
+    (dict(periods=1), "periods = 1.0 is outside the allowed range whole numbers in [2, 1000]"),
+    (dict(lines=2.5), "lines = 2.5: invalid type: floating point `2.5`, expected u32; the allowed range is whole numbers in [2, 100]"),
+    (dict(periods=101), "periods * period_cycles = 101 * 1000 = 101000 recorded cycles is outside the allowed range [128, 100000]"),
+    (dict(line=3), 'unknown sysid setting "line"; the sysid settings are: delta_k_amplitude, psi0_amplitude,'),
 ])
 def test_a_bad_setup_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:
