@@ -7,8 +7,9 @@
 //! methods added.
 //!
 //! Only the settings live here. The studies themselves (the multisine design, the
-//! estimates, the correlations) are Python's: they call [`crate::response::cycle_response`]
-//! and [`crate::response::moving_response`] with sines that they build from these settings.
+//! estimates, the correlations) are Python's: through `_core.cycle_response`, they run
+//! [`crate::response::cycle_response`] (or [`crate::response::moving_response`]) with sines
+//! that they build from these settings.
 //! The module sits above [`crate::response`] (its limits bound the studies') and nothing in
 //! the crate uses it.
 //!
@@ -48,12 +49,13 @@ field_table! {
     /// Stroke cycles per period of the multisine (1000 at 25 Hz: 40 s, lines every
     /// 0.025 Hz). At least 64: the study's floor, a period of 2.56 s at 25 Hz that still
     /// holds a few lines of each input below the Nyquist frequency. At most 10 000 (400 s,
-    /// lines every 0.0025 Hz), which keeps the design's finely sampled multisine (64 samples
-    /// a cycle, for each line) within about 0.5 GB.
+    /// lines every 0.0025 Hz), which bounds the design's finely sampled multisine (64 samples
+    /// a cycle, for each line: 64 million values at the bounds of this and `lines`).
     period_cycles: u32 = 1000, "1", Range::Whole(64, 10_000);
     /// Periods recorded and averaged. At least 2: the estimates average over periods, and
     /// with one period the coherence is 1 whatever the data. At most 1000; the product
-    /// `periods * period_cycles` is bounded by [`MAX_CYCLES`] too.
+    /// `periods * period_cycles` is bounded too, by the most cycles one response records
+    /// (100 000, `response::MAX_CYCLES`).
     periods: u32 = 4, "1", Range::Whole(2, 1000);
     /// Excited lines per input, log-spaced from `f_min_hz` to `f_max_hz`. At least 2, what
     /// the first-order fit with a rate term needs; at most 100 (the design's cost grows with
@@ -89,7 +91,9 @@ impl Table for SysidSetup {
 
 /// The most recorded run time of a decoupling study, n² · `duration_s` (s): the cost of the
 /// largest grid (200 points a side) at the default 2 s a run, about 2 · 200² runs of
-/// 60 cycles, some six minutes on one core at the nominal stroke.
+/// 60 cycles at the nominal stroke. That is under ten minutes: n = 40 took 20 s on the two
+/// shared cores it was measured on, and the work grows with n². Without this bound, n = 200
+/// at 60 s a run would take hours.
 pub const MAX_COUPLING_RUN_S: f64 = 80_000.0;
 
 field_table! {
@@ -118,7 +122,8 @@ field_table! {
     /// (n² + 2n runs for each averaging).
     n: u32 = 20, "1", Range::Whole(2, 200);
     /// Recorded time of each run, after the settling cycles. At most 60 s; n² · `duration_s`
-    /// is bounded by [`MAX_COUPLING_RUN_S`] too.
+    /// is bounded too, by 80 000 s (`study::MAX_COUPLING_RUN_S`: 200 points a side at 2 s a
+    /// run), so that no grid runs for hours.
     duration_s: f64 = 2.0, "s", Range::OpenClosed(0.0, 60.0);
     /// Decoupled: the correlation of the overall force with the ideal one is at least this,
     /// for lift and thrust. The study's choice (the thesis gives its surfaces, not numbers);
@@ -141,7 +146,7 @@ impl Table for CouplingSetup {
         if run_s > MAX_COUPLING_RUN_S {
             return Err(Error::Invalid(format!(
                 "n^2 * duration_s = {}^2 * {:?} s = {run_s:?} s of recorded runs is outside the allowed range \
-                 (0, {MAX_COUPLING_RUN_S}] s (200 points a side at 2 s a run, some six minutes)",
+                 (0, {MAX_COUPLING_RUN_S}] s (200 points a side at 2 s a run)",
                 self.n, self.duration_s
             )));
         }
