@@ -60,7 +60,18 @@ MOVED_MODULES = {
     **{f"flapmav_env.{m}": f"flapmav_env.serving.{m}" for m in ("server", "remote", "wire")},
     **{
         f"flapmav_env.{m}": f"flapmav_env.study.{m}"
-        for m in ("sweep", "sysid", "coupling", "thesis", "flight", "evaluation", "aggregate", "stats", "tables", "checkpoints")
+        for m in (
+            "sweep",
+            "sysid",
+            "coupling",
+            "thesis",
+            "flight",
+            "evaluation",
+            "aggregate",
+            "stats",
+            "tables",
+            "checkpoints",
+        )
     },
 }
 

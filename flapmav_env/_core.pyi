@@ -4,12 +4,11 @@ The attributes listed under each config and result class are read through ``__ge
 from the core's tables; tests/test_stubs.py holds these lists to the tables."""
 
 from os import PathLike
-from typing import Any, final
-
-from typing_extensions import Self, disjoint_base
+from typing import Any, Self, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base
 
 __all__ = [
     "AUTORESET_MODES",
@@ -255,6 +254,7 @@ class CouplingSetup:
 
 def trim(params: Params | None = None) -> Trim: ...
 def hover_start(params: Params | None = None) -> npt.NDArray[np.float64]: ...
+
 @final
 class FlightConfig:
     """The baselines' gains and the lost-control limits."""
@@ -265,7 +265,9 @@ class FlightConfig:
     def to_dict(self) -> dict[str, Any]: ...
     def to_json(self) -> str: ...
 
-def maneuver_reference(maneuver: str, t: npt.NDArray[np.float64]) -> tuple[dict[str, npt.NDArray[np.float64]], float]: ...
+def maneuver_reference(
+    maneuver: str, t: npt.NDArray[np.float64]
+) -> tuple[dict[str, npt.NDArray[np.float64]], float]: ...
 def fly(
     controller: str,
     maneuver: str,
@@ -275,6 +277,7 @@ def fly(
     flight: FlightConfig | None,
     record: bool,
 ) -> tuple[str, dict[str, Any], dict[str, npt.NDArray[np.float64]]]: ...
+
 @final
 class EnvConfig:
     """The settings of an environment. Defaults come from the Rust core."""
@@ -346,7 +349,9 @@ class BatchEnv:
         final_obs: npt.NDArray[np.float32],
         threads: int = 0,
     ) -> None: ...
-    def baseline_actions(self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]) -> None: ...
+    def baseline_actions(
+        self, controller: str, obs: npt.NDArray[np.float32], actions: npt.NDArray[np.float32]
+    ) -> None: ...
 
 def peak_gflops(threads: int, seconds: float) -> float: ...
 def instruction_set() -> str: ...

@@ -22,7 +22,10 @@ def pytest_report_header(config):
     differ = [f"{k} {v} (lock {pins.get(k, 'none')})" for k, v in found.items() if pins.get(k, v) != v]
     missing = [k for k in NUMERIC_LIBRARIES.values() if k not in found]
     said = "the versions of requirements/test.txt" if not differ else "not the lock's: " + ", ".join(differ)
-    return [f"libraries: {', '.join(f'{k} {v}' for k, v in found.items())}", f"  {said}" + (f"; not installed: {', '.join(missing)}" if missing else "")]
+    return [
+        f"libraries: {', '.join(f'{k} {v}' for k, v in found.items())}",
+        f"  {said}" + (f"; not installed: {', '.join(missing)}" if missing else ""),
+    ]
 
 
 @pytest.fixture
@@ -49,11 +52,28 @@ def run_train():
 
     def run(out, timesteps, *extra):
         cmd = [
-            sys.executable, str(ROOT / "training" / "train_ppo.py"),
-            "--config", str(ROOT / "training" / "configs" / "hover.toml"),
-            "--out", str(out), "--timesteps", str(timesteps), "--num-envs", "4", "--seed", "3", "--quiet",
-            "--set", "ppo.n_steps=128", "--set", "ppo.batch_size=256", "--set", "ppo.n_epochs=2",
-            "--set", "checkpoint_every=1024", *extra,
+            sys.executable,
+            str(ROOT / "training" / "train_ppo.py"),
+            "--config",
+            str(ROOT / "training" / "configs" / "hover.toml"),
+            "--out",
+            str(out),
+            "--timesteps",
+            str(timesteps),
+            "--num-envs",
+            "4",
+            "--seed",
+            "3",
+            "--quiet",
+            "--set",
+            "ppo.n_steps=128",
+            "--set",
+            "ppo.batch_size=256",
+            "--set",
+            "ppo.n_epochs=2",
+            "--set",
+            "checkpoint_every=1024",
+            *extra,
         ]
         r = subprocess.run(cmd, capture_output=True, text=True)
         assert r.returncode == 0, r.stderr[-3000:]

@@ -168,7 +168,9 @@ def differences(made: str, published: str, rules: Rules, csv_file: bool = False)
             scale = abs(_value(row[tol.of])) if tol.of is not None and tol.of in row else max(abs(a), abs(b))
             if abs(a - b) > tol.rtol * scale + min(_unit(x), _unit(y)):
                 where = f"{column}: " if column else ""
-                found.append(f"{where}{x} made against {y} published (rtol {tol.rtol:g}{' of ' + tol.of if tol.of else ''})")
+                found.append(
+                    f"{where}{x} made against {y} published (rtol {tol.rtol:g}{' of ' + tol.of if tol.of else ''})"
+                )
     return found
 
 
@@ -184,7 +186,9 @@ def assert_reproduces(made: str, published: Path, rules: Rules) -> None:
     found = differences(made, published_text, rules, csv_file=published.suffix == ".csv")
     assert not found, f"{published.name}: {len(found)} numbers moved past their tolerance: " + "; ".join(found[:5])
     warnings.warn(
-        ToleranceWarning(f"{published.name} compared within its tolerances ({rules.__name__}), not bit for bit: {', '.join(mismatches)}"),
+        ToleranceWarning(
+            f"{published.name} compared within its tolerances ({rules.__name__}), not bit for bit: {', '.join(mismatches)}"
+        ),
         stacklevel=2,
     )
 

@@ -53,7 +53,11 @@ def _make(kind):
 
 def _steady(kind):
     """A hover that 40 steps of zero action never end (open loop, it is lost after 63)."""
-    return FlapMavEnv("Hover", duration_s=60.0) if kind == "single" else FlapMavVectorEnv("Hover", num_envs=3, duration_s=60.0)
+    return (
+        FlapMavEnv("Hover", duration_s=60.0)
+        if kind == "single"
+        else FlapMavVectorEnv("Hover", num_envs=3, duration_s=60.0)
+    )
 
 
 def _action(env, kind, k):
@@ -85,7 +89,10 @@ def test_a_second_thread_is_refused_while_one_steps(kind, first, second):
     reference = _make(kind)
     reference.reset(seed=7)
     reference.step(_action(reference, kind, 0))
-    out = calls_ref = {"step": lambda: reference.step(_action(reference, kind, 1)), "reset": lambda: reference.reset(seed=11)}[first]()
+    out = calls_ref = {
+        "step": lambda: reference.step(_action(reference, kind, 1)),
+        "reset": lambda: reference.reset(seed=11),
+    }[first]()
     assert _states(env) == _states(reference)
     np.testing.assert_array_equal(env.buffers.obs, reference.buffers.obs)
     # and both go on alike.
@@ -122,7 +129,7 @@ def test_two_threads_hammering_one_env_never_corrupt_it(kind):
     barrier = threading.Barrier(2)
 
     def run(thread):
-        for k in range(20):
+        for _ in range(20):
             barrier.wait(30)
             try:
                 env.step(np.zeros_like(_action(env, kind, 0)))
@@ -191,7 +198,9 @@ def test_python_runs_while_the_core_steps():
     inside = max(
         int(np.count_nonzero((ticks_ > a + (b - a) / 4) & (ticks_ < b - (b - a) / 4))) for a, b in stamped.spans
     )
-    assert inside >= 10, f"{inside} ticks of the Python thread in the middle of a core step ({[b - a for a, b in stamped.spans]} s)"
+    assert inside >= 10, (
+        f"{inside} ticks of the Python thread in the middle of a core step ({[b - a for a, b in stamped.spans]} s)"
+    )
 
 
 def test_separate_envs_step_in_parallel_threads_as_they_step_serially():
@@ -218,7 +227,15 @@ def test_separate_envs_step_in_parallel_threads_as_they_step_serially():
             env._batch = _Stamped(env._batch)
         outs = [[], []]
         barrier = threading.Barrier(2)
-        threads = [threading.Thread(target=lambda t=t: (barrier.wait(30), run(envs[t], actions[t], outs[t]))) for t in range(2)]
+        threads = [
+            threading.Thread(
+                target=lambda t=t, barrier=barrier, envs=envs, outs=outs: (
+                    barrier.wait(30),
+                    run(envs[t], actions[t], outs[t]),
+                )
+            )
+            for t in range(2)
+        ]
         for th in threads:
             th.start()
         for th in threads:
@@ -233,4 +250,6 @@ def test_separate_envs_step_in_parallel_threads_as_they_step_serially():
         shortest = min(e - s for s, e in a + b)
         if overlap > 0.5 * shortest:
             return
-    pytest.fail(f"no two core steps overlapped by half a step in 5 tries (best overlap {overlap:.4f} s, shortest step {shortest:.4f} s)")
+    pytest.fail(
+        f"no two core steps overlapped by half a step in 5 tries (best overlap {overlap:.4f} s, shortest step {shortest:.4f} s)"
+    )

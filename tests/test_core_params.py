@@ -43,7 +43,10 @@ def test_toml_config(tmp_path):
         ({"g": math.inf}, r"g = inf .*\(0, inf\)"),
         ({"stroke_split": 1.0}, r"stroke_split = 1\.0 is outside the allowed range \(0, 1\)"),
         ({"m_body": -1.0}, r"m_body = -1\.0 kg is outside"),
-        ({"substeps_per_cycle": 4}, r"substeps_per_cycle = 4\.0 is outside the allowed range whole numbers in \[8, 20000\]"),
+        (
+            {"substeps_per_cycle": 4},
+            r"substeps_per_cycle = 4\.0 is outside the allowed range whole numbers in \[8, 20000\]",
+        ),
         ({"substeps_per_cycle": 2.5}, r"substeps_per_cycle = 2\.5: .*whole numbers in \[8, 20000\]"),
         ({"rhoo": 1.0}, r"unknown parameter \"rhoo\""),
         ({"krot_min": 0.1}, r"krot_min = 0\.1 must be below krot_max"),

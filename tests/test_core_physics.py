@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 import pytest
+import reference
 
 import flapmav_env as fm
-import reference
 from flapmav_env import _core
 
 P = fm.Params()

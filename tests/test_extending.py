@@ -82,7 +82,10 @@ def extended(tmp_path_factory):
     _copy(dest)
     tasks, controllers = dest / TASKS_RS, dest / CONTROLLERS_RS
     tasks.write_text(_insert_row(tasks.read_text(), "pub const TASKS: &[TaskSpec] = &[", TASK_ROW) + TASK_FN)
-    controllers.write_text(_insert_row(controllers.read_text(), "pub const CONTROLLERS: &[ControllerSpec] = &[", CONTROLLER_ROW) + CONTROLLER_FN)
+    controllers.write_text(
+        _insert_row(controllers.read_text(), "pub const CONTROLLERS: &[ControllerSpec] = &[", CONTROLLER_ROW)
+        + CONTROLLER_FN
+    )
     # One row each, in the registries' files and nowhere else: the copy differs from the
     # repository in these two files, and by these lines only.
     changed = [p for p in (TASKS_RS, CONTROLLERS_RS) if (dest / p).read_text() != (ROOT / p).read_text()]
@@ -95,7 +98,10 @@ def extended(tmp_path_factory):
     }
     build = subprocess.run(
         ["cargo", "build", "--quiet", "--locked", "-p", "flapmav-py", "--manifest-path", str(dest / "Cargo.toml")],
-        env=env, capture_output=True, text=True, timeout=1800,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
     )
     assert build.returncode == 0, build.stderr[-4000:]
     shutil.copy(ROOT / "target" / "extending" / "debug" / "lib_core.so", dest / "flapmav_env" / "_core.abi3.so")
@@ -104,7 +110,14 @@ def extended(tmp_path_factory):
 
 def _python(root: Path, code: str, timeout: float = 600) -> str:
     env = {**os.environ, "PYTHONPATH": str(root)}
-    out = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=root, env=env, capture_output=True, text=True, timeout=timeout)
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     assert out.returncode == 0, out.stderr[-4000:]
     return out.stdout
 
@@ -120,13 +133,12 @@ def test_the_rows_reach_every_list_that_names_tasks_and_controllers(extended):
             from flapmav_env.envs.policies import ACTUATION
             from flapmav_env.study.evaluation import MANEUVER_TASKS, baseline_agents
             from flapmav_env.study.flight import CONTROLLERS, MANEUVERS
-            assert flapmav_env.__file__.startswith(%r), flapmav_env.__file__
+            assert flapmav_env.__file__.startswith(ROOT), flapmav_env.__file__
             print(json.dumps({"tasks": TASKS, "maneuver_tasks": MANEUVER_TASKS, "maneuvers": MANEUVERS,
                               "controllers": CONTROLLERS, "actuation": ACTUATION,
                               "agents": [a.name for a in baseline_agents()],
                               "registered": "FlapMAV-Hop-v4" in gym.registry}))
-            """
-            % str(extended),
+            """.replace("ROOT", repr(str(extended))),
         )
     )
     assert out["tasks"][-2:] == ["RandomWaypoints", "Hop"] and "Hop" in out["maneuver_tasks"]
@@ -149,8 +161,24 @@ def test_the_toy_controller_flies_the_toy_task_from_python_and_the_command_line(
     assert not out["toy"]["lost_control"] and out["toy"]["rms_error_m"] < 0.05
     assert out["toy"] == out["mim"]  # MIM's commands: the same flight, bit for bit
     cli = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "fly", "--controller", "toy", "--maneuver", "hop", "--json", "--csv", str(tmp_path / "hop.csv")],
-        cwd=extended, env={**os.environ, "PYTHONPATH": str(extended)}, capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "flapmav_env",
+            "fly",
+            "--controller",
+            "toy",
+            "--maneuver",
+            "hop",
+            "--json",
+            "--csv",
+            str(tmp_path / "hop.csv"),
+        ],
+        cwd=extended,
+        env={**os.environ, "PYTHONPATH": str(extended)},
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert cli.returncode == 0, cli.stderr[-4000:]
     assert json.loads(cli.stdout)["rms_error_m"] == out["toy"]["rms_error_m"]
@@ -193,11 +221,19 @@ def _after(name: str, anchor: str, text: str) -> tuple[str, str, str]:
     return name, anchor, anchor + text
 
 
-REWARD_RS, CONFIG_RS, SPACES_RS = "rust/flapmav-core/src/env/reward.rs", "rust/flapmav-core/src/env/config.rs", "rust/flapmav-core/src/env/spaces.rs"
+REWARD_RS, CONFIG_RS, SPACES_RS = (
+    "rust/flapmav-core/src/env/reward.rs",
+    "rust/flapmav-core/src/env/config.rs",
+    "rust/flapmav-core/src/env/spaces.rs",
+)
 #: The guide's reward term and observation term, as its edits: (file, old text, new text).
 TILT_EDITS = [
     # reward.rs: the StepInfo field, the table row, its info entry, its value, its place in the sum.
-    _after(REWARD_RS, "    pub reward_energy: f64,\n", "    /// -w_tilt tilt, tilt the angle between body z and world Z (rad).\n    pub reward_tilt: f64,\n"),
+    _after(
+        REWARD_RS,
+        "    pub reward_energy: f64,\n",
+        "    /// -w_tilt tilt, tilt the angle between body z and world Z (rad).\n    pub reward_tilt: f64,\n",
+    ),
     (REWARD_RS, "pub const REWARD_TERMS: [RewardTerm; 4] = [", "pub const REWARD_TERMS: [RewardTerm; 5] = ["),
     _after(
         REWARD_RS,
@@ -208,10 +244,22 @@ TILT_EDITS = [
     ),
     (REWARD_RS, "pub const INFO_FIELDS: [InfoField; 11] = [", "pub const INFO_FIELDS: [InfoField; 12] = ["),
     _after(REWARD_RS, "    term_field(&REWARD_TERMS[3]),\n", "    term_field(&REWARD_TERMS[4]),\n"),
-    _after(REWARD_RS, "        reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),\n", "        reward_tilt: -cfg.w_tilt * state.tilt(),\n"),
-    (REWARD_RS, "self.reward_velocity + self.reward_energy\n", "self.reward_velocity + self.reward_energy + self.reward_tilt\n"),
+    _after(
+        REWARD_RS,
+        "        reward_velocity: -cfg.w_velocity * -(-error_rate / cfg.velocity_scale_mps).exp_m1(),\n",
+        "        reward_tilt: -cfg.w_tilt * state.tilt(),\n",
+    ),
+    (
+        REWARD_RS,
+        "self.reward_velocity + self.reward_energy\n",
+        "self.reward_velocity + self.reward_energy + self.reward_tilt\n",
+    ),
     # config.rs: the weight, and the version.
-    _after(CONFIG_RS, '    w_alive: f64 = 2.0, "1", Range::NonNegative;\n', '    /// Reward weight of the body\'s tilt.\n    w_tilt: f64 = 0.0, "1", Range::NonNegative;\n'),
+    _after(
+        CONFIG_RS,
+        '    w_alive: f64 = 2.0, "1", Range::NonNegative;\n',
+        '    /// Reward weight of the body\'s tilt.\n    w_tilt: f64 = 0.0, "1", Range::NonNegative;\n',
+    ),
     (CONFIG_RS, "pub const ENV_VERSION: u32 = 4;", "pub const ENV_VERSION: u32 = 5;"),
     # spaces.rs: the span, its place in the layout, its value.
     (
@@ -222,7 +270,11 @@ TILT_EDITS = [
     (SPACES_RS, "pub const OBS_FIELDS: [Span; 10] = [", "pub const OBS_FIELDS: [Span; 11] = ["),
     _after(SPACES_RS, "    obs::PREVIEW,\n", "    obs::TILT,\n"),
     (SPACES_RS, "pub const OBS_DIM: usize = obs::PREVIEW.end();", "pub const OBS_DIM: usize = obs::TILT.end();"),
-    (SPACES_RS, "    // A finite state can lie beyond f32's range", "    v[obs::TILT.start] = s.tilt();\n    // A finite state can lie beyond f32's range"),
+    (
+        SPACES_RS,
+        "    // A finite state can lie beyond f32's range",
+        "    v[obs::TILT.start] = s.tilt();\n    // A finite state can lie beyond f32's range",
+    ),
 ]
 
 
@@ -242,10 +294,24 @@ def tilted(tmp_path_factory):
     dest = tmp_path_factory.mktemp("tilted")
     _copy(dest)
     _apply(dest, TILT_EDITS)
-    env = {**os.environ, "CARGO_TARGET_DIR": str(ROOT / "target" / "extending"), "CARGO_PROFILE_DEV_OPT_LEVEL": "1", "CARGO_PROFILE_DEV_DEBUG": "0"}
+    env = {
+        **os.environ,
+        "CARGO_TARGET_DIR": str(ROOT / "target" / "extending"),
+        "CARGO_PROFILE_DEV_OPT_LEVEL": "1",
+        "CARGO_PROFILE_DEV_DEBUG": "0",
+    }
     # The core's own checks of the reward table (its docs, its sum), then the extension.
-    for args in (["test", "--quiet", "--locked", "-p", "flapmav-core", "--lib", "reward"], ["build", "--quiet", "--locked", "-p", "flapmav-py"]):
-        run = subprocess.run(["cargo", *args, "--manifest-path", str(dest / "Cargo.toml")], env=env, capture_output=True, text=True, timeout=1800)
+    for args in (
+        ["test", "--quiet", "--locked", "-p", "flapmav-core", "--lib", "reward"],
+        ["build", "--quiet", "--locked", "-p", "flapmav-py"],
+    ):
+        run = subprocess.run(
+            ["cargo", *args, "--manifest-path", str(dest / "Cargo.toml")],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-4000:]
     shutil.copy(ROOT / "target" / "extending" / "debug" / "lib_core.so", dest / "flapmav_env" / "_core.abi3.so")
     return dest

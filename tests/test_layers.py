@@ -89,9 +89,15 @@ def _private_uses(path: Path) -> list[str]:
     import _name``, and ``obj._name`` on anything but ``self``/``cls`` (or ``super()``)."""
     uses = []
     tree = ast.parse(path.read_text(), str(path))
+    siblings = {p.stem for p in path.parent.glob("*.py")}  # the training scripts import each other by name
     for line, target, names in _imports(path):
-        if target.startswith("flapmav_env") and target != "flapmav_env._core":
-            uses += [f"{path.relative_to(ROOT)}:{line}: imports {target}.{n}" for n in names if n.startswith("_") and not n.startswith("__")]
+        first_party = target.startswith("flapmav_env") or target.split(".")[0] in siblings
+        if first_party and target != "flapmav_env._core":
+            uses += [
+                f"{path.relative_to(ROOT)}:{line}: imports {target}.{n}"
+                for n in names
+                if n.startswith("_") and not n.startswith("__")
+            ]
     own_classes = {node.name for node in ast.walk(tree) if isinstance(node, ast.ClassDef)}
     for node in ast.walk(tree):
         if not (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")):
@@ -146,7 +152,9 @@ def test_the_checks_catch_a_crossing_and_a_private_read(tmp_path):
     # module reading another's private attribute.
     fake = tmp_path / "flapmav_env" / "study"
     fake.mkdir(parents=True)
-    (fake / "bad.py").write_text("from ..serving.server import Servicer, _Connection\n\ndef f(env):\n    return env._obs\n")
+    (fake / "bad.py").write_text(
+        "from ..serving.server import Servicer, _Connection\n\ndef f(env):\n    return env._obs\n"
+    )
     global ROOT
     saved, ROOT = ROOT, tmp_path
     try:
@@ -174,5 +182,7 @@ def test_an_old_module_name_still_imports_with_a_warning_naming_the_new_place():
         "try:\n    import flapmav_env.sb3\nexcept DeprecationWarning as w:\n    print(w)\n"
         "warnings.simplefilter('ignore')\nimport flapmav_env.sb3 as old, flapmav_env.envs.sb3 as new\nprint(old is new)"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT).stdout.split("\n")
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
+    ).stdout.split("\n")
     assert out[0] == "flapmav_env.sb3 is now flapmav_env.envs.sb3; import it from there" and out[1] == "True", out

@@ -19,7 +19,9 @@ Runs: training seeds × evaluation seeds.
 
 def test_numbers_that_move_as_a_torch_upgrade_moved_them_agree():
     # torch 2.15.0 -> 2.16.0 (issue 24): the energy by 2.3e-4, the tracking error by 1-2 %.
-    moved = TABLE.replace("21.609 [21.547, 21.669]", "21.614 [21.550, 21.674]").replace("2.08 [1.56, 2.54]", "2.10 [1.59, 2.53]")
+    moved = TABLE.replace("21.609 [21.547, 21.669]", "21.614 [21.550, 21.674]").replace(
+        "2.08 [1.56, 2.54]", "2.10 [1.59, 2.53]"
+    )
     assert differences(moved, TABLE, learned) == []
 
 
@@ -30,7 +32,9 @@ def test_a_number_that_moves_past_its_columns_tolerance_fails():
     assert differences(TABLE.replace("2.08 [", "2.40 ["), TABLE, learned) == [
         f"RMS error (cm) [95 % CI]: 2.40 made against 2.08 published (rtol {RTOL_TRACKING:g})"
     ]
-    assert differences(TABLE.replace("0 %", "4 %"), TABLE, learned) == ["lost control: 4 made against 0 published (rtol 0.001)"]
+    assert differences(TABLE.replace("0 %", "4 %"), TABLE, learned) == [
+        "lost control: 4 made against 0 published (rtol 0.001)"
+    ]
     # The physics has no learned policy in it: 1e-6, and one unit of the last place.
     assert differences(TABLE.replace("21.609", "21.611"), TABLE, learned) == []
     assert differences(TABLE.replace("21.609", "21.610"), TABLE, physics) == []
@@ -42,7 +46,9 @@ def test_the_last_printed_place_is_the_resolution():
     assert differences("| a |\n| 2.08 |\n", "| a |\n| 2.09 |\n", lambda c: learned("energy")) == []
     assert differences("| a |\n| 2.07 |\n", "| a |\n| 2.09 |\n", lambda c: learned("energy")) != []
     # The finer place: "0" and "0.04" are CSV cells of 6 significant digits, 0.04 apart.
-    assert differences("a\n0\n", "a\n0.04\n", learned, csv_file=True) == ["a: 0 made against 0.04 published (rtol 0.001)"]
+    assert differences("a\n0\n", "a\n0.04\n", learned, csv_file=True) == [
+        "a: 0 made against 0.04 published (rtol 0.001)"
+    ]
     assert differences("a\n0.00492313\n", "a\n0.00492312\n", learned, csv_file=True) == []
     # Whole numbers agree within rtol alone; 2,506,752 is one number.
     assert differences("2,506,752 steps", "2,506,753 steps", physics) == []
@@ -68,7 +74,9 @@ def test_csv_cells_are_numbers_of_their_own():
     # In a CSV a comma separates cells: "5,222" is 5 and 222, not five thousand.
     published = "a,b\n5,222\n"
     assert differences("a,b\n5,222.1\n", published, learned, csv_file=True) == []
-    assert differences("a,b\n6,222\n", published, learned, csv_file=True) == ["a: 6 made against 5 published (rtol 0.001)"]
+    assert differences("a,b\n6,222\n", published, learned, csv_file=True) == [
+        "a: 6 made against 5 published (rtol 0.001)"
+    ]
     assert differences("a,c\n5,222\n", published, learned, csv_file=True)[0].startswith("the header")
 
 

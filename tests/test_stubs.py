@@ -15,7 +15,9 @@ def test_stubs_match_the_extension():
 
 
 def test_the_package_type_checks():
-    r = subprocess.run([sys.executable, "-m", "mypy", "--ignore-missing-imports", "flapmav_env"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "mypy", "--ignore-missing-imports", "flapmav_env"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stdout + r.stderr
 
 
@@ -40,4 +42,6 @@ def test_the_stub_lists_the_fields_of_every_table_in_their_order():
     assert not hasattr(a, "lift") and not hasattr(t, "lift")
     # Tab completion sees the fields beside the methods.
     assert {"lift_N", "pitch_max"} <= set(dir(a)) and {"k_op", "peak_lift_N"} <= set(dir(t))
-    assert {"rho", "to_dict", "weight_N"} <= set(dir(fm.Params())) and {"w_alive", "replace"} <= set(dir(fm.EnvConfig()))
+    assert {"rho", "to_dict", "weight_N"} <= set(dir(fm.Params())) and {"w_alive", "replace"} <= set(
+        dir(fm.EnvConfig())
+    )

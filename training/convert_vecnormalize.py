@@ -39,7 +39,9 @@ def convert(pkl: Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("folders", type=Path, nargs="+", help="run folders, or folders holding runs")
     args = parser.parse_args(argv)
     found = sorted(p for f in args.folders for p in f.rglob("*vecnormalize*.pkl"))

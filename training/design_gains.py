@@ -78,7 +78,9 @@ def slopes(params: fm.Params) -> dict[str, float]:
     }
 
 
-def lqr_gain(slope: float, mass: float, period: float, filter_hz: float | None, q: np.ndarray, r_force: float) -> np.ndarray:
+def lqr_gain(
+    slope: float, mass: float, period: float, filter_hz: float | None, q: np.ndarray, r_force: float
+) -> np.ndarray:
     """Discrete LQR row for a double integrator driven through `slope` (and the filter)."""
     import control
 
@@ -99,7 +101,9 @@ def lqr_gain(slope: float, mass: float, period: float, filter_hz: float | None, 
     return np.asarray(k).ravel()
 
 
-def lqr_gain_identified(gain_n: float, rate_gain_n_s: float, tau_s: float, mass: float, period: float, q: np.ndarray, r_force: float) -> np.ndarray:
+def lqr_gain_identified(
+    gain_n: float, rate_gain_n_s: float, tau_s: float, mass: float, period: float, q: np.ndarray, r_force: float
+) -> np.ndarray:
     """Discrete LQR row over [e, e', x] for a double integrator driven by the identified
     force (K + K_r s) / (tau s + 1) of the command (K, K_r in N per unit input): x' = (u - x) / tau
     and F = (K - K_r / tau) x + (K_r / tau) u. The weight on the input is the weight on the
@@ -124,7 +128,9 @@ def identified(models_csv: Path, params: fm.Params) -> dict[str, tuple[float, fl
     for name, channel in (("mim.lift", "G_ZK"), ("mim.thrust", "G_XPsi")):
         r = rows.get(("on", channel))
         if r is None:
-            raise SystemExit(f"{models_csv}: no identified {channel} with the filter on (run flapmav sysid with --filter both or on)")
+            raise SystemExit(
+                f"{models_csv}: no identified {channel} with the filter on (run flapmav sysid with --filter both or on)"
+            )
         scale = 2 * params.weight_N  # bw of one wing -> N of both
         out[name] = (float(r["gain_bw"]) * scale, float(r["rate_gain_bw_s"]) * scale, float(r["tau_s"]))
     return out
@@ -146,11 +152,27 @@ def compare(params: fm.Params, models_csv: Path, pos_m: float, vel_mps: float, f
         static = np.array(today[name])
         ident = lqr_gain_identified(k, k_rate, tau, params.m_body, period, q, r_force)
         for label, plant, gain, poles in (
-            ("static slopes", f"{slope:.4g} N per unit, 10 Hz filter", static, _poles_static(slope, params, period, static)),
-            ("identified", f"({k:.4g} {k_rate:+.3g} s) / ({tau:.4g} s + 1) N", ident, _poles_identified(k, k_rate, tau, params, period, ident)),
+            (
+                "static slopes",
+                f"{slope:.4g} N per unit, 10 Hz filter",
+                static,
+                _poles_static(slope, params, period, static),
+            ),
+            (
+                "identified",
+                f"({k:.4g} {k_rate:+.3g} s) / ({tau:.4g} s + 1) N",
+                ident,
+                _poles_identified(k, k_rate, tau, params, period, ident),
+            ),
         ):
-            lines.append(f"| {name} | {label} | {plant} | {gain[0]:.5g} | {gain[1]:.5g} | {gain[2]:.5g} | {', '.join(f'{p:.3f}' for p in poles)} |")
-    lines += ["", f"Weights: --pos-m {pos_m} --vel-mps {vel_mps} --force-bw {force_bw}; one command a stroke cycle (T = {period * 1e3:.1f} ms), zero-order hold.", ""]
+            lines.append(
+                f"| {name} | {label} | {plant} | {gain[0]:.5g} | {gain[1]:.5g} | {gain[2]:.5g} | {', '.join(f'{p:.3f}' for p in poles)} |"
+            )
+    lines += [
+        "",
+        f"Weights: --pos-m {pos_m} --vel-mps {vel_mps} --force-bw {force_bw}; one command a stroke cycle (T = {period * 1e3:.1f} ms), zero-order hold.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -167,7 +189,9 @@ def _poles_static(slope: float, params: fm.Params, period: float, gain: np.ndarr
     return _closed_loop(a_c, np.array([[0.0], [0.0], [wc]]), period, gain)
 
 
-def _poles_identified(k: float, k_rate: float, tau: float, params: fm.Params, period: float, gain: np.ndarray) -> list[float]:
+def _poles_identified(
+    k: float, k_rate: float, tau: float, params: fm.Params, period: float, gain: np.ndarray
+) -> list[float]:
     direct = k_rate / tau
     a_c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, (k - direct) / params.m_body], [0.0, 0.0, -1.0 / tau]])
     return _closed_loop(a_c, np.array([[0.0], [direct / params.m_body], [1.0 / tau]]), period, gain)
@@ -217,49 +241,49 @@ def render(current: dict, gains: dict[str, list[float]], args: argparse.Namespac
 
 [pitch]
 # Stroke bias from the pitch error (both controllers): beta = kp * (pitch - pitch_ref) + kd * pitch_rate.
-kp = {pitch['kp']!r}          # rad of stroke bias per rad of body pitch
-kd = {pitch['kd']!r}          # rad of stroke bias per rad/s of pitch rate
-bias_max = {pitch['bias_max']!r}   # |beta| limit, rad (15 deg)
-ref_max = {pitch['ref_max']!r}    # |pitch_ref| limit, rad (40 deg)
-thrust_share = {pitch['thrust_share']!r}   # share of the forward force asked for that thrust supplies; tilt gives the rest
+kp = {pitch["kp"]!r}          # rad of stroke bias per rad of body pitch
+kd = {pitch["kd"]!r}          # rad of stroke bias per rad/s of pitch rate
+bias_max = {pitch["bias_max"]!r}   # |beta| limit, rad (15 deg)
+ref_max = {pitch["ref_max"]!r}    # |pitch_ref| limit, rad (40 deg)
+thrust_share = {pitch["thrust_share"]!r}   # share of the forward force asked for that thrust supplies; tilt gives the rest
 
 [steer]
-deadband = {steer['deadband']!r}  # steer when the reference's bearing is off the heading line by more, rad (5 deg)
-min_distance_m = {steer['min_distance_m']!r}
-yaw_share = {steer['yaw_share']!r}    # at most this share of the psi0 (or split) range goes to yawing
-mim_yaw = {steer['mim_yaw']!r}      # rad of psi0 set apart per rad of deviation
-mim_roll = {steer['mim_roll']!r}   # |psi0| on the lower side divided by 1 + mim_roll * |roll|
-mim_roll_dk = {steer['mim_roll_dk']!r}   # dK set apart per rad of roll error, the lower side softer (off: not the thesis's)
-mim_lateral = {steer['mim_lateral']!r}   # roll_ref per m and per m/s of lateral error (off: not the thesis's)
-mim_roll_max = {steer['mim_roll_max']!r}   # |roll_ref| limit, rad (15 deg)
-scfm_yaw = {steer['mim_yaw'] * gains['yaw_ratio']:.6g}   # split set apart per rad of deviation: MIM's yaw torque
+deadband = {steer["deadband"]!r}  # steer when the reference's bearing is off the heading line by more, rad (5 deg)
+min_distance_m = {steer["min_distance_m"]!r}
+yaw_share = {steer["yaw_share"]!r}    # at most this share of the psi0 (or split) range goes to yawing
+mim_yaw = {steer["mim_yaw"]!r}      # rad of psi0 set apart per rad of deviation
+mim_roll = {steer["mim_roll"]!r}   # |psi0| on the lower side divided by 1 + mim_roll * |roll|
+mim_roll_dk = {steer["mim_roll_dk"]!r}   # dK set apart per rad of roll error, the lower side softer (off: not the thesis's)
+mim_lateral = {steer["mim_lateral"]!r}   # roll_ref per m and per m/s of lateral error (off: not the thesis's)
+mim_roll_max = {steer["mim_roll_max"]!r}   # |roll_ref| limit, rad (15 deg)
+scfm_yaw = {steer["mim_yaw"] * gains["yaw_ratio"]:.6g}   # split set apart per rad of deviation: MIM's yaw torque
 
 [mim]
 # dK = log10(k_rot / k_op) = dK_ff - (lift . [Z - Z_ref, Zdot - Zdot_ref, dK_filtered - dK_ff]), units 1/m, s/m, 1.
-lift = {row(gains['mim.lift'])}
+lift = {row(gains["mim.lift"])}
 # psi0 = psi0_ff - (thrust . [forward error, its rate, psi0_filtered - psi0_ff]), units rad/m, rad*s/m, 1.
-thrust = {row(gains['mim.thrust'])}
-lift_ff = {gains['mim.lift_ff']:.6g}     # dK per N of lift beyond the weight
-thrust_ff = {gains['mim.thrust_ff']:.6g}   # rad of psi0 per N of thrust
+thrust = {row(gains["mim.thrust"])}
+lift_ff = {gains["mim.lift_ff"]:.6g}     # dK per N of lift beyond the weight
+thrust_ff = {gains["mim.thrust_ff"]:.6g}   # rad of psi0 per N of thrust
 
 [scfm]
 # omega = omega_nominal + omega_ff - (lift . [Z - Z_ref, Zdot - Zdot_ref]), units rad/s per m, rad/s per m/s.
-lift = {row(gains['scfm.lift'])}
+lift = {row(gains["scfm.lift"])}
 # split = 0.5 + split_ff - (thrust . [forward error, its rate]), units 1/m, s/m.
-thrust = {row(gains['scfm.thrust'])}
-lift_ff = {gains['scfm.lift_ff']:.6g}     # rad/s of omega per N of lift beyond the weight
-thrust_ff = {gains['scfm.thrust_ff']:.6g}   # split per N of thrust
-omega_min = {scfm['omega_min']!r}    # 28.6 pi rad/s
-omega_max = {scfm['omega_max']!r}    # 57 pi rad/s
-split_min = {scfm['split_min']!r}
-split_max = {scfm['split_max']!r}
+thrust = {row(gains["scfm.thrust"])}
+lift_ff = {gains["scfm.lift_ff"]:.6g}     # rad/s of omega per N of lift beyond the weight
+thrust_ff = {gains["scfm.thrust_ff"]:.6g}   # split per N of thrust
+omega_min = {scfm["omega_min"]!r}    # 28.6 pi rad/s
+omega_max = {scfm["omega_max"]!r}    # 57 pi rad/s
+split_min = {scfm["split_min"]!r}
+split_max = {scfm["split_max"]!r}
 
 [limits]
 # A flight that strays from the reference by more than error_box_m along a world axis (the
 # box moves with the reference), tilts further than max_tilt (rad) or produces a
 # non-finite state has lost control, and ends there.
-error_box_m = {limits['error_box_m']!r}
-max_tilt = {limits['max_tilt']!r}   # 60 deg
+error_box_m = {limits["error_box_m"]!r}
+max_tilt = {limits["max_tilt"]!r}   # 60 deg
 """
 
 
@@ -270,8 +294,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force-bw", type=float, default=0.25, help="LQR scale of the control force (bw)")
     parser.add_argument("--out", type=Path, default=CONFIG, help="the flight config to write")
     parser.add_argument("--check", action="store_true", help="fail if the file differs from a fresh design")
-    parser.add_argument("--from-sysid", type=Path, metavar="CSV", help="also design MIM's LQRs from these identified models (flapmav sysid's sysid_models.csv)")
-    parser.add_argument("--compare", type=Path, metavar="MD", help="with --from-sysid: write the two designs side by side here (the flight config is left alone)")
+    parser.add_argument(
+        "--from-sysid",
+        type=Path,
+        metavar="CSV",
+        help="also design MIM's LQRs from these identified models (flapmav sysid's sysid_models.csv)",
+    )
+    parser.add_argument(
+        "--compare",
+        type=Path,
+        metavar="MD",
+        help="with --from-sysid: write the two designs side by side here (the flight config is left alone)",
+    )
     args = parser.parse_args(argv)
     if args.from_sysid is not None:
         if args.compare is None:

@@ -57,7 +57,14 @@ class Outcome:
 
 def _command(trainer: str, out: Path, timesteps: int, every: int, num_envs: int, n_steps: int) -> list[str]:
     script = {"sb3": "train_ppo.py", "rllib": "train_rllib.py"}[trainer]
-    ppo = ["--set", f"ppo.n_steps={n_steps}", "--set", f"ppo.batch_size={n_steps * num_envs // 2}", "--set", "ppo.n_epochs=2"]
+    ppo = [
+        "--set",
+        f"ppo.n_steps={n_steps}",
+        "--set",
+        f"ppo.batch_size={n_steps * num_envs // 2}",
+        "--set",
+        "ppo.n_epochs=2",
+    ]
     return [
         sys.executable, str(HERE / script), "--config", str(HERE / "configs" / "hover.toml"), "--out", str(out),
         "--timesteps", str(timesteps), "--num-envs", str(num_envs), "--seed", "0", "--quiet",
@@ -68,7 +75,11 @@ def _command(trainer: str, out: Path, timesteps: int, every: int, num_envs: int,
 def _checkpoint_steps(trainer: str, out: Path) -> int | None:
     """The steps of the newest checkpoint on disk, if any."""
     if trainer == "sb3":
-        found = [int(m.group(1)) for p in (out / "checkpoints").glob("model_*_steps.zip") if (m := re.search(r"model_(\d+)_steps", p.name))]
+        found = [
+            int(m.group(1))
+            for p in (out / "checkpoints").glob("model_*_steps.zip")
+            if (m := re.search(r"model_(\d+)_steps", p.name))
+        ]
         return max(found, default=None)
     try:
         return int(json.loads((out / "checkpoint" / "flapmav_progress.json").read_text())["timesteps"])
@@ -79,12 +90,15 @@ def _checkpoint_steps(trainer: str, out: Path) -> int | None:
 def _logged_steps(out: Path) -> int:
     try:
         with (out / "progress.csv").open() as fh:
-            return max((int(float(r["time/total_timesteps"])) for r in csv.DictReader(fh) if r.get("time/total_timesteps")), default=0)
+            return max(
+                (int(float(r["time/total_timesteps"])) for r in csv.DictReader(fh) if r.get("time/total_timesteps")),
+                default=0,
+            )
     except (FileNotFoundError, ValueError, KeyError):
         return 0
 
 
-def _group_gone(pgid: int) -> bool:
+def group_gone(pgid: int) -> bool:
     try:
         os.killpg(pgid, 0)
     except ProcessLookupError:
@@ -93,7 +107,14 @@ def _group_gone(pgid: int) -> bool:
 
 
 def kill_and_resume(
-    trainer: str, out: Path, *, timesteps: int, every: int, num_envs: int = 4, n_steps: int = 128, timeout_s: float = 600
+    trainer: str,
+    out: Path,
+    *,
+    timesteps: int,
+    every: int,
+    num_envs: int = 4,
+    n_steps: int = 128,
+    timeout_s: float = 600,
 ) -> Outcome:
     """Starts ``trainer`` ("sb3" or "rllib") into ``out``, SIGKILLs its process group right
     after its first checkpoint, resumes it to the end and returns what was lost."""
@@ -120,7 +141,7 @@ def kill_and_resume(
         os.killpg(first.pid, signal.SIGKILL)
         first.wait(timeout=60)
         for _ in range(200):  # the group's other processes (Ray's) go with it
-            if _group_gone(first.pid):
+            if group_gone(first.pid):
                 break
             time.sleep(0.05)
         else:
@@ -129,7 +150,9 @@ def kill_and_resume(
         if first.poll() is None:
             os.killpg(first.pid, signal.SIGKILL)
             first.wait()
-    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=timeout_s, start_new_session=True)
+    again = subprocess.run(
+        [*cmd, "--resume"], capture_output=True, text=True, timeout=timeout_s, start_new_session=True
+    )
     if again.returncode != 0:
         raise RuntimeError(f"{trainer} --resume failed:\n{again.stdout[-2000:]}{again.stderr[-3000:]}")
     m = re.search(r"resuming from .* at (\d+) steps", again.stdout)

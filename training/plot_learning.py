@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flapmav_env.study.evaluation import policy_folders, policy_name
 from flapmav_env.plots.learning import Curve, plot_learning_curves
+from flapmav_env.study.evaluation import policy_folders, policy_name
 from flapmav_env.study.stats import bootstrap_ci
 
 POINTS = 100  # steps of the common grid
@@ -48,7 +48,9 @@ def group_curve(title: str, runs: list[tuple[list[float], list[float]]]) -> Curv
     grid = np.linspace(first, last, POINTS) if last > first else np.array([last])
     values = np.array([np.interp(grid, s, v) for s, v in runs])
     bands = [bootstrap_ci(values[:, j]) for j in range(grid.size)]
-    return Curve(title, grid.tolist(), values.mean(axis=0).tolist(), [b[0] for b in bands], [b[1] for b in bands], len(runs))
+    return Curve(
+        title, grid.tolist(), values.mean(axis=0).tolist(), [b[0] for b in bands], [b[1] for b in bands], len(runs)
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,9 +84,12 @@ def main(argv: list[str] | None = None) -> int:
         if (path / "study.json").exists():
             study = json.loads((path / "study.json").read_text())
             at_a_time = f", {study['jobs']} at a time" if "jobs" in study else ""  # (Tune's studies: as CPUs allow)
-            lines += ["", f"Training the study `{path.name}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
-                      f"{study['runs_trained']} runs{at_a_time}, counting any that a config given more "
-                      "steps later trained again."]
+            lines += [
+                "",
+                f"Training the study `{path.name}` took {study['wall_time_s'] / 60:.0f} min of wall time in all: "
+                f"{study['runs_trained']} runs{at_a_time}, counting any that a config given more "
+                "steps later trained again.",
+            ]
     plot_learning_curves(curves, args.out)
     (args.out.parent / "training.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out} and {args.out.parent / 'training.md'}")

@@ -36,17 +36,18 @@ import platform
 import re
 import sys
 import time
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import flapmav_env  # noqa: F401  (registers the environments)
-from flapmav_env.study.checkpoints import load_ppo, normalizer, save_stats
 from flapmav_env.envs.config import ppo_config
 from flapmav_env.envs.sb3 import FlapMavVecEnv
+from flapmav_env.study.checkpoints import load_ppo, normalizer, save_stats
 from flapmav_env.study.tables import cpu_model
+
 
 def load_config(path: Path, overrides: list[str]) -> dict[str, Any]:
     """The config (see :func:`flapmav_env.envs.config.ppo_config`), or the reason it is not one."""
@@ -80,7 +81,7 @@ def latest_checkpoint(out: Path) -> tuple[Path, Path] | None:
     return model, stats
 
 
-def _progress_rows(path: Path, upto: int | None) -> list[dict[str, str]]:
+def progress_rows(path: Path, upto: int | None) -> list[dict[str, str]]:
     """The rows of an SB3 ``progress.csv`` (up to ``upto`` environment steps, if given)."""
     if not path.exists():
         return []
@@ -89,7 +90,7 @@ def _progress_rows(path: Path, upto: int | None) -> list[dict[str, str]]:
     return [r for r in rows if upto is None or int(float(r["time/total_timesteps"])) <= upto]
 
 
-def _write_progress(path: Path, rows: list[dict[str, str]]) -> None:
+def write_progress(path: Path, rows: list[dict[str, str]]) -> None:
     columns = list(dict.fromkeys(k for r in rows for k in r))
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=columns, restval="")
@@ -147,18 +148,22 @@ def train(
         model_path, stats_path = start
         try:
             env = make_env(cfg, seed, stats_path)
-            model = load_ppo(model_path, env=env, seed=seed, observation_space=env.observation_space, action_space=env.action_space)
+            model = load_ppo(
+                model_path, env=env, seed=seed, observation_space=env.observation_space, action_space=env.action_space
+            )
         except ValueError as e:
             raise SystemExit(f"cannot resume: {e}") from None
         done = model.num_timesteps
         print(f"resuming from {model_path} at {done} steps")
     # SB3's CSV log starts a new file; a resumed run keeps the rows up to its checkpoint.
-    before = _progress_rows(out / "progress.csv", done) if start is not None else []
+    before = progress_rows(out / "progress.csv", done) if start is not None else []
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
 
     class Progress(BaseCallback):
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=cfg["total_timesteps"], initial=done, unit="step", desc=cfg["env_id"], disable=not progress)
+            self.bar = tqdm(
+                total=cfg["total_timesteps"], initial=done, unit="step", desc=cfg["env_id"], disable=not progress
+            )
 
         def _on_step(self) -> bool:
             self.bar.update(self.model.num_timesteps - self.bar.n)
@@ -180,18 +185,21 @@ def train(
                 self.model.save(str(folder / "partial_model.zip"))
                 os.replace(folder / "partial_model.zip", folder / f"model_{steps}_steps.zip")
                 if on_checkpoint is not None:
-                    on_checkpoint(steps, before + _progress_rows(out / "progress.csv", None))
+                    on_checkpoint(steps, before + progress_rows(out / "progress.csv", None))
             return True
+
     remaining = max(0, cfg["total_timesteps"] - done)
     t0 = time.time()
-    previous = json.loads((out / "train_meta.json").read_text()) if (resume and (out / "train_meta.json").exists()) else {}
+    previous = (
+        json.loads((out / "train_meta.json").read_text()) if (resume and (out / "train_meta.json").exists()) else {}
+    )
     model.learn(remaining, callback=CallbackList([Checkpoint(), Progress()]), reset_num_timesteps=start is None)
     wall = time.time() - t0 + previous.get("wall_time_s", 0.0) if start is not None else time.time() - t0
     model.save(str(out / "model.zip"))
     save_stats(env, out / "vecnormalize.json")
     if before:
         model.logger.close()
-        _write_progress(out / "progress.csv", before + _progress_rows(out / "progress.csv", None))
+        write_progress(out / "progress.csv", before + progress_rows(out / "progress.csv", None))
     meta = {
         "env_id": cfg["env_id"],
         "seed": seed,
@@ -213,7 +221,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, required=True, help="output folder (logs, checkpoints, the policy)")
     parser.add_argument("--timesteps", type=int, help="override total_timesteps")
     parser.add_argument("--num-envs", type=int, help="override num_envs")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256"
+    )
     parser.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -41,7 +41,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from train_ppo import _progress_rows, _write_progress, add_arguments, config_of, hardware, load_config, versions
+from train_ppo import add_arguments, config_of, hardware, load_config, progress_rows, versions, write_progress  # noqa: F401 (load_config: tests call it here)
 
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env.envs import rllib
@@ -112,7 +112,9 @@ def latest_checkpoint(out: Path) -> tuple[Path, dict[str, Any]] | None:
                 so_far = json.loads((path / PROGRESS).read_text())
                 return path, {"timesteps": int(so_far["timesteps"]), "wall_time_s": float(so_far["wall_time_s"])}
             except (ValueError, KeyError, TypeError) as e:
-                raise ValueError(f"{path / PROGRESS}: not a checkpoint's progress record ({e}); truncated or corrupted?") from None
+                raise ValueError(
+                    f"{path / PROGRESS}: not a checkpoint's progress record ({e}); truncated or corrupted?"
+                ) from None
     return None
 
 
@@ -146,9 +148,11 @@ def train(
         except Exception as e:  # Ray's own errors, of many types, for a damaged checkpoint
             algo.stop()
             first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-            raise ValueError(f"{path}: cannot restore this RLlib checkpoint ({type(e).__name__}: {first}); truncated or corrupted?") from None
+            raise ValueError(
+                f"{path}: cannot restore this RLlib checkpoint ({type(e).__name__}: {first}); truncated or corrupted?"
+            ) from None
         done, previous_wall = int(so_far["timesteps"]), float(so_far["wall_time_s"])
-        rows = _progress_rows(out / "progress.csv", done)
+        rows = progress_rows(out / "progress.csv", done)
         print(f"resuming from {path} at {done} steps")
     total, every = cfg["total_timesteps"], cfg["checkpoint_every"]
     steps, next_save = done, (done // every + 1) * every
@@ -158,7 +162,7 @@ def train(
             result = algo.train()
             steps = int(_get(result, COLUMNS["time/total_timesteps"]))
             rows.append(progress_row(result) | {"time/time_elapsed": repr(previous_wall + time.time() - t0)})
-            _write_progress(out / "progress.csv", rows)
+            write_progress(out / "progress.csv", rows)
             bar.update(steps - bar.n)
             if steps >= next_save or steps >= total:
                 save(algo, out, steps, previous_wall + time.time() - t0)
@@ -188,7 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     add_arguments(parser)
     parser.add_argument("--env-runners", type=int, default=0, help="Ray actors that sample (0: sample in this process)")
-    parser.add_argument("--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one")
+    parser.add_argument(
+        "--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one"
+    )
     args = parser.parse_args(argv)
     if args.env_runners < 0:
         parser.error(f"--env-runners = {args.env_runners} must be >= 0")

@@ -48,7 +48,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from kill_resume import _group_gone  # noqa: E402
+from kill_resume import group_gone  # noqa: E402
 from tune_sweep import KILL_AT, KillPoint, Persisted  # noqa: E402
 
 EVERY = 256  # steps between checkpoints (4 vehicles x 64 steps a rollout)
@@ -74,13 +74,17 @@ def parse_label(text: str) -> tuple[str, int, float]:
     """The inverse of :func:`label`, or the reason it is not one."""
     m = re.fullmatch(r"(\w+)@(\d+|last)(?:\+([0-9.]+)s?)?", text)
     if m is None:
-        raise ValueError(f"{text!r} is not STAGE@N or STAGE@last, optionally +SECONDS (e.g. registered@3, reported@3+0.3)")
+        raise ValueError(
+            f"{text!r} is not STAGE@N or STAGE@last, optionally +SECONDS (e.g. registered@3, reported@3+0.3)"
+        )
     stage, n, delay = m.group(1), 0 if m.group(2) == "last" else int(m.group(2)), float(m.group(3) or 0)
     KillPoint.parse(f"{stage}:t:{n or 'last'}" + (f"+{delay:g}" if delay else ""))  # the seam's own checks
     if n == 0 and stage == "started":
         raise ValueError(f"{text!r}: 'started' comes before any checkpoint: use started@1")
     if n == 0 and stage == "reported":
-        raise ValueError(f"{text!r}: a trial's last report does not return (Tune stops the trial while it waits): use result@last")
+        raise ValueError(
+            f"{text!r}: a trial's last report does not return (Tune stops the trial while it waits): use result@last"
+        )
     return stage, n, delay
 
 
@@ -107,7 +111,7 @@ def wait_gone(pid: int, grace_s: float = 30.0) -> float:
     its id, and the wait fails."""
     t0 = time.time()
     while time.time() - t0 < grace_s:
-        if _group_gone(pid) and not session_processes(pid):
+        if group_gone(pid) and not session_processes(pid):
             return time.time() - t0
         time.sleep(0.05)
     left = session_processes(pid)
@@ -159,7 +163,11 @@ def checkpoint_steps(folder: Path) -> int:
         return int(json.loads((folder / "train_meta.json").read_text())["timesteps"])
     except (FileNotFoundError, ValueError, KeyError):
         pass
-    found = [int(m.group(1)) for f in (folder / "checkpoints").glob("model_*_steps.zip") if (m := re.search(r"model_(\d+)_steps", f.name))]
+    found = [
+        int(m.group(1))
+        for f in (folder / "checkpoints").glob("model_*_steps.zip")
+        if (m := re.search(r"model_(\d+)_steps", f.name))
+    ]
     return max(found, default=0)
 
 
@@ -184,7 +192,9 @@ def snapshot(experiment: Path) -> Snapshot:
     fs, path = pyarrow.fs.FileSystem.from_uri(str(experiment))
     snap = Snapshot(persisted_trials(fs, path) if experiment.exists() else None)
     for trial_dir in sorted(d for d in experiment.glob("*") if d.is_dir()) if experiment.exists() else []:
-        folders = sorted((d for d in trial_dir.glob("checkpoint_*") if d.is_dir()), key=lambda d: checkpoint_index(d.name))
+        folders = sorted(
+            (d for d in trial_dir.glob("checkpoint_*") if d.is_dir()), key=lambda d: checkpoint_index(d.name)
+        )
         snap.newest_steps[trial_dir.name] = checkpoint_steps(folders[-1]) if folders else 0
         result = trial_dir / "result.json"
         snap.results[trial_dir.name] = result.read_text() if result.exists() else ""
@@ -245,7 +255,15 @@ def _error(log: str) -> str:
 
 def sweep_text(trials: int, timesteps: int, seed: int) -> str:
     """The sweep file: ``trials`` small hover runs (seeds ``seed``, ``seed + 1``, ...)."""
-    overrides = ["env.threads=1", "num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1", f"checkpoint_every={EVERY}", f"total_timesteps={timesteps}"]
+    overrides = [
+        "env.threads=1",
+        "num_envs=4",
+        "ppo.n_steps=64",
+        "ppo.batch_size=128",
+        "ppo.n_epochs=1",
+        f"checkpoint_every={EVERY}",
+        f"total_timesteps={timesteps}",
+    ]
     return (
         f'trainer = "sb3"\nseeds = {list(range(seed, seed + trials))}\noverrides = {json.dumps(overrides)}\n'
         '[[group]]\nname = "kp"\nconfig = "hover.toml"\n'
@@ -253,7 +271,15 @@ def sweep_text(trials: int, timesteps: int, seed: int) -> str:
 
 
 def run_points(
-    points: list[tuple[str, int, float]], work: Path, *, run: int, seed: int, trials: int, timesteps: int, timeout_s: float, tick: Callable[[], object] = lambda: None
+    points: list[tuple[str, int, float]],
+    work: Path,
+    *,
+    run: int,
+    seed: int,
+    trials: int,
+    timesteps: int,
+    timeout_s: float,
+    tick: Callable[[], object] = lambda: None,
 ) -> tuple[list[Kill], dict[str, object]]:
     """Starts the sweep and kills it at each of ``points`` in turn (resuming it after each),
     then resumes it to the end; returns a :class:`Kill` per point and the end's checks."""
@@ -275,7 +301,9 @@ def run_points(
         after = snapshot(experiment)
         if kills:  # this run was the resume of the previous kill
             last = kills[-1]
-            last.resumed = ended.returncode in (0, -signal.SIGKILL) and not re.search(r"Could not recover|errored", ended.log)
+            last.resumed = ended.returncode in (0, -signal.SIGKILL) and not re.search(
+                r"Could not recover|errored", ended.log
+            )
             last.reruns = sum(after.results.get(t) != before.results.get(t) for t in before.finished())
             last.resume_error = "" if last.resumed else _error(ended.log)
         if n < 0:
@@ -336,14 +364,25 @@ def markdown(kills: list[Kill], runs: int, seconds: float, command: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=HERE / "results" / "reliability", help="where tune_kill_points.csv and .md go")
-    parser.add_argument("--points", help="comma-separated kill points (default: all of POINTS), e.g. registered@3,reported@3+0.3,complete@last")
+    parser.add_argument(
+        "--out", type=Path, default=HERE / "results" / "reliability", help="where tune_kill_points.csv and .md go"
+    )
+    parser.add_argument(
+        "--points",
+        help="comma-separated kill points (default: all of POINTS), e.g. registered@3,reported@3+0.3,complete@last",
+    )
     parser.add_argument("--runs", type=int, default=1, help="runs of the whole sequence, each with its own seeds")
     parser.add_argument("--seed", type=int, default=0, help="the first run's first training seed")
-    parser.add_argument("--trials", type=int, help="trials in the sweep (default: one a last-checkpoint kill point, plus one)")
+    parser.add_argument(
+        "--trials", type=int, help="trials in the sweep (default: one a last-checkpoint kill point, plus one)"
+    )
     parser.add_argument("--timesteps", type=int, default=3072, help=f"each trial's steps (a checkpoint every {EVERY})")
     parser.add_argument("--timeout", type=float, default=300, help="seconds a run of the sweep may take")
-    parser.add_argument("--work", type=Path, help="the sweeps' folder (default: a temporary one, removed after unless a kill point failed)")
+    parser.add_argument(
+        "--work",
+        type=Path,
+        help="the sweeps' folder (default: a temporary one, removed after unless a kill point failed)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
@@ -370,13 +409,27 @@ def main(argv: list[str] | None = None) -> int:
     with tqdm(total=args.runs * (len(points) + 1), unit="run", desc="kill points", disable=args.quiet) as bar:
         for r in range(args.runs):
             seed = args.seed + r * trials
-            found, end = run_points(points, work / f"run{r}", run=r, seed=seed, trials=trials, timesteps=args.timesteps, timeout_s=args.timeout, tick=bar.update)
+            found, end = run_points(
+                points,
+                work / f"run{r}",
+                run=r,
+                seed=seed,
+                trials=trials,
+                timesteps=args.timesteps,
+                timeout_s=args.timeout,
+                tick=bar.update,
+            )
             kills += found
             ends.append(end)
             if args.quiet:
-                print(f"run {r}: {sum(k.killed for k in found)} kills, {sum(k.resumed for k in found)} resumed, completed: {end['completed']}", flush=True)
+                print(
+                    f"run {r}: {sum(k.killed for k in found)} kills, {sum(k.resumed for k in found)} resumed, completed: {end['completed']}",
+                    flush=True,
+                )
     seconds = time.time() - t0
-    ok = all(k.killed and k.named_exists and k.resumed and not k.reruns for k in kills) and len(kills) == args.runs * len(points)
+    ok = all(k.killed and k.named_exists and k.resumed and not k.reruns for k in kills) and len(
+        kills
+    ) == args.runs * len(points)
     ok = ok and all(e["completed"] for e in ends)
     if args.work is None and ok:
         shutil.rmtree(work, ignore_errors=True)
@@ -387,10 +440,17 @@ def main(argv: list[str] | None = None) -> int:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(asdict(k) for k in kills)
-    command = "python training/tune_kill_points.py" + "".join(f" {a}" for a in (argv if argv is not None else sys.argv[1:]))
+    command = "python training/tune_kill_points.py" + "".join(
+        f" {a}" for a in (argv if argv is not None else sys.argv[1:])
+    )
     text = markdown(kills, args.runs, seconds, command)
     (args.out / "tune_kill_points.md").write_text(text)
-    print(text + "\n".join(f"run {i}: completed {e['completed']}, checkpoints left {e['checkpoints_left']}" for i, e in enumerate(ends)))
+    print(
+        text
+        + "\n".join(
+            f"run {i}: completed {e['completed']}, checkpoints left {e['checkpoints_left']}" for i, e in enumerate(ends)
+        )
+    )
     return 0 if ok else 1
 
 

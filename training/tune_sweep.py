@@ -73,7 +73,10 @@ from flapmav_env.envs.config import ppo_config
 HERE = Path(__file__).resolve().parent
 TRAINERS = ("sb3", "rllib")
 #: What a finished run leaves for evaluation, per trainer.
-SAVED = {"sb3": ("model.zip", "vecnormalize.json", "train_meta.json", "progress.csv"), "rllib": ("checkpoint", "train_meta.json", "progress.csv")}
+SAVED = {
+    "sb3": ("model.zip", "vecnormalize.json", "train_meta.json", "progress.csv"),
+    "rllib": ("checkpoint", "train_meta.json", "progress.csv"),
+}
 #: How often (s) the driver saves Tune's experiment state, unless ``TUNE_GLOBAL_CHECKPOINT_S``
 #: says otherwise. Tune's own default ("auto") is every 10 s or more, and a kill loses what
 #: the last save does not hold: a finished trial not yet marked so is rerun from its last
@@ -124,7 +127,9 @@ def load_sweep(path: Path) -> Sweep:
     raw = tomllib.loads(Path(path).read_text())
     unknown = sorted(set(raw) - {"trainer", "seeds", "overrides", "group", "env_runners"})
     if unknown:
-        raise ValueError(f"{path}: unknown key(s) {', '.join(unknown)} (trainer, seeds, overrides, env_runners, [[group]])")
+        raise ValueError(
+            f"{path}: unknown key(s) {', '.join(unknown)} (trainer, seeds, overrides, env_runners, [[group]])"
+        )
     default = _trainer(str(path), raw, ("sb3", 0))
     seeds = tuple(raw.get("seeds", [0]))
     if not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
@@ -139,7 +144,9 @@ def load_sweep(path: Path) -> Sweep:
         keys = list(grid)
         for values in itertools.product(*(grid[k] for k in keys)):
             point = dict(zip(keys, values))
-            name = g.get("name", Path(g["config"]).stem + "".join(f"_{k.split('.')[-1]}{_value(v)}" for k, v in point.items()))
+            name = g.get(
+                "name", Path(g["config"]).stem + "".join(f"_{k.split('.')[-1]}{_value(v)}" for k, v in point.items())
+            )
             for k, v in point.items():
                 name = name.replace("{" + k + "}", _value(v))
             overrides = (*(f"{k}={json.dumps(v)}" for k, v in point.items()), *g.get("overrides", []), *common)
@@ -171,7 +178,9 @@ class KillPoint:
         spec, _, delay = text.partition("+")
         parts = spec.split(":")
         if len(parts) not in (2, 3) or parts[0] not in KILL_STAGES or not parts[1]:
-            raise ValueError(f"{KILL_AT}={text!r}: not STAGE:TRIAL[:N|:last][+SECONDS] with STAGE one of {', '.join(KILL_STAGES)}")
+            raise ValueError(
+                f"{KILL_AT}={text!r}: not STAGE:TRIAL[:N|:last][+SECONDS] with STAGE one of {', '.join(KILL_STAGES)}"
+            )
         stage, trial, n = (*parts, "1") if len(parts) == 2 else parts
         try:
             at = cls(stage, trial, 0 if n == "last" else int(n), float(delay) if delay else 0.0)
@@ -232,7 +241,11 @@ def _reached(stage: str, trial: str, n: int = 1, last: bool = False) -> None:
     if at.delay_s:
         import subprocess
 
-        subprocess.run([sys.executable, "-c", _KILL_LATER, repr(time.time() + at.delay_s), str(os.getsid(0))], start_new_session=True, check=True)
+        subprocess.run(
+            [sys.executable, "-c", _KILL_LATER, repr(time.time() + at.delay_s), str(os.getsid(0))],
+            start_new_session=True,
+            check=True,
+        )
     else:
         _kill_sweep()
 
@@ -268,7 +281,9 @@ def persisted_trials(fs: Any, experiment: str) -> dict[str, Persisted] | None:
         t = Trial.from_json_state(trial_state, stub=True)
         t.restore_run_metadata(run_state)
         assert t.storage is not None  # a trial of a run with storage has it
-        trials[str(t.storage.trial_dir_name)] = Persisted(Path(t.checkpoint.path).name if t.checkpoint is not None else None, t.status)
+        trials[str(t.storage.trial_dir_name)] = Persisted(
+            Path(t.checkpoint.path).name if t.checkpoint is not None else None, t.status
+        )
     return trials
 
 
@@ -278,7 +293,9 @@ def checkpoint_index(folder: str | None) -> int:
     return int(m.group(1)) if m else -1
 
 
-def prune_checkpoints(fs: Any, experiment: str, trials: dict[str, Persisted] | None, orphans: bool = False) -> list[str]:
+def prune_checkpoints(
+    fs: Any, experiment: str, trials: dict[str, Persisted] | None, orphans: bool = False
+) -> list[str]:
     """Deletes each trial's checkpoints older than the one the state on storage names
     (``trials``: :func:`persisted_trials`), never that one or newer ones, which a state
     saved later may name. With ``orphans`` (before a resume, when nothing runs), the newer
@@ -292,7 +309,12 @@ def prune_checkpoints(fs: Any, experiment: str, trials: dict[str, Persisted] | N
         keep = checkpoint_index(persisted.checkpoint)
         for info in fs.get_file_info(pyarrow.fs.FileSelector(f"{experiment}/{trial_dir}", allow_not_found=True)):
             index = checkpoint_index(info.base_name)
-            if info.type == pyarrow.fs.FileType.Directory and index >= 0 and index != keep and (index < keep or orphans):
+            if (
+                info.type == pyarrow.fs.FileType.Directory
+                and index >= 0
+                and index != keep
+                and (index < keep or orphans)
+            ):
                 try:
                     fs.delete_dir(info.path)
                 except OSError as e:  # left for the next pruning: not worth stopping a sweep for
@@ -410,7 +432,9 @@ def keeper() -> Any:
             self.saves: Counter[str] = Counter()
             self.persisting: tuple[Any, str, int, bool] | None = None  # the seam's (trial, checkpoint, n, last)
 
-        def on_trial_result(self, iteration: int, trials: list[Any], trial: Any, result: dict[str, Any], **info: Any) -> None:
+        def on_trial_result(
+            self, iteration: int, trials: list[Any], trial: Any, result: dict[str, Any], **info: Any
+        ) -> None:
             self.results[str(trial)] += 1
             _reached("result", str(trial), self.results[str(trial)], bool(result.get("done")))
 
@@ -418,7 +442,11 @@ def keeper() -> Any:
             name, storage, last = str(trial), trial.storage, bool(trial.last_result.get("done"))
             self.saves[name] += 1
             _reached("registered", name, self.saves[name], last)
-            prune_checkpoints(storage.storage_filesystem, storage.experiment_fs_path, persisted_trials(storage.storage_filesystem, storage.experiment_fs_path))
+            prune_checkpoints(
+                storage.storage_filesystem,
+                storage.experiment_fs_path,
+                persisted_trials(storage.storage_filesystem, storage.experiment_fs_path),
+            )
             _reached("pruned", name, self.saves[name], last)
             at = kill_point()
             if at is not None and at.at("persisted", name, self.saves[name], last) and trial.checkpoint is not None:
@@ -428,7 +456,9 @@ def keeper() -> Any:
             if self.persisting is None:
                 return
             trial, folder, n, last = self.persisting
-            persisted = (persisted_trials(trial.storage.storage_filesystem, trial.storage.experiment_fs_path) or {}).get(trial.storage.trial_dir_name)
+            persisted = (
+                persisted_trials(trial.storage.storage_filesystem, trial.storage.experiment_fs_path) or {}
+            ).get(trial.storage.trial_dir_name)
             if persisted is not None and checkpoint_index(persisted.checkpoint) >= checkpoint_index(folder):
                 self.persisting = None
                 _reached("persisted", str(trial), n, last)
@@ -459,11 +489,11 @@ def trial(settings: dict[str, Any]) -> None:
     _reached("started", name)
 
     def report(steps: int, rows: list[dict[str, str]], final: dict[str, Any] | None = None) -> None:
-        from train_ppo import _write_progress
+        from train_ppo import write_progress
 
         n = next(reports)
         stage = Path(tempfile.mkdtemp(prefix="flapmav-ckpt-"))
-        _write_progress(stage / "progress.csv", rows)
+        write_progress(stage / "progress.csv", rows)
         if final is not None:
             for f in SAVED[group.trainer]:
                 if (run / f).is_dir():
@@ -481,7 +511,12 @@ def trial(settings: dict[str, Any]) -> None:
         else:
             shutil.copytree(run / "checkpoint", stage / "checkpoint")
         last = rows[-1] if rows else {}
-        metrics = {"timesteps": steps, "ep_rew_mean": float(last.get("rollout/ep_rew_mean") or "nan"), "node_id": node, "done": final is not None}
+        metrics = {
+            "timesteps": steps,
+            "ep_rew_mean": float(last.get("rollout/ep_rew_mean") or "nan"),
+            "node_id": node,
+            "done": final is not None,
+        }
         if final is not None and "env_runner_nodes" in final:
             metrics["env_runner_nodes"] = final["env_runner_nodes"]
         _reached("staged", name, n, final is not None)
@@ -496,10 +531,12 @@ def trial(settings: dict[str, Any]) -> None:
     else:
         import train_rllib
 
-        meta = train_rllib.train(cfg, settings["seed"], run, start is not None, group.env_runners, progress=False, on_checkpoint=report)
-    from train_ppo import _progress_rows
+        meta = train_rllib.train(
+            cfg, settings["seed"], run, start is not None, group.env_runners, progress=False, on_checkpoint=report
+        )
+    from train_ppo import progress_rows
 
-    report(meta["timesteps"], _progress_rows(run / "progress.csv", None), final=meta)
+    report(meta["timesteps"], progress_rows(run / "progress.csv", None), final=meta)
     shutil.rmtree(run, ignore_errors=True)
 
 
@@ -514,7 +551,13 @@ def trainable() -> Any:
 
 
 def run_sweep(
-    sweep: Sweep, out: Path, storage: Path | str, name: str, resume: bool, timesteps: int | None = None, max_concurrent: int = 0
+    sweep: Sweep,
+    out: Path,
+    storage: Path | str,
+    name: str,
+    resume: bool,
+    timesteps: int | None = None,
+    max_concurrent: int = 0,
 ) -> list[Any]:
     """Runs (or resumes) the sweep's Tune experiment and copies each finished run's policy
     into ``out``; returns Tune's results (one per trial). Ray must be initialised.
@@ -546,7 +589,9 @@ def run_sweep(
             trainable(),
             param_space={"run": tune.grid_search(runs)},
             tune_config=tune.TuneConfig(
-                max_concurrent_trials=max_concurrent or None, trial_name_creator=_trial_name, trial_dirname_creator=_trial_name
+                max_concurrent_trials=max_concurrent or None,
+                trial_name_creator=_trial_name,
+                trial_dirname_creator=_trial_name,
             ),
             run_config=tune.RunConfig(
                 name=name,
@@ -602,16 +647,29 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("sweep", type=Path, help="a sweep file (training/sweeps/*.toml)")
     parser.add_argument("--out", type=Path, required=True, help="where the finished policies go")
-    parser.add_argument("--storage", type=Path, default=HERE / "runs" / "tune", help="Tune's experiment storage (shared by every node)")
+    parser.add_argument(
+        "--storage", type=Path, default=HERE / "runs" / "tune", help="Tune's experiment storage (shared by every node)"
+    )
     parser.add_argument("--name", help="the Tune experiment's name (default: the sweep file's)")
-    parser.add_argument("--resume", action="store_true", help="restore the interrupted experiment; finished trials are kept")
-    parser.add_argument("--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one")
+    parser.add_argument(
+        "--resume", action="store_true", help="restore the interrupted experiment; finished trials are kept"
+    )
+    parser.add_argument(
+        "--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one"
+    )
     parser.add_argument("--timesteps", type=int, help="override every run's total_timesteps (for a quick look)")
-    parser.add_argument("--max-concurrent", type=int, default=0, help="trials at a time (default: as many as the CPUs allow)")
+    parser.add_argument(
+        "--max-concurrent", type=int, default=0, help="trials at a time (default: as many as the CPUs allow)"
+    )
     parser.add_argument("--results", type=Path, help="the evaluation's tables (default: <out>/evaluation)")
     parser.add_argument("--no-evaluate", action="store_true", help="train only")
     parser.add_argument("--tasks", nargs="+", help="evaluate on these maneuvers only (default: all)")
-    parser.add_argument("--eval-seeds", type=int, nargs="+", help="the evaluation's episode seeds (default: flapmav_env.study.evaluation.EVAL_SEEDS)")
+    parser.add_argument(
+        "--eval-seeds",
+        type=int,
+        nargs="+",
+        help="the evaluation's episode seeds (default: flapmav_env.study.evaluation.EVAL_SEEDS)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
     try:
@@ -632,7 +690,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as e:
         parser.error(str(e))
     if seam is not None and (args.address or os.getsid(0) != os.getpid()):
-        parser.error(f"{KILL_AT} kills the sweep's process group: only for a local sweep (no --address) that leads its own session (setsid)")
+        parser.error(
+            f"{KILL_AT} kills the sweep's process group: only for a local sweep (no --address) that leads its own session (setsid)"
+        )
     import ray
 
     # The trials import the trainers, training/'s scripts, on every node (and see the seam).
@@ -641,7 +701,15 @@ def main(argv: list[str] | None = None) -> int:
     ray.init(address=args.address, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env})
     t0 = time.time()
     try:
-        results = run_sweep(sweep, args.out, args.storage.resolve(), args.name or args.sweep.stem, args.resume, args.timesteps, args.max_concurrent)
+        results = run_sweep(
+            sweep,
+            args.out,
+            args.storage.resolve(),
+            args.name or args.sweep.stem,
+            args.resume,
+            args.timesteps,
+            args.max_concurrent,
+        )
     except ValueError as e:
         raise SystemExit(str(e)) from None
     finally:
@@ -651,7 +719,9 @@ def main(argv: list[str] | None = None) -> int:
     record = args.out / "study.json"
     before = json.loads(record.read_text()) if record.exists() and args.resume else {"wall_time_s": 0.0}
     study = {
-        "groups": {g.name: {"config": g.config, "overrides": list(g.overrides), "trainer": g.trainer} for g in sweep.groups},
+        "groups": {
+            g.name: {"config": g.config, "overrides": list(g.overrides), "trainer": g.trainer} for g in sweep.groups
+        },
         "seeds": list(sweep.seeds),
         "sweep": args.sweep.name,
         "wall_time_s": before["wall_time_s"] + wall,
@@ -669,7 +739,14 @@ def main(argv: list[str] | None = None) -> int:
 
         results_dir = args.results or args.out / "evaluation"
         tasks = tuple(args.tasks or MANEUVER_TASKS)
-        evaluate([args.out], args.eval_seeds or EVAL_SEEDS, out=results_dir, tasks=tasks, progress=not args.quiet, side_by_side=tasks[0])
+        evaluate(
+            [args.out],
+            args.eval_seeds or EVAL_SEEDS,
+            out=results_dir,
+            tasks=tasks,
+            progress=not args.quiet,
+            side_by_side=tasks[0],
+        )
         print(f"wrote the combined table {results_dir / 'evaluation.md'}")
     return 0
 

@@ -77,14 +77,25 @@ def abs_simpson(a: np.ndarray, m: np.ndarray, b: np.ndarray) -> np.ndarray:
 class NumpyVehicles:
     """A batch of vehicles under one fixed command, stepped a stroke cycle at a time."""
 
-    def __init__(self, params: _core.Params, states: np.ndarray, krot: float, psi0: float, omega: float, split: float, bias: float):
+    def __init__(
+        self,
+        params: _core.Params,
+        states: np.ndarray,
+        krot: float,
+        psi0: float,
+        omega: float,
+        split: float,
+        bias: float,
+    ):
         self.p = params.to_dict()
         self.y = np.array(states, dtype=np.float64)
         if self.y.ndim != 2 or self.y.shape[1] != N:
             raise ValueError(f"states must be (batch, {N}), got {self.y.shape}")
         self.krot, self.psi0, self.omega, self.split, self.bias = krot, psi0, omega, split, bias
 
-    def _rates(self, t: float, y: np.ndarray, back: bool, half_start: float, omega_h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _rates(
+        self, t: float, y: np.ndarray, back: bool, half_start: float, omega_h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The state's rates (the stroke energy's left at zero) and each wing's signed stroke
         power (batch x 2), whose magnitudes the step integrates (§4)."""
         p = self.p
@@ -184,7 +195,7 @@ class NumpyVehicles:
             # Rust's f64::round (half away from zero), not Python's round (half to even).
             n = max(1, math.floor(substeps * (t1 - t0) / period + 0.5))
             h = (t1 - t0) / n
-            coef = np.array([_etd(l, h) for l in lam]).T  # 6 x N
+            coef = np.array([_etd(lam_i, h) for lam_i in lam]).T  # 6 x N
             e, e_half, q, f1, f2, f3 = coef
             omega_h = math.pi / (t1 - t0)
             y = self.y

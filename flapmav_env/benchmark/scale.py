@@ -18,7 +18,15 @@ import time
 from typing import Any
 
 #: The columns of scale.csv.
-COLUMNS = ("trainer", "env_runners", "num_envs", "steps_per_iteration", "iterations", "sampling_steps_per_s", "training_steps_per_s")
+COLUMNS = (
+    "trainer",
+    "env_runners",
+    "num_envs",
+    "steps_per_iteration",
+    "iterations",
+    "sampling_steps_per_s",
+    "training_steps_per_s",
+)
 
 
 def rllib(cfg: dict[str, Any], env_runners: int, iterations: int = 3, seed: int = 0) -> dict[str, Any]:
@@ -79,12 +87,22 @@ def sb3(cfg: dict[str, Any], iterations: int = 3, seed: int = 0) -> dict[str, An
     end = time.perf_counter()
     venv.close()
     # Iteration k runs from rollout k's start to rollout k + 1's (the last to the end).
-    wall = (clock.started[2:] + [end])[: iterations]
+    wall = (clock.started[2:] + [end])[:iterations]
     starts = clock.started[1 : iterations + 1]
-    return _row("SB3", 0, cfg, per * iterations, iterations, sum(clock.rollouts[1 : iterations + 1]), sum(w - s for w, s in zip(wall, starts)))
+    return _row(
+        "SB3",
+        0,
+        cfg,
+        per * iterations,
+        iterations,
+        sum(clock.rollouts[1 : iterations + 1]),
+        sum(w - s for w, s in zip(wall, starts)),
+    )
 
 
-def _row(trainer: str, env_runners: int, cfg: dict[str, Any], steps: int, iterations: int, sampling_s: float, wall_s: float) -> dict[str, Any]:
+def _row(
+    trainer: str, env_runners: int, cfg: dict[str, Any], steps: int, iterations: int, sampling_s: float, wall_s: float
+) -> dict[str, Any]:
     return {
         "trainer": trainer,
         "env_runners": env_runners,
@@ -103,7 +121,9 @@ def markdown(rows: list[dict[str, Any]], env_id: str) -> str:
         "|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        runners = "—" if r["trainer"] == "SB3" else ("0 (in the driver)" if r["env_runners"] == 0 else str(r["env_runners"]))
+        runners = (
+            "—" if r["trainer"] == "SB3" else ("0 (in the driver)" if r["env_runners"] == 0 else str(r["env_runners"]))
+        )
         lines.append(
             f"| {r['trainer']} | {runners} | {r['num_envs']} | {r['steps_per_iteration']:,} "
             f"| {r['sampling_steps_per_s']:,.0f} | {r['training_steps_per_s']:,.0f} |"

@@ -88,7 +88,9 @@ def _remote_client(address: str, task: str, vehicles: int, steps: int, seed: int
         env.close()
 
 
-def _summary(mode: str, clients: int, vehicles: int, steps: int, runs: list[tuple[float, float, np.ndarray]]) -> dict[str, Any]:
+def _summary(
+    mode: str, clients: int, vehicles: int, steps: int, runs: list[tuple[float, float, np.ndarray]]
+) -> dict[str, Any]:
     start = min(r[0] for r in runs)
     end = max(r[1] for r in runs)
     latencies = np.concatenate([r[2] for r in runs]) * 1e3
@@ -127,7 +129,10 @@ def remote(address: str, task: str, clients: int, vehicles: int, steps: int, tim
     """``clients`` client processes against the server at ``address``."""
     ctx = mp.get_context("spawn")
     barrier, results = ctx.Barrier(clients), ctx.Queue()
-    procs = [ctx.Process(target=_remote_client, args=(address, task, vehicles, steps, i, barrier, results), daemon=True) for i in range(clients)]
+    procs = [
+        ctx.Process(target=_remote_client, args=(address, task, vehicles, steps, i, barrier, results), daemon=True)
+        for i in range(clients)
+    ]
     for p in procs:
         p.start()
     try:
@@ -181,7 +186,9 @@ def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
                 raise RuntimeError(response.error.message)
             return response
 
-        name = send(create_world=pb.CreateWorldRequest(settings=world_settings(task, vehicles, "next_step", {}))).create_world.world_name
+        name = send(
+            create_world=pb.CreateWorldRequest(settings=world_settings(task, vehicles, "next_step", {}))
+        ).create_world.world_name
         send(join_world=pb.JoinWorldRequest(world_name=name))
         send(step=pb.StepRequest())
         names = ["observation", "reward", "terminated", "truncated", "info_table"]  # what RemoteVectorEnv asks
@@ -208,7 +215,18 @@ def handling(task: str, vehicles: int, steps: int) -> dict[str, Any]:
 
 def rust(client: Path, address: str, task: str, vehicles: int, steps: int, timeout_s: float) -> dict[str, Any]:
     """The Rust client's own timing of its Steps (its last line: p50, p99 and total, in ms)."""
-    args = [str(client), "--address", address, "--task", task, "--num-envs", str(vehicles), "--steps", str(steps), "--quiet"]
+    args = [
+        str(client),
+        "--address",
+        address,
+        "--task",
+        task,
+        "--num-envs",
+        str(vehicles),
+        "--steps",
+        str(steps),
+        "--quiet",
+    ]
     r = subprocess.run(args, capture_output=True, text=True, timeout=timeout_s)
     if r.returncode != 0:
         raise RuntimeError(f"{client} failed: {r.stderr.strip()}")

@@ -159,7 +159,9 @@ class PhaseResult:
 class _Meter:
     """The phase's clock, memory and timeline, shared by its stepping threads."""
 
-    def __init__(self, result: PhaseResult, seconds: float, interval_s: float, t0: float, server_pid: int | None = None):
+    def __init__(
+        self, result: PhaseResult, seconds: float, interval_s: float, t0: float, server_pid: int | None = None
+    ):
         self.result, self.seconds, self.interval_s, self.t0 = result, seconds, interval_s, t0
         self.server_pid = server_pid
         self.start = time.perf_counter()
@@ -225,7 +227,15 @@ def _step_s(env: Any) -> float:
     return 1 / float(env.metadata["render_fps"])
 
 
-def soak_vector(task: str, mode: AutoresetMode, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float) -> PhaseResult:
+def soak_vector(
+    task: str,
+    mode: AutoresetMode,
+    vehicles: int,
+    seconds: float,
+    rng: np.random.Generator,
+    interval_s: float,
+    t0: float,
+) -> PhaseResult:
     """The vector phase in one autoreset mode."""
     r = PhaseResult("vector", autoreset_name(mode), vehicles=vehicles)
     env = FlapMavVectorEnv(task, vehicles, autoreset_mode=mode)
@@ -263,7 +273,9 @@ def soak_vector(task: str, mode: AutoresetMode, vehicles: int, seconds: float, r
     return r
 
 
-def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float) -> PhaseResult:
+def soak_sb3(
+    task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float
+) -> PhaseResult:
     """The SB3 adapter's phase (SB3's same-step autoreset)."""
     from ..envs.sb3 import FlapMavVecEnv
 
@@ -312,7 +324,9 @@ def soak_sb3(task: str, vehicles: int, seconds: float, rng: np.random.Generator,
     return r
 
 
-def soak_server(task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float) -> PhaseResult:
+def soak_server(
+    task: str, vehicles: int, seconds: float, rng: np.random.Generator, interval_s: float, t0: float
+) -> PhaseResult:
     """The server phase: clients that connect, step and leave, against one server."""
     from ..serving.remote import RemoteVectorEnv
     from ..serving.server import ServerProcess
@@ -330,7 +344,9 @@ def soak_server(task: str, vehicles: int, seconds: float, rng: np.random.Generat
             crng = np.random.default_rng(int(seeds[k]))
             try:
                 while not meter.done():
-                    env = RemoteVectorEnv(address=server.address, task=env_id_of(task), num_envs=per_client, autoreset_mode=mode)
+                    env = RemoteVectorEnv(
+                        address=server.address, task=env_id_of(task), num_envs=per_client, autoreset_mode=mode
+                    )
                     with meter.lock:
                         r.connections += 1
                     tracked = Tracked(int(crng.integers(per_client)))
@@ -444,7 +460,11 @@ def markdown(results: list[PhaseResult], seconds: float) -> str:
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",
     ]
     for r in results:
-        server = "" if r.server_rss_growth_pct is None else f"; server {r.server_rss_start_mb:.0f} → {r.server_rss_end_mb:.0f} ({r.server_rss_growth_pct:+.2f} %)"
+        server = (
+            ""
+            if r.server_rss_growth_pct is None
+            else f"; server {r.server_rss_start_mb:.0f} → {r.server_rss_end_mb:.0f} ({r.server_rss_growth_pct:+.2f} %)"
+        )
         lines.append(
             f"| {r.phase} | {r.autoreset} | {r.vehicles} | {r.vehicle_steps:,} | {r.sim_hours:.1f} | {r.vehicle_steps / r.seconds:,.0f} | "
             f"{r.rss_start_mb:.0f} → {r.rss_end_mb:.0f}{server} | {r.rss_growth_pct:+.2f} % | {r.nonfinite} | "

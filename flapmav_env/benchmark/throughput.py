@@ -127,7 +127,9 @@ def rust_core(batch: int, threads: int, substeps: int) -> Meter:
     """The Rust core's rate (timed inside Rust)."""
     params = _core.Params(substeps_per_cycle=substeps)
     k_op = _core.trim().k_op
-    kw: dict[str, Any] = dict(krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params, plain=False)
+    kw: dict[str, Any] = dict(
+        krot=k_op, psi0=0.0, omega=params.stroke_omega, split=0.5, bias=0.0, threads=threads, params=params, plain=False
+    )
     states = _states(batch)
     first = _core.time_step_batch(states, cycles=1, **kw)  # warm up, and size a round
 
@@ -234,7 +236,12 @@ def run(
     jobs += [("rust-core", cores, TARGET_BATCH, n) for n in others]
     jobs += [("python-vec", cores, b, default) for b in batches if b <= TARGET_BATCH]
     jobs += [("python-sb3", cores, b, default) for b in batches if b <= TARGET_BATCH and sb3_available()]
-    jobs += [(impl, cores, b, default) for impl in ("python-vec-scfm", "python-vec-relative") for b in batches if 16 <= b <= 256]
+    jobs += [
+        (impl, cores, b, default)
+        for impl in ("python-vec-scfm", "python-vec-relative")
+        for b in batches
+        if 16 <= b <= 256
+    ]
     jobs += [("numpy", 1, b, default) for b in batches if b <= TARGET_BATCH]
     jobs += [("numpy", 1, TARGET_BATCH, n) for n in others]
     meters: dict[tuple[str, int, int, int], Meter] = {}
@@ -318,7 +325,12 @@ def markdown(rows: list[dict[str, Any]], peak: dict[int, float], default: int) -
             + " |"
         )
     if pairs:
-        lines += ["", f"| batch | substeps | Rust, 1 thread / NumPy | Rust, {cores} threads / NumPy |", "|---:|---:|---:|---:|", *pairs]
+        lines += [
+            "",
+            f"| batch | substeps | Rust, 1 thread / NumPy | Rust, {cores} threads / NumPy |",
+            "|---:|---:|---:|---:|",
+            *pairs,
+        ]
     lines += ["", *targets(rows, cores), "", *bindings(rows, cores), "", *ceiling(rows, peak, cores, default)]
     return "\n".join(lines) + "\n"
 
@@ -328,7 +340,9 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
     the throughput issue's accurate rate."""
     out = ["| target | measured | met |", "|---|---|---|"]
     at_batch = [
-        r for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH) if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
+        r
+        for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH)
+        if max(r["lift_rel_error"], r["thrust_rel_error"]) < ERROR_CEILING
     ]
     if at_batch:
         best = max(at_batch, key=lambda r: r["cycles_per_s"])
@@ -399,7 +413,9 @@ def bindings(rows: list[dict[str, Any]], cores: int) -> list[str]:
         )
     out += ["", "| target | measured | met |", "|---|---|---|"]
     for name, table in (("make_vec", vec), ("the SB3 adapter", sb3)):
-        worst = [(b, core[b]["cycles_per_s"] / table[b]["cycles_per_s"] - 1) for b in sorted(table) if b >= 16 and b in core]
+        worst = [
+            (b, core[b]["cycles_per_s"] / table[b]["cycles_per_s"] - 1) for b in sorted(table) if b >= 16 and b in core
+        ]
         if worst:
             b, x = max(worst, key=lambda w: w[1])
             out.append(
@@ -408,8 +424,13 @@ def bindings(rows: list[dict[str, Any]], cores: int) -> list[str]:
             )
         if 1 in table:
             us = 1e6 / table[1]["cycles_per_s"]
-            out.append(f"| {name} under {TARGET_BINDING_US_AT_1:.0f} µs per call at batch 1 | {us:,.1f} µs | {_yes(us < TARGET_BINDING_US_AT_1)} |")
-    for impl, what in (("python-vec-scfm", "SCFM actuation, per-vehicle commands"), ("python-vec-relative", "relative airflow")):
+            out.append(
+                f"| {name} under {TARGET_BINDING_US_AT_1:.0f} µs per call at batch 1 | {us:,.1f} µs | {_yes(us < TARGET_BINDING_US_AT_1)} |"
+            )
+    for impl, what in (
+        ("python-vec-scfm", "SCFM actuation, per-vehicle commands"),
+        ("python-vec-relative", "relative airflow"),
+    ):
         for r in pick(rows, impl, batch=256):
             base = pick(rows, "python-vec", batch=256)
             if base:

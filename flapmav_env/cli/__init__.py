@@ -36,14 +36,14 @@ from ..study.evaluation import EVAL_SEEDS, MANEUVER_TASKS
 from ..study.flight import CONTROLLERS, MANEUVERS
 from ..study.sweep import ScfmGrid, SweepGrid
 from .common import CliError
+from .coupling import add_parser as add_coupling_parser
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
-from .coupling import add_parser as add_coupling_parser
 from .serve import add_parsers as add_serve_parsers
 from .soak import add_parser as add_soak_parser
-from .sysid import add_parser as add_sysid_parser
 from .sweep import cmd_sweep
+from .sysid import add_parser as add_sysid_parser
 from .thesis import cmd_thesis
 from .throughput import cmd_bench_scale, cmd_bench_throughput
 
@@ -96,7 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"flapmav {_core.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    def add(name: str, func: Callable[[argparse.Namespace], None], help_: str, config: bool = True) -> argparse.ArgumentParser:
+    def add(
+        name: str, func: Callable[[argparse.Namespace], None], help_: str, config: bool = True
+    ) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)
         p.set_defaults(func=func)
         if config:
@@ -108,41 +110,126 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--krot", type=_finite, metavar="N*m/rad", help="joint stiffness k_rot (default: k_op)")
     f.add_argument("--psi0-deg", type=_finite, metavar="D", help="spring equilibrium psi0 (default 0)")
     f.add_argument("--bias-deg", type=_finite, metavar="D", help="stroke bias beta_phi (default: config)")
-    f.add_argument("--amplitude-deg", type=_finite, metavar="D", help=f"stroke amplitude A0 (default: config, {math.degrees(nominal.stroke_amplitude):g})")
-    f.add_argument("--frequency-hz", type=_finite, metavar="F", help=f"flapping frequency (default: config, {nominal.stroke_omega / (2 * math.pi):g})")
-    f.add_argument("--split", type=_finite, metavar="S", help=f"split-cycle fraction delta in (0, 1) (default {nominal.stroke_split:g})")
+    f.add_argument(
+        "--amplitude-deg",
+        type=_finite,
+        metavar="D",
+        help=f"stroke amplitude A0 (default: config, {math.degrees(nominal.stroke_amplitude):g})",
+    )
+    f.add_argument(
+        "--frequency-hz",
+        type=_finite,
+        metavar="F",
+        help=f"flapping frequency (default: config, {nominal.stroke_omega / (2 * math.pi):g})",
+    )
+    f.add_argument(
+        "--split",
+        type=_finite,
+        metavar="S",
+        help=f"split-cycle fraction delta in (0, 1) (default {nominal.stroke_split:g})",
+    )
     f.add_argument("--json", action="store_true", help="print one JSON object")
 
     t = add("trim", cmd_trim, "The hover stiffness k_op: two wings lift one body weight, stiff side of the peak.")
     t.add_argument("--json", action="store_true", help="print one JSON object")
 
-    s = add("sweep", cmd_sweep, "Lift, thrust, lateral force and power over MIM's plane (log10(k_rot) x psi0) and SCFM's (frequency x split), and what a unit of force costs each: CSV, tables and PNG plots.")
+    s = add(
+        "sweep",
+        cmd_sweep,
+        "Lift, thrust, lateral force and power over MIM's plane (log10(k_rot) x psi0) and SCFM's (frequency x split), and what a unit of force costs each: CSV, tables and PNG plots.",
+    )
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
     grid = SweepGrid()
-    s.add_argument("--log10-krot-min", type=_finite, default=grid.log10_krot_min, metavar="X", help=f"default {grid.log10_krot_min:g}")
-    s.add_argument("--log10-krot-max", type=_finite, default=grid.log10_krot_max, metavar="X", help=f"default {grid.log10_krot_max:g}")
-    s.add_argument("--n-krot", type=int, default=grid.n_krot, metavar="N", help=f"grid points in k_rot (default {grid.n_krot})")
-    s.add_argument("--psi0-max-deg", type=_finite, default=grid.psi0_max_deg, metavar="D", help=f"psi0 spans +-D (default {grid.psi0_max_deg:g})")
-    s.add_argument("--n-psi0", type=int, default=grid.n_psi0, metavar="N", help=f"grid points in psi0 (default {grid.n_psi0})")
+    s.add_argument(
+        "--log10-krot-min",
+        type=_finite,
+        default=grid.log10_krot_min,
+        metavar="X",
+        help=f"default {grid.log10_krot_min:g}",
+    )
+    s.add_argument(
+        "--log10-krot-max",
+        type=_finite,
+        default=grid.log10_krot_max,
+        metavar="X",
+        help=f"default {grid.log10_krot_max:g}",
+    )
+    s.add_argument(
+        "--n-krot", type=int, default=grid.n_krot, metavar="N", help=f"grid points in k_rot (default {grid.n_krot})"
+    )
+    s.add_argument(
+        "--psi0-max-deg",
+        type=_finite,
+        default=grid.psi0_max_deg,
+        metavar="D",
+        help=f"psi0 spans +-D (default {grid.psi0_max_deg:g})",
+    )
+    s.add_argument(
+        "--n-psi0", type=int, default=grid.n_psi0, metavar="N", help=f"grid points in psi0 (default {grid.n_psi0})"
+    )
     scfm = ScfmGrid()
-    s.add_argument("--frequency-hz-min", type=_finite, default=scfm.frequency_hz_min, metavar="F", help=f"SCFM plane: lowest stroke frequency (default {scfm.frequency_hz_min:g})")
-    s.add_argument("--frequency-hz-max", type=_finite, default=scfm.frequency_hz_max, metavar="F", help=f"SCFM plane: highest stroke frequency (default {scfm.frequency_hz_max:g})")
-    s.add_argument("--n-frequency", type=int, default=scfm.n_frequency, metavar="N", help=f"SCFM plane: grid points in frequency (default {scfm.n_frequency})")
-    s.add_argument("--split-min", type=_finite, default=scfm.split_min, metavar="S", help=f"SCFM plane: smallest split delta (default {scfm.split_min:g})")
-    s.add_argument("--split-max", type=_finite, default=scfm.split_max, metavar="S", help=f"SCFM plane: largest split delta (default {scfm.split_max:g})")
-    s.add_argument("--n-split", type=int, default=scfm.n_split, metavar="N", help=f"SCFM plane: grid points in split (default {scfm.n_split})")
+    s.add_argument(
+        "--frequency-hz-min",
+        type=_finite,
+        default=scfm.frequency_hz_min,
+        metavar="F",
+        help=f"SCFM plane: lowest stroke frequency (default {scfm.frequency_hz_min:g})",
+    )
+    s.add_argument(
+        "--frequency-hz-max",
+        type=_finite,
+        default=scfm.frequency_hz_max,
+        metavar="F",
+        help=f"SCFM plane: highest stroke frequency (default {scfm.frequency_hz_max:g})",
+    )
+    s.add_argument(
+        "--n-frequency",
+        type=int,
+        default=scfm.n_frequency,
+        metavar="N",
+        help=f"SCFM plane: grid points in frequency (default {scfm.n_frequency})",
+    )
+    s.add_argument(
+        "--split-min",
+        type=_finite,
+        default=scfm.split_min,
+        metavar="S",
+        help=f"SCFM plane: smallest split delta (default {scfm.split_min:g})",
+    )
+    s.add_argument(
+        "--split-max",
+        type=_finite,
+        default=scfm.split_max,
+        metavar="S",
+        help=f"SCFM plane: largest split delta (default {scfm.split_max:g})",
+    )
+    s.add_argument(
+        "--n-split",
+        type=int,
+        default=scfm.n_split,
+        metavar="N",
+        help=f"SCFM plane: grid points in split (default {scfm.n_split})",
+    )
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
     fl = add("fly", cmd_fly, "Fly one maneuver with a baseline controller.")
     fl.add_argument("--controller", required=True, choices=CONTROLLERS)
     fl.add_argument(
-        "--maneuver", required=True, metavar="NAME", help=f"one of {', '.join(MANEUVERS)}, or a waypoint .toml/.csv file"
+        "--maneuver",
+        required=True,
+        metavar="NAME",
+        help=f"one of {', '.join(MANEUVERS)}, or a waypoint .toml/.csv file",
     )
     fl.add_argument("--duration", type=_finite, metavar="S", help="flight time (default: the maneuver's)")
     fl.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
     fl.add_argument("--csv", type=Path, metavar="FILE", help="write the time history")
     fl.add_argument("--plot", type=Path, metavar="FILE.png", help="write the thesis's panels")
-    fl.add_argument("--video", type=_video_path, metavar="FILE.mp4", help="write a video of the flight, a frame per stroke cycle (.mp4 or .gif; needs moviepy)")
+    fl.add_argument(
+        "--video",
+        type=_video_path,
+        metavar="FILE.mp4",
+        help="write a video of the flight, a frame per stroke cycle (.mp4 or .gif; needs moviepy)",
+    )
     fl.add_argument("--json", action="store_true", help="print one JSON object")
 
     b = add("bench", cmd_bench, "Fly every maneuver with both controllers: energy tables and plots.")
@@ -151,7 +238,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quiet", action="store_true", help="no progress bar")
 
     th = add("thesis", cmd_thesis, "The thesis's figures beside the model's: thesis_comparison.csv and .md.")
-    th.add_argument("--figures", required=True, type=Path, metavar="FILE", help="the figures file (shared/THESIS_FIGURES.md)")
+    th.add_argument(
+        "--figures", required=True, type=Path, metavar="FILE", help="the figures file (shared/THESIS_FIGURES.md)"
+    )
     th.add_argument("--out", default="results/thesis", metavar="DIR", help="output folder (default results/thesis)")
 
     tp = add(
@@ -160,17 +249,37 @@ def build_parser() -> argparse.ArgumentParser:
         "Stroke cycles per second of the Rust core, the Python vector env and NumPy, with accuracy.",
         config=False,
     )
-    tp.add_argument("--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)")
-    tp.add_argument("--budget", type=_finite, default=BUDGET_S, metavar="S", help=f"seconds per case, all rounds together (default {BUDGET_S:g}; about a minute in all)")
-    tp.add_argument("--repeats", type=int, default=REPEATS, metavar="N", help=f"rounds, each measuring every case once; a case's best round counts (default {REPEATS})")
-    tp.add_argument("--max-batch", type=int, default=max(BATCHES), metavar="N", help=f"largest batch (default {max(BATCHES)})")
+    tp.add_argument(
+        "--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)"
+    )
+    tp.add_argument(
+        "--budget",
+        type=_finite,
+        default=BUDGET_S,
+        metavar="S",
+        help=f"seconds per case, all rounds together (default {BUDGET_S:g}; about a minute in all)",
+    )
+    tp.add_argument(
+        "--repeats",
+        type=int,
+        default=REPEATS,
+        metavar="N",
+        help=f"rounds, each measuring every case once; a case's best round counts (default {REPEATS})",
+    )
+    tp.add_argument(
+        "--max-batch", type=int, default=max(BATCHES), metavar="N", help=f"largest batch (default {max(BATCHES)})"
+    )
     tp.add_argument(
         "--ppo-config",
         metavar="FILE",
         help="also profile SB3 PPO on this training config (needs the train extra): steps/s and the environment's share",
     )
     tp.add_argument(
-        "--ppo-envs", type=int, nargs="+", default=[64, 256], metavar="N",
+        "--ppo-envs",
+        type=int,
+        nargs="+",
+        default=[64, 256],
+        metavar="N",
         help="environment counts profiled besides the config's own (default 64 256)",
     )
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -181,10 +290,25 @@ def build_parser() -> argparse.ArgumentParser:
         "Environment steps per second of RLlib (0, 1, 2 env runners) and SB3 on one training config (needs the train and scale extras).",
         config=False,
     )
-    sc.add_argument("--ppo-config", required=True, type=Path, metavar="FILE", help="a training config (training/configs/*.toml)")
+    sc.add_argument(
+        "--ppo-config", required=True, type=Path, metavar="FILE", help="a training config (training/configs/*.toml)"
+    )
     sc.add_argument("--out", default="results/scale", metavar="DIR", help="output folder (default results/scale)")
-    sc.add_argument("--env-runners", type=int, nargs="+", default=[0, 1, 2], metavar="N", help="RLlib's remote env runners, one case each (default 0 1 2)")
-    sc.add_argument("--iterations", type=int, default=3, metavar="N", help="timed iterations per case, after one warm-up (default 3)")
+    sc.add_argument(
+        "--env-runners",
+        type=int,
+        nargs="+",
+        default=[0, 1, 2],
+        metavar="N",
+        help="RLlib's remote env runners, one case each (default 0 1 2)",
+    )
+    sc.add_argument(
+        "--iterations",
+        type=int,
+        default=3,
+        metavar="N",
+        help="timed iterations per case, after one warm-up (default 3)",
+    )
 
     ev = add(
         "evaluate",
@@ -192,15 +316,41 @@ def build_parser() -> argparse.ArgumentParser:
         "Score saved PPO policies (needs the train extra) and the hand-tuned baselines on every maneuver, over seeds.",
         config=False,
     )
-    ev.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR",
-                    help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable). "
-                         "Load only policies you trust: SB3 models are read without unpickling, but RLlib checkpoints are pickles by Ray's design")
-    ev.add_argument("--seeds", type=int, nargs="+", default=list(EVAL_SEEDS), metavar="S",
-                    help=f"episode seeds (default {' '.join(map(str, EVAL_SEEDS))}, apart from the training runs')")
-    ev.add_argument("--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)")
-    ev.add_argument("--video", type=Path, metavar="DIR", help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy")
-    ev.add_argument("--side-by-side", default="Square", metavar="TASK", help="the maneuver of the policy-beside-MIM animations (default Square)")
-    ev.add_argument("--tasks", nargs="+", metavar="TASK", help=f"only these maneuvers (default: all, {' '.join(MANEUVER_TASKS)})")
+    ev.add_argument(
+        "--policy",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable). "
+        "Load only policies you trust: SB3 models are read without unpickling, but RLlib checkpoints are pickles by Ray's design",
+    )
+    ev.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=list(EVAL_SEEDS),
+        metavar="S",
+        help=f"episode seeds (default {' '.join(map(str, EVAL_SEEDS))}, apart from the training runs')",
+    )
+    ev.add_argument(
+        "--out", default="results/evaluation", metavar="DIR", help="output folder (default results/evaluation)"
+    )
+    ev.add_argument(
+        "--video",
+        type=Path,
+        metavar="DIR",
+        help="also record each run's first episode (.mp4) and each policy beside MIM (.gif); needs moviepy",
+    )
+    ev.add_argument(
+        "--side-by-side",
+        default="Square",
+        metavar="TASK",
+        help="the maneuver of the policy-beside-MIM animations (default Square)",
+    )
+    ev.add_argument(
+        "--tasks", nargs="+", metavar="TASK", help=f"only these maneuvers (default: all, {' '.join(MANEUVER_TASKS)})"
+    )
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
 
     add_sysid_parser(add, _finite)
@@ -227,4 +377,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"flapmav {args.command}: error: {_explain(message)}", file=sys.stderr)
         return 2
     return 0
-

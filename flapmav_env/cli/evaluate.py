@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..plots.pareto import plot_pareto
 from ..study.aggregate import aggregate
 from ..study.evaluation import MANEUVER_TASKS, evaluate
 from .common import CliError
-from ..plots.pareto import plot_pareto
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
@@ -21,7 +21,9 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     if unknown:
         raise CliError(f"--tasks = {' '.join(unknown)} is not among the maneuvers {', '.join(MANEUVER_TASKS)}")
     side = args.side_by_side if args.side_by_side in tasks or args.video is not None else tasks[0]
-    rows = evaluate(args.policy, args.seeds, out, tasks=tasks, progress=not args.quiet, video=args.video, side_by_side=side)
+    rows = evaluate(
+        args.policy, args.seeds, out, tasks=tasks, progress=not args.quiet, video=args.video, side_by_side=side
+    )
     plot_pareto(aggregate(rows), out / "pareto.png")
     print((out / "evaluation.md").read_text(), end="")
     print(f"wrote {out}/runs.csv, evaluation.csv, evaluation.md, pareto.md, actuation.md, pareto.png and versions.json")

@@ -26,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import _core
+from ..envs.render import history_frames, video
+from ..plots.bench import plot_energy_bars
+from ..plots.flight import plot_flight
 from ..study.flight import (
     ACTIVE_PITCH_COLUMNS,
     CONTROLLERS,
@@ -45,9 +48,6 @@ from ..study.flight import (
     turn_row,
     with_roll_loop,
 )
-from ..plots.bench import plot_energy_bars
-from ..plots.flight import plot_flight
-from ..envs.render import history_frames, video
 from ..study.tables import write_csv, write_versions
 from .common import load_params, print_result
 

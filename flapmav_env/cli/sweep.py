@@ -43,7 +43,9 @@ from ..study.tables import write_csv, write_versions
 from .common import load_params
 
 
-def run_sweep(params: _core.Params, grid: SweepGrid, out_dir: Path, progress: bool = True, scfm: ScfmGrid = ScfmGrid()) -> list[Path]:
+def run_sweep(
+    params: _core.Params, grid: SweepGrid, out_dir: Path, progress: bool = True, scfm: ScfmGrid = ScfmGrid()
+) -> list[Path]:
     """Computes the sweeps and writes the CSVs, the tables and the plots into ``out_dir``; returns the files."""
     out_dir.mkdir(parents=True, exist_ok=True)
     weight = params.weight_N

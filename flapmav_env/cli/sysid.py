@@ -51,14 +51,56 @@ def cmd_sysid(args: argparse.Namespace) -> None:
 def add_parser(add: Callable[..., argparse.ArgumentParser], finite: Callable[[str], float]) -> None:
     """The ``sysid`` subcommand (``add`` is the parser's own helper)."""
     setup = SysidSetup()
-    s = add("sysid", cmd_sysid, "System identification of the wing around hover (thesis §5.3.1): ETFE, fitted models and Bode plots.", config=True)
+    s = add(
+        "sysid",
+        cmd_sysid,
+        "System identification of the wing around hover (thesis §5.3.1): ETFE, fitted models and Bode plots.",
+        config=True,
+    )
     s.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    s.add_argument("--filter", choices=("both", "on", "bypassed"), default="both", help="the impedance filter in the loop, bypassed, or both (default both)")
-    s.add_argument("--delta-k-amplitude", type=finite, default=setup.delta_k_amplitude, metavar="X", help=f"peak of the δK multisine, below 0.05 (default {setup.delta_k_amplitude:g})")
-    s.add_argument("--psi0-amplitude", type=finite, default=setup.psi0_amplitude, metavar="RAD", help=f"peak of the psi0 multisine, below 0.1 rad (default {setup.psi0_amplitude:g})")
-    s.add_argument("--f-min-hz", type=finite, default=setup.f_min_hz, metavar="F", help=f"lowest line (default {setup.f_min_hz:g})")
-    s.add_argument("--f-max-hz", type=finite, default=setup.f_max_hz, metavar="F", help=f"highest line, below half the stroke frequency (default {setup.f_max_hz:g})")
-    s.add_argument("--period-cycles", type=int, default=setup.period_cycles, metavar="N", help=f"stroke cycles per period of the multisine (default {setup.period_cycles})")
-    s.add_argument("--periods", type=int, default=setup.periods, metavar="N", help=f"periods averaged (default {setup.periods})")
-    s.add_argument("--lines", type=int, default=setup.lines, metavar="N", help=f"excited lines per input (default {setup.lines})")
-    s.add_argument("--seed", type=int, default=setup.seed, metavar="S", help=f"the multisines' phases (default {setup.seed})")
+    s.add_argument(
+        "--filter",
+        choices=("both", "on", "bypassed"),
+        default="both",
+        help="the impedance filter in the loop, bypassed, or both (default both)",
+    )
+    s.add_argument(
+        "--delta-k-amplitude",
+        type=finite,
+        default=setup.delta_k_amplitude,
+        metavar="X",
+        help=f"peak of the δK multisine, below 0.05 (default {setup.delta_k_amplitude:g})",
+    )
+    s.add_argument(
+        "--psi0-amplitude",
+        type=finite,
+        default=setup.psi0_amplitude,
+        metavar="RAD",
+        help=f"peak of the psi0 multisine, below 0.1 rad (default {setup.psi0_amplitude:g})",
+    )
+    s.add_argument(
+        "--f-min-hz", type=finite, default=setup.f_min_hz, metavar="F", help=f"lowest line (default {setup.f_min_hz:g})"
+    )
+    s.add_argument(
+        "--f-max-hz",
+        type=finite,
+        default=setup.f_max_hz,
+        metavar="F",
+        help=f"highest line, below half the stroke frequency (default {setup.f_max_hz:g})",
+    )
+    s.add_argument(
+        "--period-cycles",
+        type=int,
+        default=setup.period_cycles,
+        metavar="N",
+        help=f"stroke cycles per period of the multisine (default {setup.period_cycles})",
+    )
+    s.add_argument(
+        "--periods", type=int, default=setup.periods, metavar="N", help=f"periods averaged (default {setup.periods})"
+    )
+    s.add_argument(
+        "--lines", type=int, default=setup.lines, metavar="N", help=f"excited lines per input (default {setup.lines})"
+    )
+    s.add_argument(
+        "--seed", type=int, default=setup.seed, metavar="S", help=f"the multisines' phases (default {setup.seed})"
+    )

@@ -14,8 +14,8 @@ from pathlib import Path
 from ..benchmark import ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
 from ..envs.config import ppo_config
-from ..study.tables import write_csv, write_versions
 from ..plots.throughput import plot_throughput
+from ..study.tables import write_csv, write_versions
 from .common import CliError
 
 #: The throughput issue's bound on the environment's share of PPO's wall time.

@@ -148,9 +148,7 @@ max_error_m            2.0                m     A tracking error beyond this los
 =====================  =================  ====  ============================================================
 """
 
-
 from __future__ import annotations
-
 
 from typing import TYPE_CHECKING, Any
 
@@ -162,7 +160,16 @@ _NAMES = {
     "config": ("EnvConfig", "FlightConfig", "Params", "default_env_config", "env_config", "flight_config"),
     "docs": ("action_table", "arguments_table", "docstring_tables", "observation_table"),
     "flapmav": ("RENDER_MODES", "ArrayVectorEnv", "FlapMavEnv", "FlapMavVectorEnv"),
-    "registry": ("ENV_VERSION", "REMOTE_ID", "REMOTE_VERSION", "TASKS", "env_id_of", "flown_env_id", "register_envs", "task_of"),
+    "registry": (
+        "ENV_VERSION",
+        "REMOTE_ID",
+        "REMOTE_VERSION",
+        "TASKS",
+        "env_id_of",
+        "flown_env_id",
+        "register_envs",
+        "task_of",
+    ),
     "steps": ("EPISODE_FIELDS", "INFO_FIELDS", "INFO_KIND", "STEP_FIELDS", "StepBuffers", "StepInfo", "step_infos"),
 }
 _MODULE_OF = {name: module for module, names in _NAMES.items() for name in names}

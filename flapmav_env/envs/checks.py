@@ -42,9 +42,13 @@ def actions(value: Any, shape: tuple[int, ...]) -> np.ndarray:
         try:
             value = np.asarray(value)
         except (ValueError, TypeError) as e:  # ragged, or not numbers at all
-            raise ValueError(f"actions = {short(value)} is not an array of numbers of shape {shape} in [-1, 1] ({' '.join(str(e).split())})") from None
+            raise ValueError(
+                f"actions = {short(value)} is not an array of numbers of shape {shape} in [-1, 1] ({' '.join(str(e).split())})"
+            ) from None
         if value.dtype.kind not in "fiub":  # complex would lose its imaginary part, strings would be parsed
-            raise TypeError(f"actions have dtype {value.dtype}, expected real numbers (float32) of shape {shape} in [-1, 1]")
+            raise TypeError(
+                f"actions have dtype {value.dtype}, expected real numbers (float32) of shape {shape} in [-1, 1]"
+            )
     a = np.ascontiguousarray(value, dtype=np.float32)
     if a.shape != shape:
         raise ValueError(f"actions have shape {a.shape}, expected {shape}")
@@ -61,10 +65,14 @@ def observations(obs: Any, dim: int, single: bool) -> np.ndarray:
     if a.dtype.kind not in "fiub":
         raise TypeError(f"obs has dtype {a.dtype}, expected real numbers (float32)")
     if (a.size != dim) if single else (a.size == 0 or a.size % dim):
-        raise ValueError(f"obs has shape {a.shape}, expected ({dim},)" if single else f"obs has shape {a.shape}, expected (n, {dim})")
+        raise ValueError(
+            f"obs has shape {a.shape}, expected ({dim},)" if single else f"obs has shape {a.shape}, expected (n, {dim})"
+        )
     a = np.ascontiguousarray(a, dtype=np.float32).reshape(-1, dim)
     if not np.isfinite(a).all():
-        raise ValueError(f"obs holds a non-finite value (at {tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])}); observations are finite")
+        raise ValueError(
+            f"obs holds a non-finite value (at {tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])}); observations are finite"
+        )
     return a
 
 
@@ -84,7 +92,9 @@ def vector_seeds(value: int | list[int | None] | None, n: int) -> list[int | Non
     if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
         first = seed(value)
         if first + n - 1 > MAX_SEED:
-            raise ValueError(f"seed = {first} is outside the allowed range [0, {MAX_SEED - n + 1}] for num_envs = {n} (sub-environment i is seeded with seed + i <= 2**64 - 1)")
+            raise ValueError(
+                f"seed = {first} is outside the allowed range [0, {MAX_SEED - n + 1}] for num_envs = {n} (sub-environment i is seeded with seed + i <= 2**64 - 1)"
+            )
         return [first + i for i in range(n)]
     if value is None:
         return [None] * n
@@ -105,7 +115,9 @@ def reset_mask(options: dict[str, Any] | None, n: int) -> np.ndarray | None:
         return None
     mask = np.asarray(mask)
     if mask.dtype != np.bool_ or mask.shape != (n,):
-        raise ValueError(f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}")
+        raise ValueError(
+            f"reset_mask must be a bool array of shape (num_envs,) = ({n},), got {mask.dtype} {mask.shape}"
+        )
     return mask
 
 
@@ -134,7 +146,11 @@ def spaces(obs_dim: int, action_dim: int) -> tuple[gym.spaces.Box, gym.spaces.Bo
     return obs, act
 
 
-_AUTORESET = {AutoresetMode.NEXT_STEP: "next_step", AutoresetMode.SAME_STEP: "same_step", AutoresetMode.DISABLED: "disabled"}
+_AUTORESET = {
+    AutoresetMode.NEXT_STEP: "next_step",
+    AutoresetMode.SAME_STEP: "same_step",
+    AutoresetMode.DISABLED: "disabled",
+}
 
 
 def autoreset_name(mode: AutoresetMode | str) -> str:

@@ -62,7 +62,9 @@ def flight_config(gains: str | Path | Mapping[str, Any] | FlightConfig | None) -
         _check_flight_types(gains)
         return FlightConfig(**gains)
     if not isinstance(gains, (str, Path)):
-        raise TypeError(f"gains = {short(gains)} must be a flight config file, a dict of its sections, a FlightConfig or None")
+        raise TypeError(
+            f"gains = {short(gains)} must be a flight config file, a dict of its sections, a FlightConfig or None"
+        )
     if not str(gains).strip():
         raise ValueError(f"gains = {str(gains)!r} is not a file name (a flight config .toml)")
     try:
@@ -85,16 +87,26 @@ def _check_flight_types(gains: Mapping[str, Any]) -> None:
         _FLIGHT_DEFAULTS.update(FlightConfig().to_dict())
     for section, entries in gains.items():
         if section not in _FLIGHT_DEFAULTS:
-            raise ValueError(f"flight config: unknown section {short(section)}; the sections are {', '.join(_FLIGHT_DEFAULTS)}")
+            raise ValueError(
+                f"flight config: unknown section {short(section)}; the sections are {', '.join(_FLIGHT_DEFAULTS)}"
+            )
         if not isinstance(entries, Mapping):
-            raise TypeError(f"flight config: {section} = {short(entries)} must be a table of {', '.join(_FLIGHT_DEFAULTS[section])}")
+            raise TypeError(
+                f"flight config: {section} = {short(entries)} must be a table of {', '.join(_FLIGHT_DEFAULTS[section])}"
+            )
         for key, value in entries.items():
             if key not in _FLIGHT_DEFAULTS[section]:
-                raise ValueError(f"flight config: unknown key {section}.{short(key)}; the keys are {', '.join(_FLIGHT_DEFAULTS[section])}")
+                raise ValueError(
+                    f"flight config: unknown key {section}.{short(key)}; the keys are {', '.join(_FLIGHT_DEFAULTS[section])}"
+                )
             default = _FLIGHT_DEFAULTS[section][key]
             if isinstance(default, list):
-                if not (isinstance(value, (list, tuple)) and len(value) == len(default) and all(map(_is_number, value))):
-                    raise TypeError(f"flight config: {section}.{key} = {short(value)} must be a list of {len(default)} numbers")
+                if not (
+                    isinstance(value, (list, tuple)) and len(value) == len(default) and all(map(_is_number, value))
+                ):
+                    raise TypeError(
+                        f"flight config: {section}.{key} = {short(value)} must be a list of {len(default)} numbers"
+                    )
             elif not _is_number(value):
                 raise TypeError(f"flight config: {section}.{key} = {short(value)} must be a number")
 
@@ -175,7 +187,7 @@ def ppo_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any
                 raise ValueError(f"{path}: {key} = {short(value)} must be a table ([{key}])")
         elif key == "env_id":
             if not isinstance(value, str):
-                raise ValueError(f"{path}: env_id = {short(value)} must be a string (e.g. \"FlapMAV-Hover-v4\")")
+                raise ValueError(f'{path}: env_id = {short(value)} must be a string (e.g. "FlapMAV-Hover-v4")')
         else:
             low = 0 if key == "total_timesteps" else 1
             if not isinstance(value, int) or isinstance(value, bool) or value < low:

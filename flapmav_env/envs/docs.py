@@ -43,7 +43,15 @@ def action_table(actuation: str) -> str:
 
     batch = _core.BatchEnv(1, EnvConfig(actuation=actuation), params=None, flight=None, autoreset="disabled")
     rows = [
-        (str(i), f["name"], f["doc"], f["unit"], show(f["low"], f["unit"]), show(f["hover"], f["unit"]), show(f["high"], f["unit"]))
+        (
+            str(i),
+            f["name"],
+            f["doc"],
+            f["unit"],
+            show(f["low"], f["unit"]),
+            show(f["hover"], f["unit"]),
+            show(f["high"], f["unit"]),
+        )
         for i, f in enumerate(batch.action_fields())
     ]
     return rst_table(("index", "name", "meaning", "unit", "at -1", "at 0", "at +1"), rows)
@@ -57,7 +65,9 @@ def reward_table() -> str:
     lines = ["    reward = " + " + ".join(t["name"] for t in terms), ""]
     for t in terms:
         lead = f"    {t['name']:<{width}} = "
-        lines += textwrap.wrap(t["formula"], width=96, initial_indent=lead, subsequent_indent=" " * len(lead), break_on_hyphens=False)
+        lines += textwrap.wrap(
+            t["formula"], width=96, initial_indent=lead, subsequent_indent=" " * len(lead), break_on_hyphens=False
+        )
     return "\n".join(lines)
 
 

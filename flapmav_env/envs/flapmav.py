@@ -38,7 +38,9 @@ def _pose(batch: Any, obs: np.ndarray, i: int) -> Pose:
     return Pose.of_state(state, np.asarray(state["position"]) - obs[i, :3])
 
 
-def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, settings: dict[str, Any]) -> _core.BatchEnv:
+def _batch(
+    task: str, num_envs: int, autoreset: str, params: Any, gains: Any, settings: dict[str, Any]
+) -> _core.BatchEnv:
     if task not in TASKS:
         raise ValueError(f"task = {task!r} is not one of {', '.join(TASKS)}")
     config = env_config(task=task, **settings)
@@ -48,8 +50,14 @@ def _batch(task: str, num_envs: int, autoreset: str, params: Any, gains: Any, se
 def _render_mode(render_mode: str | None) -> str | None:
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode = {render_mode!r} is not one of None, {', '.join(map(repr, RENDER_MODES))}")
-    if render_mode == "human" and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ValueError("render_mode = 'human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; use 'rgb_array'")
+    if (
+        render_mode == "human"
+        and sys.platform.startswith("linux")
+        and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    ):
+        raise ValueError(
+            "render_mode = 'human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; use 'rgb_array'"
+        )
     return render_mode
 
 
@@ -116,7 +124,9 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
         self._closed = False
         self._one_thread = checks.OneThread(self)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("reset() after close(): make a new environment")
         seed = None if seed is None else checks.seed(seed)
@@ -130,7 +140,9 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._closed:
             raise RuntimeError("step() after close(): make a new environment")
-        a = checks.actions(action, cast(tuple[int, ...], self.action_space.shape)).reshape(1, -1)  # not the batch's: another thread may hold it
+        a = checks.actions(action, cast(tuple[int, ...], self.action_space.shape)).reshape(
+            1, -1
+        )  # not the batch's: another thread may hold it
         b = self.buffers
         with self._one_thread("step"):
             self._batch.step(a, b.obs, b.reward, b.terminated, b.truncated, b.info, b.final_obs, 1)
@@ -183,7 +195,9 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     :class:`flapmav_env.serving.remote.RemoteVectorEnv` a world on a server: the same
     buffers give the same returns, bit for bit."""
 
-    def init_buffers(self, num_envs: int, obs_dim: int, action_dim: int, autoreset_mode: AutoresetMode | str, copy: bool) -> None:
+    def init_buffers(
+        self, num_envs: int, obs_dim: int, action_dim: int, autoreset_mode: AutoresetMode | str, copy: bool
+    ) -> None:
         """Sets the sizes and spaces and allocates ``buffers``: a subclass calls it once it
         knows them."""
         self.num_envs, self.obs_dim, self.action_dim = num_envs, obs_dim, action_dim
@@ -206,7 +220,9 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         """Steps the batch on ``actions`` (checked: float32, num_envs x action_dim) into ``buffers``."""
         raise NotImplementedError
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every sub-environment (seed: an int s seeds sub-environment i with s + i, or
         one seed each), or those of ``options["reset_mask"]``."""
         if self.closed:
@@ -260,11 +276,15 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                     final_obs[i] = b.final_obs[i].copy()
                 final_info: dict[str, Any] = {}
                 self._add_columns(final_info, b.info, ended, ended)
-                infos.update(final_obs=final_obs, _final_obs=ended.copy(), final_info=final_info, _final_info=ended.copy())
+                infos.update(
+                    final_obs=final_obs, _final_obs=ended.copy(), final_info=final_info, _final_info=ended.copy()
+                )
         return self._out(b.obs), b.reward.copy(), b.terminated.copy(), b.truncated.copy(), infos
 
     @staticmethod
-    def _add_columns(infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray | None) -> None:
+    def _add_columns(
+        infos: dict[str, Any], info: np.ndarray, mask: np.ndarray, episode_mask: np.ndarray | None
+    ) -> None:
         # One copy of the whole table per mask; each key gets a row of it. The masks
         # ("_name") are one read-only array shared by the keys they belong to. No mask, or
         # one that selects nothing, adds no keys.
@@ -299,7 +319,11 @@ class FlapMavVectorEnv(ArrayVectorEnv):
     ``RuntimeError``; separate envs in separate threads step in parallel.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": list(RENDER_MODES), "render_fps": _render_fps(None, EnvConfig())}
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": list(RENDER_MODES),
+        "render_fps": _render_fps(None, EnvConfig()),
+    }
 
     def __init__(
         self,
@@ -387,4 +411,3 @@ class FlapMavVectorEnv(ArrayVectorEnv):
         with self._one_thread("baseline_actions"):
             self._batch.baseline_actions(controller, obs, out)
         return out
-

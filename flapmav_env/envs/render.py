@@ -189,7 +189,11 @@ class Renderer:
             # The chord seen from above lies along the stroke direction (cos phi, sin phi).
             c = chord * abs(math.sin(psi)) * scale
             back = (-mirror * math.sin(phi) * c, math.cos(phi) * c)
-            draw.polygon([(cx, cy), tip, (tip[0] + back[0], tip[1] + back[1]), (cx + back[0], cy + back[1])], fill=_WING, outline=_INK)
+            draw.polygon(
+                [(cx, cy), tip, (tip[0] + back[0], tip[1] + back[1]), (cx + back[0], cy + back[1])],
+                fill=_WING,
+                outline=_INK,
+            )
         draw.ellipse([cx - 5, cy - 12, cx + 5, cy + 12], fill=_INK)
         draw.text((x0 + 6, y0 + 4), "top view, body axes", fill=_INK)
 
@@ -219,14 +223,23 @@ def _rotation(attitude: list[float]) -> np.ndarray:
 
 def _rotation_xyz(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """Rx(roll) Ry(pitch) Rz(yaw): the intrinsic X-Y'-Z'' angles of the flight logs (§3.1)."""
-    cr, sr, cp, sp, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     return rx @ ry @ rz
 
 
-def history_frames(history: Mapping[str, Any], params: _core.Params | None = None, size: tuple[int, int] = DEFAULT_SIZE) -> list[np.ndarray]:
+def history_frames(
+    history: Mapping[str, Any], params: _core.Params | None = None, size: tuple[int, int] = DEFAULT_SIZE
+) -> list[np.ndarray]:
     """One frame per row of a flight's history (:func:`flapmav_env.study.flight.fly`: a row per
     stroke cycle), with the path so far."""
     renderer = Renderer(params, size)

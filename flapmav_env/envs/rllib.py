@@ -65,7 +65,9 @@ def runner_seeds(seed: int, worker_index: int, num_envs: int) -> list[int]:
     ]
 
 
-def _runner_seed(seed: int | list[int | None] | None, worker_index: int, num_envs: int) -> int | list[int | None] | None:
+def _runner_seed(
+    seed: int | list[int | None] | None, worker_index: int, num_envs: int
+) -> int | list[int | None] | None:
     # RLlib hands runner w the seed s + w; the stream key is (s + w, w, i), unique per vehicle.
     if isinstance(seed, (int, np.integer)):
         return list(runner_seeds(int(seed), worker_index, num_envs))
@@ -206,7 +208,11 @@ def sb3_normalize_defaults() -> dict[str, Any]:
     """SB3's ``VecNormalize`` defaults (its own discount for the return statistics, not PPO's)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    return {k: p.default for k, p in inspect.signature(VecNormalize.__init__).parameters.items() if p.default is not inspect.Parameter.empty}
+    return {
+        k: p.default
+        for k, p in inspect.signature(VecNormalize.__init__).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
 
 
 def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0) -> Any:
@@ -247,7 +253,9 @@ def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0
     if norm["norm_reward"]:
         env_config["scale_reward"] = {"gamma": norm["gamma"], "clip": norm["clip_reward"], "epsilon": norm["epsilon"]}
     clip_obs = norm["clip_obs"]
-    connector = (lambda env=None, spaces=None, device=None: MeanStdFilter(clip_by_value=clip_obs)) if norm["norm_obs"] else None
+    connector = (
+        (lambda env=None, spaces=None, device=None: MeanStdFilter(clip_by_value=clip_obs)) if norm["norm_obs"] else None
+    )
     register_env(ENV_NAME, make_runner_env)
     n_steps = ppo.pop("n_steps")
     return (
@@ -269,7 +277,10 @@ def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0
         )
         .rl_module(
             model_config=DefaultModelConfig(
-                fcnet_hiddens=list(policy["net_arch"]), fcnet_activation="tanh", vf_share_layers=False, free_log_std=True
+                fcnet_hiddens=list(policy["net_arch"]),
+                fcnet_activation="tanh",
+                vf_share_layers=False,
+                free_log_std=True,
             )
         )
         .callbacks(on_episode_end=log_raw_return)
@@ -324,7 +335,9 @@ class RLlibPolicy:
 
         torch.set_num_threads(1)  # the same arithmetic on every machine and run
         checkpoint = Path(checkpoint).resolve()  # Ray reads paths as URIs: a relative one has no scheme
-        self.module = RLModule.from_checkpoint(checkpoint / "learner_group" / "learner" / "rl_module" / "default_policy")
+        self.module = RLModule.from_checkpoint(
+            checkpoint / "learner_group" / "learner" / "rl_module" / "default_policy"
+        )
         self.filter: dict[str, Any] | None = None
         path = checkpoint / "env_runner" / "env_to_module_connector" / "MeanStdFilter"
         if path.exists():
@@ -343,9 +356,15 @@ class RLlibPolicy:
         if self.filter is None:
             return obs
         x = (obs - self.filter["mean"]) / (self.filter["std"] + SMALL_NUMBER)
-        return np.clip(x, -self.filter["clip"], self.filter["clip"]).astype(obs.dtype) if self.filter["clip"] else x.astype(obs.dtype)
+        return (
+            np.clip(x, -self.filter["clip"], self.filter["clip"]).astype(obs.dtype)
+            if self.filter["clip"]
+            else x.astype(obs.dtype)
+        )
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, None]:
         import torch
         from ray.rllib.utils.spaces.space_utils import unsquash_action
 

@@ -30,14 +30,23 @@ from .registry import REMOTE_ID, task_of, vector_creator
 from .steps import step_infos
 
 
-def _vector_env(env_id: str, num_envs: int, render_mode: str | None, threads: int, env_kwargs: dict[str, Any]) -> ArrayVectorEnv:
+def _vector_env(
+    env_id: str, num_envs: int, render_mode: str | None, threads: int, env_kwargs: dict[str, Any]
+) -> ArrayVectorEnv:
     if env_id == REMOTE_ID:  # a task on a server: address=, task= and the task's arguments
         if render_mode is not None:
             raise ValueError(f"render_mode = {render_mode!r}: {REMOTE_ID} renders nothing")
-        venv: ArrayVectorEnv = vector_creator(REMOTE_ID)(num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        venv: ArrayVectorEnv = vector_creator(REMOTE_ID)(
+            num_envs=num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs
+        )
         return venv
     return FlapMavVectorEnv(
-        task_of(env_id), num_envs, autoreset_mode=AutoresetMode.SAME_STEP, render_mode=render_mode, threads=threads, **env_kwargs
+        task_of(env_id),
+        num_envs,
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        render_mode=render_mode,
+        threads=threads,
+        **env_kwargs,
     )
 
 
@@ -45,7 +54,9 @@ class FlapMavVecEnv(VecEnv):
     """An SB3 ``VecEnv`` over the Rust batch of ``env_id`` (e.g. ``"FlapMAV-Hover-v4"``), in
     this process, or on a server with ``"FlapMAV-Remote-v0"`` (``address=``, ``task=``)."""
 
-    def __init__(self, env_id: str, num_envs: int, *, render_mode: str | None = None, threads: int = 0, **env_kwargs: Any):
+    def __init__(
+        self, env_id: str, num_envs: int, *, render_mode: str | None = None, threads: int = 0, **env_kwargs: Any
+    ):
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs)
         self.venv = _vector_env(env_id, num_envs, render_mode, threads, self.env_kwargs)
@@ -59,9 +70,15 @@ class FlapMavVecEnv(VecEnv):
     def seed(self, seed: int | None = None) -> Sequence[None | int]:
         """Seeds the next reset: sub-environment i with ``seed + i`` (SB3's rule), so that
         every one must be a whole number in [0, 2**64); a random one for None."""
-        ok = isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)) and 0 <= int(seed) <= 2**64 - self.num_envs
+        ok = (
+            isinstance(seed, (int, np.integer))
+            and not isinstance(seed, (bool, np.bool_))
+            and 0 <= int(seed) <= 2**64 - self.num_envs
+        )
         if seed is not None and not ok:
-            raise ValueError(f"seed = {seed!r} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - self.num_envs}]")
+            raise ValueError(
+                f"seed = {seed!r} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - self.num_envs}]"
+            )
         return super().seed(None if seed is None else int(seed))
 
     def reset(self) -> np.ndarray:
@@ -111,7 +128,10 @@ class FlapMavVecEnv(VecEnv):
         """Each sub-environment's ``attr_name``: its own value if ``set_attr`` gave it one,
         else the setting that all of them share."""
         shared = self if attr_name == "render_mode" else self.venv
-        return [self._own_attrs[i][attr_name] if attr_name in self._own_attrs[i] else getattr(shared, attr_name) for i in self._indices(indices)]
+        return [
+            self._own_attrs[i][attr_name] if attr_name in self._own_attrs[i] else getattr(shared, attr_name)
+            for i in self._indices(indices)
+        ]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Sets ``attr_name`` on the chosen sub-environments. A setting of the Rust batch
@@ -120,17 +140,23 @@ class FlapMavVecEnv(VecEnv):
         chosen = self._indices(indices)
         if hasattr(self.venv, attr_name):
             if len(set(chosen)) != self.num_envs:
-                raise ValueError(f"{attr_name} is shared by all {self.num_envs} sub-environments; set it with indices=None")
+                raise ValueError(
+                    f"{attr_name} is shared by all {self.num_envs} sub-environments; set it with indices=None"
+                )
             setattr(self.venv, attr_name, value)
             return
         for i in chosen:
             self._own_attrs[i][attr_name] = value
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
         """Calls a method of the single-environment API (``reset``, ``baseline_action``,
         ``render``) on each chosen sub-environment alone."""
         if method_name not in _SubEnv.METHODS:
-            raise AttributeError(f"{method_name!r} is not a method of one sub-environment (those are: {', '.join(_SubEnv.METHODS)})")
+            raise AttributeError(
+                f"{method_name!r} is not a method of one sub-environment (those are: {', '.join(_SubEnv.METHODS)})"
+            )
         return [getattr(_SubEnv(self, i), method_name)(*method_args, **method_kwargs) for i in self._indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
@@ -155,7 +181,9 @@ class _SubEnv:
     def __init__(self, env: FlapMavVecEnv, i: int):
         self._env, self._i = env, i
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets this sub-environment only (seeded with ``seed``); the others keep their episodes."""
         venv, n = self._env.venv, self._env.num_envs
         mask = np.zeros(n, dtype=bool)

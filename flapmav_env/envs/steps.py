@@ -98,7 +98,9 @@ class StepBuffers:
 #: Where each field sits in a row of the info table, for a step that ended an episode
 #: (True: the episode's fields too) and for one that did not.
 _FIELD_INDEX = {
-    ended: {name: (INFO_COLUMN[name], _PYTHON_TYPE[INFO_KIND[name]]) for name in (INFO_FIELDS if ended else STEP_FIELDS)}
+    ended: {
+        name: (INFO_COLUMN[name], _PYTHON_TYPE[INFO_KIND[name]]) for name in (INFO_FIELDS if ended else STEP_FIELDS)
+    }
     for ended in (False, True)
 }
 

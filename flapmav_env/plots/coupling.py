@@ -24,7 +24,13 @@ def plot_surfaces(rows: Sequence[dict[str, Any]], path: Path) -> Path:
     """Heatmaps of the four correlations over f_K (x) and f_Ψ (y), per averaging."""
     plt = pyplot()
     averagings = [a for a in AVERAGINGS if any(r["averaging"] == a for r in rows)]
-    fig, axes = plt.subplots(len(averagings), len(SURFACES), figsize=(4.2 * len(SURFACES), 3.8 * len(averagings)), squeeze=False, constrained_layout=True)
+    fig, axes = plt.subplots(
+        len(averagings),
+        len(SURFACES),
+        figsize=(4.2 * len(SURFACES), 3.8 * len(averagings)),
+        squeeze=False,
+        constrained_layout=True,
+    )
     for i, averaging in enumerate(averagings):
         mine = [r for r in rows if r["averaging"] == averaging]
         fk = np.array(sorted({r["f_k_hz"] for r in mine}))

@@ -41,7 +41,13 @@ def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
             ax.plot(xs, ys, "-", color=color, alpha=0.5, lw=1)
             for w, r in points:
                 _point(ax, r, color, "o", None)
-                ax.annotate(f"w{w:g}", (r["rms_error_m"] * 100, r["energy_J"]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+                ax.annotate(
+                    f"w{w:g}",
+                    (r["rms_error_m"] * 100, r["energy_J"]),
+                    fontsize=7,
+                    xytext=(3, 3),
+                    textcoords="offset points",
+                )
             ax.plot([], [], "o-", color=color, label=f"PPO-{actuation}{rest} (w_energy)")
         for r in rows:
             if not r["training_seeds"]:
@@ -50,7 +56,7 @@ def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
         ax.set_xscale("log")
         ax.set(title=maneuver, xlabel="RMS tracking error (cm)", ylabel="energy (J)")
         ax.grid(alpha=0.3, which="both")
-    for ax in axes.flat[len(maneuvers):]:
+    for ax in axes.flat[len(maneuvers) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     spare = axes.flat[len(maneuvers)] if len(maneuvers) < axes.size else axes.flat[0]
@@ -67,5 +73,16 @@ def _point(ax: Any, r: dict[str, Any], color: str, marker: str, label: str | Non
     xerr = [[x - r["rms_ci_low_m"] * 100], [r["rms_ci_high_m"] * 100 - x]]
     yerr = [[y - r["energy_ci_low_J"]], [r["energy_ci_high_J"] - y]]
     lost = r["lost_control_rate"] > 0
-    ax.errorbar([x], [y], xerr=xerr, yerr=yerr, fmt=marker, color=color, ms=6, capsize=2, label=label,
-                mfc="none" if lost else (face or color), mec=face or color)
+    ax.errorbar(
+        [x],
+        [y],
+        xerr=xerr,
+        yerr=yerr,
+        fmt=marker,
+        color=color,
+        ms=6,
+        capsize=2,
+        label=label,
+        mfc="none" if lost else (face or color),
+        mec=face or color,
+    )

@@ -69,7 +69,11 @@ def plot_power(planes: Sequence[Plane], weight: float, path: Path) -> Path:
         mesh = ax.pcolormesh(plane.x, plane.y, plane.data["stroke_power_W"], shading="nearest", cmap="magma")
         ax.contour(plane.x, plane.y, plane.data["lift_N"] / weight, levels=[0.5], colors="c", linewidths=1.2)
         ax.plot([plane.hover[0]], [plane.hover[1]], "w*", ms=10, label=plane.hover_label)
-        ax.set(xlabel=plane.x_label, ylabel=plane.y_label, title=f"{plane.name}: stroke power of one wing (W); cyan: lift 0.5 bw")
+        ax.set(
+            xlabel=plane.x_label,
+            ylabel=plane.y_label,
+            title=f"{plane.name}: stroke power of one wing (W); cyan: lift 0.5 bw",
+        )
         ax.legend(loc="upper right", fontsize=8)
         fig.colorbar(mesh, ax=ax)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -26,17 +26,31 @@ def plot_throughput(rows: list[dict[str, Any]], default: int, path: Path) -> Pat
         pts = sorted((r["batch"], r["cycles_per_s"]) for r in pick(rows, impl, threads=threads, substeps=default))
         if pts:
             left.plot(*zip(*pts), "o-", label=label)
-    left.set(xscale="log", yscale="log", xlabel="batch (vehicles)", ylabel="stroke cycles per second", title=f"{default} substeps per cycle")
+    left.set(
+        xscale="log",
+        yscale="log",
+        xlabel="batch (vehicles)",
+        ylabel="stroke cycles per second",
+        title=f"{default} substeps per cycle",
+    )
     left.axhline(TARGET_CYCLES_PER_S, color="k", ls=":", lw=1, label=f"{TARGET_CYCLES_PER_S:,.0f} cycles/s")
     left.legend(fontsize=8)
     left.grid(True, which="both", alpha=0.3)
     for impl, label in (("rust-core", f"Rust core, {cores} threads"), ("numpy", "NumPy")):
-        pts = sorted((r["substeps"], r["cycles_per_s"]) for r in pick(rows, impl, batch=TARGET_BATCH) if impl == "numpy" or r["threads"] == cores)
+        pts = sorted(
+            (r["substeps"], r["cycles_per_s"])
+            for r in pick(rows, impl, batch=TARGET_BATCH)
+            if impl == "numpy" or r["threads"] == cores
+        )
         if pts:
             right.plot(*zip(*pts), "o-", label=label)
-    right.set(yscale="log", xlabel="substeps per cycle", ylabel="stroke cycles per second", title=f"batch {TARGET_BATCH}")
+    right.set(
+        yscale="log", xlabel="substeps per cycle", ylabel="stroke cycles per second", title=f"batch {TARGET_BATCH}"
+    )
     right.grid(True, which="both", alpha=0.3)
-    err = sorted({(r["substeps"], max(r["lift_rel_error"], r["thrust_rel_error"]), r["stroke_power_rel_error"]) for r in rows})
+    err = sorted(
+        {(r["substeps"], max(r["lift_rel_error"], r["thrust_rel_error"]), r["stroke_power_rel_error"]) for r in rows}
+    )
     twin = right.twinx()
     twin.plot([e[0] for e in err], [e[1] for e in err], "k--", lw=1, label="lift/thrust error")
     twin.plot([e[0] for e in err], [e[2] for e in err], "k:", lw=1, label="stroke power error")
@@ -49,12 +63,19 @@ def plot_throughput(rows: list[dict[str, Any]], default: int, path: Path) -> Pat
         for r in pick(rows, "rust-core", threads=cores, batch=TARGET_BATCH)
     )
     if core:
-        cost.plot([c[0] for c in core], [c[1] for c in core], "o-", label=f"Rust core, {cores} threads, batch {TARGET_BATCH}")
+        cost.plot(
+            [c[0] for c in core], [c[1] for c in core], "o-", label=f"Rust core, {cores} threads, batch {TARGET_BATCH}"
+        )
         for e, rate, n in core:
             cost.annotate(f"{n}", (e, rate), textcoords="offset points", xytext=(4, 4), fontsize=7)
     cost.axvline(1e-5, color="k", ls=":", lw=1, label="1e-5")
-    cost.set(xscale="log", yscale="log", xlabel="largest stroke-averaged error (lift, thrust, stroke power)",
-             ylabel="stroke cycles per second", title="the cost of accuracy (labels: substeps)")
+    cost.set(
+        xscale="log",
+        yscale="log",
+        xlabel="largest stroke-averaged error (lift, thrust, stroke power)",
+        ylabel="stroke cycles per second",
+        title="the cost of accuracy (labels: substeps)",
+    )
     cost.grid(True, which="both", alpha=0.3)
     cost.legend(fontsize=8)
     fig.savefig(path, dpi=110)

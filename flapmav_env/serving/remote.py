@@ -43,10 +43,10 @@ from dm_env_rpc.v1.error import DmEnvRpcError
 from google.rpc import code_pb2
 from gymnasium.vector import AutoresetMode
 
-from . import wire
 from ..envs import checks
 from ..envs.flapmav import ArrayVectorEnv
 from ..envs.registry import env_id_of
+from . import wire
 
 DEFAULT_ADDRESS = "127.0.0.1:50051"
 DEFAULT_TASK = env_id_of("Hover")
@@ -59,14 +59,27 @@ class RemoteConnection:
     refusal raises dm_env_rpc's ``DmEnvRpcError``, so that its ``dm_env_adaptor`` works
     over it too."""
 
-    def __init__(self, address: str = DEFAULT_ADDRESS, *, token: str | None = None, root_certificates: bytes | str | Path | None = None, timeout_s: float = 30.0):
+    def __init__(
+        self,
+        address: str = DEFAULT_ADDRESS,
+        *,
+        token: str | None = None,
+        root_certificates: bytes | str | Path | None = None,
+        timeout_s: float = 30.0,
+    ):
         if not timeout_s > 0:
             raise ValueError(f"timeout_s = {timeout_s!r} is outside the allowed range (0, inf)")
         self.address, self.timeout_s = address, timeout_s
         options = [("grpc.max_send_message_length", -1), ("grpc.max_receive_message_length", -1)]
         if root_certificates is not None:
-            pem = Path(root_certificates).read_bytes() if isinstance(root_certificates, (str, Path)) else root_certificates
-            self._channel = grpc.secure_channel(address, grpc.ssl_channel_credentials(root_certificates=pem), options=options)
+            pem = (
+                Path(root_certificates).read_bytes()
+                if isinstance(root_certificates, (str, Path))
+                else root_certificates
+            )
+            self._channel = grpc.secure_channel(
+                address, grpc.ssl_channel_credentials(root_certificates=pem), options=options
+            )
         else:
             self._channel = grpc.insecure_channel(address, options=options)
         try:
@@ -76,7 +89,9 @@ class RemoteConnection:
             raise ConnectionError(f"no flapmav server answered at {address} within timeout_s = {timeout_s} s") from None
         metadata = [("authorization", f"Bearer {token}")] if token is not None else None
         self._requests: queue.SimpleQueue[pb.EnvironmentRequest | None] = queue.SimpleQueue()
-        self._responses = dm_env_rpc_pb2_grpc.EnvironmentStub(self._channel).Process(iter(self._requests.get, None), metadata=metadata)
+        self._responses = dm_env_rpc_pb2_grpc.EnvironmentStub(self._channel).Process(
+            iter(self._requests.get, None), metadata=metadata
+        )
         self._pending_since: float | None = None
         self._timed_out = False
         self._closed = threading.Event()
@@ -109,10 +124,14 @@ class RemoteConnection:
         except (grpc.RpcError, StopIteration) as err:
             self._closed.set()
             if self._timed_out:
-                raise TimeoutError(f"the flapmav server at {self.address} did not answer within timeout_s = {self.timeout_s} s") from None
+                raise TimeoutError(
+                    f"the flapmav server at {self.address} did not answer within timeout_s = {self.timeout_s} s"
+                ) from None
             detail = err.details() if isinstance(err, grpc.RpcError) else "the stream ended"
             code = err.code().name if isinstance(err, grpc.RpcError) else "CLOSED"
-            raise ConnectionError(f"lost the flapmav server at {self.address} ({code}: {detail}); its worlds are gone") from None
+            raise ConnectionError(
+                f"lost the flapmav server at {self.address} ({code}: {detail}); its worlds are gone"
+            ) from None
         finally:
             self._pending_since = None
         return message_utils.unpack_environment_response(response, field_name)
@@ -140,13 +159,19 @@ def _python_error(err: DmEnvRpcError) -> Exception:
 
 def world_settings(task: str, num_envs: int, autoreset_mode: str, config: Mapping[str, Any]) -> dict[str, pb.Tensor]:
     """The CreateWorld settings of an environment's arguments (``params`` a dict of vehicle fields)."""
-    settings = {"task": wire.pack(np.str_(task)), "num_envs": wire.pack(np.int64(num_envs)), "autoreset_mode": wire.pack(np.str_(autoreset_mode))}
+    settings = {
+        "task": wire.pack(np.str_(task)),
+        "num_envs": wire.pack(np.int64(num_envs)),
+        "autoreset_mode": wire.pack(np.str_(autoreset_mode)),
+    }
     for name, value in config.items():
         if name == "params":
             if value is None:
                 continue
             if not isinstance(value, Mapping):
-                raise ValueError(f"params = {value!r}: a remote environment takes the vehicle as a dict of Params fields")
+                raise ValueError(
+                    f"params = {value!r}: a remote environment takes the vehicle as a dict of Params fields"
+                )
             settings.update({f"params.{key}": wire.pack(np.asarray(v)) for key, v in value.items()})
         elif value is not None:
             settings[name] = wire.pack(np.asarray(value))
@@ -182,9 +207,15 @@ class RemoteVectorEnv(ArrayVectorEnv):
         self.address, self.task = address, task
         self._world: str | None = None
         self._connection: RemoteConnection | None = None  # so that close() works on a half-made env
-        self._connection = RemoteConnection(address, token=token, root_certificates=root_certificates, timeout_s=timeout_s)
+        self._connection = RemoteConnection(
+            address, token=token, root_certificates=root_certificates, timeout_s=timeout_s
+        )
         try:
-            self._world = self._send(pb.CreateWorldRequest(settings=world_settings(task, num_envs, checks.autoreset_name(autoreset_mode), config))).world_name
+            self._world = self._send(
+                pb.CreateWorldRequest(
+                    settings=world_settings(task, num_envs, checks.autoreset_name(autoreset_mode), config)
+                )
+            ).world_name
             specs = self._send(pb.JoinWorldRequest(world_name=self._world)).specs
         except BaseException:
             self._connection.close()
@@ -196,7 +227,9 @@ class RemoteVectorEnv(ArrayVectorEnv):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             names.append("final_observation")
         self._requested = [wire.OBSERVATION_UID[name] for name in names]
-        self._targets: dict[int, np.ndarray] = {wire.OBSERVATION_UID[name]: getattr(self.buffers, field) for name, field in wire.BUFFER_OF.items()}
+        self._targets: dict[int, np.ndarray] = {
+            wire.OBSERVATION_UID[name]: getattr(self.buffers, field) for name, field in wire.BUFFER_OF.items()
+        }
 
     def _send(self, request: Any) -> Any:
         assert self._connection is not None
@@ -258,7 +291,9 @@ class RemoteEnv(gym.Env[np.ndarray, np.ndarray]):
         self.address, self.task = address, task
         self.observation_space, self.action_space = checks.spaces(self._venv.obs_dim, self._venv.action_dim)
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         obs, _ = self._venv.reset(seed=None if seed is None else [seed])
         return obs[0], {}

@@ -63,8 +63,8 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
 from concurrent import futures
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -75,10 +75,10 @@ from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
 from dm_env_rpc.v1 import dm_env_rpc_pb2_grpc
 from google.rpc import code_pb2, status_pb2
 
-from . import wire
 from ..envs.checks import autoreset_mode
 from ..envs.flapmav import FlapMavVectorEnv
 from ..envs.registry import task_of
+from . import wire
 
 log = logging.getLogger("flapmav.server")
 
@@ -166,12 +166,20 @@ def _seeds(settings: Mapping[str, pb.Tensor], num_envs: int) -> Any:
         return None
     value = _unpack("seed", settings["seed"])
     if np.ndim(value) == 0:
-        if not isinstance(value, (int, np.integer)) or isinstance(value, (bool, np.bool_)) or not 0 <= int(value) <= 2**64 - num_envs:
+        if (
+            not isinstance(value, (int, np.integer))
+            or isinstance(value, (bool, np.bool_))
+            or not 0 <= int(value) <= 2**64 - num_envs
+        ):
             # vehicle i gets seed + i: the last one's must fit 64 bits too
-            raise _invalid(f"setting 'seed' = {_show(value)} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - num_envs}]")
+            raise _invalid(
+                f"setting 'seed' = {_show(value)} is outside the allowed range: whole numbers in [0, 2**64 - num_envs] = [0, {2**64 - num_envs}]"
+            )
         return int(value)
     if value.shape != (num_envs,) or value.dtype.kind not in "iu" or (value < 0).any():
-        raise _invalid(f"setting 'seed' must be a whole number or {num_envs} whole numbers >= 0 (one per vehicle), got {value.dtype} {list(value.shape)}")
+        raise _invalid(
+            f"setting 'seed' must be a whole number or {num_envs} whole numbers >= 0 (one per vehicle), got {value.dtype} {list(value.shape)}"
+        )
     return [int(s) for s in value.tolist()]
 
 
@@ -227,9 +235,13 @@ class World:
     def _action(self, actions: Mapping[int, pb.Tensor]) -> np.ndarray:
         unknown = set(actions) - {wire.ACTION_UID}
         if unknown:
-            raise _invalid(f"action uid(s) {sorted(unknown)} unknown: the only action is uid {wire.ACTION_UID} ({wire.ACTION_NAME!r})")
+            raise _invalid(
+                f"action uid(s) {sorted(unknown)} unknown: the only action is uid {wire.ACTION_UID} ({wire.ACTION_NAME!r})"
+            )
         if wire.ACTION_UID not in actions:
-            raise _invalid(f"the step has no action: uid {wire.ACTION_UID} ({wire.ACTION_NAME!r}), float32 {list(self.action_shape)}")
+            raise _invalid(
+                f"the step has no action: uid {wire.ACTION_UID} ({wire.ACTION_NAME!r}), float32 {list(self.action_shape)}"
+            )
         tensor = actions[wire.ACTION_UID]
         payload = tensor.WhichOneof("payload")
         if payload != "floats":
@@ -242,7 +254,9 @@ class World:
         except ValueError as err:
             raise _invalid(f"action {wire.ACTION_NAME!r} with shape {shape}: {err}") from None
         if value.shape != self.action_shape:
-            raise _invalid(f"action {wire.ACTION_NAME!r} has shape {list(value.shape)}, expected {list(self.action_shape)}")
+            raise _invalid(
+                f"action {wire.ACTION_NAME!r} has shape {list(value.shape)}, expected {list(self.action_shape)}"
+            )
         return value
 
     def _observation(self, uid: int, out: pb.Tensor) -> None:
@@ -281,14 +295,19 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         self._ids = itertools.count(1)
 
     # The stream: one per connection.
-    def Process(self, request_iterator: Iterator[pb.EnvironmentRequest], context: Any) -> Iterator[pb.EnvironmentResponse]:
+    def Process(
+        self, request_iterator: Iterator[pb.EnvironmentRequest], context: Any
+    ) -> Iterator[pb.EnvironmentResponse]:
         conn = Connection(next(self._ids), context, context.peer())
         with self._lock:
             full = len(self._connections) >= self.limits.max_connections
             if not full:
                 self._connections[conn.id] = conn
         if full:
-            context.abort(grpc.StatusCode.RESOURCE_EXHAUSTED, f"the server takes at most max_connections = {self.limits.max_connections} connections at once")
+            context.abort(
+                grpc.StatusCode.RESOURCE_EXHAUSTED,
+                f"the server takes at most max_connections = {self.limits.max_connections} connections at once",
+            )
         try:
             for request in request_iterator:
                 conn.last_seen = time.monotonic()
@@ -312,7 +331,9 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             return pb.EnvironmentResponse(error=status_pb2.Status(code=err.code, message=str(err)))
         except Exception as err:  # never lose the stream to one request; log what went wrong
             log.exception("connection %d: %s failed", conn.id, kind)
-            return pb.EnvironmentResponse(error=status_pb2.Status(code=code_pb2.INTERNAL, message=f"{kind}: {type(err).__name__}: {err}"))
+            return pb.EnvironmentResponse(
+                error=status_pb2.Status(code=code_pb2.INTERNAL, message=f"{kind}: {type(err).__name__}: {err}")
+            )
 
     def _world(self, name: str) -> World:
         world = self._worlds.get(name)  # None: still being created
@@ -326,7 +347,9 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
             raise RequestError(code_pb2.FAILED_PRECONDITION, f"{what} before JoinWorld: join a world first")
         if world.destroyed:
             conn.joined = None
-            raise RequestError(code_pb2.NOT_FOUND, f"world {world.name!r} was destroyed (its connection ended or idled out)")
+            raise RequestError(
+                code_pb2.NOT_FOUND, f"world {world.name!r} was destroyed (its connection ended or idled out)"
+            )
         return world
 
     def _create_world(self, conn: Connection, request: pb.CreateWorldRequest, out: pb.CreateWorldResponse) -> None:
@@ -342,10 +365,16 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         num_envs = _scalar("num_envs", settings.pop("num_envs"), int)
         limits = self.limits
         if not 1 <= num_envs <= limits.max_vehicles:
-            raise _invalid(f"setting 'num_envs' = {num_envs} is outside the allowed range [1, {limits.max_vehicles}] (max_vehicles)")
+            raise _invalid(
+                f"setting 'num_envs' = {num_envs} is outside the allowed range [1, {limits.max_vehicles}] (max_vehicles)"
+            )
         seed = _seeds(settings, num_envs)
         settings.pop("seed", None)
-        mode_name = _scalar("autoreset_mode", settings.pop("autoreset_mode"), str) if "autoreset_mode" in settings else "next_step"
+        mode_name = (
+            _scalar("autoreset_mode", settings.pop("autoreset_mode"), str)
+            if "autoreset_mode" in settings
+            else "next_step"
+        )
         try:
             mode = autoreset_mode(mode_name)
         except ValueError as err:
@@ -361,7 +390,9 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
                 kwargs[name] = _python(name, tensor)
         with self._lock:
             if len(self._worlds) >= limits.max_worlds:
-                raise RequestError(code_pb2.RESOURCE_EXHAUSTED, f"the server holds max_worlds = {limits.max_worlds} worlds already")
+                raise RequestError(
+                    code_pb2.RESOURCE_EXHAUSTED, f"the server holds max_worlds = {limits.max_worlds} worlds already"
+                )
             name = f"world-{secrets.token_hex(8)}"
             self._worlds[name] = None  # type: ignore[assignment]  # reserved while it is built
         try:
@@ -385,24 +416,33 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         with self._lock:
             self._worlds[name] = world
             conn.worlds.add(name)
-        log.info("created world %s: %s, %d vehicles, for connection %d (%s)", name, env_id, num_envs, conn.id, conn.peer)
+        log.info(
+            "created world %s: %s, %d vehicles, for connection %d (%s)", name, env_id, num_envs, conn.id, conn.peer
+        )
         out.world_name = name
 
     def _join_world(self, conn: Connection, request: pb.JoinWorldRequest, out: pb.JoinWorldResponse) -> None:
         if request.settings:
             raise _invalid(f"JoinWorld takes no settings, got {sorted(request.settings)}")
         if conn.joined is not None and not conn.joined.destroyed:
-            raise RequestError(code_pb2.FAILED_PRECONDITION, f"this connection has joined world {conn.joined.name!r} already: leave it first")
+            raise RequestError(
+                code_pb2.FAILED_PRECONDITION,
+                f"this connection has joined world {conn.joined.name!r} already: leave it first",
+            )
         with self._lock:
             world = self._world(request.world_name)
             if world.joined_by is not None:
-                raise RequestError(code_pb2.FAILED_PRECONDITION, f"world_name = {request.world_name!r} is joined by another connection")
+                raise RequestError(
+                    code_pb2.FAILED_PRECONDITION, f"world_name = {request.world_name!r} is joined by another connection"
+                )
             world.joined_by = conn.id
         conn.joined = world
         world.starting = True
         out.specs.CopyFrom(world.specs)
 
-    def _leave_world(self, conn: Connection, request: pb.LeaveWorldRequest | None = None, out: pb.LeaveWorldResponse | None = None) -> None:
+    def _leave_world(
+        self, conn: Connection, request: pb.LeaveWorldRequest | None = None, out: pb.LeaveWorldResponse | None = None
+    ) -> None:
         world, conn.joined = conn.joined, None
         if world is not None:
             with self._lock:
@@ -426,7 +466,9 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         with self._lock:
             world = self._world(request.world_name)
             if conn.id not in (world.owner, world.joined_by):
-                raise RequestError(code_pb2.PERMISSION_DENIED, f"world_name = {request.world_name!r} belongs to another connection")
+                raise RequestError(
+                    code_pb2.PERMISSION_DENIED, f"world_name = {request.world_name!r} belongs to another connection"
+                )
         with world.lock:
             world.reset(request.settings)
 
@@ -434,9 +476,13 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
         with self._lock:
             world = self._world(request.world_name)
             if world.owner != conn.id:
-                raise RequestError(code_pb2.PERMISSION_DENIED, f"world_name = {request.world_name!r} belongs to another connection")
+                raise RequestError(
+                    code_pb2.PERMISSION_DENIED, f"world_name = {request.world_name!r} belongs to another connection"
+                )
             if world.joined_by is not None and world.joined_by != conn.id:
-                raise RequestError(code_pb2.FAILED_PRECONDITION, f"world_name = {request.world_name!r} is joined by another connection")
+                raise RequestError(
+                    code_pb2.FAILED_PRECONDITION, f"world_name = {request.world_name!r} is joined by another connection"
+                )
         if conn.joined is world:
             self._leave_world(conn)
         self._drop(world, "destroyed by its connection")
@@ -507,7 +553,9 @@ class _TokenCheck(grpc.ServerInterceptor):
         self._expected = f"Bearer {token}".encode()
 
         def refuse(request: Any, context: Any) -> None:
-            context.abort(grpc.StatusCode.UNAUTHENTICATED, "missing or wrong token: send 'authorization: Bearer <token>' metadata")
+            context.abort(
+                grpc.StatusCode.UNAUTHENTICATED, "missing or wrong token: send 'authorization: Bearer <token>' metadata"
+            )
 
         self._refusal = grpc.stream_stream_rpc_method_handler(lambda it, ctx: refuse(it, ctx))
 
@@ -584,7 +632,9 @@ def serve(
     threads (1: a world steps in its connection's thread, so that worlds step side by side)."""
     if not is_loopback(address):
         if not allow_remote:
-            raise ValueError(f"address = {address!r} is not the loopback: binding it needs allow_remote (--allow-remote)")
+            raise ValueError(
+                f"address = {address!r} is not the loopback: binding it needs allow_remote (--allow-remote)"
+            )
         if security.tls_cert is None or security.token is None:
             raise ValueError(f"address = {address!r} is off the loopback: it needs TLS (tls_cert, tls_key) and a token")
     if world_threads < 0:
@@ -598,7 +648,9 @@ def serve(
     interceptors = [_TokenCheck(security.token)] if security.token is not None else []
     # One thread per stream, and one more so that a connection over the limit is told so.
     pool = futures.ThreadPoolExecutor(max_workers=limits.max_connections + 1, thread_name_prefix="flapmav-rpc")
-    grpc_server = grpc.server(pool, options=options, interceptors=interceptors, maximum_concurrent_rpcs=limits.max_connections + 1)
+    grpc_server = grpc.server(
+        pool, options=options, interceptors=interceptors, maximum_concurrent_rpcs=limits.max_connections + 1
+    )
     dm_env_rpc_pb2_grpc.add_EnvironmentServicer_to_server(servicer, grpc_server)
     if security.tls_cert is not None and security.tls_key is not None:
         credentials = grpc.ssl_server_credentials([(security.tls_key.read_bytes(), security.tls_cert.read_bytes())])

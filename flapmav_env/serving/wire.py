@@ -74,7 +74,11 @@ OBSERVATION_DTYPE: dict[str, Any] = {
 }
 # Packed arrays whose wire form is NumPy's little-endian bytes: the Tensor's field name and
 # the byte layout.
-_RAW = {np.dtype(np.float32): ("floats", "<f4"), np.dtype(np.float64): ("doubles", "<f8"), np.dtype(np.bool_): ("bools", "u1")}
+_RAW = {
+    np.dtype(np.float32): ("floats", "<f4"),
+    np.dtype(np.float64): ("doubles", "<f8"),
+    np.dtype(np.bool_): ("bools", "u1"),
+}
 
 
 def _varint(n: int) -> bytes:
@@ -122,7 +126,9 @@ def unpack(tensor: pb.Tensor) -> Any:
         flat = np.array(getattr(tensor, kind).array, dtype=dtype)  # the buffer, copied once
     shape = list(tensor.shape)
     if shape and len(flat) == 1 and math.prod(max(d, 1) for d in shape) > MAX_BROADCAST:
-        raise ValueError(f"shape = {shape}: a single value broadcasts to at most MAX_BROADCAST = {MAX_BROADCAST} elements")
+        raise ValueError(
+            f"shape = {shape}: a single value broadcasts to at most MAX_BROADCAST = {MAX_BROADCAST} elements"
+        )
     return tensor_utils.reshape_array(flat, shape)
 
 
@@ -137,7 +143,11 @@ def observation_specs(num_envs: int, obs_dim: int) -> dict[int, pb.TensorSpec]:
     """The specs of the observations by uid (the table above)."""
     specs = {}
     for name, uid in OBSERVATION_UID.items():
-        shape = {"observation": [num_envs, obs_dim], "final_observation": [num_envs, obs_dim], "info_table": [num_envs, len(INFO_FIELDS)]}.get(name, [num_envs])
+        shape = {
+            "observation": [num_envs, obs_dim],
+            "final_observation": [num_envs, obs_dim],
+            "info_table": [num_envs, len(INFO_FIELDS)],
+        }.get(name, [num_envs])
         spec = pb.TensorSpec(name=name, shape=shape, dtype=tensor_utils.np_type_to_data_type(OBSERVATION_DTYPE[name]))
         if name == "discount":
             tensor_spec_utils.set_bounds(spec, minimum=0.0, maximum=1.0)
@@ -147,10 +157,14 @@ def observation_specs(num_envs: int, obs_dim: int) -> dict[int, pb.TensorSpec]:
 
 def specs(num_envs: int, obs_dim: int, action_dim: int) -> pb.ActionObservationSpecs:
     """The specs a world of ``num_envs`` vehicles sends on JoinWorld and Reset."""
-    return pb.ActionObservationSpecs(actions={ACTION_UID: action_spec(num_envs, action_dim)}, observations=observation_specs(num_envs, obs_dim))
+    return pb.ActionObservationSpecs(
+        actions={ACTION_UID: action_spec(num_envs, action_dim)}, observations=observation_specs(num_envs, obs_dim)
+    )
 
 
 def response_bytes(num_envs: int, obs_dim: int) -> int:
     """An upper bound of the size of a step's response with every observation requested."""
-    per_vehicle = 2 * 4 * obs_dim + 8 * 2 + 2 + 8 * len(INFO_FIELDS) + 10 * len(INFO_FIELDS)  # floats, doubles, bools, the table, varint int64s
+    per_vehicle = (
+        2 * 4 * obs_dim + 8 * 2 + 2 + 8 * len(INFO_FIELDS) + 10 * len(INFO_FIELDS)
+    )  # floats, doubles, bools, the table, varint int64s
     return num_envs * per_vehicle + 64 * len(OBSERVATION_NAMES) + 64

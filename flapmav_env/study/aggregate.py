@@ -129,7 +129,11 @@ def pairs(agg: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
     """The (learned MIM, learned SCFM) agents trained alike but for the actuation: names
     ``PPO-MIM<rest>`` and ``PPO-SCFM<rest>``."""
     names = list(dict.fromkeys(r["agent"] for r in agg))
-    return [(n.replace("PPO-SCFM", "PPO-MIM", 1), n) for n in names if n.startswith("PPO-SCFM") and n.replace("PPO-SCFM", "PPO-MIM", 1) in names]
+    return [
+        (n.replace("PPO-SCFM", "PPO-MIM", 1), n)
+        for n in names
+        if n.startswith("PPO-SCFM") and n.replace("PPO-SCFM", "PPO-MIM", 1) in names
+    ]
 
 
 _MEAN = {"energy": "energy_J", "rms": "rms_error_m"}
@@ -203,7 +207,7 @@ def pareto_table(agg: Sequence[dict[str, Any]]) -> str:
     lines += [
         "",
         "A verdict compares 95 % intervals: a policy dominates a baseline where both its energy and its RMS error lie "
-        "wholly below the baseline's. \"Within the CIs\": the intervals overlap. No verdict where either lost control "
+        'wholly below the baseline\'s. "Within the CIs": the intervals overlap. No verdict where either lost control '
         "(a shorter episode spends less).",
     ]
     return "\n".join(lines) + "\n"
@@ -228,9 +232,15 @@ def actuation_table(agg: Sequence[dict[str, Any]]) -> str:
                 continue
             hand = 1.0 - base["MIM"]["energy_J"] / base["SCFM"]["energy_J"]
             if a["lost_control_rate"] > 0 or b["lost_control_rate"] > 0:
-                saving = "none: lost control (" + ", ".join(
-                    f"{n} {r['lost_control_rate']:.0%}" for n, r in (("MIM", a), ("SCFM", b)) if r["lost_control_rate"] > 0
-                ) + ")"
+                saving = (
+                    "none: lost control ("
+                    + ", ".join(
+                        f"{n} {r['lost_control_rate']:.0%}"
+                        for n, r in (("MIM", a), ("SCFM", b))
+                        if r["lost_control_rate"] > 0
+                    )
+                    + ")"
+                )
             else:
                 ratio, lo, hi = bootstrap_ratio(a["_energies"], b["_energies"])
                 saving = f"{1 - ratio:.1%} [{1 - hi:.1%}, {1 - lo:.1%}]"

@@ -45,7 +45,14 @@ __all__ = ["STATS_FORMAT", "Stats", "load_ppo", "normalizer", "read_stats", "sav
 STATS_FORMAT = "flapmav-vecnormalize-1"
 
 # VecNormalize's settings that a statistics file keeps, with their types.
-_SETTINGS = {"norm_obs": bool, "norm_reward": bool, "clip_obs": float, "clip_reward": float, "gamma": float, "epsilon": float}
+_SETTINGS = {
+    "norm_obs": bool,
+    "norm_reward": bool,
+    "clip_obs": float,
+    "clip_reward": float,
+    "gamma": float,
+    "epsilon": float,
+}
 
 
 @dataclass(frozen=True)
@@ -71,7 +78,9 @@ class Stats:
         order, so the same bits."""
         if not self.norm_obs:
             return np.array(obs, copy=True)
-        return np.clip((obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs).astype(np.float32)
+        return np.clip(
+            (obs - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon), -self.clip_obs, self.clip_obs
+        ).astype(np.float32)
 
 
 def stats_of(norm: Any) -> Stats:
@@ -117,7 +126,9 @@ def read_stats(path: Path) -> Stats:
     except FileNotFoundError:
         raise ValueError(f"{path}: no such normalisation statistics file") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"{path}: not a normalisation statistics file (not valid JSON: {e}); truncated or corrupted?") from None
+        raise ValueError(
+            f"{path}: not a normalisation statistics file (not valid JSON: {e}); truncated or corrupted?"
+        ) from None
     if not isinstance(doc, dict) or doc.get("format") != STATS_FORMAT:
         found = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
         raise ValueError(f"{path}: format = {found!r}, expected {STATS_FORMAT!r}")
@@ -150,7 +161,11 @@ def read_stats(path: Path) -> Stats:
         raise ValueError(f"{path}: a variance is negative")
     for k, t in _SETTINGS.items():
         v = settings[k]
-        ok = isinstance(v, bool) if t is bool else (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v))
+        ok = (
+            isinstance(v, bool)
+            if t is bool
+            else (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v))
+        )
         if not ok:
             raise ValueError(f"{path}: {k} = {v!r} must be a {'boolean' if t is bool else 'finite number'}")
     return Stats(
@@ -172,7 +187,9 @@ def read_stats(path: Path) -> Stats:
 def _check_obs_dim(path: Path, stats: Stats, space: gym.Space[Any]) -> None:
     shape = getattr(space, "shape", None)
     if shape != stats.obs_mean.shape:
-        raise ValueError(f"{path}: statistics of observations of shape {stats.obs_mean.shape}, but the environment's are {shape}")
+        raise ValueError(
+            f"{path}: statistics of observations of shape {stats.obs_mean.shape}, but the environment's are {shape}"
+        )
 
 
 def normalizer(path: Path, venv: Any, *, training: bool = True) -> Any:
@@ -185,7 +202,11 @@ def normalizer(path: Path, venv: Any, *, training: bool = True) -> Any:
     norm = VecNormalize(venv, training=training, **{k: getattr(stats, k) for k in _SETTINGS})
     obs_rms: Any = norm.obs_rms  # a RunningMeanStd: the observations are a Box
     obs_rms.mean, obs_rms.var, obs_rms.count = stats.obs_mean.copy(), stats.obs_var.copy(), stats.obs_count
-    norm.ret_rms.mean, norm.ret_rms.var, norm.ret_rms.count = np.array(stats.ret_mean), np.array(stats.ret_var), stats.ret_count
+    norm.ret_rms.mean, norm.ret_rms.var, norm.ret_rms.count = (
+        np.array(stats.ret_mean),
+        np.array(stats.ret_var),
+        stats.ret_count,
+    )
     return norm
 
 
@@ -193,7 +214,9 @@ def normalizer(path: Path, venv: Any, *, training: bool = True) -> Any:
 _CONSTANT = re.compile(r"ConstantSchedule\(val=([-+0-9.eE]+)\)")
 
 
-def _stand_ins(path: Path, data: dict[str, Any], observation_space: gym.Space[Any], action_space: gym.Space[Any]) -> dict[str, Any]:
+def _stand_ins(
+    path: Path, data: dict[str, Any], observation_space: gym.Space[Any], action_space: gym.Space[Any]
+) -> dict[str, Any]:
     from stable_baselines3.common.policies import ActorCriticPolicy
 
     def constant(key: str) -> float:
@@ -210,7 +233,9 @@ def _stand_ins(path: Path, data: dict[str, Any], observation_space: gym.Space[An
 
     for key, space in (("observation_space", observation_space), ("action_space", action_space)):
         if space_shape(key) != space.shape:
-            raise ValueError(f"{path}: a model of {key} shape {space_shape(key)}, but the environment's is {space.shape}")
+            raise ValueError(
+                f"{path}: a model of {key} shape {space_shape(key)}, but the environment's is {space.shape}"
+            )
     if data["policy_class"].get("__module__") != "stable_baselines3.common.policies":
         raise ValueError(f"{path}: its policy class is not SB3's actor-critic policy")
     known = {
@@ -234,7 +259,9 @@ def _stand_ins(path: Path, data: dict[str, Any], observation_space: gym.Space[An
     return {k: known[k] for k in pickled}
 
 
-def load_ppo(path: Path, env: Any = None, *, observation_space: gym.Space[Any], action_space: gym.Space[Any], **kwargs: Any) -> Any:
+def load_ppo(
+    path: Path, env: Any = None, *, observation_space: gym.Space[Any], action_space: gym.Space[Any], **kwargs: Any
+) -> Any:
     """``PPO.load(path, env, **kwargs)`` without unpickling anything: the model's pickled
     entries are replaced by objects built from the spaces (see the module docs), after its
     plain entries are checked against them. A missing, truncated or corrupted zip, or one

@@ -42,7 +42,7 @@ import numpy as np
 from .. import _core
 
 if TYPE_CHECKING:
-    from typing_extensions import Self
+    from typing import Self
 
 #: The four surfaces: (column, force, which run it is correlated with).
 SURFACES = (
@@ -83,16 +83,27 @@ def correlation(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b) / norm if norm > 0 else 0.0
 
 
-def _run(params: _core.Params, k_op: float, cycles: int, moving: bool, dk: float, f_k: float, psi0: float, f_psi: float) -> dict[str, np.ndarray]:
+def _run(
+    params: _core.Params, k_op: float, cycles: int, moving: bool, dk: float, f_k: float, psi0: float, f_psi: float
+) -> dict[str, np.ndarray]:
     def sine(amplitude: float, f: float) -> np.ndarray | None:
         return np.array([[amplitude, f, 0.0]]) if amplitude != 0 else None
 
     return _core.cycle_response(
-        k_op, 0.0, cycles=cycles, filter=True, moving=moving, delta_k=sine(dk, f_k), psi0_sines=sine(psi0, f_psi), params=params
+        k_op,
+        0.0,
+        cycles=cycles,
+        filter=True,
+        moving=moving,
+        delta_k=sine(dk, f_k),
+        psi0_sines=sine(psi0, f_psi),
+        params=params,
     )
 
 
-def study(setup: CouplingSetup, params: _core.Params, averagings: Sequence[str] = AVERAGINGS, progress: bool = True) -> list[dict[str, Any]]:
+def study(
+    setup: CouplingSetup, params: _core.Params, averagings: Sequence[str] = AVERAGINGS, progress: bool = True
+) -> list[dict[str, Any]]:
     """The rows of coupling.csv: the four correlations at every grid point, per averaging."""
     from tqdm import tqdm
 
@@ -121,7 +132,10 @@ def study(setup: CouplingSetup, params: _core.Params, averagings: Sequence[str] 
 
 def decoupled(row: dict[str, Any], setup: CouplingSetup) -> bool:
     """Whether a grid point meets the criterion of the module docs, for both forces."""
-    return all(row[f"r_{force}_ideal"] >= setup.ideal_min and abs(row[f"r_{force}_disturbance"]) <= setup.disturbance_max for force in ("lift", "thrust"))
+    return all(
+        row[f"r_{force}_ideal"] >= setup.ideal_min and abs(row[f"r_{force}_disturbance"]) <= setup.disturbance_max
+        for force in ("lift", "thrust")
+    )
 
 
 def bandwidth_hz(rows: Sequence[dict[str, Any]], setup: CouplingSetup) -> float | None:

@@ -39,10 +39,10 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from ..envs.config import EnvConfig
 from ..envs import FlapMavVectorEnv, flown_env_id, task_of
-from .flight import with_roll_loop
+from ..envs.config import EnvConfig
 from ..envs.policies import ACTUATION, CONTROLLERS, BaselinePolicy
+from .flight import with_roll_loop
 from .tables import write_csv, write_versions
 
 #: The tasks that fly a maneuver of their own (the core's task table: every row but the
@@ -176,7 +176,9 @@ def policy_folders(path: Path) -> list[Path]:
         return seeds(path)
     order = json.loads((path / "study.json").read_text())["groups"] if (path / "study.json").exists() else {}
     rank = {name: i for i, name in enumerate(order)}
-    groups = sorted((d for d in path.iterdir() if d.is_dir() and seeds(d)), key=lambda d: (rank.get(d.name, len(rank)), d.name))
+    groups = sorted(
+        (d for d in path.iterdir() if d.is_dir() and seeds(d)), key=lambda d: (rank.get(d.name, len(rank)), d.name)
+    )
     if not groups:
         raise ValueError(f"{path} holds no policy (a train_meta.json), no seed<S>/ policies and no groups of them")
     return [p for g in groups for p in seeds(g)]
@@ -259,8 +261,8 @@ def evaluate(
     ``video`` is given, writes the videos there (see the module docs)."""
     from tqdm import tqdm
 
-    from . import aggregate
     from ..envs import render
+    from . import aggregate
 
     if side_by_side not in tasks:
         raise ValueError(f"side_by_side = {side_by_side!r} is not one of the evaluated tasks {', '.join(tasks)}")

@@ -176,7 +176,10 @@ def fly_all(
 
     jobs = [(m, c) for m in maneuvers for c in CONTROLLERS]
     workers = workers or min(len(jobs), os.cpu_count() or 1)
-    with ThreadPoolExecutor(workers) as pool, tqdm(total=len(jobs), desc="bench", unit="flight", disable=not progress) as bar:
+    with (
+        ThreadPoolExecutor(workers) as pool,
+        tqdm(total=len(jobs), desc="bench", unit="flight", disable=not progress) as bar,
+    ):
         futures = [pool.submit(fly, c, m, params=params, gains=gains) for m, c in jobs]
         flights = []
         for f in futures:
@@ -199,6 +202,7 @@ def with_roll_loop(gains: str | Path | Mapping[str, Any] | FlightConfig | None =
     config = (base if base is not None else FlightConfig()).to_dict()
     config["steer"].update(ROLL_LOOP)
     return FlightConfig(**config)
+
 
 #: The columns of the turn table, one row per controller.
 TURN_COLUMNS = (
@@ -313,7 +317,15 @@ def fast_markdown(rows: list[dict[str, Any]]) -> str:
 #: The columns of ``active_pitch.csv``: per maneuver, SCFM's stroke energy, the energy an
 #: active pitch actuator would add to reproduce its wings' pitch profiles (E_psi, MODEL.md
 #: §4; thesis §6.4, eq. 6.13), and MIM's energy beside them.
-ACTIVE_PITCH_COLUMNS = ("maneuver", "scfm_stroke_J", "scfm_pitch_J", "pitch_share", "scfm_active_J", "mim_J", "mim_saves_vs_active")
+ACTIVE_PITCH_COLUMNS = (
+    "maneuver",
+    "scfm_stroke_J",
+    "scfm_pitch_J",
+    "pitch_share",
+    "scfm_active_J",
+    "mim_J",
+    "mim_saves_vs_active",
+)
 
 
 def active_pitch_rows(flights: list[Flight]) -> list[dict[str, Any]]:

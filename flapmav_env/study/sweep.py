@@ -145,13 +145,31 @@ class Line:
 
 def mim_plane(grid: SweepGrid, data: dict[str, np.ndarray], k_op: float) -> Plane:
     """The MIM plane of :func:`compute_grid`."""
-    return Plane("MIM", grid.log10_krot(), "log10(k_rot / (N m/rad))", grid.psi0_deg(), "psi0 (deg)", (math.log10(k_op), 0.0), f"hover: k_op = {k_op:.3e}", data)
+    return Plane(
+        "MIM",
+        grid.log10_krot(),
+        "log10(k_rot / (N m/rad))",
+        grid.psi0_deg(),
+        "psi0 (deg)",
+        (math.log10(k_op), 0.0),
+        f"hover: k_op = {k_op:.3e}",
+        data,
+    )
 
 
 def scfm_plane(grid: ScfmGrid, data: dict[str, np.ndarray], params: _core.Params) -> Plane:
     """The SCFM plane of :func:`compute_scfm_grid`."""
     f0 = params.stroke_omega / (2 * math.pi)
-    return Plane("SCFM", grid.frequency_hz(), "stroke frequency (Hz)", grid.split(), "split delta", (f0, params.stroke_split), f"hover: {f0:g} Hz, delta = {params.stroke_split:g}", data)
+    return Plane(
+        "SCFM",
+        grid.frequency_hz(),
+        "stroke frequency (Hz)",
+        grid.split(),
+        "split delta",
+        (f0, params.stroke_split),
+        f"hover: {f0:g} Hz, delta = {params.stroke_split:g}",
+        data,
+    )
 
 
 def mim_lines(s: Sections) -> tuple[Line, Line]:
@@ -165,7 +183,13 @@ def mim_lines(s: Sections) -> tuple[Line, Line]:
 def scfm_lines(s: ScfmSections) -> tuple[Line, Line]:
     """The SCFM cross-sections as lines."""
     return (
-        Line(s.frequency_hz, "stroke frequency (Hz)", s.along_frequency, s.frequency_hz0, f"SCFM: delta = {s.split0:g}, k_rot = k_op"),
+        Line(
+            s.frequency_hz,
+            "stroke frequency (Hz)",
+            s.along_frequency,
+            s.frequency_hz0,
+            f"SCFM: delta = {s.split0:g}, k_rot = k_op",
+        ),
         Line(s.split, "split delta", s.along_split, s.split0, f"SCFM: {s.frequency_hz0:g} Hz, k_rot = k_op"),
     )
 
@@ -214,9 +238,13 @@ class ScfmGrid:
 
     def __post_init__(self) -> None:
         if not 0 < self.frequency_hz_min < self.frequency_hz_max:
-            raise ValueError(f"frequency_hz_min = {self.frequency_hz_min} must be in (0, frequency_hz_max = {self.frequency_hz_max}) Hz")
+            raise ValueError(
+                f"frequency_hz_min = {self.frequency_hz_min} must be in (0, frequency_hz_max = {self.frequency_hz_max}) Hz"
+            )
         if not 0 < self.split_min < self.split_max < 1:
-            raise ValueError(f"split_min = {self.split_min} and split_max = {self.split_max} must satisfy 0 < split_min < split_max < 1")
+            raise ValueError(
+                f"split_min = {self.split_min} and split_max = {self.split_max} must satisfy 0 < split_min < split_max < 1"
+            )
         for name in ("n_frequency", "n_split"):
             n = getattr(self, name)
             if not 2 <= n <= 2001:
@@ -410,5 +438,9 @@ def force_costs_markdown(rows: list[dict[str, Any]], hover_power_W: float) -> st
             f"| {r['method']} | {r['force']} | {r['input']} | {cost(r['marginal_cost_W_per_N'])} | "
             f"{r['input_step']:+.4g}{unit} | {r['power_step_W']:+.4f} | {cost(r['step_cost_W_per_N'])} |"
         )
-    lines += ["", f"Hover: k_rot = k_op, psi0 = 0 and the nominal stroke; the stroke power of one wing there is {hover_power_W:.4f} W.", ""]
+    lines += [
+        "",
+        f"Hover: k_rot = k_op, psi0 = 0 and the nominal stroke; the stroke power of one wing there is {hover_power_W:.4f} W.",
+        "",
+    ]
     return "\n".join(lines)

@@ -51,7 +51,7 @@ import numpy as np
 from .. import _core
 
 if TYPE_CHECKING:
-    from typing_extensions import Self
+    from typing import Self
 
 #: The four channels: (name, input, output), the input a command, the output a force.
 CHANNELS = (
@@ -61,7 +61,17 @@ CHANNELS = (
     ("dX_K", "delta_k", "thrust_N"),
 )
 #: The columns of sysid.csv.
-COLUMNS = ("filter", "channel", "frequency_hz", "magnitude_db", "phase_deg", "coherence", "gain_bw", "real_bw", "imag_bw")
+COLUMNS = (
+    "filter",
+    "channel",
+    "frequency_hz",
+    "magnitude_db",
+    "phase_deg",
+    "coherence",
+    "gain_bw",
+    "real_bw",
+    "imag_bw",
+)
 #: The columns of sysid_models.csv.
 MODEL_COLUMNS = (
     "filter",
@@ -121,7 +131,9 @@ def _lines(setup: SysidSetup, period_s: float, residue: int) -> np.ndarray:
         if k <= k_max:
             chosen.append(k)
     if len(chosen) < 2:
-        raise ValueError(f"too few lines between f_min_hz = {setup.f_min_hz} and f_max_hz = {setup.f_max_hz} for a period of {period_s:g} s: lengthen period_cycles")
+        raise ValueError(
+            f"too few lines between f_min_hz = {setup.f_min_hz} and f_max_hz = {setup.f_max_hz} for a period of {period_s:g} s: lengthen period_cycles"
+        )
     return np.array(sorted(set(chosen)))
 
 
@@ -141,7 +153,9 @@ def design(setup: SysidSetup, params: _core.Params) -> Design:
     half the stroke frequency, the Nyquist frequency of once-a-cycle averages."""
     nyquist_hz = params.stroke_omega / (4 * math.pi)
     if setup.f_max_hz >= nyquist_hz:
-        raise ValueError(f"f_max_hz = {setup.f_max_hz} must be below {nyquist_hz:g} Hz, half the stroke frequency (the stroke averages are sampled once a cycle)")
+        raise ValueError(
+            f"f_max_hz = {setup.f_max_hz} must be below {nyquist_hz:g} Hz, half the stroke frequency (the stroke averages are sampled once a cycle)"
+        )
     period_s = setup.period_cycles * 2 * math.pi / params.stroke_omega
     rng = np.random.default_rng(setup.seed)
     k_lines, p_lines = _lines(setup, period_s, 1), _lines(setup, period_s, 3)
@@ -173,7 +187,9 @@ def run(setup: SysidSetup, params: _core.Params, filter: bool) -> dict[str, np.n
     )
 
 
-def etfe(record: dict[str, np.ndarray], setup: SysidSetup, d: Design, params: _core.Params) -> dict[str, dict[str, np.ndarray]]:
+def etfe(
+    record: dict[str, np.ndarray], setup: SysidSetup, d: Design, params: _core.Params
+) -> dict[str, dict[str, np.ndarray]]:
     """The ETFE of each channel at its input's lines: frequency (Hz), the complex gain (bw
     of one wing per unit input) and the coherence, averaged over the periods."""
     n, m = setup.period_cycles, setup.periods
@@ -230,7 +246,13 @@ def fit_model(frequency_hz: np.ndarray, gain: np.ndarray) -> dict[str, float]:
             lo = a
     tau = math.exp(0.5 * (lo + hi))
     err, k, k_rate = best(tau)
-    return {"gain_bw": k, "rate_gain_bw_s": k_rate, "tau_s": tau, "corner_hz": 1 / (2 * math.pi * tau), "fit_error_percent": 100.0 * err / float(np.linalg.norm(g))}
+    return {
+        "gain_bw": k,
+        "rate_gain_bw_s": k_rate,
+        "tau_s": tau,
+        "corner_hz": 1 / (2 * math.pi * tau),
+        "fit_error_percent": 100.0 * err / float(np.linalg.norm(g)),
+    }
 
 
 def static_slopes(params: _core.Params, h: float = 1e-3) -> dict[str, float]:
@@ -253,7 +275,9 @@ def static_slopes(params: _core.Params, h: float = 1e-3) -> dict[str, float]:
     }
 
 
-def identify(setup: SysidSetup, params: _core.Params, filters: tuple[bool, ...] = (True, False)) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def identify(
+    setup: SysidSetup, params: _core.Params, filters: tuple[bool, ...] = (True, False)
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """The experiment with and without the filter: the rows of sysid.csv (per line) and of
     sysid_models.csv (per channel: the first-order fit, beside the static slope)."""
     d = design(setup, params)

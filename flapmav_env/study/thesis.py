@@ -133,7 +133,9 @@ def markdown(rows: list[dict[str, Any]], regime: dict[str, float]) -> str:
     for r in rows:
         model = "not computed" if r["model"] is None else f"{r['model']:.4g}"
         diff = "" if r["difference_pct"] is None else f"{r['difference_pct']:+.1f} %"
-        lines.append(f"| {r['figure']} (`{r['id']}`) | {r['where']} | {r['thesis']:.4g} | {model} | {r['unit']} | {diff} | {r['note']} |")
+        lines.append(
+            f"| {r['figure']} (`{r['id']}`) | {r['where']} | {r['thesis']:.4g} | {model} | {r['unit']} | {diff} | {r['note']} |"
+        )
     lines += [
         "",
         "| hover regime (k_op, ψ0 = 0, body fixed) | model |",

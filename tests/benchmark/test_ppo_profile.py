@@ -9,8 +9,13 @@ from flapmav_env.envs.config import PPO_DEFAULTS  # noqa: E402
 
 
 def test_profile_times_ppo_and_its_environment_and_keeps_the_rollout_size():
-    cfg = {**PPO_DEFAULTS, "env_id": "FlapMAV-Hover-v4", "num_envs": 2,
-           "env": {"duration_s": 0.2}, "ppo": {"n_steps": 16, "batch_size": 16, "n_epochs": 1}}
+    cfg = {
+        **PPO_DEFAULTS,
+        "env_id": "FlapMAV-Hover-v4",
+        "num_envs": 2,
+        "env": {"duration_s": 0.2},
+        "ppo": {"n_steps": 16, "batch_size": 16, "n_epochs": 1},
+    }
     rows = [profile(cfg, 2, rollouts=1), profile(cfg, 4, rollouts=1)]
     for r in rows:
         assert tuple(r) == PPO_COLUMNS

@@ -14,7 +14,9 @@ from flapmav_env.cli import main  # noqa: E402
 
 
 def test_both_modes_are_measured_tabled_and_written(tmp_path, capsys):
-    assert main(["bench-server", "--out", str(tmp_path), "--clients", "1", "2", "--vehicles", "4", "--steps", "30"]) == 0
+    assert (
+        main(["bench-server", "--out", str(tmp_path), "--clients", "1", "2", "--vehicles", "4", "--steps", "30"]) == 0
+    )
     text = (tmp_path / "server_load.md").read_text()
     assert "| remote | 2 | 4 | 30 |" in text and "| in process | 1 | 4 | 30 |" in text and "Machine:" in text
     assert "| no-op request | 1 | 0 | 30 | — |" in text and "| handling (no gRPC) | 1 | 4 | 30 |" in text

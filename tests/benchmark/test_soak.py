@@ -16,7 +16,9 @@ def test_a_short_soak_of_every_phase_is_finite_and_replays():
         ("vector", "next_step"), ("vector", "same_step"), ("vector", "disabled"), ("sb3", "same_step"), ("server", "next_step"),
     ]  # fmt: skip
     for r in results:
-        per_step = r.vehicles // soak.SERVER_CLIENTS if r.phase == "server" else r.vehicles  # a client's world, or the batch
+        per_step = (
+            r.vehicles // soak.SERVER_CLIENTS if r.phase == "server" else r.vehicles
+        )  # a client's world, or the batch
         assert r.env_steps > 0 and r.vehicle_steps == r.env_steps * per_step and r.sim_hours > 0, r
         assert r.nonfinite == 0 and r.replay_identical and r.replay_steps > 0, r
         assert r.rss_start_mb > 0 and r.rss_end_mb > 0
@@ -47,7 +49,11 @@ def test_the_replay_tells_a_different_episode():
 
 @pytest.mark.parametrize(
     "kwargs, needle",
-    [({"seconds": 0}, "seconds = 0"), ({"seconds": 1, "vehicles": 0}, "vehicles = 0"), ({"seconds": 1, "phases": ("gpu",)}, "phases")],
+    [
+        ({"seconds": 0}, "seconds = 0"),
+        ({"seconds": 1, "vehicles": 0}, "vehicles = 0"),
+        ({"seconds": 1, "phases": ("gpu",)}, "phases"),
+    ],
 )
 def test_bad_settings_are_named(kwargs, needle):
     with pytest.raises(ValueError, match=needle):

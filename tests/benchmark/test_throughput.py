@@ -14,7 +14,14 @@ def test_run_writes_the_csv_and_the_markdown_and_returns_the_rows(tmp_path):
     with (tmp_path / "throughput.csv").open() as fh:
         written = list(csv.DictReader(fh))
     assert list(written[0]) == list(COLUMNS) and len(written) == len(rows)
-    assert {r["implementation"] for r in rows} == {"rust-core", "python-vec", "python-sb3", "python-vec-scfm", "python-vec-relative", "numpy"}
+    assert {r["implementation"] for r in rows} == {
+        "rust-core",
+        "python-vec",
+        "python-sb3",
+        "python-vec-scfm",
+        "python-vec-relative",
+        "numpy",
+    }
     assert all(r["cycles_per_s"] > 0 and r["substeps"] == default_substeps() for r in rows)
     md = (tmp_path / "throughput.md").read_text()
     assert "Each rate is the best of its rounds." in md
@@ -38,12 +45,27 @@ def test_the_error_falls_with_more_substeps():
 
 def test_pick_and_the_markdown_tables():
     def row(impl, threads, batch, substeps, rate):
-        return {"implementation": impl, "threads": threads, "batch": batch, "substeps": substeps, "cycles_per_s": rate,
-                "sim_s_per_s": rate * 0.04, "lift_rel_error": 1e-7, "thrust_rel_error": 2e-7, "stroke_power_rel_error": 1e-5,
-                "build": "portable", "cpu": "CPU (2 cores)", "versions": "v"}
+        return {
+            "implementation": impl,
+            "threads": threads,
+            "batch": batch,
+            "substeps": substeps,
+            "cycles_per_s": rate,
+            "sim_s_per_s": rate * 0.04,
+            "lift_rel_error": 1e-7,
+            "thrust_rel_error": 2e-7,
+            "stroke_power_rel_error": 1e-5,
+            "build": "portable",
+            "cpu": "CPU (2 cores)",
+            "versions": "v",
+        }
 
-    rows = [row("rust-core", 1, 1024, 160, 5e4), row("rust-core", 2, 1024, 160, 1e5), row("numpy", 1, 1024, 160, 2e3),
-            row("python-vec", 2, 1, 160, 2e4)]
+    rows = [
+        row("rust-core", 1, 1024, 160, 5e4),
+        row("rust-core", 2, 1024, 160, 1e5),
+        row("numpy", 1, 1024, 160, 2e3),
+        row("python-vec", 2, 1, 160, 2e4),
+    ]
     assert pick(rows, "rust-core", threads=2) == [rows[1]]
     md = markdown(rows, {1: 100.0, 2: 200.0}, 160)
     assert "| 1024 | 160 | 25.0x | 50.0x |" in md

@@ -20,9 +20,22 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path, run_train):
     run_train(tmp_path / "policy", 1024)
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(tmp_path / "policy"), "--seeds", "0", "1",
-         "--out", str(tmp_path / "eval"), "--quiet"],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "flapmav_env",
+            "evaluate",
+            "--policy",
+            str(tmp_path / "policy"),
+            "--seeds",
+            "0",
+            "1",
+            "--out",
+            str(tmp_path / "eval"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     with (tmp_path / "eval" / "runs.csv").open() as fh:
@@ -37,9 +50,19 @@ def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path, run_train):
 def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committed_study(tmp_path):
     published = ROOT / "training" / "results" / "evaluation"
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(ROOT / "training" / "policies" / "study"),
-         "--out", str(tmp_path), "--quiet"],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "flapmav_env",
+            "evaluate",
+            "--policy",
+            str(ROOT / "training" / "policies" / "study"),
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("evaluation.md", "pareto.md", "actuation.md", "evaluation.csv", "runs.csv"):
@@ -61,9 +84,21 @@ def test_the_published_trainer_comparison_is_what_flapmav_evaluate_gives(tmp_pat
     pytest.importorskip("ray")
     published = ROOT / "training" / "results" / "trainers"
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "evaluate", "--policy", str(ROOT / "training" / "policies" / "trainers"),
-         "--tasks", "Hover", "--out", str(tmp_path), "--quiet"],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "flapmav_env",
+            "evaluate",
+            "--policy",
+            str(ROOT / "training" / "policies" / "trainers"),
+            "--tasks",
+            "Hover",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     for name in ("evaluation.md", "evaluation.csv", "runs.csv"):

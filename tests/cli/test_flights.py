@@ -11,9 +11,28 @@ from flapmav_env.study.flight import CSV_COLUMNS, markdown_table
 
 
 def test_fly_cli_json_csv_and_plot(tmp_path, cli):
-    out = cli("fly", "--controller", "mim", "--maneuver", "line", "--json", "--csv", str(tmp_path / "l.csv"), "--plot", str(tmp_path / "l.png"))
+    out = cli(
+        "fly",
+        "--controller",
+        "mim",
+        "--maneuver",
+        "line",
+        "--json",
+        "--csv",
+        str(tmp_path / "l.csv"),
+        "--plot",
+        str(tmp_path / "l.png"),
+    )
     r = json.loads(out.stdout)
-    for key in ("energy_J", "mean_power_W", "duration_s", "rms_error_m", "max_error_m", "final_speed_mps", "lost_control"):
+    for key in (
+        "energy_J",
+        "mean_power_W",
+        "duration_s",
+        "rms_error_m",
+        "max_error_m",
+        "final_speed_mps",
+        "lost_control",
+    ):
         assert key in r
     assert r["lost_control"] is False and r["energy_J"] > 0 and r["duration_s"] == pytest.approx(7.0)
     with (tmp_path / "l.csv").open() as fh:
@@ -24,10 +43,13 @@ def test_fly_cli_json_csv_and_plot(tmp_path, cli):
     assert (tmp_path / "l.png").read_bytes()[:4] == b"\x89PNG"
 
 
-@pytest.mark.parametrize("suffix, text", [
-    (".toml", "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n[[waypoint]]\nt = 3\nx = 0\nz = 0.2\n"),
-    (".csv", "t,x,z\n1.5,0.3,0.4\n3,0,0.2\n"),
-])
+@pytest.mark.parametrize(
+    "suffix, text",
+    [
+        (".toml", "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n[[waypoint]]\nt = 3\nx = 0\nz = 0.2\n"),
+        (".csv", "t,x,z\n1.5,0.3,0.4\n3,0,0.2\n"),
+    ],
+)
 def test_waypoint_files(tmp_path, suffix, text, cli):
     path = tmp_path / f"hop{suffix}"
     path.write_text(text)
@@ -36,13 +58,22 @@ def test_waypoint_files(tmp_path, suffix, text, cli):
     assert not r["lost_control"] and r["max_error_m"] < 0.1
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--controller", "pid", "--maneuver", "hover"], "invalid choice: 'pid'"),
-    (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
-    (["--controller", "mim", "--maneuver", "hover", "--duration", "-1"], "--duration: duration_s = -1.0 s is outside"),
-    (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
-    (["--controller", "mim", "--maneuver", "hover", "--video", "f.avi"], "--video = 'f.avi': the file must end in .mp4 or .gif"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--controller", "pid", "--maneuver", "hover"], "invalid choice: 'pid'"),
+        (["--controller", "mim", "--maneuver", "loop"], 'maneuver "loop" is not one of'),
+        (
+            ["--controller", "mim", "--maneuver", "hover", "--duration", "-1"],
+            "--duration: duration_s = -1.0 s is outside",
+        ),
+        (["--controller", "mim", "--maneuver", "nowhere.csv"], "cannot read"),
+        (
+            ["--controller", "mim", "--maneuver", "hover", "--video", "f.avi"],
+            "--video = 'f.avi': the file must end in .mp4 or .gif",
+        ),
+    ],
+)
 def test_fly_bad_input_is_one_line_and_exit_2(args, needle, cli):
     r = cli("fly", *args, check=False)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
@@ -52,7 +83,17 @@ def test_fly_writes_a_video_a_frame_per_cycle(tmp_path, cli):
     pytest.importorskip("moviepy")
     from moviepy import VideoFileClip
 
-    cli("fly", "--controller", "mim", "--maneuver", "hover", "--duration", "0.6", "--video", str(tmp_path / "v" / "hover.mp4"))
+    cli(
+        "fly",
+        "--controller",
+        "mim",
+        "--maneuver",
+        "hover",
+        "--duration",
+        "0.6",
+        "--video",
+        str(tmp_path / "v" / "hover.mp4"),
+    )
     clip = VideoFileClip(str(tmp_path / "v" / "hover.mp4"))
     assert clip.fps == 25 and clip.duration == pytest.approx(0.6, abs=0.05) and list(clip.size) == [640, 360]
     clip.close()

@@ -36,5 +36,7 @@ def test_main_in_process_returns_0_or_2_with_one_line(capsys, tmp_path):
 
 
 def test_python_m_flapmav_env_cli_is_the_command_too(cli):
-    r = subprocess.run([sys.executable, "-m", "flapmav_env.cli", "trim", "--json"], capture_output=True, text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "flapmav_env.cli", "trim", "--json"], capture_output=True, text=True, check=True
+    )
     assert r.stdout == cli("trim", "--json").stdout

@@ -17,8 +17,12 @@ from tests.servers import HOVER  # noqa: E402
 
 
 def start(*args):
-    p = subprocess.Popen([sys.executable, "-m", "flapmav_env", "serve", "--address", "127.0.0.1:0", *args],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "flapmav_env", "serve", "--address", "127.0.0.1:0", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     line = p.stdout.readline()
     assert "flapmav serve: ready on 127.0.0.1:" in line, (line, p.stderr.read() if p.poll() is not None else "")
     return p, line.split("ready on ", 1)[1].split()[0]

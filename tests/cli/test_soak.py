@@ -8,7 +8,22 @@ from flapmav_env.cli import main
 
 
 def test_soak_writes_its_tables_and_picture(tmp_path, capsys):
-    main(["soak", "--out", str(tmp_path), "--seconds", "3", "--vehicles", "8", "--phases", "vector", "--interval-s", "0.5", "--quiet"])
+    main(
+        [
+            "soak",
+            "--out",
+            str(tmp_path),
+            "--seconds",
+            "3",
+            "--vehicles",
+            "8",
+            "--phases",
+            "vector",
+            "--interval-s",
+            "0.5",
+            "--quiet",
+        ]
+    )
     with (tmp_path / "soak.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["autoreset"] for r in rows] == ["next_step", "same_step", "disabled"]
@@ -19,7 +34,11 @@ def test_soak_writes_its_tables_and_picture(tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "flags, needle",
-    [(["--phases", "vector,gpu"], "--phases = vector,gpu: gpu is not among"), (["--seconds", "-1"], "--seconds = -1"), (["--vehicles", "0"], "--vehicles = 0")],
+    [
+        (["--phases", "vector,gpu"], "--phases = vector,gpu: gpu is not among"),
+        (["--seconds", "-1"], "--seconds = -1"),
+        (["--vehicles", "0"], "--vehicles = 0"),
+    ],
 )
 def test_bad_flags_are_named(tmp_path, capsys, flags, needle):
     assert main(["soak", "--out", str(tmp_path), *flags]) == 2

@@ -10,7 +10,20 @@ W = fm.Params().weight_N
 
 
 def test_sweep_writes_csv_and_plots(tmp_path, cli):
-    r = cli("sweep", "--out", str(tmp_path), "--n-krot", "7", "--n-psi0", "5", "--n-frequency", "3", "--n-split", "4", "--quiet")
+    r = cli(
+        "sweep",
+        "--out",
+        str(tmp_path),
+        "--n-krot",
+        "7",
+        "--n-psi0",
+        "5",
+        "--n-frequency",
+        "3",
+        "--n-split",
+        "4",
+        "--quiet",
+    )
     with (tmp_path / "sweep.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 35
@@ -19,14 +32,25 @@ def test_sweep_writes_csv_and_plots(tmp_path, cli):
     assert float(row["psi0_deg"]) == 0.0
     direct = fm.stroke_average(float(row["krot"])).lift_N / W
     assert float(row["lift_bw"]) == pytest.approx(direct, abs=1e-8)
-    for name in ("sweep_heatmaps.png", "sweep_sections.png", "sweep_scfm_heatmaps.png", "sweep_scfm_sections.png", "sweep_power.png"):
+    for name in (
+        "sweep_heatmaps.png",
+        "sweep_sections.png",
+        "sweep_scfm_heatmaps.png",
+        "sweep_scfm_sections.png",
+        "sweep_power.png",
+    ):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "sweep.csv" in r.stdout
     with (tmp_path / "sweep_scfm.csv").open() as fh:
         assert len(list(csv.DictReader(fh))) == 12
     with (tmp_path / "force_costs.csv").open() as fh:
         costs = list(csv.DictReader(fh))
-    assert [(c["method"], c["force"]) for c in costs] == [("MIM", "lift"), ("MIM", "thrust"), ("SCFM", "lift"), ("SCFM", "thrust")]
+    assert [(c["method"], c["force"]) for c in costs] == [
+        ("MIM", "lift"),
+        ("MIM", "thrust"),
+        ("SCFM", "lift"),
+        ("SCFM", "thrust"),
+    ]
     assert (tmp_path / "force_costs.md").read_text().startswith("| method | force |")
 
 

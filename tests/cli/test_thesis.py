@@ -17,7 +17,11 @@ def test_thesis_writes_the_comparison_without_nan(cli, tmp_path):
     with (tmp_path / "out" / "thesis_comparison.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [r["id"] for r in rows] == ["k_op", "hover_power_scfm", "nothing"]
-    assert float(rows[0]["model"]) > 0 and rows[2]["model"] == "" and "nan" not in (tmp_path / "out" / "thesis_comparison.csv").read_text().lower()
+    assert (
+        float(rows[0]["model"]) > 0
+        and rows[2]["model"] == ""
+        and "nan" not in (tmp_path / "out" / "thesis_comparison.csv").read_text().lower()
+    )
 
 
 def test_a_missing_figures_file_is_one_line_and_exit_2(cli, tmp_path):

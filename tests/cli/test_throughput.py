@@ -11,14 +11,36 @@ from flapmav_env.benchmark.throughput import COLUMNS
 
 def test_bench_throughput_writes_its_csv(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), "--budget", "0.01", "--repeats", "2", "--max-batch", "16", "--quiet"],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "flapmav_env",
+            "bench-throughput",
+            "--out",
+            str(tmp_path),
+            "--budget",
+            "0.01",
+            "--repeats",
+            "2",
+            "--max-batch",
+            "16",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     with (tmp_path / "throughput.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert set(COLUMNS) <= set(rows[0])
-    assert {row["implementation"] for row in rows} == {"rust-core", "python-vec", "python-sb3", "python-vec-scfm", "python-vec-relative", "numpy"}
+    assert {row["implementation"] for row in rows} == {
+        "rust-core",
+        "python-vec",
+        "python-sb3",
+        "python-vec-scfm",
+        "python-vec-relative",
+        "numpy",
+    }
     for row in rows:
         assert float(row["cycles_per_s"]) > 0 and math.isfinite(float(row["lift_rel_error"]))
     default = [row for row in rows if row["substeps"] == str(fm.Params().substeps_per_cycle)]
@@ -34,7 +56,10 @@ def test_bench_throughput_refuses_bad_flags(tmp_path):
         (["--repeats", "0"], "--repeats = 0 is outside the allowed range [1, inf)"),
         (["--budget", "0"], "--budget = 0.0 is outside the allowed range (0, inf) s"),
     ):
-        r = subprocess.run([sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), *args],
-                           capture_output=True, text=True)
+        r = subprocess.run(
+            [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path), *args],
+            capture_output=True,
+            text=True,
+        )
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
     assert not (tmp_path / "throughput.csv").exists()

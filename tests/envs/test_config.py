@@ -24,16 +24,23 @@ def test_env_defaults_and_docs_come_from_the_core_table():
     for f in fields:
         assert f["doc"] and f["unit"] and f["range"], f
         assert getattr(EnvConfig(), f["name"]) == f["default"]
-    assert EnvConfig(w_energy=0.1).replace(w_alive=3.0).to_dict() == {**default_env_config(), "w_energy": 0.1, "w_alive": 3.0}
+    assert EnvConfig(w_energy=0.1).replace(w_alive=3.0).to_dict() == {
+        **default_env_config(),
+        "w_energy": 0.1,
+        "w_alive": 3.0,
+    }
 
 
-@pytest.mark.parametrize("settings, error, needle", [
-    (dict(wind=1.0), ValueError, 'unknown environment argument "wind"'),
-    (dict(preview_s=[0.1, float("nan"), 1.0]), ValueError, "preview_s = NaN is not a finite number"),
-    (dict(w_alive=float("inf")), ValueError, "w_alive = inf is outside the allowed range [0, inf)"),
-    (dict(init_pitch=-0.1), ValueError, "init_pitch = -0.1 rad"),
-    (dict(cycles_per_step=object()), TypeError, "cycles_per_step: expected a number"),
-])
+@pytest.mark.parametrize(
+    "settings, error, needle",
+    [
+        (dict(wind=1.0), ValueError, 'unknown environment argument "wind"'),
+        (dict(preview_s=[0.1, float("nan"), 1.0]), ValueError, "preview_s = NaN is not a finite number"),
+        (dict(w_alive=float("inf")), ValueError, "w_alive = inf is outside the allowed range [0, inf)"),
+        (dict(init_pitch=-0.1), ValueError, "init_pitch = -0.1 rad"),
+        (dict(cycles_per_step=object()), TypeError, "cycles_per_step: expected a number"),
+    ],
+)
 def test_bad_settings_are_refused_by_name(settings, error, needle):
     with pytest.raises(error) as e:
         EnvConfig(**settings)

@@ -9,10 +9,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import flapmav_env as fm
-from flapmav_env.envs.config import default_env_config
 from flapmav_env.envs import INFO_FIELDS, STEP_FIELDS, TASKS, FlapMavVectorEnv, step_infos
-from flapmav_env.study.flight import fly
+from flapmav_env.envs.config import default_env_config
 from flapmav_env.envs.policies import BaselinePolicy
+from flapmav_env.study.flight import fly
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -69,7 +69,7 @@ def test_same_step_autoreset_reports_final_obs_and_info():
     for i, e in enumerate(single):
         e.reset(seed=3 + i)
     a = np.zeros((n, 5), dtype=np.float32)
-    for k in range(5):
+    for _ in range(5):
         obs, r, te, tr, info = same.step(a)
         ref = [e.step(a[i]) for i, e in enumerate(single)]
     assert tr.all() and "final_obs" in info and info["_final_obs"].all()
@@ -107,6 +107,7 @@ def test_thread_count_never_changes_the_numbers():
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(o1, o3)
+        np.testing.assert_array_equal(r1, r3)
 
 
 def _child_run(queue):
@@ -161,13 +162,16 @@ def test_disturbances_push_the_vehicle():
     assert drift(disturbance_force_N=5e-3) > 3 * drift()
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(cycles_per_step=0), "cycles_per_step = 0.0 is outside the allowed range whole numbers in [1, 1000]"),
-    (dict(w_energy=-1.0), "w_energy = -1.0 is outside"),
-    (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
-    (dict(actuation="pwm"), "unknown variant `pwm`"),
-    (dict(wind=1.0), 'unknown environment argument "wind"'),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (dict(cycles_per_step=0), "cycles_per_step = 0.0 is outside the allowed range whole numbers in [1, 1000]"),
+        (dict(w_energy=-1.0), "w_energy = -1.0 is outside"),
+        (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
+        (dict(actuation="pwm"), "unknown variant `pwm`"),
+        (dict(wind=1.0), 'unknown environment argument "wind"'),
+    ],
+)
 def test_bad_env_arguments_are_named(kwargs, needle):
     with pytest.raises(ValueError) as e:
         fm.FlapMavEnv("Hover", **kwargs)
@@ -324,7 +328,11 @@ def test_record_video_writes_a_playable_file(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make("FlapMAV-Hover-v4", render_mode="rgb_array", duration_s=0.4), str(tmp_path / "videos"), disable_logger=True)
+    env = RecordVideo(
+        gym.make("FlapMAV-Hover-v4", render_mode="rgb_array", duration_s=0.4),
+        str(tmp_path / "videos"),
+        disable_logger=True,
+    )
     env.reset(seed=0)
     done = False
     while not done:
@@ -344,7 +352,9 @@ def test_reset_mask_resets_only_the_masked_sub_environments_as_sync_vector_env_d
     n = 3
     kwargs = dict(duration_s=0.4, gust_force_N=1e-3)
     native = FlapMavVectorEnv("Hover", n, autoreset_mode=gym.vector.AutoresetMode.DISABLED, **kwargs)
-    sync = gym.vector.SyncVectorEnv([lambda: fm.FlapMavEnv("Hover", **kwargs) for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.DISABLED)
+    sync = gym.vector.SyncVectorEnv(
+        [lambda: fm.FlapMavEnv("Hover", **kwargs) for _ in range(n)], autoreset_mode=gym.vector.AutoresetMode.DISABLED
+    )
     for env in (native, sync):
         env.reset(seed=4)
     actions = np.full((n, 5), 0.05, np.float32)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
-from flapmav_env.study.flight import fly
 from flapmav_env.envs.render import Pose, Renderer, tile
+from flapmav_env.study.flight import fly
 
 
 def _pose(**kwargs):
@@ -39,7 +39,11 @@ def test_a_flight_log_row_gives_the_attitude_of_the_state_it_was_logged_from():
     state = Pose.of_state(json.loads(env._batch.state_json(0)), np.zeros(3))
     m = state.rotation
     # The logs' roll, pitch and yaw (X-Y'-Z'', VehicleState::roll_pitch_yaw).
-    angles = {"roll": [np.arctan2(-m[1, 2], m[2, 2])], "pitch": [np.arcsin(m[0, 2])], "yaw": [np.arctan2(-m[0, 1], m[0, 0])]}
+    angles = {
+        "roll": [np.arctan2(-m[1, 2], m[2, 2])],
+        "pitch": [np.arcsin(m[0, 2])],
+        "yaw": [np.arctan2(-m[0, 1], m[0, 0])],
+    }
     assert min(abs(a[0]) for a in angles.values()) > 1e-4
     row = {**fly("mim", "hover", duration_s=0.1).history, **angles}
     np.testing.assert_allclose(Pose.of_history({k: v[:1] for k, v in row.items()}, 0).rotation, m, atol=1e-12)
@@ -50,7 +54,12 @@ def test_tile_lays_frames_out_in_a_grid():
     frames = [np.full((2, 3, 3), k, np.uint8) for k in range(3)]
     out = tile(frames)
     assert out.shape == (4, 6, 3)
-    assert (out[:2, :3] == 0).all() and (out[:2, 3:] == 1).all() and (out[2:, :3] == 2).all() and (out[2:, 3:] == 255).all()
+    assert (
+        (out[:2, :3] == 0).all()
+        and (out[:2, 3:] == 1).all()
+        and (out[2:, :3] == 2).all()
+        and (out[2:, 3:] == 255).all()
+    )
     with pytest.raises(ValueError):
         tile([])
 

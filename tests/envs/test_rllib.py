@@ -67,7 +67,9 @@ def test_scaled_rewards_follow_sb3s_vecnormalize():
     seeds = [11, 12, 13]
     ours = ScaledReward(FlapMavVectorEnv("Hover", 3), gamma=0.9, clip=2.0)
     plain = FlapMavVectorEnv("Hover", 3)
-    theirs = VecNormalize(FlapMavVecEnv("FlapMAV-Hover-v4", 3), norm_obs=False, norm_reward=True, gamma=0.9, clip_reward=2.0)
+    theirs = VecNormalize(
+        FlapMavVecEnv("FlapMAV-Hover-v4", 3), norm_obs=False, norm_reward=True, gamma=0.9, clip_reward=2.0
+    )
     theirs.seed(seeds[0])  # sub-environment i gets seeds[0] + i
     ours.reset(seed=seeds)
     plain.reset(seed=seeds)

@@ -25,7 +25,9 @@ def test_terminal_observation_and_time_limit_as_sb3_expects():
         obs, rew, dones, infos = env.step(a)
         ref = [s.step(a[i]) for i, s in enumerate(single)]
         for i in range(3):  # every step's info, not only the last
-            assert {k: v for k, v in infos[i].items() if k not in ("terminal_observation", "TimeLimit.truncated")} == ref[i][4]
+            assert {
+                k: v for k, v in infos[i].items() if k not in ("terminal_observation", "TimeLimit.truncated")
+            } == ref[i][4]
     assert dones.all()
     for i in range(3):
         np.testing.assert_array_equal(infos[i]["terminal_observation"], ref[i][0])
@@ -103,8 +105,12 @@ def test_vec_video_recorder_records_the_tiled_frames(tmp_path):
     pytest.importorskip("moviepy")
     from stable_baselines3.common.vec_env import VecVideoRecorder
 
-    env = VecVideoRecorder(FlapMavVecEnv("FlapMAV-Hover-v4", 2, render_mode="rgb_array"), str(tmp_path / "videos"),
-                           record_video_trigger=lambda step: step == 0, video_length=5)
+    env = VecVideoRecorder(
+        FlapMavVecEnv("FlapMAV-Hover-v4", 2, render_mode="rgb_array"),
+        str(tmp_path / "videos"),
+        record_video_trigger=lambda step: step == 0,
+        video_length=5,
+    )
     env.reset()
     for _ in range(6):
         env.step(np.zeros((2, 5), np.float32))

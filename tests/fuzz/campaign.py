@@ -42,7 +42,16 @@ CORPUS = HERE / "corpus"
 CRASHES = HERE / "crashes"
 COLUMNS = ("target", "engine", "seconds", "inputs", "coverage", "crashes_found", "crashes_open")
 #: The target names (the keys of targets.TARGETS), without importing flapmav here.
-TARGET_NAMES = ("config_toml", "config_json", "waypoints", "stroke_average", "trim", "env_step", "sb3_adapter", "server_request")
+TARGET_NAMES = (
+    "config_toml",
+    "config_json",
+    "waypoints",
+    "stroke_average",
+    "trim",
+    "env_step",
+    "sb3_adapter",
+    "server_request",
+)
 _STATUS = re.compile(r"^#(\d+)\s+(?:INITED|NEW|REDUCE|pulse|DONE|RELOAD)\b.*?(?:cov: (\d+))?", re.M)
 _COV = re.compile(r"cov: (\d+)")
 _RUNS = re.compile(r"^#(\d+)\s", re.M)
@@ -121,9 +130,16 @@ def still_crashing(name: str, paths: list[Path], timeout_s: float = 120.0) -> li
         return []
     try:
         proc = subprocess.run(
-            [sys.executable, "-c", _REPLAY, name, *map(str, paths)], cwd=ROOT, capture_output=True, text=True, timeout=timeout_s, env=_env(False)
+            [sys.executable, "-c", _REPLAY, name, *map(str, paths)],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=timeout_s,
+            env=_env(False),
         )
-        verdicts = dict(line.split(" ", 1)[::-1] for line in proc.stdout.splitlines() if line.startswith(("OK ", "CRASH ")))
+        verdicts = dict(
+            line.split(" ", 1)[::-1] for line in proc.stdout.splitlines() if line.startswith(("OK ", "CRASH "))
+        )
     except subprocess.TimeoutExpired:
         verdicts = {}
     if len(verdicts) == len(paths):
@@ -132,7 +148,11 @@ def still_crashing(name: str, paths: list[Path], timeout_s: float = 120.0) -> li
     rest = [p for p in paths if str(p) not in verdicts]
     first, others = rest[0], rest[1:]
     alone = len(paths) == 1
-    return [p for p in done if verdicts[str(p)] == "CRASH"] + ([first] if alone else still_crashing(name, [first], timeout_s)) + still_crashing(name, others, timeout_s)
+    return (
+        [p for p in done if verdicts[str(p)] == "CRASH"]
+        + ([first] if alone else still_crashing(name, [first], timeout_s))
+        + still_crashing(name, others, timeout_s)
+    )
 
 
 def _env(tolerate: bool) -> dict[str, str]:
@@ -183,7 +203,9 @@ def run_target(name: str, seconds: float, work: Path, log: Path | None = None, t
             )
             output += proc.stderr + proc.stdout
         except subprocess.TimeoutExpired as err:
-            output += (err.stderr or b"").decode(errors="replace") if isinstance(err.stderr, bytes) else (err.stderr or "")
+            output += (
+                (err.stderr or b"").decode(errors="replace") if isinstance(err.stderr, bytes) else (err.stderr or "")
+            )
             break
         found = [p for p in sorted(artifacts.iterdir()) if p.is_file() and p not in new]
         new += found
@@ -205,7 +227,9 @@ def run_target(name: str, seconds: float, work: Path, log: Path | None = None, t
             committed.append(dest)
     known = sorted(p for p in (CRASHES / name).glob("*") if p.is_file()) if (CRASHES / name).is_dir() else []
     open_ = len(still_crashing(name, known))
-    return Result(name, elapsed, inputs, coverage, len(known), open_, committed)  # the committed ones include this run's new ones
+    return Result(
+        name, elapsed, inputs, coverage, len(known), open_, committed
+    )  # the committed ones include this run's new ones
 
 
 def write_tables(results: list[Result], out: Path) -> None:
@@ -220,7 +244,9 @@ def write_tables(results: list[Result], out: Path) -> None:
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in results:
-        lines.append(f"| {r.target} | atheris | {r.seconds:.1f} | {r.inputs} | {r.coverage} | {r.crashes_found} | {r.crashes_open} |")
+        lines.append(
+            f"| {r.target} | atheris | {r.seconds:.1f} | {r.inputs} | {r.coverage} | {r.crashes_found} | {r.crashes_open} |"
+        )
     lines += [
         "",
         "inputs: libFuzzer's inputs tried (#N); coverage: its `cov:` (Python code of flapmav_env under",
@@ -240,8 +266,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True, help="where fuzz.csv and fuzz.md go")
     parser.add_argument("--targets", default=",".join(TARGET_NAMES), help="comma-separated names (default: all)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
-    parser.add_argument("--strict", action="store_true", help="do not tolerate the known issues (targets.KNOWN_ISSUES): to find inputs for them again")
-    parser.add_argument("--keep", type=Path, default=None, help="keep the grown corpus and logs in this folder (default: a temporary one, removed)")
+    parser.add_argument(
+        "--strict",
+        action="store_true",
+        help="do not tolerate the known issues (targets.KNOWN_ISSUES): to find inputs for them again",
+    )
+    parser.add_argument(
+        "--keep",
+        type=Path,
+        default=None,
+        help="keep the grown corpus and logs in this folder (default: a temporary one, removed)",
+    )
     args = parser.parse_args(argv)
     names = [n for n in args.targets.split(",") if n]
     unknown = [n for n in names if n not in TARGET_NAMES]
@@ -258,7 +293,10 @@ def main(argv: list[str] | None = None) -> int:
             results.append(r)
             if not args.quiet:
                 extra = "".join(f"\n  new crash: {p.relative_to(ROOT)}" for p in r.new_crashes)
-                print(f"{name:15s} {r.seconds:7.1f} s  {r.inputs:9d} inputs  cov {r.coverage:6d}  crashes found {r.crashes_found}  open {r.crashes_open}{extra}", flush=True)
+                print(
+                    f"{name:15s} {r.seconds:7.1f} s  {r.inputs:9d} inputs  cov {r.coverage:6d}  crashes found {r.crashes_found}  open {r.crashes_open}{extra}",
+                    flush=True,
+                )
     finally:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)

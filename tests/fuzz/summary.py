@@ -37,7 +37,9 @@ def summary(folder: Path) -> str:
     for r in fuzz:
         found, still = int(r["crashes_found"]), int(r["crashes_open"])
         cov = r["coverage"] or "—"
-        lines.append(f"| {r['target']} | {r['engine']} | {float(r['seconds']):.0f} | {int(r['inputs']):,} | {cov} | {found - still} | {still} |")
+        lines.append(
+            f"| {r['target']} | {r['engine']} | {float(r['seconds']):.0f} | {int(r['inputs']):,} | {cov} | {found - still} | {still} |"
+        )
     total = sum(int(r["inputs"]) for r in fuzz)
     lines += [
         "",
@@ -55,7 +57,9 @@ def summary(folder: Path) -> str:
         e[2] += int(r["failures"])
     for entry, (tests, examples, failures) in sorted(by.items()):
         lines.append(f"| {entry} | {tests} | {examples:,} | {failures} |")
-    lines.append(f"| all | {sum(v[0] for v in by.values())} | {sum(v[1] for v in by.values()):,} | {sum(v[2] for v in by.values())} |")
+    lines.append(
+        f"| all | {sum(v[0] for v in by.values())} | {sum(v[1] for v in by.values()):,} | {sum(v[2] for v in by.values())} |"
+    )
     return "\n".join(lines) + "\n"
 
 

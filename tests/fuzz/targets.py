@@ -31,8 +31,8 @@ from gymnasium.vector import AutoresetMode
 
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env import _core
-from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, ppo_config
 from flapmav_env.envs import TASKS, FlapMavVectorEnv, env_id_of, task_of
+from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, ppo_config
 
 
 class Crash(AssertionError):
@@ -100,7 +100,20 @@ def _float(fdp: atheris.FuzzedDataProvider) -> float:
     values near the defaults' scale."""
     kind = fdp.ConsumeIntInRange(0, 9)
     if kind == 0:
-        return fdp.PickValueInList([math.nan, math.inf, -math.inf, 0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, -1.7976931348623157e308])
+        return fdp.PickValueInList(
+            [
+                math.nan,
+                math.inf,
+                -math.inf,
+                0.0,
+                -0.0,
+                5e-324,
+                -5e-324,
+                2.2250738585072014e-308,
+                1.7976931348623157e308,
+                -1.7976931348623157e308,
+            ]
+        )
     if kind == 1:
         return struct.unpack("<d", fdp.ConsumeBytes(8).ljust(8, b"\0"))[0]  # any bit pattern
     if kind <= 4:
@@ -156,7 +169,9 @@ def config_toml(data: bytes) -> None:
         env_kwargs = cfg["env"]
         if not isinstance(env_kwargs, dict):
             raise TypeError(f"env = {env_kwargs!r} must be a table")
-        env = FlapMavVectorEnv(task_of(cfg["env_id"]), 1, **{k: v for k, v in env_kwargs.items() if k not in ("render_mode", "threads")})
+        env = FlapMavVectorEnv(
+            task_of(cfg["env_id"]), 1, **{k: v for k, v in env_kwargs.items() if k not in ("render_mode", "threads")}
+        )
         _step_once(env)
 
 
@@ -276,7 +291,9 @@ _ENV_SETTINGS = [f["name"] for f in EnvConfig.fields() if f["name"] not in ("tas
 
 
 def _seed_value(fdp: atheris.FuzzedDataProvider) -> Any:
-    return fdp.PickValueInList([None, 0, 1, -1, 2**32, 2**63, 2**64, -(2**63), 7.5, "3", True, np.int64(5), np.uint64(2**63)])
+    return fdp.PickValueInList(
+        [None, 0, 1, -1, 2**32, 2**63, 2**64, -(2**63), 7.5, "3", True, np.int64(5), np.uint64(2**63)]
+    )
 
 
 def _array(fdp: atheris.FuzzedDataProvider, shape_hint: tuple[int, ...]) -> Any:
@@ -312,14 +329,18 @@ def env_step(data: bytes) -> None:
     task = fdp.PickValueInList([*TASKS, "hover", ""])
     n = fdp.PickValueInList([1, 2, 3, 1, 2, 3, 0, -1])
     kwargs: dict[str, Any] = {
-        "autoreset_mode": fdp.PickValueInList([*AutoresetMode, *AutoresetMode, "NextStep", "SameStep", "Disabled", "next_step", 3]),
+        "autoreset_mode": fdp.PickValueInList(
+            [*AutoresetMode, *AutoresetMode, "NextStep", "SameStep", "Disabled", "next_step", 3]
+        ),
         "copy": fdp.ConsumeBool(),
         "threads": fdp.PickValueInList([0, 1, 2]),
         "actuation": fdp.PickValueInList(["impedance", "scfm", "impedance", "scfm", "x"]),
         "cycles_per_step": fdp.PickValueInList([1, 2, 1, 2, 1, 2, 0, -1, 1.5, True]),
     }
     if fdp.ConsumeBool():
-        kwargs["duration_s"] = fdp.PickValueInList([None, 0.05, 0.1, 0.5, 0.0, -1.0, math.nan, math.inf, 1e-300, 5e-324])
+        kwargs["duration_s"] = fdp.PickValueInList(
+            [None, 0.05, 0.1, 0.5, 0.0, -1.0, math.nan, math.inf, 1e-300, 5e-324]
+        )
     for _ in range(fdp.ConsumeIntInRange(0, 4)):
         name = fdp.PickValueInList(_ENV_SETTINGS)
         kwargs[name] = [_float(fdp) for _ in range(fdp.ConsumeIntInRange(0, 4))] if name == "preview_s" else _float(fdp)
@@ -335,15 +356,34 @@ def env_step(data: bytes) -> None:
         for _ in range(fdp.ConsumeIntInRange(1, 12)):
             what = fdp.ConsumeIntInRange(0, 7)
             if what == 0:
-                seed: Any = _seed_value(fdp) if fdp.ConsumeBool() else [_seed_value(fdp) for _ in range(fdp.ConsumeIntInRange(0, env.num_envs + 1))]
+                seed: Any = (
+                    _seed_value(fdp)
+                    if fdp.ConsumeBool()
+                    else [_seed_value(fdp) for _ in range(fdp.ConsumeIntInRange(0, env.num_envs + 1))]
+                )
                 options: Any = None
                 if fdp.ConsumeBool():
-                    options = {"reset_mask": _array(fdp, (env.num_envs,)) if fdp.ConsumeBool() else np.array([fdp.ConsumeBool() for _ in range(env.num_envs)])}
+                    options = {
+                        "reset_mask": _array(fdp, (env.num_envs,))
+                        if fdp.ConsumeBool()
+                        else np.array([fdp.ConsumeBool() for _ in range(env.num_envs)])
+                    }
                 with refused_cleanly():
                     obs, _ = env.reset(seed=seed, options=options)
                     finite("reset's observation", obs)
             else:
-                actions = _array(fdp, shape) if what <= 3 else np.clip(np.array([[fdp.ConsumeFloatInRange(-1, 1) for _ in range(shape[1])] for _ in range(shape[0])], dtype=np.float32), -1, 1)
+                actions = (
+                    _array(fdp, shape)
+                    if what <= 3
+                    else np.clip(
+                        np.array(
+                            [[fdp.ConsumeFloatInRange(-1, 1) for _ in range(shape[1])] for _ in range(shape[0])],
+                            dtype=np.float32,
+                        ),
+                        -1,
+                        1,
+                    )
+                )
                 with refused_cleanly():
                     obs, reward, terminated, truncated, info = env.step(actions)
                     finite("step's observation", obs)
@@ -361,11 +401,33 @@ def env_step(data: bytes) -> None:
 
 
 def _indices(fdp: atheris.FuzzedDataProvider, n: int) -> Any:
-    return fdp.PickValueInList([None, 0, n - 1, n, -1, [0], [0, 0], [n], range(n), [], 1.5, True, "0", [None], np.int64(0)])
+    return fdp.PickValueInList(
+        [None, 0, n - 1, n, -1, [0], [0, 0], [n], range(n), [], 1.5, True, "0", [None], np.int64(0)]
+    )
 
 
 def _odd_value(fdp: atheris.FuzzedDataProvider) -> Any:
-    return fdp.PickValueInList([None, 0, 1, 2, -1, 2**64, math.nan, math.inf, "x", "", "mim", [], {}, object(), np.zeros(3, np.float32), True, 0.5])
+    return fdp.PickValueInList(
+        [
+            None,
+            0,
+            1,
+            2,
+            -1,
+            2**64,
+            math.nan,
+            math.inf,
+            "x",
+            "",
+            "mim",
+            [],
+            {},
+            object(),
+            np.zeros(3, np.float32),
+            True,
+            0.5,
+        ]
+    )
 
 
 def sb3_adapter(data: bytes) -> None:
@@ -374,7 +436,9 @@ def sb3_adapter(data: bytes) -> None:
     from flapmav_env.envs.sb3 import FlapMavVecEnv
 
     fdp = atheris.FuzzedDataProvider(data)
-    env_id = fdp.PickValueInList([env_id_of("Hover"), env_id_of("Square"), env_id_of("RandomWaypoints"), "CartPole-v1", "FlapMAV-Hover-v3"])
+    env_id = fdp.PickValueInList(
+        [env_id_of("Hover"), env_id_of("Square"), env_id_of("RandomWaypoints"), "CartPole-v1", "FlapMAV-Hover-v3"]
+    )
     n = fdp.PickValueInList([1, 2, 3])
     kwargs: dict[str, Any] = {}
     if fdp.ConsumeBool():
@@ -397,7 +461,14 @@ def sb3_adapter(data: bytes) -> None:
                 elif what == 1:
                     finite("reset", venv.reset())
                 elif what <= 4:
-                    actions = _array(fdp, shape) if what == 2 else np.array([[fdp.ConsumeFloatInRange(-1, 1) for _ in range(shape[1])] for _ in range(n)], dtype=np.float32)
+                    actions = (
+                        _array(fdp, shape)
+                        if what == 2
+                        else np.array(
+                            [[fdp.ConsumeFloatInRange(-1, 1) for _ in range(shape[1])] for _ in range(n)],
+                            dtype=np.float32,
+                        )
+                    )
                     try:
                         venv.step_async(actions)
                     finally:
@@ -413,17 +484,39 @@ def sb3_adapter(data: bytes) -> None:
                                 for i, info in enumerate(infos):
                                     finite(f"infos[{i}]", dict(info))
                 elif what == 5:
-                    name = fdp.PickValueInList(["reset", "render", "baseline_action", "step", "close", "__init__", "", 3])
+                    name = fdp.PickValueInList(
+                        ["reset", "render", "baseline_action", "step", "close", "__init__", "", 3]
+                    )
                     args: list[Any] = [_odd_value(fdp) for _ in range(fdp.ConsumeIntInRange(0, 2))]
                     if name == "baseline_action" and fdp.ConsumeBool():
-                        args = [fdp.PickValueInList(["mim", "scfm"]), np.zeros(venv.observation_space.shape, np.float32)]
+                        args = [
+                            fdp.PickValueInList(["mim", "scfm"]),
+                            np.zeros(venv.observation_space.shape, np.float32),
+                        ]
                     method_kwargs = {"seed": _seed_value(fdp)} if name == "reset" and fdp.ConsumeBool() else {}
                     try:
                         finite("env_method", venv.env_method(name, *args, indices=_indices(fdp, n), **method_kwargs))
-                    except (AttributeError, IndexError) as err:  # no such method, an index out of range: SB3's own errors
+                    except (
+                        AttributeError,
+                        IndexError,
+                    ) as err:  # no such method, an index out of range: SB3's own errors
                         _check_message(err)
                 elif what in (6, 7):
-                    name = fdp.PickValueInList(["render_mode", "num_envs", "threads", "copy", "task", "autoreset_mode", "foo", "", 3, "_obs", "closed"])
+                    name = fdp.PickValueInList(
+                        [
+                            "render_mode",
+                            "num_envs",
+                            "threads",
+                            "copy",
+                            "task",
+                            "autoreset_mode",
+                            "foo",
+                            "",
+                            3,
+                            "_obs",
+                            "closed",
+                        ]
+                    )
                     try:
                         values = venv.get_attr(name, indices=_indices(fdp, n))
                         if name not in given:
@@ -458,8 +551,39 @@ class _Context:
         pass
 
 
-_PAYLOADS = ["floats", "doubles", "int8s", "int32s", "int64s", "uint8s", "uint32s", "uint64s", "bools", "strings", "protos"]
-_SETTING_NAMES = ["task", "num_envs", "seed", "autoreset_mode", "reset_mask", "duration_s", "w_energy", "preview_s", "actuation", "init_lateral", "cycles_per_step", "params.rho", "params.substeps_per_cycle", "params.airflow", "render_mode", "gains", "unknown", ""]
+_PAYLOADS = [
+    "floats",
+    "doubles",
+    "int8s",
+    "int32s",
+    "int64s",
+    "uint8s",
+    "uint32s",
+    "uint64s",
+    "bools",
+    "strings",
+    "protos",
+]
+_SETTING_NAMES = [
+    "task",
+    "num_envs",
+    "seed",
+    "autoreset_mode",
+    "reset_mask",
+    "duration_s",
+    "w_energy",
+    "preview_s",
+    "actuation",
+    "init_lateral",
+    "cycles_per_step",
+    "params.rho",
+    "params.substeps_per_cycle",
+    "params.airflow",
+    "render_mode",
+    "gains",
+    "unknown",
+    "",
+]
 
 
 def _tensor(fdp: atheris.FuzzedDataProvider, pb: Any) -> Any:
@@ -473,7 +597,9 @@ def _tensor(fdp: atheris.FuzzedDataProvider, pb: Any) -> Any:
     elif kind == "bools":
         t.bools.array.extend(fdp.ConsumeBool() for _ in range(count))
     elif kind == "strings":
-        t.strings.array.extend(fdp.PickValueInList(["FlapMAV-Hover-v4", "same_step", "scfm", "", "\x00", "é"]) for _ in range(count))
+        t.strings.array.extend(
+            fdp.PickValueInList(["FlapMAV-Hover-v4", "same_step", "scfm", "", "\x00", "é"]) for _ in range(count)
+        )
     elif kind == "protos":
         t.protos.array.add().Pack(pb.Tensor())
     else:
@@ -491,7 +617,10 @@ def _tensor(fdp: atheris.FuzzedDataProvider, pb: Any) -> Any:
     elif shape_kind == 2:
         t.shape.extend([fdp.PickValueInList([1, 2, 5, -1]) for _ in range(2)])
     elif shape_kind >= 3:
-        t.shape.extend(fdp.PickValueInList([0, 1, 2, 3, -1, -2, 2**20, 2**31 - 1, -(2**31)]) for _ in range(fdp.ConsumeIntInRange(1, 4)))
+        t.shape.extend(
+            fdp.PickValueInList([0, 1, 2, 3, -1, -2, 2**20, 2**31 - 1, -(2**31)])
+            for _ in range(fdp.ConsumeIntInRange(1, 4))
+        )
     return t
 
 
@@ -543,7 +672,9 @@ def _servicer() -> Any:
     if _SERVICER is None:
         from flapmav_env.serving.server import Limits, Servicer
 
-        _SERVICER = Servicer(Limits(max_vehicles=8, max_worlds=8, max_connections=4, max_message_bytes=2**20), world_threads=1)
+        _SERVICER = Servicer(
+            Limits(max_vehicles=8, max_worlds=8, max_connections=4, max_message_bytes=2**20), world_threads=1
+        )
     return _SERVICER
 
 
@@ -554,9 +685,8 @@ def server_request(data: bytes) -> None:
     requests (create, join, step, reset, reset_world, leave, destroy) drawn from ``data``
     with hostile tensors; every response must be valid, and afterwards a valid step must
     still work and the connection's worlds go when it ends."""
-    from google.protobuf.message import DecodeError
-
     from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb
+    from google.protobuf.message import DecodeError
 
     from flapmav_env.serving import wire
     from flapmav_env.serving.server import Connection
@@ -566,7 +696,9 @@ def server_request(data: bytes) -> None:
     try:
         created = _check_response(servicer.respond(conn, _create(pb)), pb)
         name = created.create_world.world_name
-        _check_response(servicer.respond(conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=name))), pb)
+        _check_response(
+            servicer.respond(conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=name))), pb
+        )
         action_dim = conn.joined.env.action_dim
         requests: list[Any] = []
         if data[:1] == b"R":  # raw bytes as a request
@@ -593,7 +725,12 @@ def server_request(data: bytes) -> None:
             if created.error.code != 8:  # RESOURCE_EXHAUSTED
                 raise Crash(f"a valid CreateWorld was refused: {created.error.message}")
             return
-        _check_response(servicer.respond(conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=created.create_world.world_name))), pb)
+        _check_response(
+            servicer.respond(
+                conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=created.create_world.world_name))
+            ),
+            pb,
+        )
         for _ in range(2):
             reply = _check_response(servicer.respond(conn, _valid_step(pb, 1, action_dim)), pb)
             if reply.WhichOneof("payload") != "step":
@@ -613,7 +750,9 @@ def _hostile_request(fdp: atheris.FuzzedDataProvider, pb: Any, name: str, action
     if kind == 0:
         settings: dict[str, Any] = {}
         if fdp.ConsumeIntInRange(0, 3):
-            settings["task"] = wire.pack(np.str_(fdp.PickValueInList([env_id_of("Hover"), env_id_of("Turn"), "Hover", ""])))
+            settings["task"] = wire.pack(
+                np.str_(fdp.PickValueInList([env_id_of("Hover"), env_id_of("Turn"), "Hover", ""]))
+            )
         if fdp.ConsumeIntInRange(0, 3):
             settings["num_envs"] = wire.pack(np.int64(fdp.PickValueInList([1, 2, 8, 9, 0, -1, 2**62])))
         for _ in range(fdp.ConsumeIntInRange(0, 3)):
@@ -622,13 +761,33 @@ def _hostile_request(fdp: atheris.FuzzedDataProvider, pb: Any, name: str, action
     if kind == 1:
         return pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=world))
     if kind <= 5:
-        request = pb.StepRequest(requested_observations=[fdp.PickValueInList([1, 2, 7, 8, 30, 0, 2**64 - 1, 2**31 - 1]) for _ in range(fdp.ConsumeIntInRange(0, 4))])
+        request = pb.StepRequest(
+            requested_observations=[
+                fdp.PickValueInList([1, 2, 7, 8, 30, 0, 2**64 - 1, 2**31 - 1])
+                for _ in range(fdp.ConsumeIntInRange(0, 4))
+            ]
+        )
         if kind == 2:
-            request.actions[wire.ACTION_UID].CopyFrom(wire.pack(np.clip(np.array([[fdp.ConsumeFloatInRange(-1, 1) for _ in range(action_dim)] for _ in range(2)], np.float32), -1, 1)))
+            request.actions[wire.ACTION_UID].CopyFrom(
+                wire.pack(
+                    np.clip(
+                        np.array(
+                            [[fdp.ConsumeFloatInRange(-1, 1) for _ in range(action_dim)] for _ in range(2)], np.float32
+                        ),
+                        -1,
+                        1,
+                    )
+                )
+            )
         elif kind == 3 or fdp.ConsumeBool():
-            request.actions[fdp.PickValueInList([wire.ACTION_UID, wire.ACTION_UID, 0, 2, 2**64 - 1])].CopyFrom(_tensor(fdp, pb))
+            request.actions[fdp.PickValueInList([wire.ACTION_UID, wire.ACTION_UID, 0, 2, 2**64 - 1])].CopyFrom(
+                _tensor(fdp, pb)
+            )
         return pb.EnvironmentRequest(step=request)
-    settings = {fdp.PickValueInList(["seed", "reset_mask", "seed", "other"]): _tensor(fdp, pb) for _ in range(fdp.ConsumeIntInRange(0, 2))}
+    settings = {
+        fdp.PickValueInList(["seed", "reset_mask", "seed", "other"]): _tensor(fdp, pb)
+        for _ in range(fdp.ConsumeIntInRange(0, 2))
+    }
     if kind == 6:
         return pb.EnvironmentRequest(reset=pb.ResetRequest(settings=settings))
     if kind == 7:

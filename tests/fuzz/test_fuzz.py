@@ -72,7 +72,16 @@ def test_a_short_campaign_writes_the_table_and_finds_no_new_crash(tmp_path):
     names = list(targets.TARGETS)
     before = {p for p in (HERE / "crashes").glob("*/*")}
     proc = subprocess.run(
-        [sys.executable, "-m", "tests.fuzz.campaign", "--seconds", str(seconds_per_target * len(names)), "--out", str(tmp_path), "--quiet"],
+        [
+            sys.executable,
+            "-m",
+            "tests.fuzz.campaign",
+            "--seconds",
+            str(seconds_per_target * len(names)),
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ],
         cwd=campaign.ROOT,
         capture_output=True,
         text=True,
@@ -89,7 +98,13 @@ def test_a_short_campaign_writes_the_table_and_finds_no_new_crash(tmp_path):
         assert int(r["inputs"]) > 0, r
         assert "nan" not in ",".join(r.values()).lower()
         # Open crashes are the known issues' files only (strict xfails above).
-        known = sum(1 for p in (HERE / "crashes" / r["target"]).glob("*") if any(p.name.startswith(f"{i}-") for i in ISSUES)) if (HERE / "crashes" / r["target"]).is_dir() else 0
+        known = (
+            sum(
+                1 for p in (HERE / "crashes" / r["target"]).glob("*") if any(p.name.startswith(f"{i}-") for i in ISSUES)
+            )
+            if (HERE / "crashes" / r["target"]).is_dir()
+            else 0
+        )
         assert int(r["crashes_open"]) == known, r
     assert (tmp_path / "fuzz.md").read_text().startswith("| target |")
     assert proc.returncode == (1 if any(int(r["crashes_open"]) for r in rows) else 0)

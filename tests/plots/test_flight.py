@@ -1,7 +1,7 @@
 """flapmav_env.plots.flight: the panels of one flight as a PNG."""
 
-from flapmav_env.study.flight import fly
 from flapmav_env.plots.flight import plot_flight
+from flapmav_env.study.flight import fly
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -1,7 +1,7 @@
 """flapmav_env.plots.pareto: the energy-tracking front, one panel per maneuver, as a PNG."""
 
-from flapmav_env.study.aggregate import aggregate
 from flapmav_env.plots.pareto import plot_pareto
+from flapmav_env.study.aggregate import aggregate
 from tests.study.test_aggregate import study
 
 

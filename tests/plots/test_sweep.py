@@ -2,7 +2,18 @@
 
 import flapmav_env as fm
 from flapmav_env.plots.sweep import plot_heatmaps, plot_power, plot_sections
-from flapmav_env.study.sweep import ScfmGrid, SweepGrid, compute_grid, compute_scfm_grid, cross_sections, mim_lines, mim_plane, scfm_lines, scfm_plane, scfm_sections
+from flapmav_env.study.sweep import (
+    ScfmGrid,
+    SweepGrid,
+    compute_grid,
+    compute_scfm_grid,
+    cross_sections,
+    mim_lines,
+    mim_plane,
+    scfm_lines,
+    scfm_plane,
+    scfm_sections,
+)
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -1,8 +1,8 @@
 """flapmav_env.plots.sysid: the Bode plots as a PNG."""
 
 import flapmav_env as fm
-from flapmav_env.study import sysid
 from flapmav_env.plots.sysid import plot_bode
+from flapmav_env.study import sysid
 
 
 def test_the_bode_plots_are_a_png(tmp_path):

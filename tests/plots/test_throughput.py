@@ -4,8 +4,16 @@ from flapmav_env.plots.throughput import plot_throughput
 
 
 def row(impl, threads, batch, substeps, rate, err):
-    return {"implementation": impl, "threads": threads, "batch": batch, "substeps": substeps, "cycles_per_s": rate,
-            "lift_rel_error": err, "thrust_rel_error": 2 * err, "stroke_power_rel_error": 10 * err}
+    return {
+        "implementation": impl,
+        "threads": threads,
+        "batch": batch,
+        "substeps": substeps,
+        "cycles_per_s": rate,
+        "lift_rel_error": err,
+        "thrust_rel_error": 2 * err,
+        "stroke_power_rel_error": 10 * err,
+    }
 
 
 def test_plot_throughput_writes_a_png(tmp_path):

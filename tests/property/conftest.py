@@ -22,10 +22,16 @@ from hypothesis.errors import Frozen, StopTest, UnsatisfiedAssumption
 
 _CONTROL = (StopTest, Frozen, UnsatisfiedAssumption)
 
-_RELAXED = [HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large, HealthCheck.large_base_example]
+_RELAXED = [
+    HealthCheck.too_slow,
+    HealthCheck.filter_too_much,
+    HealthCheck.data_too_large,
+    HealthCheck.large_base_example,
+]
 settings.register_profile("ci", max_examples=100, deadline=None, suppress_health_check=_RELAXED, print_blob=True)
 settings.register_profile("fuzz", max_examples=2000, deadline=None, suppress_health_check=_RELAXED, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
 
 #: Scales an expensive test's example count down from the profile's (a flight, a CLI run).
 def scaled(fraction: float) -> settings:

@@ -12,12 +12,28 @@ from typing import Any
 import numpy as np
 from hypothesis import strategies as st
 
-NASTY_FLOATS = [math.nan, math.inf, -math.inf, 5e-324, -5e-324, 2.2250738585072014e-308, 1e-300, 1e308, -1e308, 1.7976931348623157e308, 0.0, -0.0, -1.0]
+NASTY_FLOATS = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    5e-324,
+    -5e-324,
+    2.2250738585072014e-308,
+    1e-300,
+    1e308,
+    -1e308,
+    1.7976931348623157e308,
+    0.0,
+    -0.0,
+    -1.0,
+]
 
 #: Any float, the edges first: NaN, infinities, subnormals, huge and tiny values.
 floats = st.one_of(st.sampled_from(NASTY_FLOATS), st.floats(allow_nan=True, allow_infinity=True, allow_subnormal=True))
 #: Integers a C long holds (larger ones have a test of their own in test_config).
-ints = st.one_of(st.sampled_from([0, 1, -1, 7, 8, 2**31, 2**32 - 1, 2**32, 2**63 - 1, -(2**63)]), st.integers(-(2**63), 2**63 - 1))
+ints = st.one_of(
+    st.sampled_from([0, 1, -1, 7, 8, 2**31, 2**32 - 1, 2**32, 2**63 - 1, -(2**63)]), st.integers(-(2**63), 2**63 - 1)
+)
 #: The wrong types: str, None, list, bool, dict (and bytes, a tuple, a complex).
 wrong_types = st.one_of(
     st.text(max_size=6),
@@ -42,7 +58,14 @@ def clean_error(e: BaseException, *names: str) -> None:
         assert any(n in message for n in names), f"the message names none of {names}: {message!r}"
 
 
-def attempt(f: Callable[..., Any], /, *args: Any, names: tuple[str, ...] = (), errors: tuple[type[BaseException], ...] = (ValueError, TypeError), **kwargs: Any) -> tuple[bool, Any]:
+def attempt(
+    f: Callable[..., Any],
+    /,
+    *args: Any,
+    names: tuple[str, ...] = (),
+    errors: tuple[type[BaseException], ...] = (ValueError, TypeError),
+    **kwargs: Any,
+) -> tuple[bool, Any]:
     """Runs ``f``: (True, its result), or (False, the error) if it raised a clean error;
     anything else propagates (and fails the test)."""
     try:

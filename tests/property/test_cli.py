@@ -9,9 +9,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import math
 
-import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
@@ -19,10 +17,32 @@ from flapmav_env.cli import build_parser, main
 from flapmav_env.study.flight import CONTROLLERS, MANEUVERS
 
 from .conftest import counted, scaled
-from .strategies import NASTY_FLOATS, assert_finite
+from .strategies import assert_finite
 
 number_text = st.one_of(
-    st.sampled_from(["nan", "NaN", "inf", "-inf", "+inf", "1e400", "-1e400", "5e-324", "1e-300", "1e308", "0", "-0", "", " ", "x", "1,5", "0x10", "1_0", "--"]),
+    st.sampled_from(
+        [
+            "nan",
+            "NaN",
+            "inf",
+            "-inf",
+            "+inf",
+            "1e400",
+            "-1e400",
+            "5e-324",
+            "1e-300",
+            "1e308",
+            "0",
+            "-0",
+            "",
+            " ",
+            "x",
+            "1,5",
+            "0x10",
+            "1_0",
+            "--",
+        ]
+    ),
     st.floats().map(repr),
     st.integers(-(2**70), 2**70).map(str),
     st.text(max_size=6),
@@ -67,7 +87,23 @@ def test_forces(flags, as_json):
     check(argv, json_out=as_json)
 
 
-@given(text=st.one_of(st.text(max_size=40), st.sampled_from(["rho = nan\n", "rho = 1e400\n", "unknown = 1\n", "rho = \"x\"\n", "substeps_per_cycle = 1.5\n", "[rho]\n", "rho = 1.\n"])), ext=st.sampled_from([".toml", ".json", ".yaml", ""]))
+@given(
+    text=st.one_of(
+        st.text(max_size=40),
+        st.sampled_from(
+            [
+                "rho = nan\n",
+                "rho = 1e400\n",
+                "unknown = 1\n",
+                'rho = "x"\n',
+                "substeps_per_cycle = 1.5\n",
+                "[rho]\n",
+                "rho = 1.\n",
+            ]
+        ),
+    ),
+    ext=st.sampled_from([".toml", ".json", ".yaml", ""]),
+)
 @example(text="rho = 1.\n", ext=".toml")  # the core's two-line TOML error, joined into one
 @example(text='{"rho": NaN}', ext=".json")
 @counted("cli.trim")
@@ -97,12 +133,24 @@ def test_fly(controller, maneuver, duration):
         d = None
     if d is not None and 0.4 < d <= 3600:
         duration = "0.4"  # cheap
-    check(["fly", "--controller", controller, "--maneuver", maneuver, f"--duration={duration}", "--json"], json_out=True)
+    check(
+        ["fly", "--controller", controller, "--maneuver", maneuver, f"--duration={duration}", "--json"], json_out=True
+    )
 
 
 @given(
     flags=st.dictionaries(
-        st.sampled_from(["--log10-krot-min", "--log10-krot-max", "--psi0-max-deg", "--frequency-hz-min", "--frequency-hz-max", "--split-min", "--split-max"]),
+        st.sampled_from(
+            [
+                "--log10-krot-min",
+                "--log10-krot-max",
+                "--psi0-max-deg",
+                "--frequency-hz-min",
+                "--frequency-hz-max",
+                "--split-min",
+                "--split-max",
+            ]
+        ),
         number_text,
         max_size=3,
     ),
@@ -123,7 +171,17 @@ def test_sweep(tmp_path_factory, flags, n):
     if _stiff(flags):
         return  # the core's bug: see test_sweep_of_a_stiff_wing
     out = tmp_path_factory.mktemp("sweep")
-    argv = ["sweep", "--out", str(out), "--quiet", f"--n-krot={n}", "--n-psi0=2", "--n-frequency=2", "--n-split=2", *[f"{k}={v}" for k, v in flags.items()]]
+    argv = [
+        "sweep",
+        "--out",
+        str(out),
+        "--quiet",
+        f"--n-krot={n}",
+        "--n-psi0=2",
+        "--n-frequency=2",
+        "--n-split=2",
+        *[f"{k}={v}" for k, v in flags.items()],
+    ]
     if check(argv) == 0:
         for f in out.rglob("*.csv"):
             text = f.read_text().lower()
@@ -146,7 +204,19 @@ def _stiff(flags) -> bool:
 @counted("cli.sweep")
 def test_sweep_of_a_stiff_wing(tmp_path_factory, top):
     out = tmp_path_factory.mktemp("sweep")
-    status = check(["sweep", "--out", str(out), "--quiet", "--n-krot=2", "--n-psi0=2", "--n-frequency=2", "--n-split=2", f"--log10-krot-max={top}"])
+    status = check(
+        [
+            "sweep",
+            "--out",
+            str(out),
+            "--quiet",
+            "--n-krot=2",
+            "--n-psi0=2",
+            "--n-frequency=2",
+            "--n-split=2",
+            f"--log10-krot-max={top}",
+        ]
+    )
     if status == 0:
         assert "nan" not in (out / "sweep.csv").read_text().lower()
 
@@ -155,7 +225,10 @@ def _flags():
     """Every subcommand and its flags, from the parser itself."""
     parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-    return {name: [o for a in p._actions for o in a.option_strings if o.startswith("--") and o not in ("--help",)] for name, p in sub.choices.items()}
+    return {
+        name: [o for a in p._actions for o in a.option_strings if o.startswith("--") and o not in ("--help",)]
+        for name, p in sub.choices.items()
+    }
 
 
 FLAGS = _flags()

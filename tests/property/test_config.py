@@ -11,15 +11,14 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
-import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
 from flapmav_env import _core
 from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
 
-from .conftest import counted, scaled
-from .strategies import assert_finite, attempt, clean_error, hostile, same_value
+from .conftest import counted
+from .strategies import assert_finite, attempt, hostile, same_value
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAM_FIELDS = [f["name"] for f in Params.fields()]
@@ -132,7 +131,10 @@ def test_unknown_settings_are_refused(extra, value):
         assert not ok
 
 
-@given(which=st.sampled_from([("Params", "airflow"), ("EnvConfig", "task"), ("EnvConfig", "actuation")]), text=st.sampled_from(["a\nb", "\n", "x\r\ny"]))
+@given(
+    which=st.sampled_from([("Params", "airflow"), ("EnvConfig", "task"), ("EnvConfig", "actuation")]),
+    text=st.sampled_from(["a\nb", "\n", "x\r\ny"]),
+)
 @example(which=("EnvConfig", "actuation"), text="\n")
 @counted("config.Params")
 def test_strings_with_newlines(which, text):
@@ -152,7 +154,11 @@ def test_ints_beyond_64_bits(which, value):
         attempt(FlightConfig, names=("kp", "pitch"), pitch={**FLIGHT_DEFAULTS["pitch"], "kp": value})
 
 
-@given(setting=st.sampled_from([("Params", "substeps_per_cycle"), ("Params", "warmup_cycles"), ("EnvConfig", "cycles_per_step")]))
+@given(
+    setting=st.sampled_from(
+        [("Params", "substeps_per_cycle"), ("Params", "warmup_cycles"), ("EnvConfig", "cycles_per_step")]
+    )
+)
 @example(setting=("Params", "substeps_per_cycle"))
 @counted("config.Params")
 def test_params_bounds_the_cost_of_a_cycle(setting):
@@ -185,7 +191,11 @@ LOADERS = {
     "flight_config": (flight_config, "flight.toml", lambda: FLIGHT_TOML),
     "ppo_config": (ppo_config, "ppo.toml", lambda: HOVER_TOML),
 }
-LOADERS["maneuver_reference"] = (lambda p: _core.maneuver_reference(str(p), np.zeros(1)), "path.toml", lambda: "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n")
+LOADERS["maneuver_reference"] = (
+    lambda p: _core.maneuver_reference(str(p), np.zeros(1)),
+    "path.toml",
+    lambda: "[[waypoint]]\nt = 1.5\nx = 0.3\nz = 0.4\n",
+)
 # The core's loaders, whose parse errors once spanned several lines (a regression test below).
 CORE_TOML = {"Params.from_file.toml", "FlightConfig.from_file", "maneuver_reference"}
 
@@ -220,16 +230,25 @@ def _toml_value(v) -> str:
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        keys = {"".join(c for c in str(k) if c.isascii() and c.isalnum()) or f"k{i}": x for i, (k, x) in enumerate(v.items())}
+        keys = {
+            "".join(c for c in str(k) if c.isascii() and c.isalnum()) or f"k{i}": x
+            for i, (k, x) in enumerate(v.items())
+        }
         return "{ " + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in keys.items()) + " }"
     if v is None:
         return '"none"'
     if isinstance(v, int):
         return str(v)
-    return json.dumps("".join(c for c in str(v) if c.isascii() and c.isalnum()))  # valid TOML: syntax errors are tested above
+    return json.dumps(
+        "".join(c for c in str(v) if c.isascii() and c.isalnum())
+    )  # valid TOML: syntax errors are tested above
 
 
-@given(name=st.one_of(st.sampled_from(PARAM_FIELDS), st.text(alphabet="abcdefgh_", min_size=1, max_size=8)), value=hostile, as_json=st.booleans())
+@given(
+    name=st.one_of(st.sampled_from(PARAM_FIELDS), st.text(alphabet="abcdefgh_", min_size=1, max_size=8)),
+    value=hostile,
+    as_json=st.booleans(),
+)
 @example(name="rho", value=math.nan, as_json=False)
 @example(name="unknown_key", value=1.0, as_json=True)
 @counted("config.files")
@@ -247,9 +266,28 @@ def test_params_files_with_any_key_and_value(tmp_path_factory, name, value, as_j
 
 
 @given(
-    key=st.one_of(st.sampled_from(["env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"]), st.text(alphabet="abcxyz_", min_size=1, max_size=6)),
+    key=st.one_of(
+        st.sampled_from(["env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"]),
+        st.text(alphabet="abcxyz_", min_size=1, max_size=6),
+    ),
     value=hostile,
-    override=st.one_of(st.none(), st.text(max_size=20), st.sampled_from(["env_id.x=1", "ppo.n_steps=", "ppo.lr=nan", "=1", "a..b=1", "env=5", "num_envs=-3", "num_envs=2.5", "total_timesteps=\"x\""])),
+    override=st.one_of(
+        st.none(),
+        st.text(max_size=20),
+        st.sampled_from(
+            [
+                "env_id.x=1",
+                "ppo.n_steps=",
+                "ppo.lr=nan",
+                "=1",
+                "a..b=1",
+                "env=5",
+                "num_envs=-3",
+                "num_envs=2.5",
+                'total_timesteps="x"',
+            ]
+        ),
+    ),
 )
 @example(key="env", value=5, override=None)
 @example(key="num_envs", value="16", override=None)
@@ -269,9 +307,13 @@ def test_ppo_config_keys_types_and_overrides(tmp_path_factory, key, value, overr
     ok, cfg = attempt(ppo_config, path, [] if override is None else [override])
     if not ok:
         return
-    assert set(cfg) <= {"env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"}, f"unknown keys accepted: {sorted(cfg)}"
+    assert set(cfg) <= {"env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"}, (
+        f"unknown keys accepted: {sorted(cfg)}"
+    )
     assert isinstance(cfg["env_id"], str)
     for k in ("total_timesteps", "num_envs", "checkpoint_every"):
-        assert isinstance(cfg[k], int) and not isinstance(cfg[k], bool) and cfg[k] >= (0 if k == "total_timesteps" else 1), f"{k} = {cfg[k]!r}"
+        assert (
+            isinstance(cfg[k], int) and not isinstance(cfg[k], bool) and cfg[k] >= (0 if k == "total_timesteps" else 1)
+        ), f"{k} = {cfg[k]!r}"
     for k in ("env", "ppo", "normalize"):
         assert isinstance(cfg[k], dict), f"{k} = {cfg[k]!r}"

@@ -5,24 +5,22 @@ dtype, non-contiguous). A refused action leaves the environment as it was."""
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 from hypothesis import example, given
 from hypothesis import strategies as st
-from gymnasium.vector import AutoresetMode
 from hypothesis.extra import numpy as hnp
 
-import flapmav_env
 from flapmav_env import _core
-from flapmav_env.envs.config import EnvConfig, Params
 from flapmav_env.envs import REMOTE_ID, FlapMavEnv, FlapMavVectorEnv
+from flapmav_env.envs.config import EnvConfig, Params
 
 from .conftest import counted
-from .strategies import NASTY_FLOATS, assert_finite, attempt, floats, hostile, ints, wrong_types
+from .strategies import NASTY_FLOATS, assert_finite, attempt, floats, hostile, wrong_types
 
 # FlapMAV-Remote-v0 needs a server (tests/test_remote.py); every other FlapMAV id is here.
 IDS = sorted(i for i in gym.registry if i.startswith("FlapMAV-") and i != REMOTE_ID)
@@ -46,11 +44,26 @@ def _settings(name, value):
 
 argument = st.one_of(
     st.tuples(st.sampled_from(ENV_FIELDS), hostile),
-    st.tuples(st.sampled_from(sorted(dict(_core.DEPRECATED_ENV_NAMES))), hostile),  # the old names, with a DeprecationWarning
-    st.tuples(st.just("params"), st.one_of(wrong_types, st.builds(lambda k, v: {k: v}, st.sampled_from(PARAM_FIELDS), hostile))),
-    st.tuples(st.just("gains"), st.one_of(hostile, st.builds(lambda k, v: {k: v}, st.sampled_from(["pitch", "limits", "x"]), hostile))),
+    st.tuples(
+        st.sampled_from(sorted(dict(_core.DEPRECATED_ENV_NAMES))), hostile
+    ),  # the old names, with a DeprecationWarning
+    st.tuples(
+        st.just("params"),
+        st.one_of(wrong_types, st.builds(lambda k, v: {k: v}, st.sampled_from(PARAM_FIELDS), hostile)),
+    ),
+    st.tuples(
+        st.just("gains"),
+        st.one_of(hostile, st.builds(lambda k, v: {k: v}, st.sampled_from(["pitch", "limits", "x"]), hostile)),
+    ),
     # (gymnasium's make formats an unknown render_mode into a warning with %: see the xfail below)
-    st.tuples(st.just("render_mode"), st.one_of(st.none(), st.text(max_size=10).filter(lambda t: "%" not in t), st.sampled_from(["rgb_array", "human", "ansi"]))),
+    st.tuples(
+        st.just("render_mode"),
+        st.one_of(
+            st.none(),
+            st.text(max_size=10).filter(lambda t: "%" not in t),
+            st.sampled_from(["rgb_array", "human", "ansi"]),
+        ),
+    ),
 )
 
 
@@ -87,7 +100,9 @@ def _fly(env, vector: bool, steps: int = 3) -> None:
         obs, reward, terminated, truncated, info = env.step(a)
         assert_finite(obs, "obs")
         assert_finite(reward, "reward")
-        assert_finite({k: v for k, v in info.items() if not k.startswith("_") and k not in ("final_obs", "final_info")}, "info")
+        assert_finite(
+            {k: v for k, v in info.items() if not k.startswith("_") and k not in ("final_obs", "final_info")}, "info"
+        )
         if not vector and (terminated or truncated):
             break
 
@@ -105,7 +120,6 @@ def test_make_with_any_argument(env_id, arg):
         warnings.simplefilter("ignore")
         ok, env = attempt(gym.make, env_id, names=_names(name, value), **_settings(name, value))
         if ok and cheap(env) and (name != "params" or not isinstance(value, dict) or env.unwrapped._batch.k_op > 0):
-            p = env.unwrapped
             if _cheap_params(value):
                 _fly(env, vector=False)
 
@@ -134,13 +148,24 @@ def test_make_vec_with_any_env_argument(env_id, arg, num_envs):
         return  # gymnasium's make_vec reads render_mode itself
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        ok, env = attempt(gym.make_vec, env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", names=_names(name, value), **_settings(name, value))
+        ok, env = attempt(
+            gym.make_vec,
+            env_id,
+            num_envs=num_envs,
+            vectorization_mode="vector_entry_point",
+            names=_names(name, value),
+            **_settings(name, value),
+        )
     if ok and cheap(env):
         if name != "params" or _cheap_params(value):
             _fly(env, vector=True)
 
 
-@given(name=st.sampled_from(sorted(PANICS)), value=st.sampled_from([1e308, 1.7976931348623157e308, 9e307]), vector=st.booleans())
+@given(
+    name=st.sampled_from(sorted(PANICS)),
+    value=st.sampled_from([1e308, 1.7976931348623157e308, 9e307]),
+    vector=st.booleans(),
+)
 @example(name="init_position_m", value=1e308, vector=False)
 @counted("envs.FlapMavEnv.reset")
 def test_huge_initial_offsets(name, value, vector):
@@ -167,9 +192,12 @@ def test_render_mode_of_the_constructor(render_mode):
     attempt(FlapMavEnv, render_mode=render_mode, names=("render_mode",))
 
 
-@pytest.mark.xfail(strict=True, reason="gymnasium's make reads render_mode before the environment does: gym.make(id, render_mode=0.0) raises "
-                   "AttributeError (\"'float' object has no attribute 'endswith'\"), and gym.make(id, render_mode='%') a TypeError from its "
-                   "logger ('not enough arguments for format string'); FlapMavEnv(render_mode=...) itself raises a ValueError")
+@pytest.mark.xfail(
+    strict=True,
+    reason="gymnasium's make reads render_mode before the environment does: gym.make(id, render_mode=0.0) raises "
+    "AttributeError (\"'float' object has no attribute 'endswith'\"), and gym.make(id, render_mode='%') a TypeError from its "
+    "logger ('not enough arguments for format string'); FlapMavEnv(render_mode=...) itself raises a ValueError",
+)
 @given(render_mode=st.sampled_from([0.0, 1, [1.0], {}, True, "%", "%s%d"]))
 @example(render_mode=0.0)
 @counted("envs.make")
@@ -179,7 +207,13 @@ def test_render_mode_through_gym_make(render_mode):
 
 # --- seeds and options ---------------------------------------------------------------
 
-seeds = st.one_of(st.none(), st.integers(-(2**70), 2**70), st.sampled_from([0, 2**64 - 1, 2**64, -1, True, np.int64(3), np.uint64(2**64 - 1)]), floats, wrong_types)
+seeds = st.one_of(
+    st.none(),
+    st.integers(-(2**70), 2**70),
+    st.sampled_from([0, 2**64 - 1, 2**64, -1, True, np.int64(3), np.uint64(2**64 - 1)]),
+    floats,
+    wrong_types,
+)
 
 
 @given(seed=seeds, options=st.one_of(st.none(), wrong_types, st.just({"reset_mask": [True]})))
@@ -198,8 +232,15 @@ def test_single_reset_seeds(seed, options):
 
 
 @given(
-    seed=st.one_of(seeds, st.lists(st.one_of(st.none(), st.integers(-(2**65), 2**65), floats, st.text(max_size=2)), min_size=0, max_size=4)),
-    mask=st.one_of(st.none(), hnp.arrays(st.sampled_from([np.bool_, np.int64, np.float32]), st.integers(0, 4)), wrong_types),
+    seed=st.one_of(
+        seeds,
+        st.lists(
+            st.one_of(st.none(), st.integers(-(2**65), 2**65), floats, st.text(max_size=2)), min_size=0, max_size=4
+        ),
+    ),
+    mask=st.one_of(
+        st.none(), hnp.arrays(st.sampled_from([np.bool_, np.int64, np.float32]), st.integers(0, 4)), wrong_types
+    ),
     options_kind=st.sampled_from(["dict", "none", "odd"]),
 )
 @example(seed=-1, mask=None, options_kind="none")
@@ -226,7 +267,9 @@ ACTION_DIM = 5
 
 def action_arrays(shape):
     """Arrays near ``shape`` (or exactly it), of any dtype and values, some not contiguous."""
-    dtypes = st.sampled_from([np.float32, np.float64, np.float16, np.int64, np.int8, np.uint8, np.bool_, np.complex64, np.object_, "U3"])
+    dtypes = st.sampled_from(
+        [np.float32, np.float64, np.float16, np.int64, np.int8, np.uint8, np.bool_, np.complex64, np.object_, "U3"]
+    )
     shapes = st.one_of(st.just(shape), hnp.array_shapes(min_dims=0, max_dims=3, max_side=6))
 
     def build(dtype, s, fill, strided, fortran):

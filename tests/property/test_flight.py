@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
@@ -24,7 +23,11 @@ from .strategies import NASTY_FLOATS, assert_finite, attempt, hostile
 SHORT_S = 0.6
 
 coordinate = st.one_of(st.floats(-2, 2), st.sampled_from(NASTY_FLOATS), st.floats(allow_nan=True, allow_infinity=True))
-time_s = st.one_of(st.floats(0.01, 1.0), st.sampled_from([0.0, -1.0, 5e-324, 1e-300, 1e-9, math.nan, math.inf, 1e6, 1e308]), st.floats())
+time_s = st.one_of(
+    st.floats(0.01, 1.0),
+    st.sampled_from([0.0, -1.0, 5e-324, 1e-300, 1e-9, math.nan, math.inf, 1e6, 1e308]),
+    st.floats(),
+)
 waypoint = st.tuples(time_s, coordinate, coordinate, st.one_of(st.none(), coordinate))
 
 
@@ -35,14 +38,20 @@ def _number(v: float) -> str:
 def _toml(points) -> str:
     out = []
     for t, x, z, y in points:
-        out.append(f"[[waypoint]]\nt = {_number(t)}\nx = {_number(x)}\nz = {_number(z)}\n" + ("" if y is None else f"y = {_number(y)}\n"))
+        out.append(
+            f"[[waypoint]]\nt = {_number(t)}\nx = {_number(x)}\nz = {_number(z)}\n"
+            + ("" if y is None else f"y = {_number(y)}\n")
+        )
     return "".join(out)
 
 
 def _csv(points) -> str:
     with_y = any(p[3] is not None for p in points)
     head = "t,x,z,y\n" if with_y else "t,x,z\n"
-    return head + "".join(",".join(_number(v) for v in ((t, x, z, 0.0 if y is None else y) if with_y else (t, x, z))) + "\n" for t, x, z, y in points)
+    return head + "".join(
+        ",".join(_number(v) for v in ((t, x, z, 0.0 if y is None else y) if with_y else (t, x, z))) + "\n"
+        for t, x, z, y in points
+    )
 
 
 def _check_flight(flight):
@@ -64,9 +73,18 @@ def _no_tiny_segments(points) -> bool:
     return True
 
 
-@given(points=st.lists(waypoint, max_size=5), fmt=st.sampled_from(["toml", "csv"]), controller=st.sampled_from(CONTROLLERS), truncate=st.one_of(st.none(), st.integers(0, 80)))
-@example(points=[(1.0, 0.0, 0.0, None), (1.0, 0.1, 0.0, None)], fmt="csv", controller="mim", truncate=None)  # duplicate times
-@example(points=[(2.0, 0.0, 0.0, None), (1.0, 0.0, 0.0, None)], fmt="toml", controller="mim", truncate=None)  # not monotone
+@given(
+    points=st.lists(waypoint, max_size=5),
+    fmt=st.sampled_from(["toml", "csv"]),
+    controller=st.sampled_from(CONTROLLERS),
+    truncate=st.one_of(st.none(), st.integers(0, 80)),
+)
+@example(
+    points=[(1.0, 0.0, 0.0, None), (1.0, 0.1, 0.0, None)], fmt="csv", controller="mim", truncate=None
+)  # duplicate times
+@example(
+    points=[(2.0, 0.0, 0.0, None), (1.0, 0.0, 0.0, None)], fmt="toml", controller="mim", truncate=None
+)  # not monotone
 @example(points=[], fmt="csv", controller="scfm", truncate=None)  # empty
 @example(points=[(math.nan, 0.0, 0.0, None)], fmt="toml", controller="mim", truncate=None)
 @example(points=[(1e6, 0.0, 0.0, None)], fmt="csv", controller="mim", truncate=None)  # ran for days before
@@ -87,7 +105,13 @@ def test_waypoint_files(tmp_path_factory, points, fmt, controller, truncate):
         ok, _ = attempt(fly, controller, path)
         assert not ok
         return
-    ok, flight = attempt(fly, controller, path, duration_s=min(duration, SHORT_S), names=("duration_s", "bias", "psi0", "krot", "omega", "split"))
+    ok, flight = attempt(
+        fly,
+        controller,
+        path,
+        duration_s=min(duration, SHORT_S),
+        names=("duration_s", "bias", "psi0", "krot", "omega", "split"),
+    )
     if ok:
         _check_flight(flight)
     if duration > MAX_DURATION_S:
@@ -131,12 +155,23 @@ def test_fly_any_controller_maneuver_and_duration(controller, maneuver, duration
         duration = SHORT_S
     if isinstance(duration, (int, float)) and not isinstance(duration, bool) and SHORT_S < duration <= MAX_DURATION_S:
         duration = SHORT_S
-    ok, flight = attempt(fly, controller, maneuver, duration_s=duration, names=("controller", "maneuver", "duration_s", "cannot read", "extension"), errors=(ValueError, TypeError, OSError))
+    ok, flight = attempt(
+        fly,
+        controller,
+        maneuver,
+        duration_s=duration,
+        names=("controller", "maneuver", "duration_s", "cannot read", "extension"),
+        errors=(ValueError, TypeError, OSError),
+    )
     if ok:
         _check_flight(flight)
 
 
-@given(name=st.sampled_from([f["name"] for f in _core.Params.fields()]), value=st.one_of(st.floats(), st.sampled_from(NASTY_FLOATS)), controller=st.sampled_from(CONTROLLERS))
+@given(
+    name=st.sampled_from([f["name"] for f in _core.Params.fields()]),
+    value=st.one_of(st.floats(), st.sampled_from(NASTY_FLOATS)),
+    controller=st.sampled_from(CONTROLLERS),
+)
 @example(name="m_body", value=1e308, controller="mim")
 @example(name="b_v", value=1e300, controller="scfm")
 @scaled(0.7)

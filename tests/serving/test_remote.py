@@ -117,7 +117,9 @@ def test_the_remote_env_equals_the_local_one_and_passes_the_checker(server):
 
 def test_the_registered_id_makes_both(server):
     env = gym.make(REMOTE_ID, address=server.address, task=HOVER)
-    venv = gym.make_vec(REMOTE_ID, num_envs=3, vectorization_mode="vector_entry_point", address=server.address, task=HOVER)
+    venv = gym.make_vec(
+        REMOTE_ID, num_envs=3, vectorization_mode="vector_entry_point", address=server.address, task=HOVER
+    )
     try:
         assert env.reset(seed=0)[0].shape == (FlapMavEnv().observation_space.shape[0],)
         assert venv.reset(seed=0)[0].shape == (3, FlapMavEnv().observation_space.shape[0])
@@ -222,7 +224,9 @@ def test_dm_env_rpcs_own_adaptor_flies_a_world(server):
     connection = RemoteConnection(server.address)
     try:
         env, world = dm_env_adaptor.create_and_join_world(
-            connection, create_world_settings={"task": HOVER, "num_envs": np.int64(3), "seed": np.int64(0)}, join_world_settings={}
+            connection,
+            create_world_settings={"task": HOVER, "num_envs": np.int64(3), "seed": np.int64(0)},
+            join_world_settings={},
         )
         first = env.reset()  # a Reset without a seed: the streams the creation seeded go on
         local = FlapMavVectorEnv("Hover", 3)
@@ -255,7 +259,9 @@ def test_sb3_trains_through_the_remote_vector_env(server, tmp_path):
         models.append(model)
         env.close()
     remote_params, local_params = (m.policy.state_dict() for m in models)
-    assert all(np.array_equal(remote_params[k].numpy(), local_params[k].numpy()) for k in local_params)  # the same training, bit for bit
+    assert all(
+        np.array_equal(remote_params[k].numpy(), local_params[k].numpy()) for k in local_params
+    )  # the same training, bit for bit
 
 
 def test_rllib_trains_through_the_remote_vector_env(server):
@@ -284,7 +290,9 @@ def test_remote_runner_envs_seed_like_local_runners(server):
 
     for worker in (0, 3):
         local = rllib.make_runner_env({"task": "Hover", "num_envs": 4, "worker_index": worker})
-        remote = rllib.make_runner_env({"server": True, "address": server.address, "task": HOVER, "num_envs": 4, "worker_index": worker})
+        remote = rllib.make_runner_env(
+            {"server": True, "address": server.address, "task": HOVER, "num_envs": 4, "worker_index": worker}
+        )
         try:
             assert np.array_equal(remote.reset(seed=5 + worker)[0], local.reset(seed=5 + worker)[0])
         finally:
@@ -297,7 +305,14 @@ def test_train_ppo_trains_on_a_server_and_evaluate_scores_it_as_its_task(server,
 
     from flapmav_env.study.evaluation import learned_agent
 
-    remote = ["--set", f"env_id={REMOTE_ID!r}", "--set", f"env.address={server.address!r}", "--set", f"env.task={HOVER!r}"]
+    remote = [
+        "--set",
+        f"env_id={REMOTE_ID!r}",
+        "--set",
+        f"env.address={server.address!r}",
+        "--set",
+        f"env.task={HOVER!r}",
+    ]
     run_train(tmp_path / "run", 1024, *remote)
     meta = json.loads((tmp_path / "run" / "train_meta.json").read_text())
     assert meta["env_id"] == REMOTE_ID
@@ -325,7 +340,9 @@ def test_eight_clients_at_once_each_fly_their_own_world_exactly():
                     a = rng.uniform(-0.5, 0.5, (vehicles, 5)).astype(np.float32)
                     remote.step_arrays(a)
                     local.step_arrays(a)
-                    same &= np.array_equal(remote.buffers.obs, local.buffers.obs) and np.array_equal(remote.buffers.reward, local.buffers.reward)
+                    same &= np.array_equal(remote.buffers.obs, local.buffers.obs) and np.array_equal(
+                        remote.buffers.reward, local.buffers.reward
+                    )
                 if not same:
                     failures.append(f"client {i} differs from its local env")
             finally:

@@ -30,8 +30,13 @@ def client():
     if shutil.which("cargo") is None:
         pytest.skip("no cargo")
     env = {**os.environ, "FLAPMAV_PYTHON": sys.executable}
-    r = subprocess.run(["cargo", "build", "--locked", "--quiet", "--manifest-path", str(MANIFEST)],
-                       capture_output=True, text=True, env=env, timeout=900)
+    r = subprocess.run(
+        ["cargo", "build", "--locked", "--quiet", "--manifest-path", str(MANIFEST)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr
     return MANIFEST.parent / "target" / "debug" / "flapmav-client"
 
@@ -54,8 +59,24 @@ def read(stdout):
 def test_the_rust_client_flies_a_world_and_sees_what_python_sees(client):
     n, steps = 3, 25
     with running() as server:
-        r = subprocess.run([str(client), "--address", server.address, "--task", HOVER, "--num-envs", str(n), "--seed", "4", "--steps", str(steps)],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            [
+                str(client),
+                "--address",
+                server.address,
+                "--task",
+                HOVER,
+                "--num-envs",
+                str(n),
+                "--seed",
+                "4",
+                "--steps",
+                str(steps),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert r.returncode == 0, r.stderr
         assert "destroyed world-" in r.stdout and server.servicer.world_count == 0
         seen = read(r.stdout)
@@ -80,7 +101,12 @@ def test_the_rust_client_flies_a_world_and_sees_what_python_sees(client):
 
 def test_the_rust_client_reports_a_refusal(client):
     with running() as server:
-        r = subprocess.run([str(client), "--address", server.address, "--task", "FlapMAV-Nope-v4"], capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [str(client), "--address", server.address, "--task", "FlapMAV-Nope-v4"],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     assert r.returncode == 1 and "refused (google.rpc code 3)" in r.stderr and "'task'" in r.stderr
 
 

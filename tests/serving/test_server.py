@@ -20,8 +20,8 @@ from dm_env_rpc.v1.error import DmEnvRpcError  # noqa: E402
 from google.rpc import code_pb2  # noqa: E402
 
 from flapmav_env import FlapMavVectorEnv  # noqa: E402
-from flapmav_env.serving import wire  # noqa: E402
 from flapmav_env.envs import INFO_FIELDS  # noqa: E402
+from flapmav_env.serving import wire  # noqa: E402
 from flapmav_env.serving.server import Limits, Security, is_loopback, serve  # noqa: E402
 from tests.servers import HOVER, connect, running, settings  # noqa: E402
 
@@ -83,7 +83,9 @@ def test_the_first_step_returns_the_reset_and_the_next_steps_equal_the_local_bat
             assert np.array_equal(got["observation"], local.buffers.obs)
             assert np.array_equal(got["final_observation"], local.buffers.final_obs)
             assert np.array_equal(got["reward"], local.buffers.reward)
-            assert np.array_equal(got["truncated"], local.buffers.truncated) and np.array_equal(got["terminated"], local.buffers.terminated)
+            assert np.array_equal(got["truncated"], local.buffers.truncated) and np.array_equal(
+                got["terminated"], local.buffers.terminated
+            )
             assert np.array_equal(got["discount"], np.where(local.buffers.terminated, 0.0, 1.0))
             assert np.array_equal(got["info_table"], local.buffers.info)
             for j, field in enumerate(INFO_FIELDS):
@@ -104,7 +106,11 @@ def test_reset_takes_seeds_per_vehicle_and_a_mask():
         step(conn, a)
         local.step_arrays(a)
         mask = np.array([False, True, False])
-        conn.send(pb.ResetRequest(settings={"seed": wire.pack(np.array([0, 99, 0], np.uint64)), "reset_mask": wire.pack(mask)}))
+        conn.send(
+            pb.ResetRequest(
+                settings={"seed": wire.pack(np.array([0, 99, 0], np.uint64)), "reset_mask": wire.pack(mask)}
+            )
+        )
         local.reset(seed=[0, 99, 0], options={"reset_mask": mask})
         assert np.array_equal(step(conn, None)["observation"], local.buffers.obs)
 
@@ -190,7 +196,9 @@ def test_environment_arguments_and_vehicle_fields_reach_the_world():
     local.reset(seed=4)
     with running() as server:
         _, conn = connect(server.address)
-        request = pb.CreateWorldRequest(settings=settings(num_envs=2, seed=4, actuation="scfm", preview_s=np.array([0.1, 0.3, 0.6])))
+        request = pb.CreateWorldRequest(
+            settings=settings(num_envs=2, seed=4, actuation="scfm", preview_s=np.array([0.1, 0.3, 0.6]))
+        )
         request.settings["params.m_body"].CopyFrom(wire.pack(np.float64(0.0042)))
         name = conn.send(request).world_name
         specs = conn.send(pb.JoinWorldRequest(world_name=name)).specs
@@ -276,7 +284,9 @@ def test_limits_on_worlds_vehicles_connections_and_message_size():
         _, conn = connect(server.address)
         err = refused(conn, pb.CreateWorldRequest(settings=settings(num_envs=17)))
         assert "[1, 16]" in err.message and "max_vehicles" in err.message
-        err = refused(conn, pb.CreateWorldRequest(settings=settings(num_envs=16)))  # 16 vehicles' responses exceed 4 KiB
+        err = refused(
+            conn, pb.CreateWorldRequest(settings=settings(num_envs=16))
+        )  # 16 vehicles' responses exceed 4 KiB
         assert err.code == code_pb2.RESOURCE_EXHAUSTED and "max_message_bytes" in err.message
         conn.send(pb.CreateWorldRequest(settings=settings(num_envs=2)))
         conn.send(pb.CreateWorldRequest(settings=settings(num_envs=2)))
@@ -330,9 +340,27 @@ def test_the_loopback_is_the_default_and_anything_else_needs_a_flag_tls_and_a_to
 def _certificate(tmp_path):
     cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
     subprocess.run(
-        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1", "-subj", "/CN=localhost",
-         "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1", "-keyout", str(key), "-out", str(cert)],
-        check=True, capture_output=True, timeout=60,
+        [
+            "openssl",
+            "req",
+            "-x509",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-days",
+            "1",
+            "-subj",
+            "/CN=localhost",
+            "-addext",
+            "subjectAltName=DNS:localhost,IP:127.0.0.1",
+            "-keyout",
+            str(key),
+            "-out",
+            str(cert),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=60,
     )
     return cert, key
 

@@ -10,8 +10,8 @@ pytest.importorskip("dm_env_rpc")
 from dm_env_rpc.v1 import dm_env_rpc_pb2 as pb  # noqa: E402
 from dm_env_rpc.v1 import tensor_utils  # noqa: E402
 
-from flapmav_env.serving import wire  # noqa: E402
 from flapmav_env.envs import INFO_FIELDS, INFO_KIND  # noqa: E402
+from flapmav_env.serving import wire  # noqa: E402
 from flapmav_env.serving.server import Connection, Servicer  # noqa: E402
 from tests.servers import settings  # noqa: E402
 
@@ -59,7 +59,11 @@ def test_the_specs_give_every_observation_its_dtype_and_shape():
         name = wire.OBSERVATION_NAMES[uid - 1]
         assert spec.name == name and wire.OBSERVATION_UID[name] == uid
         assert tensor_utils.data_type_to_np_type(spec.dtype) == np.dtype(wire.OBSERVATION_DTYPE[name])
-        assert list(spec.shape) == {"observation": [4, 35], "final_observation": [4, 35], "info_table": [4, len(INFO_FIELDS)]}.get(name, [4])
+        assert list(spec.shape) == {
+            "observation": [4, 35],
+            "final_observation": [4, 35],
+            "info_table": [4, len(INFO_FIELDS)],
+        }.get(name, [4])
     for field in INFO_FIELDS:
         kind = {"float": np.float64, "bool": np.bool_, "int": np.int64}[INFO_KIND[field]]
         assert wire.OBSERVATION_DTYPE[f"info.{field}"] is kind
@@ -68,7 +72,9 @@ def test_the_specs_give_every_observation_its_dtype_and_shape():
 @pytest.mark.parametrize("n", [1, 64, 1000])
 def test_the_size_bound_holds_for_a_full_response(n):
     servicer, conn = Servicer(), Connection(1, None, "test")
-    name = servicer.respond(conn, pb.EnvironmentRequest(create_world=pb.CreateWorldRequest(settings=settings(num_envs=n)))).create_world.world_name
+    name = servicer.respond(
+        conn, pb.EnvironmentRequest(create_world=pb.CreateWorldRequest(settings=settings(num_envs=n)))
+    ).create_world.world_name
     servicer.respond(conn, pb.EnvironmentRequest(join_world=pb.JoinWorldRequest(world_name=name)))
     all_uids = list(range(1, len(wire.OBSERVATION_NAMES) + 1))
     request = pb.EnvironmentRequest(step=pb.StepRequest(requested_observations=all_uids))

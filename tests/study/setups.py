@@ -23,7 +23,11 @@ def bound_cases(text: str) -> list[tuple[float | int, bool]]:
         if math.isinf(bound):
             continue
         inside = bound - math.copysign(max(abs(bound), 1.0) * 1e-12, outward)
-        cases += [(bound, included), (math.nextafter(bound, outward), False)] if included else [(bound, False), (inside, True)]
+        cases += (
+            [(bound, included), (math.nextafter(bound, outward), False)]
+            if included
+            else [(bound, False), (inside, True)]
+        )
     return cases
 
 

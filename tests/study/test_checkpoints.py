@@ -12,8 +12,8 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import VecNormalize  # noqa: E402
 
-from flapmav_env.study.checkpoints import load_ppo, normalizer, read_stats, save_stats, stats_of  # noqa: E402
 from flapmav_env.envs.sb3 import FlapMavVecEnv  # noqa: E402
+from flapmav_env.study.checkpoints import load_ppo, normalizer, read_stats, save_stats, stats_of  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +86,9 @@ def test_statistics_for_other_observations_are_refused_by_name(trained, tmp_path
     doc = json.loads((trained[0] / "stats.json").read_text())
     doc["obs"]["mean"], doc["obs"]["var"] = doc["obs"]["mean"][:-1], doc["obs"]["var"][:-1]
     path = _damaged(tmp_path, json.dumps(doc))
-    with pytest.raises(ValueError, match=r"stats.json: statistics of observations of shape \(\d+,\), but the environment's"):
+    with pytest.raises(
+        ValueError, match=r"stats.json: statistics of observations of shape \(\d+,\), but the environment's"
+    ):
         normalizer(path, FlapMavVecEnv("FlapMAV-Hover-v4", 1))
 
 

@@ -21,7 +21,9 @@ def test_the_correlation_of_a_signal_with_itself_is_one():
 def test_the_bandwidth_is_where_every_point_below_is_decoupled():
     setup = coupling.CouplingSetup(f_min_hz=1.0, f_max_hz=3.0, n=3)
     good = {"r_lift_ideal": 0.95, "r_lift_disturbance": 0.1, "r_thrust_ideal": 0.99, "r_thrust_disturbance": -0.2}
-    rows = [{"averaging": "cycle", "f_k_hz": a, "f_psi_hz": b, **good} for a in (1.0, 2.0, 3.0) for b in (1.0, 2.0, 3.0)]
+    rows = [
+        {"averaging": "cycle", "f_k_hz": a, "f_psi_hz": b, **good} for a in (1.0, 2.0, 3.0) for b in (1.0, 2.0, 3.0)
+    ]
     assert coupling.bandwidth_hz(rows, setup) == 3.0
     rows[5] = {**rows[5], "r_thrust_disturbance": 0.5}  # (2, 3): breaks f = 3 only
     assert coupling.bandwidth_hz(rows, setup) == 2.0
@@ -78,17 +80,28 @@ def test_the_setup_is_the_cores_with_its_defaults():
 
 
 def test_every_range_is_enforced():
-    assert check_ranges(coupling.CouplingSetup, {"f_max_hz": {"f_min_hz": 1e-13}}) == 28  # 4 a bounded range, 2 a half-line
+    assert (
+        check_ranges(coupling.CouplingSetup, {"f_max_hz": {"f_min_hz": 1e-13}}) == 28
+    )  # 4 a bounded range, 2 a half-line
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1] rad"),
-    (dict(n=1), "n = 1.0 is outside the allowed range whole numbers in [2, 200]"),
-    (dict(f_min_hz=0.0), "f_min_hz = 0.0 Hz is outside the allowed range (0, inf) Hz"),
-    (dict(f_min_hz=20.0), "f_min_hz = 20.0 Hz is outside the allowed range (0, f_max_hz = 20.0) Hz"),
-    (dict(disturbance_max=1.0), "disturbance_max = 1.0 is outside the allowed range [0, 1)"),
-    (dict(n=200, duration_s=2.5), "n^2 * duration_s = 200^2 * 2.5 s = 100000.0 s of recorded runs is outside the allowed range (0, 80000] s"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (
+            dict(psi0_amplitude=0.2),
+            "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1] rad",
+        ),
+        (dict(n=1), "n = 1.0 is outside the allowed range whole numbers in [2, 200]"),
+        (dict(f_min_hz=0.0), "f_min_hz = 0.0 Hz is outside the allowed range (0, inf) Hz"),
+        (dict(f_min_hz=20.0), "f_min_hz = 20.0 Hz is outside the allowed range (0, f_max_hz = 20.0) Hz"),
+        (dict(disturbance_max=1.0), "disturbance_max = 1.0 is outside the allowed range [0, 1)"),
+        (
+            dict(n=200, duration_s=2.5),
+            "n^2 * duration_s = 200^2 * 2.5 s = 100000.0 s of recorded runs is outside the allowed range (0, 80000] s",
+        ),
+    ],
+)
 def test_a_bad_setup_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:
         coupling.CouplingSetup(**kwargs)

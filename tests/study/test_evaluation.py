@@ -71,8 +71,14 @@ def test_recording_the_first_seed_changes_no_number_and_writes_a_video_per_run(t
     assert score(baseline_agent("mim"), "Hover", [0, 1], frames) == score(baseline_agent("mim"), "Hover", [0, 1])
     # The reset and the 1 s episode's 25 steps but the last, whose state the same-step reset replaced.
     assert len(frames) == 25
-    evaluate([], [0], tmp_path / "eval", tasks=("Hover",), progress=False, video=tmp_path / "video", side_by_side="Hover")
-    assert sorted(p.name for p in (tmp_path / "video").iterdir()) == ["hover_mim-roll.mp4", "hover_mim.mp4", "hover_scfm.mp4"]
+    evaluate(
+        [], [0], tmp_path / "eval", tasks=("Hover",), progress=False, video=tmp_path / "video", side_by_side="Hover"
+    )
+    assert sorted(p.name for p in (tmp_path / "video").iterdir()) == [
+        "hover_mim-roll.mp4",
+        "hover_mim.mp4",
+        "hover_scfm.mp4",
+    ]
 
 
 def test_policy_folders_find_a_policy_a_group_and_a_study(tmp_path):

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import flapmav_env as fm
-from flapmav_env.study import flight
 from flapmav_env.envs.config import default_flight_config
+from flapmav_env.study import flight
 from flapmav_env.study.flight import (
     CSV_COLUMNS,
     TABLE_COLUMNS,
@@ -100,7 +100,12 @@ def test_write_csv_holds_the_history_in_the_units_of_its_header(tmp_path):
 
 def test_fly_all_flies_maneuver_by_maneuver_mim_then_scfm():
     flights = fly_all(maneuvers=("hover", "line"), progress=False, workers=2)
-    assert [(f.maneuver, f.controller) for f in flights] == [("hover", "mim"), ("hover", "scfm"), ("line", "mim"), ("line", "scfm")]
+    assert [(f.maneuver, f.controller) for f in flights] == [
+        ("hover", "mim"),
+        ("hover", "scfm"),
+        ("line", "mim"),
+        ("line", "scfm"),
+    ]
     rows = table_rows(flights)
     assert all(tuple(r) == TABLE_COLUMNS for r in rows)
     assert rows[2]["energy_J"] == flights[2].report()["energy_J"] and rows[2]["lost_control"] is False
@@ -139,7 +144,11 @@ def test_turn_row_measures_drift_reach_and_heading_from_the_history():
     # Straight to the target (0, 2) with a 0.3 m bulge sideways, 0.05 m short at the end.
     t = np.linspace(0.0, 4.0, 5)
     h = _history(
-        t_s=t, x_m=[0, 0.1, 0.3, 0.1, 0.0], y_m=[0, 0.5, 1.0, 1.5, 1.95], x_ref_m=np.zeros(5), y_ref_m=[0, 0.5, 1, 1.5, 2],
+        t_s=t,
+        x_m=[0, 0.1, 0.3, 0.1, 0.0],
+        y_m=[0, 0.5, 1.0, 1.5, 1.95],
+        x_ref_m=np.zeros(5),
+        y_ref_m=[0, 0.5, 1, 1.5, 2],
         yaw=[0.0, 1.5, 3.0, -3.0, -2.5],
     )
     summary = {"energy_J": 9.0, "lost_control": False}

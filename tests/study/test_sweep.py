@@ -24,12 +24,15 @@ from flapmav_env.study.sweep import (
 W = fm.Params().weight_N
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(log10_krot_min=-1.0, log10_krot_max=-2.0), "log10_krot_min = -1.0 must be below log10_krot_max = -2.0"),
-    (dict(n_krot=1), "n_krot = 1 is outside the allowed range [2, 2001]"),
-    (dict(n_psi0=2002), "n_psi0 = 2002 is outside the allowed range [2, 2001]"),
-    (dict(psi0_max_deg=90.0), "psi0_max_deg = 90.0 is outside the allowed range (0, 90) deg"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (dict(log10_krot_min=-1.0, log10_krot_max=-2.0), "log10_krot_min = -1.0 must be below log10_krot_max = -2.0"),
+        (dict(n_krot=1), "n_krot = 1 is outside the allowed range [2, 2001]"),
+        (dict(n_psi0=2002), "n_psi0 = 2002 is outside the allowed range [2, 2001]"),
+        (dict(psi0_max_deg=90.0), "psi0_max_deg = 90.0 is outside the allowed range (0, 90) deg"),
+    ],
+)
 def test_a_bad_grid_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:
         SweepGrid(**kwargs)
@@ -70,17 +73,32 @@ def test_sweep_csv_is_one_row_per_grid_point_in_body_weights(tmp_path):
     path = write_sweep_csv(tmp_path / "sub" / "sweep.csv", grid, data, W)
     with path.open() as fh:
         rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == ["krot", "log10_krot", "psi0_deg", "lift_bw", "thrust_bw", "lateral_bw", "stroke_power_W", "impedance_power_W"]
+    assert list(rows[0]) == [
+        "krot",
+        "log10_krot",
+        "psi0_deg",
+        "lift_bw",
+        "thrust_bw",
+        "lateral_bw",
+        "stroke_power_W",
+        "impedance_power_W",
+    ]
     assert len(rows) == 6 and rows[0]["psi0_deg"] == "-40.000000" and rows[3]["psi0_deg"] == "40.000000"
     assert rows[4]["krot"] == f"{10.0 ** grid.log10_krot()[1]:.6e}" and rows[4]["log10_krot"] == "-2.250000"
     assert float(rows[4]["lift_bw"]) == pytest.approx(data["lift_N"][1, 1] / W, abs=1e-8)
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(frequency_hz_min=30.0, frequency_hz_max=20.0), "frequency_hz_min = 30.0 must be in (0, frequency_hz_max = 20.0) Hz"),
-    (dict(split_min=0.0), "split_min = 0.0 and split_max = 0.7 must satisfy 0 < split_min < split_max < 1"),
-    (dict(n_split=1), "n_split = 1 is outside the allowed range [2, 2001]"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (
+            dict(frequency_hz_min=30.0, frequency_hz_max=20.0),
+            "frequency_hz_min = 30.0 must be in (0, frequency_hz_max = 20.0) Hz",
+        ),
+        (dict(split_min=0.0), "split_min = 0.0 and split_max = 0.7 must satisfy 0 < split_min < split_max < 1"),
+        (dict(n_split=1), "n_split = 1 is outside the allowed range [2, 2001]"),
+    ],
+)
 def test_a_bad_scfm_grid_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:
         ScfmGrid(**kwargs)
@@ -113,7 +131,16 @@ def test_scfm_csv_is_one_row_per_point(tmp_path):
     data = compute_scfm_grid(fm.Params(), grid, progress=False)
     with write_scfm_csv(tmp_path / "s.csv", grid, data, W).open() as fh:
         rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == ["frequency_hz", "omega", "split", "lift_bw", "thrust_bw", "lateral_bw", "stroke_power_W", "impedance_power_W"]
+    assert list(rows[0]) == [
+        "frequency_hz",
+        "omega",
+        "split",
+        "lift_bw",
+        "thrust_bw",
+        "lateral_bw",
+        "stroke_power_W",
+        "impedance_power_W",
+    ]
     assert len(rows) == 6 and rows[1]["frequency_hz"] == "32.000000" and rows[2]["split"] == "0.500000"
     assert float(rows[3]["thrust_bw"]) == pytest.approx(data["thrust_N"][1, 1] / W, abs=1e-8)
 
@@ -131,7 +158,9 @@ def test_force_costs_are_the_slopes_and_steps_they_say():
         ("MIM", "lift"): fm.stroke_average(k_op * 10 ** rows["MIM", "lift"]["input_step"], 0.0),
         ("MIM", "thrust"): fm.stroke_average(k_op, rows["MIM", "thrust"]["input_step"]),
         ("SCFM", "lift"): fm.stroke_average(k_op, 0.0, omega=params.stroke_omega + rows["SCFM", "lift"]["input_step"]),
-        ("SCFM", "thrust"): fm.stroke_average(k_op, 0.0, split=params.stroke_split + rows["SCFM", "thrust"]["input_step"]),
+        ("SCFM", "thrust"): fm.stroke_average(
+            k_op, 0.0, split=params.stroke_split + rows["SCFM", "thrust"]["input_step"]
+        ),
     }
     for key, a in stepped.items():
         force = "lift_N" if key[1] == "lift" else "thrust_N"

@@ -40,7 +40,9 @@ def test_a_known_linear_system_is_recovered():
 
     weight = params.weight_N
     lift = periodic_response(u_k.reshape(m, n), system).ravel() * weight
-    thrust = periodic_response(u_p.reshape(m, n), lambda f: 0.5 / (0.03 * 2j * math.pi * f / cycle_s + 1)).ravel() * weight
+    thrust = (
+        periodic_response(u_p.reshape(m, n), lambda f: 0.5 / (0.03 * 2j * math.pi * f / cycle_s + 1)).ravel() * weight
+    )
     record = {"delta_k": u_k, "psi0": u_p, "lift_N": lift, "thrust_N": thrust}
     est = sysid.etfe(record, SMALL, d, params)
     f = est["G_ZK"]["frequency_hz"]
@@ -78,7 +80,9 @@ def test_low_frequency_gains_are_the_static_slopes(identified):
     static = sysid.static_slopes(fm.Params())
     for channel in ("G_ZK", "G_XPsi"):
         for filt in ("on", "bypassed"):
-            lowest = min((r for r in lines if r["channel"] == channel and r["filter"] == filt), key=lambda r: r["frequency_hz"])
+            lowest = min(
+                (r for r in lines if r["channel"] == channel and r["filter"] == filt), key=lambda r: r["frequency_hz"]
+            )
             assert lowest["real_bw"] == pytest.approx(static[channel], rel=0.05), (channel, filt)
             model = next(m for m in models if m["channel"] == channel and m["filter"] == filt)
             assert model["gain_vs_static"] == pytest.approx(1.0, abs=0.05)
@@ -88,8 +92,16 @@ def test_the_phase_shows_the_filter_in_the_loop_and_not_around_it(identified):
     lines, models = identified
     cutoff = fm.Params().impedance_filter_hz
     for channel in ("G_ZK", "G_XPsi"):
-        on = {round(r["frequency_hz"], 9): complex(r["real_bw"], r["imag_bw"]) for r in lines if r["channel"] == channel and r["filter"] == "on"}
-        off = {round(r["frequency_hz"], 9): complex(r["real_bw"], r["imag_bw"]) for r in lines if r["channel"] == channel and r["filter"] == "bypassed"}
+        on = {
+            round(r["frequency_hz"], 9): complex(r["real_bw"], r["imag_bw"])
+            for r in lines
+            if r["channel"] == channel and r["filter"] == "on"
+        }
+        off = {
+            round(r["frequency_hz"], 9): complex(r["real_bw"], r["imag_bw"])
+            for r in lines
+            if r["channel"] == channel and r["filter"] == "bypassed"
+        }
         for f in on:
             lag = math.degrees(np.angle(on[f] / off[f]))
             assert lag == pytest.approx(-math.degrees(math.atan(f / cutoff)), abs=1.0), (channel, f)
@@ -135,19 +147,33 @@ def test_the_setup_is_the_cores_with_its_defaults():
 
 
 def test_every_range_is_enforced():
-    assert check_ranges(sysid.SysidSetup, {"f_max_hz": {"f_min_hz": 1e-13}, "periods": {"period_cycles": 64}}) == 32  # 4 a bounded range, 2 a half-line
+    assert (
+        check_ranges(sysid.SysidSetup, {"f_max_hz": {"f_min_hz": 1e-13}, "periods": {"period_cycles": 64}}) == 32
+    )  # 4 a bounded range, 2 a half-line
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    (dict(delta_k_amplitude=0.05), "delta_k_amplitude = 0.05 is outside the allowed range (0, 0.05)"),
-    (dict(psi0_amplitude=0.2), "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1) rad"),
-    (dict(f_min_hz=5.0, f_max_hz=2.0), "f_min_hz = 5.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
-    (dict(f_min_hz=2.0, f_max_hz=2.0), "f_min_hz = 2.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
-    (dict(periods=1), "periods = 1.0 is outside the allowed range whole numbers in [2, 1000]"),
-    (dict(lines=2.5), "lines = 2.5: invalid type: floating point `2.5`, expected u32; the allowed range is whole numbers in [2, 100]"),
-    (dict(periods=101), "periods * period_cycles = 101 * 1000 = 101000 recorded cycles is outside the allowed range [128, 100000]"),
-    (dict(line=3), 'unknown sysid setting "line"; the sysid settings are: delta_k_amplitude, psi0_amplitude,'),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        (dict(delta_k_amplitude=0.05), "delta_k_amplitude = 0.05 is outside the allowed range (0, 0.05)"),
+        (
+            dict(psi0_amplitude=0.2),
+            "psi0_amplitude = 0.2 rad (11.459156 deg) is outside the allowed range (0, 0.1) rad",
+        ),
+        (dict(f_min_hz=5.0, f_max_hz=2.0), "f_min_hz = 5.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
+        (dict(f_min_hz=2.0, f_max_hz=2.0), "f_min_hz = 2.0 Hz is outside the allowed range (0, f_max_hz = 2.0) Hz"),
+        (dict(periods=1), "periods = 1.0 is outside the allowed range whole numbers in [2, 1000]"),
+        (
+            dict(lines=2.5),
+            "lines = 2.5: invalid type: floating point `2.5`, expected u32; the allowed range is whole numbers in [2, 100]",
+        ),
+        (
+            dict(periods=101),
+            "periods * period_cycles = 101 * 1000 = 101000 recorded cycles is outside the allowed range [128, 100000]",
+        ),
+        (dict(line=3), 'unknown sysid setting "line"; the sysid settings are: delta_k_amplitude, psi0_amplitude,'),
+    ],
+)
 def test_a_bad_setup_is_refused_by_name(kwargs, needle):
     with pytest.raises(ValueError) as e:
         sysid.SysidSetup(**kwargs)
@@ -156,7 +182,9 @@ def test_a_bad_setup_is_refused_by_name(kwargs, needle):
 
 def test_the_core_refuses_commands_past_their_range():
     with pytest.raises(ValueError, match="psi0: the sines' amplitudes add up to 2"):
-        fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, psi0_sines=np.array([[2.0, 1.0, 0.0]]))
+        fm._core.cycle_response(
+            fm.trim().k_op, cycles=2, filter=True, moving=False, psi0_sines=np.array([[2.0, 1.0, 0.0]])
+        )
     with pytest.raises(ValueError, match="3 columns"):
         fm._core.cycle_response(fm.trim().k_op, cycles=2, filter=True, moving=False, delta_k=np.zeros((2, 2)))
 

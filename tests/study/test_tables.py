@@ -8,7 +8,10 @@ from flapmav_env.study.tables import cpu_model, write_csv
 
 
 def test_write_csv_formats_floats_to_6_digits_and_none_as_empty(tmp_path):
-    rows = [{"name": "a", "x": 1.23456789, "n": 3, "flag": True, "why": None}, {"name": "b", "x": 1e-12, "n": 0, "flag": False, "why": "box"}]
+    rows = [
+        {"name": "a", "x": 1.23456789, "n": 3, "flag": True, "why": None},
+        {"name": "b", "x": 1e-12, "n": 0, "flag": False, "why": "box"},
+    ]
     path = write_csv(tmp_path / "sub" / "t.csv", rows, ("name", "x", "n", "flag", "why"))
     assert path.read_text().splitlines() == ["name,x,n,flag,why", "a,1.23457,3,True,", "b,1e-12,0,False,box"]
 

@@ -45,7 +45,9 @@ def test_the_model_is_computed_and_an_unknown_figure_is_not(tmp_path):
     assert by["lift_kstar"]["model"] == fm.stroke_average(1.5e-3).lift_N / w
     assert by["lift_kstar"]["difference_pct"] == pytest.approx(100 * (by["lift_kstar"]["model"] / 0.7 - 1))
     assert by["kstar"]["model"] == fm.trim().k_peak and by["kstar"]["note"]
-    assert by["thrust_psi15"]["model"] == pytest.approx(-fm.stroke_average(fm.trim().k_op, math.radians(15)).thrust_N / w)
+    assert by["thrust_psi15"]["model"] == pytest.approx(
+        -fm.stroke_average(fm.trim().k_op, math.radians(15)).thrust_N / w
+    )
     assert by["loop"]["model"] is None and by["loop"]["difference_pct"] is None and "not computed" in by["loop"]["note"]
     assert "not computed" in markdown(rows, hover_regime())
 
@@ -68,7 +70,9 @@ def test_the_hover_regime_is_measured_and_consistent():
     assert 0 < r["figure_of_merit"] < 1
     # The actuator disk: W^1.5 / sqrt(2 rho A), A = 2 A0 R^2 (both wings' sectors).
     p = fm.Params()
-    assert r["ideal_power_W"] == pytest.approx(p.weight_N**1.5 / math.sqrt(4 * p.rho * p.stroke_amplitude * p.wing_span**2))
+    assert r["ideal_power_W"] == pytest.approx(
+        p.weight_N**1.5 / math.sqrt(4 * p.rho * p.stroke_amplitude * p.wing_span**2)
+    )
 
 
 @pytest.mark.skipif(not SHARED_FIGURES.exists(), reason="shared/THESIS_FIGURES.md is not beside the repository")

@@ -33,13 +33,20 @@ print(json.dumps([{{"id": n["NodeID"], "ip": n["NodeManagerAddress"], "resources
 
 
 def nodes() -> list[dict]:
-    r = subprocess.run([sys.executable, "-c", NODES.format(address=ADDRESS)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-c", NODES.format(address=ADDRESS)], capture_output=True, text=True, timeout=60
+    )
     return json.loads(r.stdout.strip().splitlines()[-1]) if r.returncode == 0 else []
 
 
 def start(args: list[str], log: Path) -> subprocess.Popen:
     common = ["--node-ip-address=127.0.0.1", "--num-cpus=1", "--disable-usage-stats", "--block"]
-    return subprocess.Popen([str(BIN / "ray"), "start", *args, *common], stdout=log.open("w"), stderr=subprocess.STDOUT, start_new_session=True)
+    return subprocess.Popen(
+        [str(BIN / "ray"), "start", *args, *common],
+        stdout=log.open("w"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
 
 
 def alive(group: int) -> list[int]:
@@ -85,7 +92,9 @@ def main() -> int:
     sweep_file = Path(sys.argv[2])
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True, timeout=10)
     summary: dict = {"address": ADDRESS, "steps": {}}
-    head = start(["--head", f"--port={PORT}", "--include-dashboard=false", f"--temp-dir={out / 'ray'}"], out / "head.log")
+    head = start(
+        ["--head", f"--port={PORT}", "--include-dashboard=false", f"--temp-dir={out / 'ray'}"], out / "head.log"
+    )
     worker = None
     try:
         deadline = time.time() + 90
@@ -97,20 +106,70 @@ def main() -> int:
         summary["nodes"] = found
         summary["pids"] = {"head": head.pid, "worker": worker.pid}
         if len(found) == 2:
-            small = ["--set", "num_envs=4", "--set", "ppo.n_steps=64", "--set", "ppo.batch_size=128", "--set", "ppo.n_epochs=1"]
-            summary["steps"]["rllib"] = run("rllib", [
-                sys.executable, "training/train_rllib.py", "--config", "training/configs/hover.toml", "--seed", "0",
-                "--out", str(out / "rllib"), "--address", ADDRESS, "--env-runners", "2", "--timesteps", "768", "--quiet", *small,
-            ], out, 300)
-            summary["steps"]["sweep"] = run("sweep", [
-                sys.executable, "training/tune_sweep.py", str(sweep_file), "--out", str(out / "sweep"), "--storage", str(out / "tune"),
-                "--address", ADDRESS, "--timesteps", "512", "--tasks", "Hover", "--eval-seeds", "1000", "1001", "--quiet",
-            ], out, 300)
+            small = [
+                "--set",
+                "num_envs=4",
+                "--set",
+                "ppo.n_steps=64",
+                "--set",
+                "ppo.batch_size=128",
+                "--set",
+                "ppo.n_epochs=1",
+            ]
+            summary["steps"]["rllib"] = run(
+                "rllib",
+                [
+                    sys.executable,
+                    "training/train_rllib.py",
+                    "--config",
+                    "training/configs/hover.toml",
+                    "--seed",
+                    "0",
+                    "--out",
+                    str(out / "rllib"),
+                    "--address",
+                    ADDRESS,
+                    "--env-runners",
+                    "2",
+                    "--timesteps",
+                    "768",
+                    "--quiet",
+                    *small,
+                ],
+                out,
+                300,
+            )
+            summary["steps"]["sweep"] = run(
+                "sweep",
+                [
+                    sys.executable,
+                    "training/tune_sweep.py",
+                    str(sweep_file),
+                    "--out",
+                    str(out / "sweep"),
+                    "--storage",
+                    str(out / "tune"),
+                    "--address",
+                    ADDRESS,
+                    "--timesteps",
+                    "512",
+                    "--tasks",
+                    "Hover",
+                    "--eval-seeds",
+                    "1000",
+                    "1001",
+                    "--quiet",
+                ],
+                out,
+                300,
+            )
     finally:
         for p in (worker, head):
             if p is not None:
                 stop(p)
-        summary["left_alive"] = {name: alive(p.pid) for name, p in (("head", head), ("worker", worker)) if p is not None}
+        summary["left_alive"] = {
+            name: alive(p.pid) for name, p in (("head", head), ("worker", worker)) if p is not None
+        }
         (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return 0
 

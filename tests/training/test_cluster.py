@@ -24,6 +24,7 @@ pytest.importorskip("stable_baselines3")
 HERE = Path(__file__).resolve().parent
 SWEEP = sweep_file("hover_w{env.w_energy}", '"env.w_energy" = [1.0, 4.0]')
 
+
 def _can_unshare() -> bool:
     if shutil.which("unshare") is None or shutil.which("ip") is None:
         return False
@@ -36,8 +37,12 @@ def cluster(tmp_path_factory):
         pytest.skip("no network namespace here (unshare --net): the cluster must not listen beyond the loopback")
     out = tmp_path_factory.mktemp("cluster")
     (out / "sweep.toml").write_text(SWEEP)
-    r = subprocess.run(["unshare", "--net", "--", sys.executable, str(HERE / "cluster_run.py"), str(out), str(out / "sweep.toml")],
-                       capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        ["unshare", "--net", "--", sys.executable, str(HERE / "cluster_run.py"), str(out), str(out / "sweep.toml")],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads((out / "summary.json").read_text())
     logs = {p.name: p.read_text()[-3000:] for p in out.glob("*.log")}

@@ -32,8 +32,20 @@ def test_a_truncated_checkpoint_stops_the_resume_naming_it(tmp_path, run_train):
     run_train(tmp_path, 1024)
     ckpt = tmp_path / "checkpoints" / "model_1024_steps.zip"
     ckpt.write_bytes(ckpt.read_bytes()[:1000])
-    cmd = [sys.executable, str(ROOT / "training" / "train_ppo.py"), "--config", str(ROOT / "training" / "configs" / "hover.toml"),
-           "--out", str(tmp_path), "--timesteps", "2048", "--num-envs", "4", "--quiet", "--resume"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "training" / "train_ppo.py"),
+        "--config",
+        str(ROOT / "training" / "configs" / "hover.toml"),
+        "--out",
+        str(tmp_path),
+        "--timesteps",
+        "2048",
+        "--num-envs",
+        "4",
+        "--quiet",
+        "--resume",
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and f"cannot resume: {ckpt}: not a readable SB3 model zip" in r.stderr
 
@@ -45,8 +57,20 @@ def test_statistics_for_another_environment_stop_the_resume_naming_them(tmp_path
     doc = json.loads(stats.read_text())  # as if saved for an environment with one observation more
     doc["obs"] = {"mean": doc["obs"]["mean"] + [0.0], "var": doc["obs"]["var"] + [1.0], "count": doc["obs"]["count"]}
     stats.write_text(json.dumps(doc))
-    cmd = [sys.executable, str(ROOT / "training" / "train_ppo.py"), "--config", str(ROOT / "training" / "configs" / "hover.toml"),
-           "--out", str(tmp_path), "--timesteps", "2048", "--num-envs", "4", "--quiet", "--resume"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "training" / "train_ppo.py"),
+        "--config",
+        str(ROOT / "training" / "configs" / "hover.toml"),
+        "--out",
+        str(tmp_path),
+        "--timesteps",
+        "2048",
+        "--num-envs",
+        "4",
+        "--quiet",
+        "--resume",
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and f"cannot resume: {stats}: statistics of observations of shape" in r.stderr
 

@@ -17,8 +17,15 @@ def test_the_published_training_table_is_what_the_script_writes(tmp_path, polici
     # The study (SB3) and SB3 against RLlib (make trainers), whose RLlib logs have SB3's columns.
     out = tmp_path / "learning_curves.png"
     r = subprocess.run(
-        [sys.executable, str(ROOT / "training" / "plot_learning.py"), str(ROOT / "training" / "policies" / policies), "--out", str(out)],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            str(ROOT / "training" / "plot_learning.py"),
+            str(ROOT / "training" / "policies" / policies),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -71,7 +71,9 @@ def test_a_run_trains_checkpoints_and_resumes(run):
     assert json.loads((out / "checkpoint" / train_rllib.PROGRESS).read_text())["timesteps"] == second["timesteps"]
     assert second["wall_time_s"] > first["wall_time_s"] and len(second["env_runner_nodes"]) == 1
     # SB3's log_std_init was applied: the entropy of 5 Gaussians of log-std -1 is 5 x 0.419.
-    assert float(rows_before[0]["train/entropy"]) == pytest.approx(5 * (0.5 * math.log(2 * math.pi * math.e) - 1.0), abs=0.1)
+    assert float(rows_before[0]["train/entropy"]) == pytest.approx(
+        5 * (0.5 * math.log(2 * math.pi * math.e) - 1.0), abs=0.1
+    )
 
 
 def test_a_checkpoint_given_by_a_relative_path_loads(run, monkeypatch):

@@ -28,7 +28,9 @@ def test_the_study_file_is_the_published_study():
     # The overrides the published runs were trained with (training/policies/study/study.json),
     # then one environment thread each.
     published = json.loads((ROOT / "training" / "policies" / "study" / "study.json").read_text())["groups"]
-    assert {g.name: list(g.overrides) for g in sweep.groups} == {n: [*g["overrides"], "env.threads=1"] for n, g in published.items()}
+    assert {g.name: list(g.overrides) for g in sweep.groups} == {
+        n: [*g["overrides"], "env.threads=1"] for n, g in published.items()
+    }
 
 
 @pytest.mark.parametrize(
@@ -38,7 +40,10 @@ def test_the_study_file_is_the_published_study():
         ('seeds = [-1]\n[[group]]\nconfig = "hover.toml"', r"seeds = \[-1\] must be whole numbers >= 0"),
         ('[[group]]\nconfig = "nope.toml"', "group 1: config = 'nope.toml' is not a file"),
         ('env_runners = 2\n[[group]]\nconfig = "hover.toml"', "env_runners = 2 is RLlib's"),
-        ('[[group]]\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = -1', "group 1: env_runners = -1 must be a whole number >= 0"),
+        (
+            '[[group]]\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = -1',
+            "group 1: env_runners = -1 must be a whole number >= 0",
+        ),
         ('[[group]]\nname = "same"\nconfig = "hover.toml"\ngrid = { "env.w_energy" = [1.0, 2.0] }', "repeat"),
         ('[[group]]\nconfig = "hover.toml"\ngrid = { "ppo.n_steps" = ["x"] }', ""),
         ("seeds = [0]", "no \\[\\[group\\]\\]"),
@@ -57,12 +62,17 @@ def test_bad_sweep_files_are_named(tmp_path, text, message):
 
 def test_grid_points_become_named_groups(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('trainer = "rllib"\nenv_runners = 1\noverrides = ["num_envs=4"]\n[[group]]\nconfig = "hover.toml"\n'
-                    'grid = { "env.w_energy" = [0.5, 2.0], "env.actuation" = ["impedance", "scfm"] }\n')
+    path.write_text(
+        'trainer = "rllib"\nenv_runners = 1\noverrides = ["num_envs=4"]\n[[group]]\nconfig = "hover.toml"\n'
+        'grid = { "env.w_energy" = [0.5, 2.0], "env.actuation" = ["impedance", "scfm"] }\n'
+    )
     sweep = tune_sweep.load_sweep(path)
     assert all(g.trainer == "rllib" and g.env_runners == 1 for g in sweep.groups)
     assert [g.name for g in sweep.groups] == [
-        "hover_w_energy0.5_actuationimpedance", "hover_w_energy0.5_actuationscfm", "hover_w_energy2_actuationimpedance", "hover_w_energy2_actuationscfm",
+        "hover_w_energy0.5_actuationimpedance",
+        "hover_w_energy0.5_actuationscfm",
+        "hover_w_energy2_actuationimpedance",
+        "hover_w_energy2_actuationscfm",
     ]
     assert sweep.groups[1].overrides == ("env.w_energy=0.5", 'env.actuation="scfm"', "num_envs=4")
 
@@ -87,8 +97,19 @@ def test_a_sweep_killed_as_tune_registers_a_checkpoint_resumes_without_rerunning
 
     (tmp_path / "two.toml").write_text(SWEEP)
     storage, out = tmp_path / "tune", tmp_path / "pol"
-    cmd = [sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "two.toml"), "--out", str(out),
-           "--storage", str(storage), "--no-evaluate", "--max-concurrent", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "training" / "tune_sweep.py"),
+        str(tmp_path / "two.toml"),
+        "--out",
+        str(out),
+        "--storage",
+        str(storage),
+        "--no-evaluate",
+        "--max-concurrent",
+        "1",
+        "--quiet",
+    ]
     # The sweep SIGKILLs its own process group at the kill point (the seam); this waits for
     # it and for every process of its session (Ray's workers too) to be gone.
     first = tune_kill_points.run_once(cmd, tmp_path / "first.log", KILL, timeout_s=300)
@@ -109,7 +130,9 @@ def test_a_sweep_killed_as_tune_registers_a_checkpoint_resumes_without_rerunning
     assert starts[0] == 256 and starts[-1] == restart + 256 and rows[-1]["timesteps"] == 4096, (starts, restart)
     # One checkpoint a trial is left, the last; the policies and the record are whole.
     for trial in ("hover_512_seed0", LONG):
-        assert [d.name for d in (storage / "two" / trial).glob("checkpoint_*")] == [_results(storage, trial)[-1]["checkpoint_dir_name"]]
+        assert [d.name for d in (storage / "two" / trial).glob("checkpoint_*")] == [
+            _results(storage, trial)[-1]["checkpoint_dir_name"]
+        ]
     for group, total in (("hover_512", 512), ("hover_4096", 4096)):
         meta = json.loads((out / group / "seed0" / "train_meta.json").read_text())
         assert meta["timesteps"] == total and (out / group / "seed0" / "model.zip").exists()
@@ -172,22 +195,47 @@ def test_checkpoints_are_pruned_only_below_the_one_the_state_names(tmp_path):
 def test_a_sweep_trains_with_rllib_too(tmp_path):
     pytest.importorskip("ray")
     pytest.importorskip("stable_baselines3")
-    text = sweep_file("hover_rllib", '"env.w_energy" = [2.0]').replace('trainer = "sb3"', 'trainer = "rllib"\nenv_runners = 1')
+    text = sweep_file("hover_rllib", '"env.w_energy" = [2.0]').replace(
+        'trainer = "sb3"', 'trainer = "rllib"\nenv_runners = 1'
+    )
     (tmp_path / "r.toml").write_text(text)
-    r = subprocess.run([sys.executable, str(ROOT / "training" / "tune_sweep.py"), str(tmp_path / "r.toml"), "--out", str(tmp_path / "pol"),
-                        "--storage", str(tmp_path / "tune"), "--timesteps", "512", "--tasks", "Hover", "--eval-seeds", "1000", "--quiet"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "training" / "tune_sweep.py"),
+            str(tmp_path / "r.toml"),
+            "--out",
+            str(tmp_path / "pol"),
+            "--storage",
+            str(tmp_path / "tune"),
+            "--timesteps",
+            "512",
+            "--tasks",
+            "Hover",
+            "--eval-seeds",
+            "1000",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     policy = tmp_path / "pol" / "hover_rllib" / "seed0"
     meta = json.loads((policy / "train_meta.json").read_text())
     assert meta["trainer"] == "rllib" and meta["env_runners"] == 1 and len(meta["env_runner_nodes"]) == 2
     assert (policy / "checkpoint" / "learner_group").is_dir()
-    assert "| Hover | PPO-MIM w2 (Hover, RLlib) | 1 × 1 |" in (tmp_path / "pol" / "evaluation" / "evaluation.md").read_text()
+    assert (
+        "| Hover | PPO-MIM w2 (Hover, RLlib) | 1 × 1 |"
+        in (tmp_path / "pol" / "evaluation" / "evaluation.md").read_text()
+    )
 
 
 def test_groups_may_have_trainers_of_their_own(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('[[group]]\nname = "a"\nconfig = "hover.toml"\n[[group]]\nname = "b"\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = 2\n')
+    path.write_text(
+        '[[group]]\nname = "a"\nconfig = "hover.toml"\n[[group]]\nname = "b"\nconfig = "hover.toml"\ntrainer = "rllib"\nenv_runners = 2\n'
+    )
     a, b = tune_sweep.load_sweep(path).groups
     assert (a.trainer, a.env_runners, b.trainer, b.env_runners) == ("sb3", 0, "rllib", 2)
 
@@ -198,7 +246,9 @@ def test_a_grid_may_sweep_the_vehicle(tmp_path):
     from flapmav_env.envs.config import ppo_config
 
     path = tmp_path / "s.toml"
-    path.write_text('[[group]]\nname = "rho{env.params.rho}"\nconfig = "hover.toml"\ngrid = { "env.params.rho" = [1.0, 1.2] }\n')
+    path.write_text(
+        '[[group]]\nname = "rho{env.params.rho}"\nconfig = "hover.toml"\ngrid = { "env.params.rho" = [1.0, 1.2] }\n'
+    )
     groups = tune_sweep.load_sweep(path).groups
     assert [g.name for g in groups] == ["rho1", "rho1.2"]
     cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", groups[1].overrides)
