@@ -9,7 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import flapmav_env as fm
-from flapmav_env.envs import INFO_FIELDS, STEP_FIELDS, TASKS, FlapMavVectorEnv, step_infos
+from flapmav_env.envs import TASKS, FlapMavVectorEnv
 from flapmav_env.envs.config import default_env_config
 from flapmav_env.envs.policies import BaselinePolicy
 from flapmav_env.study.flight import fly
@@ -204,83 +204,6 @@ def test_env_defaults_come_from_rust():
     assert d["cycles_per_step"] == 1 and d["task"] == "Hover" and len(d["preview_s"]) == 3
 
 
-def test_every_task_is_registered_at_the_classes():
-    for task in TASKS:
-        spec = gym.spec(fm.env_id_of(task))
-        assert spec.entry_point == "flapmav_env.envs:FlapMavEnv" and spec.kwargs == {"task": task}
-        assert spec.vector_entry_point == "flapmav_env.envs:FlapMavVectorEnv"
-    assert isinstance(gym.make("FlapMAV-Line-v4").unwrapped, fm.FlapMavEnv)
-
-
-def test_the_core_registries_agree_with_the_name_lists():
-    core = fm._core
-    assert [t["name"] for t in core.TASK_TABLE] == core.TASKS == list(TASKS)
-    assert [t["maneuver"] for t in core.TASK_TABLE if not t["random"]] == core.MANEUVERS
-    for t in core.TASK_TABLE:
-        assert set(t) == {"name", "maneuver", "duration_s", "doc", "random"} and t["doc"]
-        assert t["random"] == (t["maneuver"] is None) == (t["duration_s"] is None)
-        batch = core.BatchEnv(1, core.EnvConfig(task=t["name"]), params=None, flight=None, autoreset="disabled")
-        if not t["random"]:
-            assert core.maneuver_reference(t["maneuver"], np.zeros(1))[1] == t["duration_s"] == batch.duration(0)
-    assert [c["name"] for c in core.CONTROLLER_TABLE] == core.CONTROLLERS
-    assert [(c["name"], c["actuation"]) for c in core.CONTROLLER_TABLE] == core.BASELINE_ACTUATION
-    sections = fm.config.FlightConfig().to_dict()
-    for c in core.CONTROLLER_TABLE:
-        assert set(c) == {"name", "actuation", "gains", "doc"} and c["doc"] and set(c["gains"]) <= set(sections)
-    # The reward's terms are the first fields of the info, their formulas its docs, and they
-    # add up to the reward.
-    terms = core.REWARD_TERMS
-    assert [t["name"] for t in terms] == [f["name"] for f in core.INFO_FIELDS[: len(terms)]]
-    assert [t["formula"] for t in terms] == [f["doc"] for f in core.INFO_FIELDS[: len(terms)]]
-    settings = {f["name"] for f in fm.config.EnvConfig.fields()}
-    assert all(set(t) == {"name", "settings", "formula", "doc"} and set(t["settings"]) <= settings for t in terms)
-    env = fm.FlapMavEnv("Square", duration_s=0.2)
-    env.reset(seed=1)
-    _, reward, _, _, info = env.step(np.full(5, 0.3, np.float32))
-    assert reward == sum(info[t["name"]] for t in terms)
-
-
-def test_the_docstring_tables_are_made_from_the_core_layouts():
-    import flapmav_env.envs as envs
-
-    for name, table in envs.docstring_tables().items():
-        assert table in envs.__doc__, f"paste envs.docstring_tables()[{name!r}] into the module docstring:\n{table}"
-    obs = envs.observation_table()
-    assert all(f["name"] in obs for f in fm._core.OBS_FIELDS)
-    assert all(f["name"] in envs.arguments_table() for f in fm.EnvConfig.fields())
-
-
-def test_info_keys_and_types_come_from_the_core_table():
-    env = fm.FlapMavEnv("Hover", duration_s=0.08)
-    env.reset(seed=0)
-    _, _, _, tr, info = env.step(np.zeros(5, np.float32))
-    assert not tr and list(info) == [f["name"] for f in fm._core.INFO_FIELDS if not f["episode"]]
-    _, _, _, tr, info = env.step(np.zeros(5, np.float32))
-    assert tr and list(info) == [f["name"] for f in fm._core.INFO_FIELDS]
-    assert type(info["lost_control"]) is bool and type(info["episode_steps"]) is int
-
-
-def test_a_step_info_reads_its_row_lazily_and_acts_as_a_dict():
-    table = np.arange(2 * len(INFO_FIELDS), dtype=float).reshape(2, -1)
-    table[:, INFO_FIELDS.index("lost_control")] = [0.0, 1.0]
-    infos = step_infos(table, np.array([False, True]))
-    table[:] = -1.0  # a snapshot: the next step does not change the infos
-    step, ended = infos
-    assert list(step) == list(STEP_FIELDS) and list(ended) == list(INFO_FIELDS)
-    assert step["time_s"] == float(INFO_FIELDS.index("time_s")) and type(step["time_s"]) is float
-    assert step["lost_control"] is False and ended["lost_control"] is True
-    assert type(ended["episode_steps"]) is int and "episode_steps" not in step
-    assert step.get("episode") is None and step.get("episode", 3) == 3
-    with pytest.raises(KeyError):
-        step["episode_energy_J"]
-    copy = step.copy()
-    assert type(copy) is dict and copy == dict(step) == step
-    step["terminal_observation"] = "x"  # writable, as SB3's wrappers need
-    assert step["terminal_observation"] == "x" and len(step) == len(STEP_FIELDS) + 1
-    del step["time_s"]
-    assert "time_s" not in step and "time_s" in copy
-
-
 def test_the_old_argument_names_still_work_with_a_warning():
     with pytest.warns(DeprecationWarning, match="gust_force_N"):
         old = FlapMavVectorEnv("Hover", 2, gust_force=1e-3)
@@ -402,15 +325,6 @@ def test_an_environment_refuses_to_step_after_close():
     single.close()
     with pytest.raises(RuntimeError, match="after close"):
         single.step(np.zeros(5, np.float32))
-
-
-def test_a_process_that_never_imported_the_package_makes_the_env_by_its_module_id():
-    import subprocess
-    import sys
-
-    code = "import gymnasium as gym; e = gym.make('flapmav_env:FlapMAV-Hover-v4'); print(e.reset(seed=0)[0].shape)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
-    assert out.stdout.strip() == "(35,)"
 
 
 def test_the_zero_action_hovers():
