@@ -186,3 +186,16 @@ def test_an_old_module_name_still_imports_with_a_warning_naming_the_new_place():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT
     ).stdout.split("\n")
     assert out[0] == "flapmav_env.sb3 is now flapmav_env.envs.sb3; import it from there" and out[1] == "True", out
+
+
+@pytest.mark.parametrize("root", ["flapmav_env", "training", "tests"])
+def test_nothing_in_the_repository_imports_a_moved_module_by_its_old_name(root):
+    from flapmav_env import MOVED_MODULES
+
+    old = [
+        f"{path.relative_to(ROOT)}:{line}: {target}"
+        for path in sorted((ROOT / root).rglob("*.py"))
+        for line, target, names in _imports(path)
+        if target in MOVED_MODULES or any(f"{target}.{n}" in MOVED_MODULES for n in names)
+    ]
+    assert not old, "old module names:\n" + "\n".join(old)

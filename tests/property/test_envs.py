@@ -22,7 +22,7 @@ from flapmav_env.envs.config import EnvConfig, Params
 from .conftest import counted
 from .strategies import NASTY_FLOATS, assert_finite, attempt, floats, hostile, wrong_types
 
-# FlapMAV-Remote-v0 needs a server (tests/test_remote.py); every other FlapMAV id is here.
+# FlapMAV-Remote-v0 needs a server (tests/serving/test_remote.py); every other FlapMAV id is here.
 IDS = sorted(i for i in gym.registry if i.startswith("FlapMAV-") and i != REMOTE_ID)
 ENV_FIELDS = [f["name"] for f in EnvConfig.fields() if f["name"] != "task"]
 PARAM_FIELDS = [f["name"] for f in Params.fields()]

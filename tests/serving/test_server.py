@@ -1,6 +1,6 @@
 """flapmav_env.serving.server: worlds, the sequence, malformed requests, isolation between clients,
 disconnects, idle time, limits and security. DeepMind's compliance suite is
-tests/test_server_compliance.py; the Gymnasium clients are tests/test_remote.py.
+tests/serving/test_server_compliance.py; the Gymnasium clients are tests/serving/test_remote.py.
 
 Every server here listens on 127.0.0.1 and is stopped by the test that started it.
 Needs the ``server`` extra; `make test` installs it."""
