@@ -45,13 +45,8 @@ from .envs.registry import ENV_VERSION, env_id_of, register_envs
 
 register_envs()
 
-#: The names this package gives from its layers, loaded on first use.
-_LAZY = {
-    "EnvConfig": "flapmav_env.envs.config",
-    "FlightConfig": "flapmav_env.envs.config",
-    "FlapMavEnv": "flapmav_env.envs.flapmav",
-    "FlapMavVectorEnv": "flapmav_env.envs.flapmav",
-}
+#: The names this package gives from ``flapmav_env.envs``, loaded on first use there.
+_LAZY = ("EnvConfig", "FlightConfig", "FlapMavEnv", "FlapMavVectorEnv")
 
 #: The modules that moved into the layers' folders: their old names still import, with a
 #: DeprecationWarning that names the new place.
@@ -78,7 +73,7 @@ MOVED_MODULES = {
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
+        value = getattr(importlib.import_module(f"{__name__}.envs"), name)
         globals()[name] = value
         return value
     if f"{__name__}.{name}" in MOVED_MODULES:  # an old module, as an attribute

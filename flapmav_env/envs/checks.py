@@ -11,8 +11,7 @@ wherever it is given.
 from __future__ import annotations
 
 import threading
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from typing import Any, cast
 
 import gymnasium as gym
@@ -174,20 +173,25 @@ class OneThread:
     """One reset or step at a time on an environment. The core releases the GIL while it
     steps, so a second thread's call would interleave with the first on the same arrays:
     it raises ``RuntimeError`` instead (each thread needs its own environment). The same
-    thread may enter again (``step`` calls ``step_arrays``)."""
+    thread may enter again (``step`` calls ``step_arrays``).
+
+    ``with guard("step"):`` takes the lock when called and releases it on leaving the
+    block; no object is made per call (it sits on the stepping path)."""
 
     def __init__(self, env: Any):
         self._name = type(env).__name__
         self._lock = threading.RLock()
 
-    @contextmanager
-    def __call__(self, method: str) -> Iterator[None]:
+    def __call__(self, method: str) -> OneThread:
         if not self._lock.acquire(blocking=False):
             raise RuntimeError(
                 f"{self._name} is in use by another thread: {method}() was called while another thread "
                 "is resetting or stepping it; use one environment per thread"
             )
-        try:
-            yield
-        finally:
-            self._lock.release()
+        return self
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        self._lock.release()

@@ -74,9 +74,11 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..envs import policies
 from ..envs.config import FlightConfig, Params, default_flight_config, flight_config, rst_table  # noqa: F401 (default_flight_config: its old home)
 
-CONTROLLERS: tuple[str, ...] = tuple(_core.CONTROLLERS)
+#: The baseline controllers (the core's controller table), as the policies name them.
+CONTROLLERS: tuple[str, ...] = policies.CONTROLLERS
 MANEUVERS: tuple[str, ...] = tuple(_core.MANEUVERS)
 HISTORY_COLUMNS: tuple[str, ...] = tuple(c["name"] for c in _core.LOG_COLUMNS)
 
