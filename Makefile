@@ -53,7 +53,7 @@ build-all: venv  ## The same with make test's lock: every extra (test, train wit
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
 lock: venv  ## Refresh the locks to today's newest releases (then rerun the results and commit both together)
-	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server \
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server --extra jax \
 	  $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_TEST)
 	$(UV) pip compile pyproject.toml requirements/build.in -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_DEMO)
 	echo uv | $(UV) pip compile - -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_UV)
@@ -131,7 +131,7 @@ test-python:
 # their tolerance (tests/published.py).
 test-latest: venv  ## Run pytest on the newest releases of every dependency (no lock, no Ray) in .venv-latest
 	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
-	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server \
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server --extra jax \
 	  --upgrade --quiet --python $(LATEST)/bin/python -o $(LATEST)/requirements.txt
 	$(UV) pip sync --quiet --python $(LATEST)/bin/python $(LATEST)/requirements.txt
 	VIRTUAL_ENV=$(abspath $(LATEST)) $(LATEST)/bin/maturin develop --release --quiet --uv

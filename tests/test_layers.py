@@ -25,9 +25,10 @@ ALLOWED: dict[str, set[str]] = {
     "envs": {"_core"},
     "serving": {"_core", "envs"},
     "study": {"_core", "envs"},
-    "benchmark": {"_core", "envs", "serving", "study"},
-    "plots": {"_core", "envs", "study", "benchmark"},
-    "cli": {"_core", "envs", "serving", "study", "benchmark", "plots", "flapmav_env"},
+    "learn": {"_core", "envs", "study"},
+    "benchmark": {"_core", "envs", "serving", "study", "learn"},
+    "plots": {"_core", "envs", "study", "learn", "benchmark"},
+    "cli": {"_core", "envs", "serving", "study", "learn", "benchmark", "plots", "flapmav_env"},
 }
 
 

@@ -3,7 +3,7 @@ as training/train_ppo.py.
 
     python training/train_rllib.py --config training/configs/hover.toml --seed 0 --out training/runs/hover_rllib
 
-- The config (training/configs/*.toml, :func:`flapmav_env.envs.config.ppo_config`) is turned into
+- The config (training/configs/*.toml, :func:`flapmav_env.learn.config.train_config`) is turned into
   RLlib's ``PPOConfig`` by :func:`flapmav_env.envs.rllib.algorithm_config`: the same environment,
   the same network, SB3's hyperparameters under RLlib's names, SB3's observation and reward
   normalisation. ``--timesteps``, ``--num-envs`` and ``--set key=value`` override it.

@@ -68,7 +68,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flapmav_env.envs.config import ppo_config
+from flapmav_env.learn.config import train_config
 
 HERE = Path(__file__).resolve().parent
 TRAINERS = ("sb3", "rllib")
@@ -157,7 +157,7 @@ def load_sweep(path: Path) -> Sweep:
     if len(set(names)) < len(names):
         raise ValueError(f"{path}: group names {names} repeat: give each [[group]] a name template with its grid keys")
     for g in groups:
-        ppo_config(HERE / "configs" / g.config, g.overrides)  # every override is a valid config
+        train_config(HERE / "configs" / g.config, g.overrides)  # every override is a valid config
     return Sweep(seeds, tuple(groups))
 
 
@@ -477,7 +477,7 @@ def trial(settings: dict[str, Any]) -> None:
 
     settings = _unwrap(settings)
     group = Group(**settings["group"])
-    cfg = ppo_config(HERE / "configs" / group.config, group.overrides)
+    cfg = train_config(HERE / "configs" / group.config, group.overrides)
     if settings.get("timesteps"):
         cfg["total_timesteps"] = settings["timesteps"]
     run = Path(tempfile.mkdtemp(prefix="flapmav-trial-"))

@@ -21,7 +21,7 @@ PPO_COLUMNS = ("env_id", "num_envs", "n_steps", "steps", "wall_s", "steps_per_s"
 
 
 def profile(cfg: dict[str, Any], num_envs: int, rollouts: int = 3, seed: int = 0) -> dict[str, Any]:
-    """PPO on ``cfg`` (see :func:`flapmav_env.envs.config.ppo_config`) with ``num_envs``
+    """PPO on ``cfg`` (see :func:`flapmav_env.learn.config.train_config`) with ``num_envs``
     environments for ``rollouts`` rollouts: steps per second and the environment's share."""
     import torch
     from stable_baselines3 import PPO

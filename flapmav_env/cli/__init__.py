@@ -9,6 +9,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
 - ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
+- ``flapmav train``: train a policy from a training config, with time-to-MIM (:mod:`.train`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 - ``flapmav sysid``: system identification of the wing around hover (:mod:`.sysid`).
@@ -46,6 +47,7 @@ from .sweep import cmd_sweep
 from .sysid import add_parser as add_sysid_parser
 from .thesis import cmd_thesis
 from .throughput import cmd_bench_scale, cmd_bench_throughput
+from .train import add_parser as add_train_parser
 
 __all__ = ["CliError", "build_parser", "main"]
 
@@ -310,6 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="timed iterations per case, after one warm-up (default 3)",
     )
 
+    add_train_parser(add)
     ev = add(
         "evaluate",
         cmd_evaluate,

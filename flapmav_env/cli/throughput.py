@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..benchmark import ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
-from ..envs.config import ppo_config
+from ..learn.config import train_config
 from ..plots.throughput import plot_throughput
 from ..study.tables import write_csv, write_versions
 from .common import CliError
@@ -36,7 +36,7 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         if not sb3_available():
             raise CliError("--ppo-config needs the train extra (pip install -e .[train])")
         try:
-            cfg = ppo_config(args.ppo_config)
+            cfg = train_config(args.ppo_config)
         except (OSError, ValueError) as e:
             raise CliError(f"--ppo-config = {args.ppo_config!r}: {e}") from None
         if any(n < 1 for n in args.ppo_envs):
@@ -65,7 +65,7 @@ def cmd_bench_scale(args: argparse.Namespace) -> None:
     except ImportError:
         raise CliError("bench-scale needs the scale extra (pip install -e .[train,scale])") from None
     try:
-        cfg = ppo_config(args.ppo_config)
+        cfg = train_config(args.ppo_config)
     except (OSError, ValueError) as e:
         raise CliError(f"--ppo-config = {str(args.ppo_config)!r}: {e}") from None
     out = Path(args.out)

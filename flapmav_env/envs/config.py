@@ -1,7 +1,7 @@
 """The configs: the model's :class:`Params`, an environment's :class:`EnvConfig` and a
 flight's :class:`FlightConfig` (gains and limits), all defined in the Rust core with their
-defaults, units and ranges, and the docs tables made from their field tables; and the
-PPO training configs (:func:`ppo_config`), which are the training scripts' own.
+defaults, units and ranges, and the docs tables made from their field tables. (The
+training configs are :mod:`flapmav_env.learn.config`'s.)
 
 Python repeats none of it: ``Params.fields()`` and ``EnvConfig.fields()`` are the core's
 tables.
@@ -9,9 +9,7 @@ tables.
 
 from __future__ import annotations
 
-import json
 import textwrap
-import tomllib
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -28,7 +26,6 @@ __all__ = [
     "default_flight_config",
     "env_config",
     "flight_config",
-    "ppo_config",
     "rst_table",
 ]
 
@@ -132,73 +129,3 @@ def rst_table(header: Sequence[str], rows: Sequence[Sequence[str]], wrap: int | 
 
     rule = "  ".join("=" * w for w in widths)
     return "\n".join([rule, line(header), rule, *map(line, lines), rule])
-
-
-#: What a PPO config (``training/configs/*.toml``) holds where it says nothing.
-PPO_DEFAULTS: dict[str, Any] = {
-    "total_timesteps": 1_000_000,
-    "num_envs": 16,
-    "checkpoint_every": 100_000,
-    "env": {},
-    "ppo": {},
-    "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
-}
-
-
-def ppo_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
-    """A PPO config: the TOML file over ``PPO_DEFAULTS``, then ``section.key=value``
-    overrides (TOML values). It must name ``env_id``. Read by ``training/train_ppo.py`` and
-    by the PPO profile of ``flapmav bench-throughput``."""
-    path = Path(path)
-    cfg: dict[str, Any] = json.loads(json.dumps(PPO_DEFAULTS))
-    try:
-        loaded = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:  # both ValueErrors; say which file
-        raise ValueError(f"{path}: {' '.join(str(e).split())}") from None
-    for key, value in loaded.items():
-        _check_ppo_key(key, str(path))
-        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
-            cfg[key].update(value)
-        else:
-            cfg[key] = value
-    for item in overrides:
-        if not isinstance(item, str) or "=" not in item:
-            raise ValueError(f"--set {item!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
-        key, raw = item.split("=", 1)
-        try:
-            value = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError as e:
-            raise ValueError(f"--set {item!r}: the value is not a TOML value ({' '.join(str(e).split())})") from None
-        *sections, leaf = key.split(".")
-        if not all((*sections, leaf)):
-            raise ValueError(f"--set {item!r}: the key {key!r} has an empty part; expected e.g. ppo.learning_rate=1e-4")
-        _check_ppo_key(sections[0] if sections else leaf, f"--set {item!r}")
-        node = cfg
-        for depth, section in enumerate(sections):
-            node = node.setdefault(section, {})
-            if not isinstance(node, dict):
-                raise ValueError(f"--set {item!r}: {'.'.join(sections[: depth + 1])} is {short(node)}, not a table")
-        node[leaf] = value
-    if "env_id" not in cfg:
-        raise ValueError(f'{path}: the config must name env_id (e.g. env_id = "FlapMAV-Hover-v4")')
-    for key, value in cfg.items():
-        if key in PPO_DEFAULTS and isinstance(PPO_DEFAULTS[key], dict):
-            if not isinstance(value, dict):
-                raise ValueError(f"{path}: {key} = {short(value)} must be a table ([{key}])")
-        elif key == "env_id":
-            if not isinstance(value, str):
-                raise ValueError(f'{path}: env_id = {short(value)} must be a string (e.g. "FlapMAV-Hover-v4")')
-        else:
-            low = 0 if key == "total_timesteps" else 1
-            if not isinstance(value, int) or isinstance(value, bool) or value < low:
-                raise ValueError(f"{path}: {key} = {short(value)} is outside the allowed range: whole numbers >= {low}")
-    return cfg
-
-
-#: The keys of a PPO config.
-PPO_KEYS: tuple[str, ...] = ("env_id", *PPO_DEFAULTS)
-
-
-def _check_ppo_key(key: str, where: str) -> None:
-    if key not in PPO_KEYS:
-        raise ValueError(f"{where}: unknown key {key!r}; a PPO config's keys are {', '.join(PPO_KEYS)}")

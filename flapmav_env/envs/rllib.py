@@ -216,7 +216,7 @@ def sb3_normalize_defaults() -> dict[str, Any]:
 
 
 def algorithm_config(cfg: Mapping[str, Any], seed: int, num_env_runners: int = 0) -> Any:
-    """RLlib's ``PPOConfig`` for a PPO config (:func:`flapmav_env.envs.config.ppo_config`).
+    """RLlib's ``PPOConfig`` for a PPO config (:func:`flapmav_env.learn.config.train_config`).
 
     - The ``num_envs`` vehicles are split evenly over the env runners (the local one when
       ``num_env_runners`` is 0); one iteration collects ``n_steps`` steps of each, as an SB3

@@ -5,12 +5,12 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from flapmav_env.benchmark.ppo_profile import PPO_COLUMNS, markdown, profile  # noqa: E402
-from flapmav_env.envs.config import PPO_DEFAULTS  # noqa: E402
+from flapmav_env.learn.config import TRAIN_DEFAULTS  # noqa: E402
 
 
 def test_profile_times_ppo_and_its_environment_and_keeps_the_rollout_size():
     cfg = {
-        **PPO_DEFAULTS,
+        **TRAIN_DEFAULTS,
         "env_id": "FlapMAV-Hover-v4",
         "num_envs": 2,
         "env": {"duration_s": 0.2},

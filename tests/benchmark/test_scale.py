@@ -11,14 +11,14 @@ pytest.importorskip("stable_baselines3")
 
 from flapmav_env.benchmark import scale  # noqa: E402
 from flapmav_env.cli import main  # noqa: E402
-from flapmav_env.envs.config import ppo_config  # noqa: E402
+from flapmav_env.learn.config import train_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["num_envs=4", "ppo.n_steps=64", "ppo.batch_size=128", "ppo.n_epochs=1"]
 
 
 def test_both_trainers_are_measured_and_tabled():
-    cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", SMALL)
+    cfg = train_config(ROOT / "training" / "configs" / "hover.toml", SMALL)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         rows = [scale.rllib(cfg, 1, iterations=2)]

@@ -32,7 +32,8 @@ from gymnasium.vector import AutoresetMode
 import flapmav_env  # noqa: F401  (registers the environments)
 from flapmav_env import _core
 from flapmav_env.envs import TASKS, FlapMavVectorEnv, env_id_of, task_of
-from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, ppo_config
+from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config
+from flapmav_env.learn.config import train_config
 
 
 class Crash(AssertionError):
@@ -156,7 +157,7 @@ def _make_params(fdp: atheris.FuzzedDataProvider, fields: int = 6) -> Params | N
 
 def config_toml(data: bytes) -> None:
     """The TOML configs: a vehicle (``Params.from_file``), a flight config
-    (``FlightConfig.from_file``) and a PPO training config (``ppo_config``), whose
+    (``FlightConfig.from_file``) and a PPO training config (``train_config``), whose
     ``env_id``, ``[env]`` and ``[env.params]`` then build an environment, as
     ``training/train_ppo.py`` does (with one vehicle, stepped once)."""
     path = _file("config.toml", data)
@@ -165,7 +166,7 @@ def config_toml(data: bytes) -> None:
     with refused_cleanly():
         finite("FlightConfig.from_file", FlightConfig.from_file(path).to_dict())
     with refused_cleanly():
-        cfg = ppo_config(path)
+        cfg = train_config(path)
         env_kwargs = cfg["env"]
         if not isinstance(env_kwargs, dict):
             raise TypeError(f"env = {env_kwargs!r} must be a table")

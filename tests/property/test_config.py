@@ -1,7 +1,7 @@
 """Property tests of the configs (flapmav_env.envs.config): every field of Params, EnvConfig and
 FlightConfig (read from the classes, so that a new field is covered without a change
 here) with hostile values, and the config files (TOML and JSON, for Params.from_file,
-FlightConfig.from_file, ppo_config): unknown keys, wrong types, truncated bytes."""
+FlightConfig.from_file, train_config): unknown keys, wrong types, truncated bytes."""
 
 from __future__ import annotations
 
@@ -15,7 +15,8 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from flapmav_env import _core
-from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, flight_config, ppo_config
+from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, flight_config
+from flapmav_env.learn.config import train_config
 
 from .conftest import counted
 from .strategies import assert_finite, attempt, hostile, same_value
@@ -189,7 +190,7 @@ LOADERS = {
     "Params.from_file.json": (Params.from_file, "p.json", _params_json),
     "FlightConfig.from_file": (FlightConfig.from_file, "flight.toml", lambda: FLIGHT_TOML),
     "flight_config": (flight_config, "flight.toml", lambda: FLIGHT_TOML),
-    "ppo_config": (ppo_config, "ppo.toml", lambda: HOVER_TOML),
+    "train_config": (train_config, "ppo.toml", lambda: HOVER_TOML),
 }
 LOADERS["maneuver_reference"] = (
     lambda p: _core.maneuver_reference(str(p), np.zeros(1)),
@@ -201,8 +202,8 @@ CORE_TOML = {"Params.from_file.toml", "FlightConfig.from_file", "maneuver_refere
 
 
 @given(loader=st.sampled_from(sorted(set(LOADERS) - CORE_TOML)), cut=st.floats(0, 1), junk=st.binary(max_size=12))
-@example(loader="ppo_config", cut=0.5, junk=b"")
-@example(loader="ppo_config", cut=1.0, junk=b"\xff\xfe")
+@example(loader="train_config", cut=0.5, junk=b"")
+@example(loader="train_config", cut=1.0, junk=b"\xff\xfe")
 @example(loader="flight_config", cut=0.31, junk=b"")
 @counted("config.files")
 def test_truncated_config_files(tmp_path_factory, loader, cut, junk):
@@ -304,7 +305,7 @@ def test_ppo_config_keys_types_and_overrides(tmp_path_factory, key, value, overr
     text += "".join(f"{k} = {_toml_value(v)}\n" for k, v in base.items() if isinstance(v, dict))
     path = tmp_path_factory.mktemp("cfg") / "ppo.toml"
     path.write_text(text)
-    ok, cfg = attempt(ppo_config, path, [] if override is None else [override])
+    ok, cfg = attempt(train_config, path, [] if override is None else [override])
     if not ok:
         return
     assert set(cfg) <= {"env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"}, (

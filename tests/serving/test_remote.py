@@ -269,11 +269,11 @@ def test_rllib_trains_through_the_remote_vector_env(server):
     import ray
 
     from flapmav_env.envs import rllib
-    from flapmav_env.envs.config import ppo_config
+    from flapmav_env.learn.config import train_config
     from tests.training.small import OVERRIDES
 
     remote = [f"env_id={REMOTE_ID!r}", f"env.address={server.address!r}", f"env.task={HOVER!r}"]
-    cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", [*OVERRIDES, *remote])
+    cfg = train_config(ROOT / "training" / "configs" / "hover.toml", [*OVERRIDES, *remote])
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
         algo = rllib.build_algorithm(cfg, seed=0)  # training/train_rllib.py's own path

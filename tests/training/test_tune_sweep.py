@@ -243,7 +243,7 @@ def test_groups_may_have_trainers_of_their_own(tmp_path):
 def test_a_grid_may_sweep_the_vehicle(tmp_path):
     # Vehicle parameters are config keys too ([env.params]): each run flies its own vehicle.
     from flapmav_env import FlapMavVectorEnv
-    from flapmav_env.envs.config import ppo_config
+    from flapmav_env.learn.config import train_config
 
     path = tmp_path / "s.toml"
     path.write_text(
@@ -251,6 +251,6 @@ def test_a_grid_may_sweep_the_vehicle(tmp_path):
     )
     groups = tune_sweep.load_sweep(path).groups
     assert [g.name for g in groups] == ["rho1", "rho1.2"]
-    cfg = ppo_config(ROOT / "training" / "configs" / "hover.toml", groups[1].overrides)
+    cfg = train_config(ROOT / "training" / "configs" / "hover.toml", groups[1].overrides)
     assert cfg["env"]["params"] == {"rho": 1.2}
     assert FlapMavVectorEnv("Hover", 1, **cfg["env"]).reset(seed=0)[0].shape == (1, 35)

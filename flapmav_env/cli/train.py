@@ -1,0 +1,82 @@
+"""``flapmav train``: a training run from a training config (:mod:`flapmav_env.learn.train`),
+with any learner of :data:`flapmav_env.learn.learners.LEARNERS` but RLlib's: checkpoints,
+``--resume``, evaluations against MIM (time-to-MIM) and a progress bar. Needs the ``train``
+extra (and ``jax`` for the SBX learners)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+from .common import CliError
+
+#: The learners this command runs (RLlib's PPO trains with training/train_rllib.py).
+ALGOS = ("ppo", "sac", "td3", "sbx-ppo", "sbx-sac", "sbx-td3")
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    from ..learn.config import train_config
+    from ..learn.learners import LEARNERS
+    from ..learn.train import train
+
+    overrides = list(args.set)
+    if args.algo is not None:
+        overrides.append(f'algo="{args.algo}"')
+    if args.timesteps is not None:
+        overrides.append(f"total_timesteps={args.timesteps}")
+    if args.num_envs is not None:
+        overrides.append(f"num_envs={args.num_envs}")
+    if args.eval_every is not None:
+        overrides.append(f"eval.every_steps={args.eval_every}")
+    if args.stop_at_mim:
+        overrides.append("eval.stop_at_mim=true")
+    try:
+        cfg = train_config(args.config, overrides)
+    except (OSError, ValueError) as e:
+        raise CliError(f"--config = {str(args.config)!r}: {e}") from None
+    if cfg["algo"] not in ALGOS:
+        raise CliError(f"algo = {cfg['algo']!r}: flapmav train runs {', '.join(ALGOS)}")
+    try:
+        LEARNERS[cfg["algo"]].load()
+    except ImportError as e:
+        raise CliError(str(e)) from None
+    meta = train(cfg, args.seed, Path(args.out), resume=args.resume, progress=not args.quiet)
+    line = f"trained {meta['algo']} for {meta['timesteps']:,} steps in {meta['wall_time_s']:.1f} s"
+    if "time_to_mim" in meta:
+        t = meta["time_to_mim"]
+        if t["reached"]:
+            line += f"; reached MIM's level on {t['task']} at {t['steps']:,} steps, {t['wall_s']:.1f} s after the start"
+        else:
+            line += f"; did not reach MIM's level on {t['task']}"
+    print(line)
+    print(
+        f"wrote {args.out}/model.zip, vecnormalize.json, train_meta.json"
+        + (", evaluations.csv" if "time_to_mim" in meta else "")
+    )
+
+
+def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
+    p = add(
+        "train",
+        cmd_train,
+        "Train a policy (SB3's PPO, SAC or TD3, or SBX's) from a training config, with checkpoints, resume and evaluations against MIM.",
+        config=False,
+    )
+    p.add_argument(
+        "--config", type=Path, required=True, metavar="FILE", help="a training config (training/configs/*.toml)"
+    )
+    p.add_argument("--algo", choices=ALGOS, help="the learner (default: the config's algo, else ppo)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the environments, the learner and torch (default 0)")
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="DIR", help="output folder (logs, checkpoints, the policy)"
+    )
+    p.add_argument("--timesteps", type=int, metavar="N", help="override total_timesteps")
+    p.add_argument("--num-envs", type=int, metavar="N", help="override num_envs")
+    p.add_argument("--eval-every", type=int, metavar="STEPS", help="override eval.every_steps (0: no evaluations)")
+    p.add_argument("--stop-at-mim", action="store_true", help="stop at the first evaluation that reaches MIM's level")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256"
+    )
+    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
