@@ -27,6 +27,8 @@ def cmd_train(args: argparse.Namespace) -> None:
         overrides.append(f"total_timesteps={args.timesteps}")
     if args.num_envs is not None:
         overrides.append(f"num_envs={args.num_envs}")
+    if args.max_wall_s is not None:
+        overrides.append(f"max_wall_s={args.max_wall_s}")
     if args.eval_every is not None:
         overrides.append(f"eval.every_steps={args.eval_every}")
     if args.stop_at_mim:
@@ -73,6 +75,9 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
     )
     p.add_argument("--timesteps", type=int, metavar="N", help="override total_timesteps")
     p.add_argument("--num-envs", type=int, metavar="N", help="override num_envs")
+    p.add_argument(
+        "--max-wall-s", type=int, metavar="S", help="override max_wall_s: stop (and save) S seconds after the start"
+    )
     p.add_argument("--eval-every", type=int, metavar="STEPS", help="override eval.every_steps (0: no evaluations)")
     p.add_argument("--stop-at-mim", action="store_true", help="stop at the first evaluation that reaches MIM's level")
     p.add_argument(

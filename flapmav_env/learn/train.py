@@ -43,6 +43,7 @@ import os
 import platform
 import re
 import time
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -64,11 +65,42 @@ __all__ = ["hardware", "latest_checkpoint", "progress_rows", "train", "versions"
 POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params")
 
 
+def _timed(venv: Any) -> Any:
+    """``venv`` with a clock (``.seconds``) of the time spent in it (reset and stepping)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class Timed(VecEnvWrapper):
+        def __init__(self, venv: Any):
+            super().__init__(venv)
+            self.seconds = 0.0
+
+        def reset(self) -> Any:
+            t0 = time.perf_counter()
+            out = self.venv.reset()
+            self.seconds += time.perf_counter() - t0
+            return out
+
+        def step_async(self, actions: Any) -> None:
+            t0 = time.perf_counter()
+            self.venv.step_async(actions)
+            self.seconds += time.perf_counter() - t0
+
+        def step_wait(self) -> Any:
+            t0 = time.perf_counter()
+            out = self.venv.step_wait()
+            self.seconds += time.perf_counter() - t0
+            return out
+
+    return Timed(venv)
+
+
 def make_env(cfg: dict[str, Any], seed: int, stats: Path | None = None) -> Any:
-    """The training environments of ``cfg``, normalised (from ``stats`` when resuming)."""
+    """The training environments of ``cfg``, normalised (from ``stats`` when resuming);
+    the wrapper under ``VecNormalize`` (``.venv``) clocks the time spent in the
+    environments (the SB3 adapter and ``VecMonitor``: ``.venv.seconds``)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    venv = VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"]))
+    venv = _timed(VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"])))
     venv.seed(seed)
     if stats is not None:
         return normalizer(stats, venv)
@@ -159,7 +191,7 @@ def load_buffer(model: Any, path: Path) -> None:
                     raise ValueError(f"{path}: its {k} has shape {got}, the learner's buffer {getattr(buf, k).shape}")
                 getattr(buf, k)[...] = saved[k]
             buf.pos, buf.full = int(saved["pos"]), bool(saved["full"])
-    except (OSError, KeyError, EOFError) as e:
+    except (OSError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise ValueError(f"{path}: not a readable replay buffer ({e}); truncated or corrupted?") from None
 
 
@@ -303,6 +335,8 @@ def train(
             if self.next_eval is not None and steps >= self.next_eval:
                 self.next_eval = (steps // ev_cfg["every_steps"] + 1) * ev_cfg["every_steps"]
                 self._evaluate()
+            if cfg.get("max_wall_s", 0) and time.time() - PROCESS_START >= cfg["max_wall_s"]:
+                self.stop = True
             return not self.stop
 
         def _on_training_end(self) -> None:
@@ -316,7 +350,8 @@ def train(
 
     remaining = max(0, cfg["total_timesteps"] - done)
     model.learn(remaining, callback=CallbackList([Progress()]), reset_num_timesteps=start is None)
-    wall = time.time() - t0 + previous.get("wall_time_s", 0.0)
+    learn_s = time.time() - t0
+    wall = learn_s + previous.get("wall_time_s", 0.0)
     model.save(str(out / "model.zip"))
     save_stats(env, out / "vecnormalize.json")
     if before:
@@ -329,6 +364,11 @@ def train(
         "timesteps": int(model.num_timesteps),
         "wall_time_s": wall,
         "process_s": time.time() - PROCESS_START,
+        # This process's: its training time (learn), and in it the environments' and the
+        # evaluations' (the learner's is the rest).
+        "learn_s": learn_s,
+        "env_s": float(env.venv.seconds),
+        "eval_s": evaluator.eval_s if evaluator is not None else 0.0,
         "hardware": hardware(),
         "versions": versions(row),
         "config": cfg,

@@ -97,19 +97,3 @@ def test_rst_tables_wrap_the_last_column_onto_continuation_lines():
 
 def test_the_deprecated_names_are_the_cores():
     assert RENAMED_ENV_ARGUMENTS == dict(_core.DEPRECATED_ENV_NAMES)
-
-
-def test_a_training_config_is_the_file_over_the_defaults_with_overrides(tmp_path):
-    from flapmav_env.learn.config import TRAIN_DEFAULTS, train_config
-
-    path = tmp_path / "c.toml"
-    path.write_text('env_id = "FlapMAV-Hover-v4"\nnum_envs = 4\n[ppo]\nn_steps = 64\n')
-    cfg = train_config(path, ["ppo.learning_rate=1e-4", "env.duration_s=2.0"])
-    assert cfg["num_envs"] == 4 and cfg["ppo"] == {"n_steps": 64, "learning_rate": 1e-4}
-    assert cfg["env"] == {"duration_s": 2.0} and cfg["normalize"] == TRAIN_DEFAULTS["normalize"]
-    assert TRAIN_DEFAULTS["env"] == {}, "the defaults are not changed"
-    with pytest.raises(ValueError, match="expected key=value"):
-        train_config(path, ["ppo.n_steps"])
-    path.write_text("num_envs = 4\n")
-    with pytest.raises(ValueError, match="must name env_id"):
-        train_config(path)

@@ -1,0 +1,113 @@
+"""flapmav_env.learn.train: short runs of every learner of SB3's interface, checkpoints,
+resuming (the replay buffer too), evaluations and stopping at MIM's level.
+
+These need the ``train`` extra (and ``jax`` for SBX); `make test` installs both."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from flapmav_env.learn import evaluation  # noqa: E402
+from flapmav_env.learn.config import train_config  # noqa: E402
+from flapmav_env.learn.learners import LEARNERS  # noqa: E402
+from flapmav_env.learn.train import latest_checkpoint, load_buffer, save_buffer, train  # noqa: E402
+
+SMALL = {
+    "ppo": ["ppo.n_steps=32", "ppo.batch_size=64", "ppo.n_epochs=1"],
+    "sac": ["sac.learning_starts=64", "sac.batch_size=32"],
+    "td3": ["td3.learning_starts=64", "td3.batch_size=32", "td3.action_noise=0.1"],
+    "sbx-ppo": ["sbx-ppo.n_steps=32", "sbx-ppo.batch_size=64", "sbx-ppo.n_epochs=1"],
+    "sbx-sac": ["sbx-sac.learning_starts=64", "sbx-sac.batch_size=32"],
+    "sbx-td3": ["sbx-td3.learning_starts=64", "sbx-td3.batch_size=32"],
+}
+
+
+def config(tmp_path, algo, steps=256, extra=()):
+    path = tmp_path / "c.toml"
+    path.write_text('env_id = "FlapMAV-Hover-v4"\nnum_envs = 4\n[env]\nduration_s = 1.0\n')
+    return train_config(
+        path,
+        [f'algo="{algo}"', f"total_timesteps={steps}", "checkpoint_every=128", *SMALL[algo], *extra],
+    )
+
+
+def test_the_table_and_the_small_configs_agree():
+    assert set(SMALL) == {name for name in LEARNERS if name != "rllib-ppo"}
+
+
+@pytest.mark.parametrize("algo", list(SMALL))
+def test_every_learner_trains_checkpoints_evaluates_and_resumes(tmp_path, algo):
+    if LEARNERS[algo].module == "sbx":
+        pytest.importorskip("sbx")
+    cfg = config(tmp_path, algo, extra=["eval.every_steps=128", "eval.seeds=[7]"])
+    out = tmp_path / "run"
+    meta = train(cfg, 1, out, progress=False)
+    assert meta["timesteps"] == 256 and meta["algo"] == algo
+    assert 0 < meta["env_s"] < meta["learn_s"] <= meta["process_s"] and meta["eval_s"] > 0
+    ttm = meta["time_to_mim"]
+    assert ttm["task"] == "Hover" and ttm["seeds"] == [7] and not ttm["reached"] and ttm["wall_s"] is None
+    lines = (out / "evaluations.csv").read_text().splitlines()
+    assert lines[0].split(",") == list(evaluation.CURVE_COLUMNS) and [r.split(",")[0] for r in lines[1:]] == [
+        "128",
+        "256",
+    ]
+    model, stats = latest_checkpoint(out)
+    assert model.name == "model_256_steps.zip" and stats.exists()
+    assert (out / "checkpoints" / "replay_256_steps.npz").exists() == LEARNERS[algo].off_policy
+    # Resuming continues from the checkpoint's steps and keeps the curve up to it.
+    cfg["total_timesteps"] = 384
+    meta = train(cfg, 1, out, resume=True, progress=False)
+    assert meta["timesteps"] == 384
+    steps = [r.split(",")[0] for r in (out / "evaluations.csv").read_text().splitlines()[1:]]
+    assert steps == ["128", "256", "384"]
+
+
+def test_a_replay_buffer_round_trips_and_a_damaged_one_is_named(tmp_path):
+    from stable_baselines3 import SAC
+
+    from flapmav_env.envs.sb3 import FlapMavVecEnv
+
+    env = FlapMavVecEnv("FlapMAV-Hover-v4", 2)
+    model = SAC("MlpPolicy", env, learning_starts=50, buffer_size=200, seed=0)
+    model.learn(120)
+    path = tmp_path / "replay.npz"
+    save_buffer(model, path)
+    other = SAC("MlpPolicy", env, buffer_size=200, seed=1)
+    load_buffer(other, path)
+    assert other.replay_buffer.pos == model.replay_buffer.pos
+    assert np.array_equal(other.replay_buffer.observations, model.replay_buffer.observations)
+    assert np.array_equal(other.replay_buffer.rewards, model.replay_buffer.rewards)
+    small = SAC("MlpPolicy", env, buffer_size=100, seed=1)
+    with pytest.raises(
+        ValueError, match=r"replay.npz: its observations has shape \(100, 2, \d+\), the learner.s buffer \(50, 2, \d+\)"
+    ):
+        load_buffer(small, path)
+    path.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(ValueError, match="replay.npz: not a readable replay buffer"):
+        load_buffer(other, path)
+
+
+def test_training_stops_at_the_first_evaluation_that_reaches_mims_level(tmp_path, monkeypatch):
+    calls = []
+
+    def reached_at_the_second(row, level):
+        calls.append(row["rms_error_m"])
+        return len(calls) >= 2
+
+    monkeypatch.setattr(evaluation, "reaches", reached_at_the_second)
+    cfg = config(tmp_path, "ppo", steps=4096, extra=["eval.every_steps=128", "eval.seeds=[7]", "eval.stop_at_mim=true"])
+    meta = train(cfg, 1, tmp_path / "run", progress=False)
+    assert len(calls) == 2 and meta["timesteps"] == 256
+    assert meta["time_to_mim"]["reached"] and meta["time_to_mim"]["steps"] == 256
+    assert 0 < meta["time_to_mim"]["wall_s"] <= meta["process_s"]
+    saved = json.loads((tmp_path / "run" / "train_meta.json").read_text())
+    assert saved["time_to_mim"] == meta["time_to_mim"]
+
+
+def test_a_wall_time_limit_stops_and_saves(tmp_path):
+    cfg = config(tmp_path, "ppo", steps=10_000_000, extra=["max_wall_s=1"])
+    meta = train(cfg, 1, tmp_path / "run", progress=False)
+    assert meta["timesteps"] < 10_000_000 and (tmp_path / "run" / "model.zip").exists()
