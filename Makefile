@@ -31,7 +31,7 @@ SOAK_S ?= 600
 REL    := training/results/reliability
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-all lock demo results throughput scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
+.PHONY: help venv build build-all lock demo results throughput bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -75,6 +75,10 @@ results: build-all  ## Regenerate the committed results that the README shows, a
 
 throughput: build-all  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
+	$(PY) training/update_readme.py
+
+bench-training: build-all  ## Time training to MIM's level: every learner of training/benchmarks/training.toml, each seed a process of its own (about 40 minutes on 2 cores) into training/results/training; refresh the README
+	$(VENV)/bin/flapmav bench-training --cases training/benchmarks/training.toml --out training/results/training
 	$(PY) training/update_readme.py
 
 scale: build-all  ## RLlib's sampling (0, 1, 2 env runners) against SB3 on the hover config (a minute) into training/results/scale; refresh the README

@@ -67,10 +67,81 @@ class Case:
     algo: str
     task: str
     config: Path
+    seeds: tuple[int, ...]
     timesteps: int
     budget_s: float
     eval_every: int
     overrides: tuple[str, ...] = ()
+
+
+#: What a case of a cases file may say, and its default (``None``: it must be given).
+CASE_KEYS: dict[str, Any] = {
+    "label": None,
+    "algo": None,
+    "config": None,
+    "seeds": [0, 1, 2, 3, 4],
+    "timesteps": 2_000_000,
+    "budget_s": 120,
+    "eval_every": 10_000,
+    "overrides": [],
+}
+
+
+def cases_of(path: Path) -> list[Case]:
+    """The cases of a cases file (``training/benchmarks/training.toml``): top-level keys
+    are the defaults of every ``[[case]]``; a config's path is relative to the file."""
+    import tomllib
+
+    from ..learn.config import train_config
+    from ..learn.evaluation import eval_task
+
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ValueError(f"{path}: {' '.join(str(e).split())}") from None
+    found = []
+    defaults = {k: v for k, v in data.items() if k != "case"}
+    for key in defaults:
+        if key not in CASE_KEYS or CASE_KEYS[key] is None and key != "config":
+            raise ValueError(
+                f"{path}: unknown top-level key {key!r}; the defaults it may set are {', '.join(k for k, v in CASE_KEYS.items() if v is not None)}"
+            )
+    for i, raw in enumerate(data.get("case", [])):
+        entry = {**CASE_KEYS, **defaults, **raw}
+        where = f"{path}: case {i + 1}"
+        for key, value in entry.items():
+            if key not in CASE_KEYS:
+                raise ValueError(f"{where}: unknown key {key!r}; a case's keys are {', '.join(CASE_KEYS)}")
+            if value is None:
+                raise ValueError(f"{where}: {key} is missing")
+        if not entry["seeds"] or not all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in entry["seeds"]
+        ):
+            raise ValueError(f"{where}: seeds = {entry['seeds']!r} must be a non-empty list of whole numbers >= 0")
+        for key in ("timesteps", "budget_s", "eval_every"):
+            if not isinstance(entry[key], int) or isinstance(entry[key], bool) or entry[key] < 1:
+                raise ValueError(f"{where}: {key} = {entry[key]!r} is outside the allowed range: whole numbers >= 1")
+        config = (path.parent / entry["config"]).resolve()
+        cfg = train_config(config, [f'algo="{entry["algo"]}"', *entry["overrides"]])  # every case is a valid config
+        found.append(
+            Case(
+                str(entry["label"]),
+                cfg["algo"],
+                eval_task(cfg["env_id"], cfg["eval"]["task"]),
+                config,
+                tuple(entry["seeds"]),
+                entry["timesteps"],
+                float(entry["budget_s"]),
+                entry["eval_every"],
+                tuple(entry["overrides"]),
+            )
+        )
+    if not found:
+        raise ValueError(f"{path}: no [[case]]")
+    labels = [c.label for c in found]
+    if len(set(zip(labels, (c.task for c in found)))) != len(found):
+        raise ValueError(f"{path}: two cases share a label and a task")
+    return found
 
 
 def run_case(
@@ -170,17 +241,18 @@ def _curve(path: Path) -> list[dict[str, Any]]:
 
 def run(
     cases: Sequence[Case],
-    seeds: Sequence[int],
     runs: Path,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Every case with every seed, one after the other (each alone on the machine); the
-    rows of training.csv and curves.csv. Each run's own folder is ``runs/<algo>-<task>/seed<S>``."""
+    """Every case with each of its seeds, one after the other (each alone on the machine);
+    the rows of training.csv and curves.csv. Each run's own folder is
+    ``runs/<label>-<task>/seed<S>``."""
     rows: list[dict[str, Any]] = []
     curves: list[dict[str, Any]] = []
-    jobs = [(c, s) for c in cases for s in seeds]
+    jobs = [(c, s) for c in cases for s in c.seeds]
     for i, (case, seed) in enumerate(jobs):
-        row, curve = run_case(case, seed, runs / f"{case.label}-{case.task.lower()}" / f"seed{seed}")
+        slug = "".join(ch if ch.isalnum() else "-" for ch in f"{case.label}-{case.task}".lower())
+        row, curve = run_case(case, seed, runs / slug / f"seed{seed}")
         rows.append(row)
         curves += curve
         if progress is not None:
@@ -214,16 +286,12 @@ def markdown(rows: Sequence[dict[str, Any]], machine: str, target_s: float) -> s
         mean_steps = f"{_mean([r['steps_to_mim'] for r in hit]):,.0f}" if hit else "–"
         rates = [r["steps_per_s"] for r in group if r["steps_per_s"]]
 
-        def share(key: str) -> str:
-            got = [r[key] for r in group if r[key] is not None]
-            return f"{_mean(got):.0%}" if got else "–"
-
         best = [r["best_rms_error_m"] for r in group if r["best_rms_error_m"] is not None]
         mim = group[0]["mim_rms_error_m"]
         lines.append(
             f"| {name} | {task} | {len(group)} | {len(hit)}/{len(group)} | {mean_t} | {every} | {mean_steps} "
-            f"| {f'{_mean(rates):,.0f}' if rates else '–'} | {share('startup_share')} | {share('env_share')} "
-            f"| {share('eval_share')} | {share('learner_share')} | {f'{min(best) * 100:.2f}' if best else '–'} "
+            f"| {f'{_mean(rates):,.0f}' if rates else '–'} | {_share(group, 'startup_share')} | {_share(group, 'env_share')} "
+            f"| {_share(group, 'eval_share')} | {_share(group, 'learner_share')} | {f'{min(best) * 100:.2f}' if best else '–'} "
             f"| {f'{mim * 100:.2f}' if mim is not None else '–'} |"
         )
     lines += [
@@ -242,6 +310,11 @@ def markdown(rows: Sequence[dict[str, Any]], machine: str, target_s: float) -> s
             f"| Hover: time-to-MIM ≤ {target_s:.0f} s, mean over every seed | {name}: {mean_t:.1f} s ({n} seeds) | {met} |",
         ]
     return "\n".join(lines) + "\n"
+
+
+def _share(group: Sequence[dict[str, Any]], key: str) -> str:
+    got = [r[key] for r in group if r[key] is not None]
+    return f"{_mean(got):.0%}" if got else "–"
 
 
 def _fastest(rows: Sequence[dict[str, Any]], task: str) -> tuple[str, float, int] | None:

@@ -10,6 +10,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
 - ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
 - ``flapmav train``: train a policy from a training config, with time-to-MIM (:mod:`.train`).
+- ``flapmav bench-training``: end-to-end training timed to MIM's level (:mod:`.training`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 - ``flapmav sysid``: system identification of the wing around hover (:mod:`.sysid`).
@@ -48,6 +49,7 @@ from .sysid import add_parser as add_sysid_parser
 from .thesis import cmd_thesis
 from .throughput import cmd_bench_scale, cmd_bench_throughput
 from .train import add_parser as add_train_parser
+from .training import add_parser as add_bench_training_parser
 
 __all__ = ["CliError", "build_parser", "main"]
 
@@ -313,6 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     add_train_parser(add)
+    add_bench_training_parser(add)
     ev = add(
         "evaluate",
         cmd_evaluate,
