@@ -111,3 +111,15 @@ def test_a_wall_time_limit_stops_and_saves(tmp_path):
     cfg = config(tmp_path, "ppo", steps=10_000_000, extra=["max_wall_s=1"])
     meta = train(cfg, 1, tmp_path / "run", progress=False)
     assert meta["timesteps"] < 10_000_000 and (tmp_path / "run" / "model.zip").exists()
+
+
+@pytest.mark.parametrize("algo", list(SMALL))
+def test_the_fast_recipe_holds_settings_every_learner_takes(tmp_path, algo):
+    from pathlib import Path
+
+    if LEARNERS[algo].module == "sbx":
+        pytest.importorskip("sbx")
+    root = Path(__file__).resolve().parents[2]
+    cfg = train_config(root / "training" / "configs" / "fast_hover.toml", [f'algo="{algo}"', "total_timesteps=0"])
+    meta = train(cfg, 0, tmp_path / "run", progress=False)
+    assert meta["timesteps"] == 0 and meta["config"][LEARNERS[algo].section] == cfg[LEARNERS[algo].section]
