@@ -42,9 +42,11 @@ def cmd_bench_training(args: argparse.Namespace) -> None:
     rows, curves = training.run(cases, out / "runs", progress=None if args.quiet else print)
     write_csv(out / "training.csv", rows, training.COLUMNS)
     write_csv(out / "curves.csv", curves, training.CURVE_COLUMNS)
-    from ..learn.train import hardware
+    from ..learn.train import hardware, versions
 
-    (out / "training.md").write_text(training.markdown(rows, hardware(), TARGET_S))
+    used = versions(next((LEARNERS[c.algo] for c in cases if LEARNERS[c.algo].module == "sbx"), None))
+    machine = f"{hardware()}; " + ", ".join(f"{k} {v}" for k, v in used.items())
+    (out / "training.md").write_text(training.markdown(rows, machine, TARGET_S))
     plot_training(curves, rows, out / "training.png")
     write_versions(out)
     print((out / "training.md").read_text(), end="")

@@ -308,6 +308,7 @@ def train(
             )
             self.next_eval = (done // ev_cfg["every_steps"] + 1) * ev_cfg["every_steps"] if evaluator else None
             self.stop = False
+            self.fresh = False
 
         def _evaluate(self) -> None:
             assert evaluator is not None
@@ -318,6 +319,9 @@ def train(
                 f"{r['energy_J']:.4f} J (MIM {r['mim_energy_J']:.4f}){', reached' if evaluator.reached else ''}"
             )
             self.stop = bool(ev_cfg["stop_at_mim"] and r["reached"])
+
+        def _on_rollout_start(self) -> None:
+            self.fresh = True
 
         def _on_step(self) -> bool:
             steps = self.model.num_timesteps
@@ -332,9 +336,15 @@ def train(
                 os.replace(folder / "partial_model.zip", folder / f"model_{steps}_steps.zip")
                 if on_checkpoint is not None:
                     on_checkpoint(steps, before + progress_rows(out / "progress.csv", None))
-            if self.next_eval is not None and steps >= self.next_eval:
+            # An evaluation is due: flown at the first step of a rollout, after the learner's
+            # last update, so that a run stopped there saves the policy and the
+            # normalisation that were evaluated.
+            # (The last step's is left to the end, after the last update.)
+            due = self.next_eval is not None and self.next_eval <= steps < cfg["total_timesteps"]
+            if self.fresh and due:
                 self.next_eval = (steps // ev_cfg["every_steps"] + 1) * ev_cfg["every_steps"]
                 self._evaluate()
+            self.fresh = False
             if cfg.get("max_wall_s", 0) and time.time() - PROCESS_START >= cfg["max_wall_s"]:
                 self.stop = True
             return not self.stop

@@ -62,7 +62,7 @@ def test_a_run_is_timed_in_its_own_process(cases_file, tmp_path):
     assert row["steps"] == 256 and not row["reached"] and not row["stopped"] and row["time_to_mim_s"] is None
     shares = [row[k] for k in ("startup_share", "env_share", "eval_share", "learner_share")]
     assert all(0 < s < 1 for s in shares) and sum(shares) == pytest.approx(1.0)
-    assert [c["steps"] for c in curve] == [128, 256] and all(c["learner"] == "ppo tiny" for c in curve)
+    assert [c["steps"] for c in curve] == [132, 256] and all(c["learner"] == "ppo tiny" for c in curve)
     assert 0 < row["mim_rms_error_m"] < row["best_rms_error_m"]
 
 

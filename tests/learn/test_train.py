@@ -49,11 +49,12 @@ def test_every_learner_trains_checkpoints_evaluates_and_resumes(tmp_path, algo):
     assert 0 < meta["env_s"] < meta["learn_s"] <= meta["process_s"] and meta["eval_s"] > 0
     ttm = meta["time_to_mim"]
     assert ttm["task"] == "Hover" and ttm["seeds"] == [7] and not ttm["reached"] and ttm["wall_s"] is None
+    # Evaluated at the first step of a rollout once 128 steps are done (one step of the 4
+    # vehicles in: a rollout is 32 steps on policy, 1 off policy), and at the end.
+    first = "128" if LEARNERS[algo].off_policy else "132"
     lines = (out / "evaluations.csv").read_text().splitlines()
-    assert lines[0].split(",") == list(evaluation.CURVE_COLUMNS) and [r.split(",")[0] for r in lines[1:]] == [
-        "128",
-        "256",
-    ]
+    assert lines[0].split(",") == list(evaluation.CURVE_COLUMNS)
+    assert [r.split(",")[0] for r in lines[1:]] == [first, "256"]
     model, stats = latest_checkpoint(out)
     assert model.name == "model_256_steps.zip" and stats.exists()
     assert (out / "checkpoints" / "replay_256_steps.npz").exists() == LEARNERS[algo].off_policy
@@ -62,7 +63,7 @@ def test_every_learner_trains_checkpoints_evaluates_and_resumes(tmp_path, algo):
     meta = train(cfg, 1, out, resume=True, progress=False)
     assert meta["timesteps"] == 384
     steps = [r.split(",")[0] for r in (out / "evaluations.csv").read_text().splitlines()[1:]]
-    assert steps == ["128", "256", "384"]
+    assert steps == [first, "256", "384"]
 
 
 def test_a_replay_buffer_round_trips_and_a_damaged_one_is_named(tmp_path):
@@ -100,8 +101,8 @@ def test_training_stops_at_the_first_evaluation_that_reaches_mims_level(tmp_path
     monkeypatch.setattr(evaluation, "reaches", reached_at_the_second)
     cfg = config(tmp_path, "ppo", steps=4096, extra=["eval.every_steps=128", "eval.seeds=[7]", "eval.stop_at_mim=true"])
     meta = train(cfg, 1, tmp_path / "run", progress=False)
-    assert len(calls) == 2 and meta["timesteps"] == 256
-    assert meta["time_to_mim"]["reached"] and meta["time_to_mim"]["steps"] == 256
+    assert len(calls) == 2 and meta["timesteps"] == 260  # the first step of the third rollout
+    assert meta["time_to_mim"]["reached"] and meta["time_to_mim"]["steps"] == 260
     assert 0 < meta["time_to_mim"]["wall_s"] <= meta["process_s"]
     saved = json.loads((tmp_path / "run" / "train_meta.json").read_text())
     assert saved["time_to_mim"] == meta["time_to_mim"]
@@ -123,3 +124,19 @@ def test_the_fast_recipe_holds_settings_every_learner_takes(tmp_path, algo):
     cfg = train_config(root / "training" / "configs" / "fast_hover.toml", [f'algo="{algo}"', "total_timesteps=0"])
     meta = train(cfg, 0, tmp_path / "run", progress=False)
     assert meta["timesteps"] == 0 and meta["config"][LEARNERS[algo].section] == cfg[LEARNERS[algo].section]
+
+
+def test_the_last_evaluation_is_what_flapmav_evaluate_scores_for_the_saved_policy(tmp_path):
+    import csv
+
+    from flapmav_env.study.evaluation import evaluate
+
+    cfg = config(tmp_path, "ppo", extra=["eval.every_steps=128", "eval.seeds=[7, 8]"])
+    train(cfg, 1, tmp_path / "run", progress=False)
+    with (tmp_path / "run" / "evaluations.csv").open() as fh:
+        last = list(csv.DictReader(fh))[-1]
+    rows = evaluate([tmp_path / "run"], [7, 8], tasks=("Hover",), progress=False, side_by_side="Hover")
+    (learned,) = [r for r in rows if r["agent"].startswith("PPO")]
+    # evaluations.csv keeps 6 significant digits
+    assert learned["rms_error_m"] == pytest.approx(float(last["rms_error_m"]), rel=1e-5)
+    assert learned["energy_J"] == pytest.approx(float(last["energy_J"]), rel=1e-5)
