@@ -1,18 +1,26 @@
-"""``flapmav train``: a training run from a training config (:mod:`flapmav_env.learn.train`),
-with any learner of :data:`flapmav_env.learn.learners.LEARNERS` but RLlib's: checkpoints,
-``--resume``, evaluations against MIM (time-to-MIM) and a progress bar. Needs the ``train``
-extra (and ``jax`` for the SBX learners)."""
+"""``flapmav train``: a training run from a training config, with any learner of
+:data:`flapmav_env.learn.learners.LEARNERS` (:mod:`flapmav_env.learn.train`, and
+:mod:`flapmav_env.learn.rllib` for RLlib's PPO): checkpoints, ``--resume``, evaluations
+against MIM (time-to-MIM) and a progress bar. Needs the ``train`` extra (``jax`` for the
+SBX learners, ``scale`` for RLlib's).
+
+RLlib's PPO runs on a Ray started here for the run and shut down after it: on this machine
+only (loopback, no dashboard), with every core for its actors, so that ``--env-runners``
+up to the core count can start. Joining a cluster is training/train_rllib.py's
+``--address``."""
 
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from .common import CliError
 
-#: The learners this command runs (RLlib's PPO trains with training/train_rllib.py).
-ALGOS = ("ppo", "sac", "td3", "sbx-ppo", "sbx-sac", "sbx-td3")
+#: The learners this command runs.
+ALGOS = ("ppo", "sac", "td3", "sbx-ppo", "sbx-sac", "sbx-td3", "rllib-ppo")
 
 
 def cmd_train(args: argparse.Namespace) -> None:
@@ -39,11 +47,18 @@ def cmd_train(args: argparse.Namespace) -> None:
         raise CliError(f"--config = {str(args.config)!r}: {e}") from None
     if cfg["algo"] not in ALGOS:
         raise CliError(f"algo = {cfg['algo']!r}: flapmav train runs {', '.join(ALGOS)}")
+    if args.env_runners is not None and cfg["algo"] != "rllib-ppo":
+        raise CliError(
+            f"--env-runners = {args.env_runners}: only for --algo rllib-ppo (algo = {cfg['algo']!r} samples in this process)"
+        )
     try:
         LEARNERS[cfg["algo"]].load()
     except ImportError as e:
         raise CliError(str(e)) from None
-    meta = train(cfg, args.seed, Path(args.out), resume=args.resume, progress=not args.quiet)
+    if cfg["algo"] == "rllib-ppo":
+        meta = _train_rllib(cfg, args)
+    else:
+        meta = train(cfg, args.seed, Path(args.out), resume=args.resume, progress=not args.quiet)
     line = f"trained {meta['algo']} for {meta['timesteps']:,} steps in {meta['wall_time_s']:.1f} s"
     if "time_to_mim" in meta:
         t = meta["time_to_mim"]
@@ -52,17 +67,38 @@ def cmd_train(args: argparse.Namespace) -> None:
         else:
             line += f"; did not reach MIM's level on {t['task']}"
     print(line)
-    print(
-        f"wrote {args.out}/model.zip, vecnormalize.json, train_meta.json"
-        + (", evaluations.csv" if "time_to_mim" in meta else "")
-    )
+    policy = "checkpoint/" if meta.get("trainer") == "rllib" else "model.zip, vecnormalize.json"
+    print(f"wrote {args.out}/{policy}, train_meta.json" + (", evaluations.csv" if "time_to_mim" in meta else ""))
+
+
+def _train_rllib(cfg: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+    """The run of RLlib's PPO, on a local Ray started for it (see the module docs)."""
+    import ray
+
+    from ..learn.rllib import train
+
+    cores = os.cpu_count() or 1
+    runners = 0 if args.env_runners is None else args.env_runners
+    if not 0 <= runners <= cores:
+        raise CliError(
+            f"--env-runners = {runners} is outside the allowed range [0, {cores}] (one core each, {cores} here)"
+        )
+    if runners and cfg["num_envs"] % runners:
+        raise CliError(
+            f"--env-runners = {runners}: num_envs = {cfg['num_envs']} must be a multiple of it (each runner steps its share)"
+        )
+    ray.init(_node_ip_address="127.0.0.1", include_dashboard=False, num_cpus=cores, log_to_driver=False)
+    try:
+        return train(cfg, args.seed, Path(args.out), resume=args.resume, env_runners=runners, progress=not args.quiet)
+    finally:
+        ray.shutdown()
 
 
 def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
     p = add(
         "train",
         cmd_train,
-        "Train a policy (SB3's PPO, SAC or TD3, or SBX's) from a training config, with checkpoints, resume and evaluations against MIM.",
+        "Train a policy (SB3's PPO, SAC or TD3, SBX's, or RLlib's PPO) from a training config, with checkpoints, resume and evaluations against MIM.",
         config=False,
     )
     p.add_argument(
@@ -79,6 +115,12 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
         "--max-wall-s", type=int, metavar="S", help="override max_wall_s: stop (and save) S seconds after the start"
     )
     p.add_argument("--eval-every", type=int, metavar="STEPS", help="override eval.every_steps (0: no evaluations)")
+    p.add_argument(
+        "--env-runners",
+        type=int,
+        metavar="N",
+        help="rllib-ppo only: Ray actors that sample, each stepping num_envs / N vehicles (default 0: this process)",
+    )
     p.add_argument("--stop-at-mim", action="store_true", help="stop at the first evaluation that reaches MIM's level")
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key, e.g. ppo.n_steps=256"

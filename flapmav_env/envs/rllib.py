@@ -24,7 +24,8 @@ but one. :class:`RunnerVectorEnv` instead seeds sub-environment i of runner w fr
 **Training.** :func:`algorithm_config` turns a PPO config of ``training/configs/`` (the
 file ``training/train_ppo.py`` reads for SB3) into RLlib's ``PPOConfig``, key by key
 (:data:`SB3_TO_RLLIB`), with SB3's own defaults where the file is silent, so that both
-trainers learn the same problem. ``training/train_rllib.py`` runs it.
+trainers learn the same problem. :mod:`flapmav_env.learn.rllib` trains it (``flapmav train
+--algo rllib-ppo``, ``training/train_rllib.py``).
 
 **Evaluation.** :class:`RLlibPolicy` loads a checkpoint's module and observation filter
 and acts deterministically, with SB3's ``predict`` signature, so that ``flapmav evaluate``
@@ -322,7 +323,7 @@ def node_ids(algo: Any) -> list[str]:
 
 
 class RLlibPolicy:
-    """A policy saved by ``training/train_rllib.py`` (an RLlib checkpoint folder), acting
+    """A policy saved by :mod:`flapmav_env.learn.rllib` (an RLlib checkpoint folder), acting
     deterministically (the mean of its Gaussian) on raw observations, with SB3's
     ``predict`` signature: the observation filter's frozen statistics, the module, then
     RLlib's own mapping of the module's [-1, 1] output onto the action bounds."""

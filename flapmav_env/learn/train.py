@@ -58,7 +58,18 @@ from .config import TRAIN_DEFAULTS
 from .evaluation import CURVE_COLUMNS, PROCESS_START, Evaluator, eval_task, mim_level
 from .learners import Learner, learner
 
-__all__ = ["hardware", "latest_checkpoint", "progress_rows", "train", "versions", "write_progress"]
+__all__ = [
+    "eval_config",
+    "evaluator_of",
+    "hardware",
+    "latest_checkpoint",
+    "postfix",
+    "progress_rows",
+    "time_to_mim",
+    "train",
+    "versions",
+    "write_progress",
+]
 
 #: The environment settings a policy's observations and actions depend on: an evaluation
 #: flies with these and the maneuver's own length and rewards.
@@ -195,6 +206,52 @@ def load_buffer(model: Any, path: Path) -> None:
         raise ValueError(f"{path}: not a readable replay buffer ({e}); truncated or corrupted?") from None
 
 
+def eval_config(cfg: dict[str, Any]) -> dict[str, Any]:
+    """The config's ``[eval]`` over the defaults (a config saved before ``[eval]`` has none)."""
+    return {**TRAIN_DEFAULTS["eval"], **cfg.get("eval", {})}
+
+
+def evaluator_of(cfg: dict[str, Any], out: Path, resumed_at: int | None) -> Evaluator | None:
+    """The evaluations of a run of ``cfg`` into ``out``, if it has any (``eval.every_steps``):
+    MIM's level flown now, and, resuming at ``resumed_at`` steps, the curve of
+    ``evaluations.csv`` up to them (the rows after the checkpoint are flown again)."""
+    ev_cfg = eval_config(cfg)
+    if ev_cfg["every_steps"] <= 0:
+        return None
+    task = eval_task(cfg["env_id"], ev_cfg["task"])
+    kwargs = {k: cfg["env"][k] for k in POLICY_ENV_KEYS if k in cfg["env"]}
+    evaluator = Evaluator(mim_level(task, ev_cfg["seeds"]), kwargs)
+    if resumed_at is not None and (out / "evaluations.csv").exists():
+        with (out / "evaluations.csv").open() as fh:
+            for r in csv.DictReader(fh):
+                if int(r["steps"]) <= resumed_at:
+                    typed = {k: (r[k] == "True") if k == "reached" else float(r[k]) for k in CURVE_COLUMNS}
+                    evaluator.rows.append(typed | {"steps": int(r["steps"])})
+    return evaluator
+
+
+def postfix(row: dict[str, Any], evaluator: Evaluator) -> str:
+    """The progress bar's note of the latest evaluation ``row``, beside MIM's level."""
+    return (
+        f"eval {row['rms_error_m'] * 100:.2f} cm (MIM {row['mim_rms_error_m'] * 100:.2f}), "
+        f"{row['energy_J']:.4f} J (MIM {row['mim_energy_J']:.4f}){', reached' if evaluator.reached else ''}"
+    )
+
+
+def time_to_mim(evaluator: Evaluator) -> dict[str, Any]:
+    """``train_meta.json``'s ``time_to_mim``: MIM's level and the first evaluation that reached it."""
+    first = evaluator.reached
+    return {
+        "task": evaluator.level.task,
+        "seeds": list(evaluator.level.seeds),
+        "mim_rms_error_m": evaluator.level.rms_error_m,
+        "mim_energy_J": evaluator.level.energy_J,
+        "reached": first is not None,
+        "wall_s": first["wall_s"] if first else None,
+        "steps": first["steps"] if first else None,
+    }
+
+
 def one_thread() -> None:
     """The learner's arithmetic on one thread (see the module docs): torch's, and JAX's if
     it has not been imported yet (XLA reads its flags once)."""
@@ -253,7 +310,9 @@ def train(
 
     row = learner(cfg["algo"])
     if row.name == "rllib-ppo":
-        raise ValueError("algo = 'rllib-ppo' trains with training/train_rllib.py (RLlib has an interface of its own)")
+        raise ValueError(
+            "algo = 'rllib-ppo' trains with flapmav_env.learn.rllib.train (RLlib has an interface of its own)"
+        )
     one_thread()
     out.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)
@@ -279,18 +338,8 @@ def train(
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
     previous = json.loads((out / "train_meta.json").read_text()) if start and (out / "train_meta.json").exists() else {}
 
-    ev_cfg = {**TRAIN_DEFAULTS["eval"], **cfg.get("eval", {})}  # (a config saved before [eval] has none)
-    evaluator: Evaluator | None = None
-    if ev_cfg["every_steps"] > 0:
-        task = eval_task(cfg["env_id"], ev_cfg["task"])
-        kwargs = {k: cfg["env"][k] for k in POLICY_ENV_KEYS if k in cfg["env"]}
-        evaluator = Evaluator(mim_level(task, ev_cfg["seeds"]), kwargs)
-        if start is not None and (out / "evaluations.csv").exists():
-            with (out / "evaluations.csv").open() as fh:
-                for r in csv.DictReader(fh):
-                    if int(r["steps"]) <= done:
-                        typed = {k: (r[k] == "True") if k == "reached" else float(r[k]) for k in CURVE_COLUMNS}
-                        evaluator.rows.append(typed | {"steps": int(r["steps"])})
+    ev_cfg = eval_config(cfg)
+    evaluator = evaluator_of(cfg, out, done if start is not None else None)
 
     def act_of() -> Callable[[np.ndarray], np.ndarray]:
         norm = env  # VecNormalize: the statistics as they are now
@@ -313,10 +362,7 @@ def train(
             assert evaluator is not None
             r = evaluator(self.model.num_timesteps, act_of)
             write_csv(out / "evaluations.csv", evaluator.rows, CURVE_COLUMNS)
-            self.bar.set_postfix_str(
-                f"eval {r['rms_error_m'] * 100:.2f} cm (MIM {r['mim_rms_error_m'] * 100:.2f}), "
-                f"{r['energy_J']:.4f} J (MIM {r['mim_energy_J']:.4f}){', reached' if evaluator.reached else ''}"
-            )
+            self.bar.set_postfix_str(postfix(r, evaluator))
             self.stop = bool(ev_cfg["stop_at_mim"] and r["reached"])
 
         def _on_step(self) -> bool:
@@ -374,16 +420,7 @@ def train(
         "config": cfg,
     }
     if evaluator is not None:
-        first = evaluator.reached
-        meta["time_to_mim"] = {
-            "task": evaluator.level.task,
-            "seeds": list(evaluator.level.seeds),
-            "mim_rms_error_m": evaluator.level.rms_error_m,
-            "mim_energy_J": evaluator.level.energy_J,
-            "reached": first is not None,
-            "wall_s": first["wall_s"] if first else None,
-            "steps": first["steps"] if first else None,
-        }
+        meta["time_to_mim"] = time_to_mim(evaluator)
     (out / "train_meta.json").write_text(json.dumps(meta, indent=2))
     env.close()
     return meta

@@ -74,10 +74,8 @@ def test_train_shows_its_progress(cli, hover, tmp_path):
     "args, message",
     [
         (["--algo", "a2c"], "argument --algo: invalid choice: 'a2c'"),
-        (
-            ["--set", 'algo="rllib-ppo"'],
-            "algo = 'rllib-ppo': flapmav train runs ppo, sac, td3, sbx-ppo, sbx-sac, sbx-td3",
-        ),
+        (["--set", 'algo="a2c"'], "algo = 'a2c' is not one of ppo, sac, td3, sbx-ppo, sbx-sac, sbx-td3, rllib-ppo"),
+        (["--env-runners", "2"], "--env-runners = 2: only for --algo rllib-ppo"),
         (["--eval-every", "-3"], "eval.every_steps = -3 is outside the allowed range: whole numbers >= 0"),
         (["--max-wall-s", "-1"], "max_wall_s = -1 is outside the allowed range: whole numbers >= 0"),
         (["--set", "ppo.n_stepz=3"], r"\[ppo\]: .*n_stepz"),
@@ -98,3 +96,35 @@ def test_resuming_a_damaged_checkpoint_names_the_file(cli, hover, tmp_path):
     ckpt.write_bytes(ckpt.read_bytes()[:200])
     r = cli("train", "--config", str(hover), "--out", str(out), "--timesteps", "256", "--resume", *SHORT, check=False)
     assert r.returncode == 2 and f"cannot resume: {ckpt}: not a readable SB3 model zip" in r.stderr
+
+
+def test_train_runs_rllibs_ppo_with_evaluations(cli, hover, tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "run"
+    args = ["train", "--config", str(hover), "--out", str(out), "--algo", "rllib-ppo", "--timesteps", "256"]
+    r = cli(*args, "--eval-every", "128", "--seed", "4", "--env-runners", "0", *SHORT)
+    assert "trained rllib-ppo for 256 steps" in r.stdout and "did not reach MIM's level on Hover" in r.stdout
+    assert f"wrote {out}/checkpoint/, train_meta.json, evaluations.csv" in r.stdout
+    assert "FlapMAV-Hover-v4 (RLlib)" in r.stderr and "eval " in r.stderr and "(MIM " in r.stderr
+    meta = json.loads((out / "train_meta.json").read_text())
+    assert meta["trainer"] == "rllib" and meta["algo"] == "rllib-ppo" and meta["seed"] == 4
+    assert meta["env_runners"] == 0 and meta["time_to_mim"]["reached"] is False
+    # Two iterations of 4 vehicles x 32 steps, each evaluated.
+    assert [line.split(",")[0] for line in (out / "evaluations.csv").read_text().splitlines()[1:]] == ["128", "256"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--env-runners", "-1"], r"--env-runners = -1 is outside the allowed range \[0, \d+\]"),
+        (["--env-runners", "999"], r"--env-runners = 999 is outside the allowed range \[0, \d+\]"),
+    ],
+)
+def test_bad_env_runners_are_one_line_naming_the_flag(cli, hover, tmp_path, args, message):
+    import re
+
+    pytest.importorskip("ray")
+    base = ["train", "--config", str(hover), "--out", str(tmp_path / "run"), "--algo", "rllib-ppo"]
+    r = cli(*base, "--timesteps", "64", *args, check=False)
+    assert r.returncode == 2 and re.search(message, r.stderr), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
