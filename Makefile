@@ -77,7 +77,7 @@ throughput: build-all  ## Measure throughput and profile PPO (a few minutes) int
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
 	$(PY) training/update_readme.py
 
-bench-training: build-all  ## Time training to MIM's level: every learner of training/benchmarks/training.toml, each seed a process of its own (about 40 minutes on 2 cores) into training/results/training; refresh the README
+bench-training: build-all  ## Time training to MIM's level: every learner of training/benchmarks/training.toml, each seed a process of its own (about 30 minutes on 2 cores) into training/results/training; refresh the README
 	$(VENV)/bin/flapmav bench-training --cases training/benchmarks/training.toml --out training/results/training
 	$(PY) training/update_readme.py
 
