@@ -12,8 +12,7 @@ SB3's PPO, SAC and TD3, and SBX's (SB3's JAX port). ``flapmav train`` and
 - **Threads.** The learner computes on one thread (torch's ``set_num_threads(1)``; for
   JAX, XLA's CPU client on one thread, set before JAX is first imported), the
   environments on every core: the same arithmetic on any machine, so a seed gives the
-  same policy everywhere, and no slower than two learner threads on two cores (the
-  training benchmark measures both).
+  same policy everywhere.
 - **Checkpoints** (``checkpoints/model_<steps>_steps.zip``) every ``checkpoint_every``
   steps, with the ``VecNormalize`` statistics beside them (JSON) and, for the learners
   with a replay buffer, the buffer (``replay_<steps>_steps.npz``, plain arrays). Each file
