@@ -16,7 +16,8 @@ from hypothesis import strategies as st
 
 from flapmav_env import _core
 from flapmav_env.envs.config import EnvConfig, FlightConfig, Params, env_config, flight_config
-from flapmav_env.learn.config import train_config
+from flapmav_env.learn.config import TRAIN_DEFAULTS, TRAIN_KEYS, train_config
+from flapmav_env.learn.learners import LEARNERS
 
 from .conftest import counted
 from .strategies import assert_finite, attempt, hostile, same_value
@@ -308,13 +309,12 @@ def test_ppo_config_keys_types_and_overrides(tmp_path_factory, key, value, overr
     ok, cfg = attempt(train_config, path, [] if override is None else [override])
     if not ok:
         return
-    assert set(cfg) <= {"env_id", "total_timesteps", "num_envs", "checkpoint_every", "env", "ppo", "normalize"}, (
-        f"unknown keys accepted: {sorted(cfg)}"
-    )
-    assert isinstance(cfg["env_id"], str)
-    for k in ("total_timesteps", "num_envs", "checkpoint_every"):
-        assert (
-            isinstance(cfg[k], int) and not isinstance(cfg[k], bool) and cfg[k] >= (0 if k == "total_timesteps" else 1)
-        ), f"{k} = {cfg[k]!r}"
-    for k in ("env", "ppo", "normalize"):
-        assert isinstance(cfg[k], dict), f"{k} = {cfg[k]!r}"
+    assert set(cfg) <= set(TRAIN_KEYS), f"unknown keys accepted: {sorted(cfg)}"
+    assert isinstance(cfg["env_id"], str) and cfg["algo"] in LEARNERS
+    for k in ("total_timesteps", "num_envs", "checkpoint_every", "max_wall_s"):
+        low = 0 if k in ("total_timesteps", "max_wall_s") else 1
+        assert isinstance(cfg[k], int) and not isinstance(cfg[k], bool) and cfg[k] >= low, f"{k} = {cfg[k]!r}"
+    for k, default in TRAIN_DEFAULTS.items():
+        if isinstance(default, dict):
+            assert isinstance(cfg[k], dict), f"{k} = {cfg[k]!r}"
+    assert set(cfg["eval"]) == set(TRAIN_DEFAULTS["eval"]) and isinstance(cfg["eval"]["stop_at_mim"], bool)
