@@ -301,13 +301,13 @@ def markdown(rows: Sequence[dict[str, Any]], machine: str, target_s: float) -> s
     ]
     fastest = _fastest(rows, "Hover")
     if fastest is not None:
-        name, mean_t, n = fastest
-        met = "yes" if mean_t <= target_s else "**no**"
+        best_name, best_s, n = fastest
+        met = "yes" if best_s <= target_s else "**no**"
         lines += [
             "",
             "| target | measured | met |",
             "|---|---|---|",
-            f"| Hover: time-to-MIM ≤ {target_s:.0f} s, mean over every seed | {name}: {mean_t:.1f} s ({n} seeds) | {met} |",
+            f"| Hover: time-to-MIM ≤ {target_s:.0f} s, mean over every seed | {best_name}: {best_s:.1f} s ({n} seeds) | {met} |",
         ]
     return "\n".join(lines) + "\n"
 
