@@ -25,33 +25,10 @@ def profile(cfg: dict[str, Any], num_envs: int, rollouts: int = 3, seed: int = 0
     environments for ``rollouts`` rollouts: steps per second and the environment's share."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor, VecNormalize
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from ..envs.sb3 import FlapMavVecEnv
-
-    class Timed(VecEnvWrapper):
-        """Adds up the time spent in the environment below it."""
-
-        def __init__(self, venv: Any):
-            super().__init__(venv)
-            self.seconds = 0.0
-
-        def reset(self) -> Any:
-            t0 = time.perf_counter()
-            out = self.venv.reset()
-            self.seconds += time.perf_counter() - t0
-            return out
-
-        def step_wait(self) -> Any:
-            t0 = time.perf_counter()
-            out = self.venv.step_wait()
-            self.seconds += time.perf_counter() - t0
-            return out
-
-        def step_async(self, actions: Any) -> None:
-            t0 = time.perf_counter()
-            self.venv.step_async(actions)
-            self.seconds += time.perf_counter() - t0
+    from ..learn.train import timed as clocked
 
     ppo = dict(cfg["ppo"])
     per_rollout = int(ppo.get("n_steps", 2048)) * int(cfg["num_envs"])
@@ -59,7 +36,7 @@ def profile(cfg: dict[str, Any], num_envs: int, rollouts: int = 3, seed: int = 0
     ppo["n_steps"] = n_steps
     ppo["batch_size"] = min(int(ppo.get("batch_size", 64)), n_steps * num_envs)
     torch.set_num_threads(1)
-    timed = Timed(VecMonitor(FlapMavVecEnv(cfg["env_id"], num_envs, **cfg["env"])))
+    timed = clocked(VecMonitor(FlapMavVecEnv(cfg["env_id"], num_envs, **cfg["env"])))
     venv = VecNormalize(timed, **cfg["normalize"])
     venv.seed(seed)
     model = PPO("MlpPolicy", venv, seed=seed, verbose=0, **ppo)

@@ -65,6 +65,7 @@ __all__ = [
     "postfix",
     "progress_rows",
     "time_to_mim",
+    "timed",
     "train",
     "versions",
     "write_progress",
@@ -75,7 +76,7 @@ __all__ = [
 POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params")
 
 
-def _timed(venv: Any) -> Any:
+def timed(venv: Any) -> Any:
     """``venv`` with a clock (``.seconds``) of the time spent in it (reset and stepping)."""
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
@@ -110,7 +111,7 @@ def make_env(cfg: dict[str, Any], seed: int, stats: Path | None = None) -> Any:
     environments (the SB3 adapter and ``VecMonitor``: ``.venv.seconds``)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    venv = _timed(VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"])))
+    venv = timed(VecMonitor(FlapMavVecEnv(cfg["env_id"], cfg["num_envs"], **cfg["env"])))
     venv.seed(seed)
     if stats is not None:
         return normalizer(stats, venv)
