@@ -17,10 +17,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ..learn.learners import LEARNERS
 from .common import CliError
 
 #: The learners this command runs.
-ALGOS = ("ppo", "sac", "td3", "sbx-ppo", "sbx-sac", "sbx-td3", "rllib-ppo")
+ALGOS = tuple(LEARNERS)
 
 
 def cmd_train(args: argparse.Namespace) -> None:
