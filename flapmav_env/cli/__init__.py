@@ -286,6 +286,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="environment counts profiled besides the config's own (default 64 256)",
     )
+    tp.add_argument(
+        "--ppo-rounds",
+        type=int,
+        default=3,
+        metavar="N",
+        help="rounds of PPO at the four thread settings (torch and the environment, each at its default or 1 thread), "
+        "a fresh process each (default 3)",
+    )
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
 
     sc = add(

@@ -4,7 +4,9 @@ training config (:mod:`flapmav_env.benchmark.scale`: ``scale.csv`` and ``scale.m
 ``flapmav bench-throughput``: the measurement (:mod:`flapmav_env.benchmark.throughput`,
 which writes ``throughput.csv`` and ``throughput.md``), then ``throughput.png``
 (:mod:`flapmav_env.plots.throughput`); with ``--ppo-config``, the PPO profile
-(:mod:`flapmav_env.benchmark.ppo_profile`: ``ppo_profile.csv`` and ``ppo_profile.md``)."""
+(:mod:`flapmav_env.benchmark.ppo_profile`: ``ppo_profile.csv`` and ``ppo_profile.md``) and
+the same PPO at every library default against torch and the environment on one thread
+(``ppo_defaults.csv`` and ``ppo_defaults.md``)."""
 
 from __future__ import annotations
 
@@ -20,6 +22,9 @@ from .common import CliError
 
 #: The throughput issue's bound on the environment's share of PPO's wall time.
 TARGET_ENV_SHARE = 0.15
+#: The issue's bound on PPO at every library default (torch's threads and the environment's),
+#: as a fraction of the steps/s of the best thread setting.
+TARGET_DEFAULTS = 0.95
 
 
 def cmd_bench_throughput(args: argparse.Namespace) -> None:
@@ -41,6 +46,8 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
             raise CliError(f"--ppo-config = {args.ppo_config!r}: {e}") from None
         if any(n < 1 for n in args.ppo_envs):
             raise CliError(f"--ppo-envs = {args.ppo_envs} must all be in the allowed range [1, inf)")
+        if args.ppo_rounds < 1:
+            raise CliError(f"--ppo-rounds = {args.ppo_rounds} is outside the allowed range [1, inf)")
     rows = run(out, batches=batches, budget=args.budget, repeats=args.repeats, progress=not args.quiet)
     plot_throughput(rows, default_substeps(), out / "throughput.png")
     print((out / "throughput.md").read_text(), end="")
@@ -52,6 +59,11 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         (out / "ppo_profile.md").write_text(ppo_profile.markdown(profiles, TARGET_ENV_SHARE))
         print((out / "ppo_profile.md").read_text(), end="")
         print(f"wrote {out}/ppo_profile.csv and .md")
+        settings = ppo_profile.defaults(cfg, rounds=args.ppo_rounds, progress=not args.quiet)
+        write_csv(out / "ppo_defaults.csv", settings, ppo_profile.DEFAULTS_COLUMNS)
+        (out / "ppo_defaults.md").write_text(ppo_profile.markdown_defaults(settings, TARGET_DEFAULTS))
+        print((out / "ppo_defaults.md").read_text(), end="")
+        print(f"wrote {out}/ppo_defaults.csv and .md")
     print(f"wrote {write_versions(out)}")
 
 

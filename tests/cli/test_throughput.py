@@ -4,6 +4,9 @@ import csv
 import math
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 import flapmav_env as fm
 from flapmav_env.benchmark.throughput import COLUMNS
@@ -62,4 +65,17 @@ def test_bench_throughput_refuses_bad_flags(tmp_path):
             text=True,
         )
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+    assert not (tmp_path / "throughput.csv").exists()
+
+
+def test_bench_throughput_refuses_no_rounds_of_the_ppo_defaults(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    config = Path(__file__).resolve().parents[2] / "training" / "configs" / "hover.toml"
+    r = subprocess.run(
+        [sys.executable, "-m", "flapmav_env", "bench-throughput", "--out", str(tmp_path)]
+        + ["--ppo-config", str(config), "--ppo-rounds", "0"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "--ppo-rounds = 0 is outside the allowed range [1, inf)" in r.stderr, r.stderr
     assert not (tmp_path / "throughput.csv").exists()
