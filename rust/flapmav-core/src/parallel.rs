@@ -37,24 +37,58 @@ struct Pool {
     workers: AtomicUsize,
     queue: Mutex<Queue>,
     ready: Condvar,
-    /// Jobs queued and not yet taken, read by workers that spin before they sleep.
+    /// Jobs queued and not yet taken, read by workers that poll before they sleep and by
+    /// callers that take their own jobs back.
     pending: AtomicUsize,
 }
 
 /// The jobs waiting for a worker, and how many workers sleep (a job for workers that poll
 /// needs no wake-up call).
 struct Queue {
-    jobs: VecDeque<Job>,
+    /// Each job with the address of its call's latch, by which the caller finds its own.
+    jobs: VecDeque<(usize, Job)>,
     sleeping: usize,
 }
 
-/// How long an idle worker (or a caller waiting for its workers) polls before it sleeps.
-/// Waking a sleeping thread took some 90 us on this machine's VM, as long as stepping 16
-/// vehicles, while a training loop calls again within a millisecond (SB3 PPO's policy
-/// forward included): polling for 2 ms cut the environment's share of PPO's wall time from
-/// 12.5 % to 9 % with the committed hover config (0.2 ms of polling). An idle pool costs
-/// nothing after that.
-const SPIN: std::time::Duration = std::time::Duration::from_millis(2);
+/// How long an idle worker polls for the next job before it sleeps, and only if its last
+/// wait was shorter than this; it yields its core between polls. Waking a sleeping thread
+/// took some 90 us on the Intel VM where this pool was first tuned, as long as stepping 16
+/// vehicles, so a worker that polled for 2 ms caught every call of a training loop (SB3
+/// PPO's policy forward included) and cut the environment's share of PPO's wall time from
+/// 12.5 % to 9 % with torch on one thread. But torch at its default thread count (two on
+/// this machine: AMD EPYC, 2 vCPU) wants both cores between two steps, and the polling
+/// worker held one: PPO on the hover config (16 environments) ran at 2,300 to 2,600
+/// steps/s with every default, the environment taking 45 to 50 % of the wall time, against
+/// 4,700 to 6,100 with torch or the environment on one thread. Between two steps of that
+/// loop a worker waits some 700 us (the policy, VecNormalize, VecMonitor); between two calls
+/// of a stepping loop at batch 256 and more, or two stroke cycles of one call, less than
+/// this. So a worker polls only while the calls come that quickly, and otherwise sleeps at
+/// once; a caller runs the parts that no worker has started yet itself ([`Pool::take_back`]),
+/// so a late or crowded-out worker costs a call at most its time on one thread. In one
+/// quiet round PPO then ran at 6,245 steps/s with every default, 5,966 with the environment
+/// on one thread, 5,371 with torch on one and 4,985 with both; with another process busy on
+/// one core, torch on one thread and the environment at its default went from 2,424-2,490
+/// to 5,736-5,798 (paired rounds), and the stepping loops at batch 256 to 4096 sped up by a
+/// median 7 to 55 %.
+const SPIN: std::time::Duration = std::time::Duration::from_micros(250);
+
+/// How long a caller polls (yielding the core) for the parts that workers are running
+/// before it sleeps: the parts of a batch end within microseconds of each other unless a
+/// worker lost its core, and a sleeping caller costs a wake-up more.
+const WAIT_SPIN: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// Polls `done` for up to `limit`, yielding the core between polls (to another thread of
+/// the process, torch's, or of another): whether it came true.
+fn poll(done: impl Fn() -> bool, limit: std::time::Duration) -> bool {
+    let start = std::time::Instant::now();
+    while !done() {
+        if start.elapsed() >= limit {
+            return false;
+        }
+        std::thread::yield_now();
+    }
+    true
+}
 
 thread_local! {
     /// Whether this thread is one of the pool's: a part run there that calls
@@ -76,8 +110,11 @@ impl Pool {
             let worker = Arc::clone(&pool);
             let started = std::thread::Builder::new().name(format!("flapmav-{i}")).spawn(move || {
                 IN_POOL.with(|p| p.set(true));
+                let mut waited = std::time::Duration::ZERO;
                 loop {
-                    let job = worker.take();
+                    let idle = std::time::Instant::now();
+                    let job = worker.take(waited);
+                    waited = idle.elapsed();
                     job();
                 }
             });
@@ -103,26 +140,38 @@ impl Pool {
         }
     }
 
-    fn push(&self, jobs: Vec<Job>) {
+    fn push(&self, tag: usize, jobs: Vec<Job>) {
         let n = jobs.len();
         let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
-        queue.jobs.extend(jobs);
+        queue.jobs.extend(jobs.into_iter().map(|j| (tag, j)));
         self.pending.fetch_add(n, Ordering::Release);
         if queue.sleeping > 0 {
             self.ready.notify_all();
         }
     }
 
-    fn take(&self) -> Job {
-        let idle = std::time::Instant::now();
-        while self.pending.load(Ordering::Acquire) == 0 && idle.elapsed() < SPIN {
-            for _ in 0..64 {
-                std::hint::spin_loop();
-            }
+    /// One of the jobs of the call tagged `tag` (the address of its latch) that no worker
+    /// has taken yet, for the caller to run itself.
+    fn take_back(&self, tag: usize) -> Option<Job> {
+        if self.pending.load(Ordering::Acquire) == 0 {
+            return None;
+        }
+        let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
+        let at = queue.jobs.iter().position(|(t, _)| *t == tag)?;
+        let (_, job) = queue.jobs.remove(at)?;
+        self.pending.fetch_sub(1, Ordering::Release);
+        Some(job)
+    }
+
+    /// The next job, for a worker whose last wait for one lasted `waited` (polling only
+    /// after a short wait: see [`SPIN`]).
+    fn take(&self, waited: std::time::Duration) -> Job {
+        if waited < SPIN {
+            poll(|| self.pending.load(Ordering::Acquire) > 0, SPIN);
         }
         let mut queue = self.queue.lock().unwrap_or_else(|e| e.into_inner());
         loop {
-            if let Some(job) = queue.jobs.pop_front() {
+            if let Some((_, job)) = queue.jobs.pop_front() {
                 self.pending.fetch_sub(1, Ordering::Release);
                 return job;
             }
@@ -220,8 +269,14 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
             }
         })
         .collect();
-    pool.push(jobs);
+    let tag = Arc::as_ptr(&latch) as usize;
+    pool.push(tag, jobs);
     let mine = panic::catch_unwind(AssertUnwindSafe(|| f(first)));
+    // Parts that no worker has started yet are run here (a worker may be asleep or without
+    // a core); only the running ones are waited for.
+    while let Some(job) = pool.take_back(tag) {
+        job();
+    }
     latch.wait();
     let theirs = std::mem::take(&mut *slots.lock().unwrap_or_else(|e| e.into_inner()));
     std::iter::once(Some(mine))
@@ -234,7 +289,7 @@ pub fn map_parts<S: Split, R: Send>(work: S, threads: usize, align: usize, f: im
 }
 
 /// A count of jobs still running, which the caller waits on: polling first (the parts of a
-/// batch end within microseconds of each other), then asleep.
+/// batch end within microseconds of each other), then asleep (see [`WAIT_SPIN`]).
 struct Latch {
     left: AtomicUsize,
     /// Whether the caller sleeps (the last job then wakes it).
@@ -254,12 +309,7 @@ impl Latch {
     }
 
     fn wait(&self) {
-        let start = std::time::Instant::now();
-        while self.left.load(Ordering::Acquire) > 0 && start.elapsed() < SPIN {
-            for _ in 0..64 {
-                std::hint::spin_loop();
-            }
-        }
+        poll(|| self.left.load(Ordering::Acquire) == 0, WAIT_SPIN);
         let mut sleeping = self.sleeping.lock().unwrap_or_else(|e| e.into_inner());
         while self.left.load(Ordering::Acquire) > 0 {
             *sleeping = true;
@@ -311,6 +361,27 @@ mod tests {
             map_parts(&mut p[..], 2, 1, |q: &mut [usize]| q.iter().sum::<usize>()).iter().sum::<usize>()
         });
         assert_eq!(sums.iter().sum::<usize>(), (0..40).sum::<usize>());
+    }
+
+    #[test]
+    fn callers_on_several_threads_get_their_own_parts_back() {
+        // Four callers share the pool; each may run queued parts itself, but only its own.
+        std::thread::scope(|scope| {
+            for caller in 0..4usize {
+                scope.spawn(move || {
+                    for round in 0..500usize {
+                        let mut data: Vec<usize> = (0..64).map(|i| i + caller + round).collect();
+                        let sums = map_parts(&mut data[..], 4, 1, |p: &mut [usize]| {
+                            p.iter_mut().for_each(|x| *x += 1);
+                            p.iter().sum::<usize>()
+                        });
+                        assert_eq!(sums.len(), 4);
+                        assert_eq!(sums.iter().sum::<usize>(), (0..64).map(|i| i + caller + round + 1).sum::<usize>());
+                        assert_eq!(data, (0..64).map(|i| i + caller + round + 1).collect::<Vec<_>>());
+                    }
+                });
+            }
+        });
     }
 
     #[test]
