@@ -29,9 +29,11 @@ FIGURES ?= ../shared/THESIS_FIGURES.md
 FUZZ_S ?= 600
 SOAK_S ?= 600
 REL    := training/results/reliability
+# make bench-core's base: the last commit before the thread pool's adaptive polling.
+BASE   ?= 85f8726
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-all lock demo results throughput bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
+.PHONY: help venv build build-all lock demo results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -75,6 +77,10 @@ results: build-all  ## Regenerate the committed results that the README shows, a
 
 throughput: build-all  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README
 	$(VENV)/bin/flapmav bench-throughput --out training/results/throughput --ppo-config training/configs/hover.toml --quiet
+	$(PY) training/update_readme.py
+
+bench-core: build-all  ## The Rust core at BASE (default: the pool before its adaptive polling) against this tree's, taking turns, into training/results/throughput; refresh the README
+	$(VENV)/bin/flapmav bench-core --base $(BASE) --ppo-config training/configs/hover.toml --out training/results/throughput --quiet
 	$(PY) training/update_readme.py
 
 bench-training: build-all  ## Time training to MIM's level: every learner of training/benchmarks/training.toml, each seed a process of its own (about 30 minutes on 2 cores) into training/results/training; refresh the README

@@ -9,6 +9,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
 - ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
+- ``flapmav bench-core``: the Rust core at a git revision against this tree's (:mod:`.throughput`).
 - ``flapmav train``: train a policy from a training config, with time-to-MIM (:mod:`.train`).
 - ``flapmav bench-training``: end-to-end training timed to MIM's level (:mod:`.training`).
 - ``flapmav evaluate``: saved PPO policies and the baselines, over seeds (:mod:`.evaluate`).
@@ -33,6 +34,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .. import _core
+from ..benchmark.core_pair import CASE_S, ROUNDS
 from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
 from ..study.evaluation import EVAL_SEEDS, MANEUVER_TASKS
 from ..study.flight import CONTROLLERS, MANEUVERS
@@ -47,7 +49,7 @@ from .soak import add_parser as add_soak_parser
 from .sweep import cmd_sweep
 from .sysid import add_parser as add_sysid_parser
 from .thesis import cmd_thesis
-from .throughput import cmd_bench_scale, cmd_bench_throughput
+from .throughput import cmd_bench_core, cmd_bench_scale, cmd_bench_throughput
 from .train import add_parser as add_train_parser
 from .training import add_parser as add_bench_training_parser
 
@@ -295,6 +297,38 @@ def build_parser() -> argparse.ArgumentParser:
         "a fresh process each (default 3)",
     )
     tp.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    bc = add(
+        "bench-core",
+        cmd_bench_core,
+        "The Rust core at a git revision against this tree's, under this tree's Python: the environments' "
+        "throughput (and SB3 PPO at every default), the two builds taking turns.",
+        config=False,
+    )
+    bc.add_argument("--base", required=True, metavar="REV", help="the git revision to build the base's core from")
+    bc.add_argument(
+        "--out", default="results/throughput", metavar="DIR", help="output folder (default results/throughput)"
+    )
+    bc.add_argument(
+        "--ppo-config",
+        metavar="FILE",
+        help="also time SB3 PPO at every library default on this training config (needs the train extra)",
+    )
+    bc.add_argument(
+        "--rounds",
+        type=int,
+        default=ROUNDS,
+        metavar="N",
+        help=f"rounds, each measuring every case on both sides; a side's best round counts (default {ROUNDS})",
+    )
+    bc.add_argument(
+        "--seconds",
+        type=_finite,
+        default=CASE_S,
+        metavar="S",
+        help=f"seconds per case, side and round (default {CASE_S:g})",
+    )
+    bc.add_argument("--quiet", action="store_true", help="no progress bar")
 
     sc = add(
         "bench-scale",

@@ -6,14 +6,20 @@ which writes ``throughput.csv`` and ``throughput.md``), then ``throughput.png``
 (:mod:`flapmav_env.plots.throughput`); with ``--ppo-config``, the PPO profile
 (:mod:`flapmav_env.benchmark.ppo_profile`: ``ppo_profile.csv`` and ``ppo_profile.md``) and
 the same PPO at every library default against torch and the environment on one thread
-(``ppo_defaults.csv`` and ``ppo_defaults.md``)."""
+(``ppo_defaults.csv`` and ``ppo_defaults.md``).
+
+``flapmav bench-core --base REV``: the Rust core at a git revision against this tree's,
+under this tree's Python, the two taking turns (:mod:`flapmav_env.benchmark.core_pair`:
+``core_pair.csv`` and ``core_pair.md``)."""
 
 from __future__ import annotations
 
 import argparse
+import math
+import tempfile
 from pathlib import Path
 
-from ..benchmark import ppo_profile, scale
+from ..benchmark import core_pair, ppo_profile, scale
 from ..benchmark.throughput import BATCHES, default_substeps, run, sb3_available
 from ..learn.config import train_config
 from ..plots.throughput import plot_throughput
@@ -65,6 +71,32 @@ def cmd_bench_throughput(args: argparse.Namespace) -> None:
         print((out / "ppo_defaults.md").read_text(), end="")
         print(f"wrote {out}/ppo_defaults.csv and .md")
     print(f"wrote {write_versions(out)}")
+
+
+def cmd_bench_core(args: argparse.Namespace) -> None:
+    if args.rounds < 1:
+        raise CliError(f"--rounds = {args.rounds} is outside the allowed range [1, inf)")
+    if not (math.isfinite(args.seconds) and args.seconds > 0):
+        raise CliError(f"--seconds = {args.seconds} is outside the allowed range (0, inf) s")
+    cfg = None
+    if args.ppo_config is not None:
+        try:
+            cfg = train_config(args.ppo_config)
+        except (OSError, ValueError) as e:
+            raise CliError(f"--ppo-config = {str(args.ppo_config)!r}: {e}") from None
+    out = Path(args.out)
+    with tempfile.TemporaryDirectory(prefix="flapmav-core-pair-") as work:
+        try:
+            base = core_pair.build_base(args.base, Path(work), progress=not args.quiet)
+        except ValueError as e:
+            raise CliError(f"--base: {e}") from None
+        rows = core_pair.run(
+            args.base, base, cfg=cfg, rounds=args.rounds, seconds=args.seconds, progress=not args.quiet
+        )
+    write_csv(out / "core_pair.csv", rows, core_pair.COLUMNS)
+    (out / "core_pair.md").write_text(core_pair.markdown(rows))
+    print((out / "core_pair.md").read_text(), end="")
+    print(f"wrote {out}/core_pair.csv and .md")
 
 
 def cmd_bench_scale(args: argparse.Namespace) -> None:

@@ -79,3 +79,18 @@ def test_bench_throughput_refuses_no_rounds_of_the_ppo_defaults(tmp_path):
     )
     assert r.returncode == 2 and "--ppo-rounds = 0 is outside the allowed range [1, inf)" in r.stderr, r.stderr
     assert not (tmp_path / "throughput.csv").exists()
+
+
+def test_bench_core_refuses_bad_flags_before_it_builds(tmp_path):
+    for args, needle in (
+        (["--base", "HEAD", "--rounds", "0"], "--rounds = 0 is outside the allowed range [1, inf)"),
+        (["--base", "HEAD", "--seconds", "0"], "--seconds = 0.0 is outside the allowed range (0, inf) s"),
+        (["--base", "no-such-revision"], "--base: base = 'no-such-revision' is not a commit of"),
+    ):
+        r = subprocess.run(
+            [sys.executable, "-m", "flapmav_env", "bench-core", "--out", str(tmp_path), "--quiet", *args],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr
+    assert not (tmp_path / "core_pair.csv").exists()
