@@ -309,6 +309,8 @@ class EnvConfig:
     disturbance_torque_Nm: float
     preview_s: list[float]
     max_error_m: float
+    residual: str | None
+    residual_fraction: float
 
 @final
 class BatchEnv:

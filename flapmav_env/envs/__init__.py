@@ -145,6 +145,18 @@ preview_s              [0.2, 0.5, 1.0]    s     Look-ahead times of the referenc
                                                 inf).
 max_error_m            2.0                m     A tracking error beyond this loses control. Allowed: (0,
                                                 inf).
+residual               None               1     The baseline controller that the action corrects, or none
+                                                (the action is the command). With a baseline (whose
+                                                actuation must be this environment's), each normalised
+                                                command is the baseline's own action on the step's
+                                                observation, as `baseline_actions` gives it, plus
+                                                `residual_fraction` times the agent's action, held to [-1,
+                                                1]: the zero action flies the baseline. Allowed: one of
+                                                "mim", "scfm".
+residual_fraction      0.25               1     How far a residual action moves each normalised command
+                                                (whose range is [-1, 1]) at its +-1: the correction's bound,
+                                                as a fraction of the half-range on either side of hover.
+                                                Allowed: [0, 1].
 =====================  =================  ====  ============================================================
 """
 

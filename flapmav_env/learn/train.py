@@ -52,6 +52,7 @@ import numpy as np
 from .._core import __version__
 from ..envs.sb3 import FlapMavVecEnv
 from ..study.checkpoints import load_ppo, normalizer, save_stats
+from ..study.evaluation import policy_env
 from ..study.tables import cpu_model, write_csv
 from .config import TRAIN_DEFAULTS
 from .evaluation import CURVE_COLUMNS, PROCESS_START, Evaluator, eval_task, mim_level
@@ -70,10 +71,6 @@ __all__ = [
     "versions",
     "write_progress",
 ]
-
-#: The environment settings a policy's observations and actions depend on: an evaluation
-#: flies with these and the maneuver's own length and rewards.
-POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params")
 
 
 def timed(venv: Any) -> Any:
@@ -219,8 +216,7 @@ def evaluator_of(cfg: dict[str, Any], out: Path, resumed_at: int | None) -> Eval
     if ev_cfg["every_steps"] <= 0:
         return None
     task = eval_task(cfg["env_id"], ev_cfg["task"])
-    kwargs = {k: cfg["env"][k] for k in POLICY_ENV_KEYS if k in cfg["env"]}
-    evaluator = Evaluator(mim_level(task, ev_cfg["seeds"]), kwargs)
+    evaluator = Evaluator(mim_level(task, ev_cfg["seeds"]), policy_env(cfg["env"]))
     if resumed_at is not None and (out / "evaluations.csv").exists():
         with (out / "evaluations.csv").open() as fh:
             for r in csv.DictReader(fh):
@@ -275,9 +271,37 @@ def _build(row: Learner, cfg: dict[str, Any], seed: int, env: Any) -> Any:
         shape = env.action_space.shape
         kwargs["action_noise"] = NormalActionNoise(np.zeros(shape), sigma * np.ones(shape))
     try:
-        return cls("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
+        model = cls("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
     except TypeError as e:
         raise ValueError(f"[{row.section}]: {e}") from None
+    if cfg["env"].get("residual") is not None:
+        zero_output(model, row)
+    return model
+
+
+def zero_output(model: Any, row: Learner) -> None:
+    """Sets the policy's output layer (its action's mean, and a target actor's) to zero,
+    weights and bias: a fresh residual policy's deterministic action is then 0, and the
+    residual environment (``residual = "mim"`` or ``"scfm"``) flies its baseline exactly.
+    SB3's PPO, SAC and TD3; any other learner is refused, by name."""
+    import torch
+
+    policy = model.policy
+    if row.name == "ppo":
+        layers = [policy.action_net]
+    elif row.name in ("sac", "td3"):
+        actors = [policy.actor] + ([policy.actor_target] if hasattr(policy, "actor_target") else [])
+        # SAC's mu is a Linear; TD3's is a Sequential that ends in Linear, Tanh.
+        layers = [[m for m in a.mu.modules() if isinstance(m, torch.nn.Linear)][-1] for a in actors]
+    else:
+        raise ValueError(
+            f"algo = {row.name!r} cannot start a residual policy at zero (its output layer is not torch's); "
+            "use one of 'ppo', 'sac', 'td3'"
+        )
+    with torch.no_grad():
+        for layer in layers:
+            layer.weight.zero_()
+            layer.bias.zero_()
 
 
 def _load(row: Learner, cfg: dict[str, Any], seed: int, env: Any, model_path: Path) -> Any:

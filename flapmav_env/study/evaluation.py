@@ -18,7 +18,8 @@ A folder given to :func:`policy_folders` is a policy, a group of policies (a fol
 A policy is named by what it flies and its energy weight: ``PPO-MIM w2`` is a policy that
 commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 2 on
 RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
-was trained on Hover.
+was trained on Hover; ``PPO-MIM-residual w2`` corrects MIM's own action (the environment's
+``residual = "mim"``).
 
 ``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds S ...] --out DIR`` runs it;
 scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
@@ -122,7 +123,19 @@ def policy_name(meta: dict[str, Any]) -> str:
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")
     own = f" ({', '.join(notes)})" if notes else ""
-    return f"PPO-{controller} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
+    kind = "-residual" if env_cfg.get("residual") is not None else ""
+    return f"PPO-{controller}{kind} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
+
+
+#: The environment settings a policy's observations and actions depend on, and the
+#: vehicle: a saved policy flies with these, and with the evaluation's own maneuver, length
+#: and reward weights. A residual policy's action is a correction of its baseline's.
+POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params", "residual", "residual_fraction")
+
+
+def policy_env(env_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The settings of ``env_cfg`` (a training config's ``[env]``) that a policy flies with."""
+    return {k: env_cfg[k] for k in POLICY_ENV_KEYS if k in env_cfg}
 
 
 def learned_agent(folder: Path) -> Agent:
@@ -134,9 +147,7 @@ def learned_agent(folder: Path) -> Agent:
     torch.set_num_threads(1)  # the same arithmetic on every machine and run
     meta = json.loads((folder / "train_meta.json").read_text())
     env_cfg = meta["config"].get("env", {})
-    # Only what changes the meaning of observations and actions, and the vehicle, is kept:
-    # the maneuver, its length and the reward weights are the evaluation's own.
-    kwargs = {k: env_cfg[k] for k in ("actuation", "cycles_per_step", "preview_s", "params") if k in env_cfg}
+    kwargs = policy_env(env_cfg)
     if meta.get("trainer") == "rllib":
         from ..envs.rllib import RLlibPolicy
 

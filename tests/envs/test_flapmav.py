@@ -170,6 +170,9 @@ def test_disturbances_push_the_vehicle():
         (dict(init_pitch=2.0), "init_pitch = 2.0 rad"),
         (dict(actuation="pwm"), "unknown variant `pwm`"),
         (dict(wind=1.0), 'unknown environment argument "wind"'),
+        (dict(residual="pid"), 'residual = "pid" is not one of "mim", "scfm"'),
+        (dict(residual="scfm"), 'residual = "scfm" commands the "scfm" actuation, not actuation = "impedance"'),
+        (dict(residual="mim", residual_fraction=2.0), "residual_fraction = 2.0 is outside the allowed range [0, 1]"),
     ],
 )
 def test_bad_env_arguments_are_named(kwargs, needle):
@@ -386,3 +389,24 @@ def test_the_vehicle_may_be_given_as_a_dict_of_its_fields():
     assert fm.FlapMavEnv("Hover", params={"rho": 1.1}).reset(seed=1)[0].shape == (35,)
     with pytest.raises((TypeError, ValueError), match="rhoo"):
         FlapMavVectorEnv("Hover", 1, params={"rhoo": 1.1})
+
+
+@pytest.mark.parametrize("controller", ["mim", "scfm"])
+def test_a_residual_env_at_the_zero_action_flies_its_baseline_and_corrects_it_otherwise(controller):
+    actuation = "impedance" if controller == "mim" else "scfm"
+    residual = gym.make_vec("FlapMAV-Circle-v4", num_envs=3, residual=controller, actuation=actuation)
+    plain = gym.make_vec("FlapMAV-Circle-v4", num_envs=3, actuation=actuation)
+    baseline = BaselinePolicy(controller, plain)
+    o_res, _ = residual.reset(seed=11)
+    o_plain, _ = plain.reset(seed=11)
+    zero = np.zeros(residual.action_space.shape, dtype=np.float32)
+    for _ in range(25):
+        o_res, r_res, *_ = residual.step(zero)
+        o_plain, r_plain, *_ = plain.step(baseline.predict(o_plain)[0])
+        assert np.array_equal(o_res, o_plain) and np.array_equal(r_res, r_plain)
+    # A correction changes the flight; out-of-range actions are refused, not clipped.
+    o_res, *_ = residual.step(zero + 1.0)
+    o_plain, *_ = plain.step(baseline.predict(o_plain)[0])
+    assert not np.array_equal(o_res, o_plain)
+    with pytest.raises(ValueError, match=r"action\[0\]\.1 = 1\.5 is outside the allowed range \[-1, 1\]"):
+        residual.step(np.where(np.arange(zero.shape[1]) == 1, 1.5, 0.0).astype(np.float32) + zero)

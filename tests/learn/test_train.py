@@ -140,3 +140,32 @@ def test_the_last_evaluation_is_what_flapmav_evaluate_scores_for_the_saved_polic
     # evaluations.csv keeps 6 significant digits
     assert learned["rms_error_m"] == pytest.approx(float(last["rms_error_m"]), rel=1e-5)
     assert learned["energy_J"] == pytest.approx(float(last["energy_J"]), rel=1e-5)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "sbx-ppo"])
+def test_a_fresh_residual_policy_acts_zero_and_flies_its_baseline(tmp_path, algo):
+    from flapmav_env.envs.policies import BaselinePolicy
+    from flapmav_env.envs.sb3 import FlapMavVecEnv
+    from flapmav_env.learn.train import _build, make_env
+
+    if LEARNERS[algo].module == "sbx":
+        pytest.importorskip("sbx")
+    cfg = config(tmp_path, algo, extra=['env.residual="mim"', 'env_id="FlapMAV-Square-v4"'])
+    env = make_env(cfg, seed=3)
+    if LEARNERS[algo].module == "sbx":
+        with pytest.raises(ValueError, match=r"algo = 'sbx-ppo' cannot start a residual policy at zero"):
+            _build(LEARNERS[algo], cfg, 3, env)
+        return
+    model = _build(LEARNERS[algo], cfg, 3, env)
+    obs = env.reset()
+    residual, plain = FlapMavVecEnv("FlapMAV-Square-v4", 4, residual="mim"), FlapMavVecEnv("FlapMAV-Square-v4", 4)
+    mim = BaselinePolicy("mim", plain)
+    residual.seed(5), plain.seed(5)
+    o_res, o_plain = residual.reset(), plain.reset()
+    for _ in range(30):
+        act, _ = model.predict(env.normalize_obs(o_res), deterministic=True)
+        assert np.array_equal(act, np.zeros_like(act)), act
+        o_res, r_res, _, _ = residual.step(act)
+        o_plain, r_plain, _, _ = plain.step(mim.predict(o_plain)[0])
+        assert np.array_equal(o_res, o_plain) and np.array_equal(r_res, r_plain)
+    assert obs.shape == (4, env.observation_space.shape[0])

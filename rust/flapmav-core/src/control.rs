@@ -72,5 +72,5 @@ pub use allocation::Allocation;
 pub use config::{FlightConfig, FlightLimits, MimGains, PitchGains, ScfmGains, SteerGains, DEFAULT_FLIGHT_TOML};
 pub use input::{heading_pitch_roll, ControlInput, Controller};
 pub use mim::Mim;
-pub use registry::{baseline, baseline_trimmed, ControllerSpec, CONTROLLERS};
+pub use registry::{baseline, baseline_trimmed, ControllerSpec, CONTROLLERS, CONTROLLER_NAMES};
 pub use scfm::Scfm;

@@ -50,6 +50,19 @@ impl Checked for bool {
     }
 }
 
+impl Checked for String {
+    /// A name is checked against a [`Range::Names`] (a registry's names); any other range
+    /// takes every string.
+    fn check(&self, field: &FieldInfo) -> Result<(), Error> {
+        match field.range {
+            Range::Names(names) if !names.contains(&self.as_str()) => {
+                Err(Error::Invalid(format!("{} = {self:?} is not {}", field.name, field.range)))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
 impl<T: Checked> Checked for Option<T> {
     fn check(&self, field: &FieldInfo) -> Result<(), Error> {
         self.as_ref().map_or(Ok(()), |v| v.check(field))

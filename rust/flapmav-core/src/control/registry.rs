@@ -51,6 +51,18 @@ pub const CONTROLLERS: &[ControllerSpec] = &[
     },
 ];
 
+/// The names of every controller, in the order of [`CONTROLLERS`] (the allowed values of a
+/// setting that names one, such as an environment's `residual`).
+pub const CONTROLLER_NAMES: [&str; CONTROLLERS.len()] = {
+    let mut names = [""; CONTROLLERS.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = CONTROLLERS[i].name;
+        i += 1;
+    }
+    names
+};
+
 impl ControllerSpec {
     /// The row of the controller `name`: "mim" or "scfm".
     pub fn named(name: &str) -> Result<&'static ControllerSpec, Error> {

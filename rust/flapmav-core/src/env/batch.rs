@@ -301,6 +301,7 @@ impl BatchEnv {
         {
             return Err(Error::Invalid(format!("step output buffers must hold {n} rows")));
         }
+        let residual = self.cfg.residual.as_deref().map(|name| self.baseline(name)).transpose()?;
         let mut commands = Vec::with_capacity(n);
         for (i, a) in actions.chunks(dim).enumerate() {
             let slot = &self.slots[i];
@@ -312,7 +313,11 @@ impl BatchEnv {
             commands.push(if slot.done {
                 None
             } else {
-                Some(self.command_of(a).map_err(|e| e.within(&format!("action[{i}].")))?)
+                let command = match &residual {
+                    None => self.command_of(a),
+                    Some(baseline) => self.residual_command(baseline.as_ref(), slot, a),
+                };
+                Some(command.map_err(|e| e.within(&format!("action[{i}].")))?)
             });
         }
         let mut slots = std::mem::take(&mut self.slots);
@@ -323,6 +328,23 @@ impl BatchEnv {
             });
         self.slots = slots;
         results.into_iter().collect()
+    }
+
+    /// The command of a residual action `a` (checked: finite, within [-1, 1]) on `slot`:
+    /// the `baseline`'s normalised action on the slot's observation (the one the last step
+    /// or reset returned, as [`BatchEnv::baseline_actions`] reads it) plus
+    /// `residual_fraction` times `a`, each value held to [-1, 1].
+    fn residual_command(&self, baseline: &dyn Controller, slot: &Slot, a: &[f32]) -> Result<CycleCommand, Error> {
+        spaces::check_action(a)?;
+        let mut obs = [0f32; OBS_DIM];
+        spaces::observe(&self.cfg, self.k_op, &slot.state, &slot.maneuver, &mut obs);
+        let mut total = vec![0f32; a.len()];
+        self.action_of(&baseline.command_from(&spaces::control_input(&obs)), &mut total)?;
+        let fraction = self.cfg.residual_fraction as f32;
+        for (t, &x) in total.iter_mut().zip(a) {
+            *t = (*t + fraction * x).clamp(-1.0, 1.0);
+        }
+        self.command_of(&total)
     }
 
     /// Steps one thread's part of the batch (`commands[j]` is None for a slot that only
@@ -442,6 +464,82 @@ fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `steps` steps of a batch of `n` on `cfg` from seeds 0.., each action chosen by
+    /// `act(env, obs)`: the observations and rewards of every step.
+    fn fly(
+        cfg: EnvConfig,
+        n: usize,
+        steps: usize,
+        act: impl Fn(&BatchEnv, &[f32]) -> Vec<f32>,
+    ) -> (Vec<f32>, Vec<f64>) {
+        let mut env = BatchEnv::new(Params::default(), FlightConfig::default(), cfg, n, Autoreset::SameStep).unwrap();
+        let mut obs = vec![0f32; n * OBS_DIM];
+        env.reset(&(0..n as u64).map(Some).collect::<Vec<_>>(), &mut obs).unwrap();
+        let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+        let (mut info, mut final_obs) = (vec![StepInfo::default(); n], vec![0f32; n * OBS_DIM]);
+        let (mut all_obs, mut all_rewards) = (Vec::new(), Vec::new());
+        for _ in 0..steps {
+            let actions = act(&env, &obs);
+            let out = StepOut {
+                obs: &mut obs,
+                reward: &mut reward,
+                terminated: &mut terminated,
+                truncated: &mut truncated,
+                info: &mut info,
+                final_obs: &mut final_obs,
+            };
+            env.step(&actions, out, 0).unwrap();
+            all_obs.extend_from_slice(&obs);
+            all_rewards.extend_from_slice(&reward);
+        }
+        (all_obs, all_rewards)
+    }
+
+    #[test]
+    fn a_residual_environment_flies_its_baseline_at_the_zero_action_and_bounds_the_correction() {
+        for (name, actuation) in
+            [("mim", crate::control::Actuation::Impedance), ("scfm", crate::control::Actuation::Scfm)]
+        {
+            let plain = EnvConfig {
+                task: crate::task::Task::of("Square"),
+                actuation,
+                init_lateral: true,
+                gust_force_N: 1e-4,
+                ..EnvConfig::default()
+            };
+            let residual = EnvConfig { residual: Some(name.into()), ..plain.clone() };
+            let by_baseline = fly(plain.clone(), 9, 40, |env, obs| {
+                let mut a = vec![0f32; obs.len() / OBS_DIM * env.action_dim()];
+                env.baseline_actions(env.baseline(name).unwrap().as_ref(), obs, &mut a).unwrap();
+                a
+            });
+            let dim = actuation.dim();
+            let at_zero = fly(residual.clone(), 9, 40, |_, obs| vec![0f32; obs.len() / OBS_DIM * dim]);
+            assert_eq!(at_zero, by_baseline, "{name}: the zero residual is the baseline, bit for bit");
+            // A full correction moves each command by residual_fraction at most (held to [-1, 1]).
+            let fraction = residual.residual_fraction as f32;
+            let (mut env, mut obs) = (
+                BatchEnv::new(Params::default(), FlightConfig::default(), residual.clone(), 1, Autoreset::SameStep)
+                    .unwrap(),
+                vec![0f32; OBS_DIM],
+            );
+            env.reset(&[Some(4)], &mut obs).unwrap();
+            let mut base = vec![0f32; dim];
+            env.baseline_actions(env.baseline(name).unwrap().as_ref(), &obs, &mut base).unwrap();
+            for sign in [-1.0f32, 1.0] {
+                let cmd = env.residual_command(env.baseline(name).unwrap().as_ref(), &env.slots[0], &vec![sign; dim]);
+                let mut applied = vec![0f32; dim];
+                env.action_of(&cmd.unwrap(), &mut applied).unwrap();
+                for (b, x) in base.iter().zip(&applied) {
+                    let want = (b + sign * fraction).clamp(-1.0, 1.0);
+                    assert!((x - want).abs() < 1e-5, "{name}: {b} + {sign} x {fraction} gave {x}");
+                }
+            }
+            let e = env.residual_command(env.baseline(name).unwrap().as_ref(), &env.slots[0], &vec![1.5; dim]);
+            assert!(e.unwrap_err().to_string().starts_with("0 = 1.5"), "{name}");
+        }
+    }
 
     #[test]
     fn a_huge_batch_is_refused_before_it_is_allocated() {

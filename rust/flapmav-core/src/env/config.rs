@@ -6,6 +6,7 @@
 use std::f64::consts::PI;
 
 pub use crate::control::Actuation;
+use crate::control::{ControllerSpec, CONTROLLER_NAMES};
 use crate::error::{Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
 pub use crate::task::Task;
@@ -117,6 +118,15 @@ field_table! {
     preview_s: [f64; 3] = [0.2, 0.5, 1.0], "s", Range::NonNegative;
     /// A tracking error beyond this loses control.
     max_error_m: f64 = 2.0, "m", Range::Positive;
+    /// The baseline controller that the action corrects, or none (the action is the command).
+    /// With a baseline (whose actuation must be this environment's), each normalised command
+    /// is the baseline's own action on the step's observation, as `baseline_actions` gives it,
+    /// plus `residual_fraction` times the agent's action, held to [-1, 1]: the zero action
+    /// flies the baseline.
+    residual: Option<String> = None, "1", Range::Names(&CONTROLLER_NAMES);
+    /// How far a residual action moves each normalised command (whose range is [-1, 1]) at
+    /// its +-1: the correction's bound, as a fraction of the half-range on either side of hover.
+    residual_fraction: f64 = 0.25, "1", Range::Closed(0.0, 1.0);
 }
 
 /// Settings renamed when the names took their units: (old name, new name). The old names
@@ -133,7 +143,19 @@ impl Table for EnvConfig {
     const NOUN: &'static str = "environment argument";
 
     fn validate(&self) -> Result<(), Error> {
-        self.check_fields()
+        self.check_fields()?;
+        if let Some(name) = &self.residual {
+            let flies = ControllerSpec::named(name)?.actuation;
+            if flies != self.actuation {
+                return Err(Error::Invalid(format!(
+                    "residual = {name:?} commands the {:?} actuation, not actuation = {:?}; set actuation = {:?}",
+                    flies.name(),
+                    self.actuation.name(),
+                    flies.name()
+                )));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -170,6 +192,22 @@ mod tests {
         for (name, mode) in Autoreset::ALL {
             assert_eq!(Autoreset::from_name(name).unwrap(), mode);
         }
+    }
+
+    #[test]
+    fn a_residual_names_a_controller_of_the_environments_actuation() {
+        let scfm = EnvConfig { residual: Some("scfm".into()), actuation: Actuation::Scfm, ..EnvConfig::default() };
+        scfm.validate().unwrap();
+        EnvConfig { residual: Some("mim".into()), ..EnvConfig::default() }.validate().unwrap();
+        let e = EnvConfig { residual: Some("pid".into()), ..EnvConfig::default() }.validate().unwrap_err().to_string();
+        assert_eq!(e, "residual = \"pid\" is not one of \"mim\", \"scfm\"");
+        let e = EnvConfig { residual: Some("scfm".into()), ..EnvConfig::default() }.validate().unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "residual = \"scfm\" commands the \"scfm\" actuation, not actuation = \"impedance\"; set actuation = \"scfm\""
+        );
+        let e = EnvConfig { residual_fraction: 1.5, ..EnvConfig::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("residual_fraction = 1.5 is outside the allowed range [0, 1]"), "{e}");
     }
 
     #[test]

@@ -310,6 +310,19 @@ fn unscale(y: f64, (lo, mid, hi): (f64, f64, f64)) -> f64 {
     }
 }
 
+/// Checks that every value of the action `a` is finite and within [-1, 1], naming the first
+/// that is not by its index.
+pub(crate) fn check_action(a: &[f32]) -> Result<(), Error> {
+    for (j, &x) in a.iter().enumerate() {
+        let x = f64::from(x);
+        // The message is formatted only for a value at fault (NaN fails `contains`).
+        if !(-1.0..=1.0).contains(&x) {
+            check_field(&j.to_string(), x, Range::Closed(-1.0, 1.0), "1")?;
+        }
+    }
+    Ok(())
+}
+
 /// The cycle command that the action `a` means (checked: finite, within [-1, 1]). What the
 /// actuation does not command stays at hover: the nominal stroke (impedance), or k_op and
 /// psi0 = 0 (SCFM).
@@ -320,13 +333,7 @@ pub(crate) fn command_of(
     k_op: f64,
     a: &[f32],
 ) -> Result<CycleCommand, Error> {
-    for (j, &x) in a.iter().enumerate() {
-        let x = f64::from(x);
-        // The message is formatted only for a value at fault (NaN fails `contains`).
-        if !(-1.0..=1.0).contains(&x) {
-            check_field(&j.to_string(), x, Range::Closed(-1.0, 1.0), "1")?;
-        }
-    }
+    check_action(a)?;
     let hover = ImpedanceCommand { krot: k_op, psi0: 0.0 };
     let mut cmd = CycleCommand { omega: p.stroke_omega, split: [p.stroke_split; 2], impedance: [hover; 2], bias: 0.0 };
     for (field, &x) in actuation.fields().iter().zip(a) {
