@@ -141,7 +141,7 @@ def test_the_rows_reach_every_list_that_names_tasks_and_controllers(extended):
             """.replace("ROOT", repr(str(extended))),
         )
     )
-    assert out["tasks"][-2:] == ["RandomWaypoints", "Hop"] and "Hop" in out["maneuver_tasks"]
+    assert out["tasks"][-2:] == ["RandomRegimes", "Hop"] and "Hop" in out["maneuver_tasks"]
     assert out["maneuvers"][-1] == "hop" and out["controllers"][-1] == "toy"
     assert out["actuation"]["toy"] == "impedance" and out["agents"][-1] == "TOY" and out["registered"]
 

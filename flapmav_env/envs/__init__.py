@@ -1,7 +1,7 @@
 """Gymnasium environments of the flapping-wing vehicle, backed by the Rust batch.
 
 Each task is registered as ``FlapMAV-<Task>-v4`` (Hover, Square, Line, Circle,
-TakeoffDescent, Forward, Turn, RandomWaypoints; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
+TakeoffDescent, Forward, Turn, RandomWaypoints, RandomRegimes; the version is ``ENV_VERSION``), both as a single :class:`FlapMavEnv` and as a
 native :class:`FlapMavVectorEnv` (``gymnasium.make_vec(id, num_envs=N)``), which steps all
 N vehicles in Rust in one call with the GIL released. Both run the same Rust code, so N
 single environments and one vector of N step alike, observation for observation. Both
@@ -11,9 +11,12 @@ their module id, ``"flapmav_env:FlapMAV-Hover-v4"``. ``FlapMAV-Remote-v0`` flies
 them on a server (``flapmav serve``; :mod:`flapmav_env.serving.remote`), returning the same bits.
 
 RandomWaypoints, the task of the generalist policies, draws a new reference every episode
-(``random_path`` in the core's ``env::batch``): three episodes in four a 3-D path through 3
+(``random_path`` in the core's ``task``): three episodes in four a 3-D path through 3
 to 5 waypoints up to 1.5 m away along X and Y (so that it needs turns) and up to 1.5 m
-high, one in four a dash into forward flight at 2 to 10 m/s.
+high, one in four a dash into forward flight at 2 to 10 m/s. RandomRegimes (``random_regimes``
+in the core's ``task``) draws every regime of the maneuvers: half its episodes are
+RandomWaypoints', a quarter long dashes held for 20 to 25 s, a quarter climbs to 2 to 10 m
+and descents of half to all of that.
 
 Observation (float32; world axes unless said), from the core's layout
 (``flapmav_env._core.OBS_FIELDS``):
@@ -105,7 +108,7 @@ argument               default            unit  meaning
 =====================  =================  ====  ============================================================
 task                   'Hover'            1     The task: which reference the episodes fly. Allowed: one of
                                                 "Hover", "Square", "Line", "Circle", "TakeoffDescent",
-                                                "Forward", "Turn", "RandomWaypoints".
+                                                "Forward", "Turn", "RandomWaypoints", "RandomRegimes".
 actuation              'impedance'        1     What the action commands: "impedance" (k_rot, psi0,
                                                 beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
                                                 of "impedance", "scfm".

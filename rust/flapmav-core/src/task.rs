@@ -50,6 +50,11 @@ pub const TASKS: &[TaskSpec] = &[
     TaskSpec::maneuver("Forward", "forward", 25.0, "Forward flight to 10 m/s.", forward),
     TaskSpec::maneuver("Turn", "turn", 10.0, "The turn to a point 2 m to the side.", turn),
     TaskSpec::random("RandomWaypoints", "A new random smooth path every episode.", random_path),
+    TaskSpec::random(
+        "RandomRegimes",
+        "Every regime of the maneuvers: RandomWaypoints' paths, long dashes to 10 m/s, climbs and descents of up to 10 m.",
+        random_regimes,
+    ),
 ];
 
 // The built-in maneuvers of MODEL.md §7, in the order of the thesis, each the segments of its
@@ -130,6 +135,43 @@ fn random_path(rng: &mut StdRng) -> Maneuver {
         at = to;
     }
     Maneuver::from_waypoints("random-waypoints", &points).expect("the random path is well formed")
+}
+
+/// The peak acceleration of a rest-to-rest minimum-jerk move, per metre moved and per
+/// square second of its duration: 10 / sqrt(3).
+const MIN_JERK_PEAK: f64 = 5.773_502_691_896_258;
+
+/// A random reference for RandomRegimes, the generalist's task: every regime that the
+/// built-in maneuvers fly, drawn from `rng`:
+/// - one episode in two, RandomWaypoints' reference ([`random_path`]);
+/// - one in four, a long dash: hover for 1 s, then forward flight along +X to a speed
+///   uniform in [2, 10] m/s, reached over 0.6 s per m/s as in RandomWaypoints' dashes, and
+///   held for 20 to 25 s (the Forward maneuver holds its 10 m/s for 18 s);
+/// - one in four, a climb and a descent: hover for 0.5 s, climb to a height uniform in
+///   [2, 10] m, hold it for 1 s, then descend by half to all of it, hold for 1 s. Each move
+///   is rest-to-rest minimum-jerk and lasts 1 to 1.5 times the time that keeps its peak
+///   acceleration within the take-off's (10 m in 4 s, 3.6 m/s^2).
+fn random_regimes(rng: &mut StdRng) -> Maneuver {
+    match rng.gen_range(0..4) {
+        0 | 1 => random_path(rng),
+        2 => {
+            let speed = rng.gen_range(2.0..=10.0);
+            let reached = 1.0 + 0.6 * speed;
+            Maneuver::cruise("random-long-dash", 1.0, reached, speed, reached + rng.gen_range(20.0..=25.0))
+        }
+        _ => {
+            let height = rng.gen_range(2.0..=10.0);
+            let drop = height * rng.gen_range(0.5..=1.0);
+            // The fastest move of `metres` whose peak acceleration is the take-off's.
+            let takeoff_peak = MIN_JERK_PEAK * 10.0 / (4.0 * 4.0);
+            let fastest = |metres: f64| (MIN_JERK_PEAK * metres / takeoff_peak).sqrt();
+            let climbed = 0.5 + fastest(height) * rng.gen_range(1.0..=1.5);
+            let descended = climbed + 1.0 + fastest(drop) * rng.gen_range(1.0..=1.5);
+            let at = |t: f64, z: f64| Waypoint { t, x: 0.0, y: 0.0, z };
+            let points = [at(0.5, 0.0), at(climbed, height), at(climbed + 1.0, height), at(descended, height - drop)];
+            Maneuver::from_waypoints("random-climb", &points).expect("the climb is well formed")
+        }
+    }
 }
 
 /// Where a task's reference comes from.
@@ -551,5 +593,49 @@ mod tests {
         }
         assert!((70..130).contains(&dashes), "{dashes} dashes in 400");
         assert!(lateral > 200, "only {lateral} of the waypoint paths go 0.5 m to the side");
+    }
+
+    #[test]
+    fn random_regimes_hold_long_dashes_and_climb_and_descend_up_to_10_m_no_steeper_than_the_takeoff() {
+        let mut rng = StdRng::seed_from_u64(11);
+        let mut kinds = std::collections::BTreeMap::new();
+        let takeoff = Maneuver::builtin("takeoff-descent").unwrap();
+        let peak = |m: &Maneuver| {
+            (0..=(m.duration / 0.005) as usize)
+                .map(|i| m.reference(i as f64 * 0.005).acceleration.norm())
+                .fold(0.0, f64::max)
+        };
+        let takeoff_peak = peak(&takeoff);
+        for _ in 0..400 {
+            let m = random_regimes(&mut rng);
+            *kinds.entry(m.name.clone()).or_insert(0) += 1;
+            let refs: Vec<_> = (0..=(m.duration / 0.01) as usize).map(|i| m.reference(i as f64 * 0.01)).collect();
+            let top_speed = refs.iter().map(|r| r.velocity.norm()).fold(0.0, f64::max);
+            match m.name.as_str() {
+                "random-long-dash" => {
+                    assert!((2.0..=10.0 + 1e-9).contains(&top_speed), "dash at {top_speed} m/s");
+                    let held = refs.iter().filter(|r| (r.velocity.x - top_speed).abs() < 1e-9).count() as f64 * 0.01;
+                    assert!((19.9..=25.1).contains(&held), "held {held} s at {top_speed} m/s");
+                }
+                "random-climb" => {
+                    let top = refs.iter().map(|r| r.position.z).fold(0.0, f64::max);
+                    let end = refs.last().unwrap().position;
+                    assert!((2.0..=10.0).contains(&top) && end.x == 0.0 && end.y == 0.0, "{top} {end:?}");
+                    assert!((-1e-12..=0.5 * top + 1e-12).contains(&end.z), "descended from {top} m to {} m", end.z);
+                    assert!(
+                        peak(&m) <= takeoff_peak * (1.0 + 1e-3),
+                        "{} against the take-off's {takeoff_peak}",
+                        peak(&m)
+                    );
+                }
+                _ => assert!(m.name == "random-waypoints" || m.name == "random-dash", "{}", m.name),
+            }
+        }
+        let count = |k: &str| kinds.get(k).copied().unwrap_or(0);
+        assert!(
+            (70..130).contains(&count("random-long-dash")) && (70..130).contains(&count("random-climb")),
+            "{kinds:?}"
+        );
+        assert!((150..250).contains(&(count("random-waypoints") + count("random-dash"))), "{kinds:?}");
     }
 }
