@@ -227,7 +227,12 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"one of {', '.join(MANEUVERS)}, or a waypoint .toml/.csv file",
     )
     fl.add_argument("--duration", type=_finite, metavar="S", help="flight time (default: the maneuver's)")
-    fl.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
+    fl.add_argument(
+        "--gains",
+        type=Path,
+        metavar="FILE",
+        help="flight config (gains, limits) TOML, over the shipped one: only what it sets changes",
+    )
     fl.add_argument("--csv", type=Path, metavar="FILE", help="write the time history")
     fl.add_argument("--plot", type=Path, metavar="FILE.png", help="write the thesis's panels")
     fl.add_argument(
@@ -240,7 +245,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = add("bench", cmd_bench, "Fly every maneuver with both controllers: energy tables and plots.")
     b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")
-    b.add_argument("--gains", type=Path, metavar="FILE", help="flight config (gains, limits) TOML")
+    b.add_argument(
+        "--gains",
+        type=Path,
+        metavar="FILE",
+        help="flight config (gains, limits) TOML, over the shipped one: only what it sets changes",
+    )
     b.add_argument("--quiet", action="store_true", help="no progress bar")
 
     th = add("thesis", cmd_thesis, "The thesis's figures beside the model's: thesis_comparison.csv and .md.")

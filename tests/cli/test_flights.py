@@ -58,6 +58,20 @@ def test_waypoint_files(tmp_path, suffix, text, cli):
     assert not r["lost_control"] and r["max_error_m"] < 0.1
 
 
+def test_a_partial_gains_file_changes_only_what_it_sets(tmp_path, cli):
+    # A first user's file: before, it was refused with "missing field `deadband`".
+    (tmp_path / "roll.toml").write_text("[steer]\nmim_roll_dk = 5.0\n")
+    (tmp_path / "same.toml").write_text("[steer]\n")
+    fly = ("fly", "--controller", "mim", "--maneuver", "turn", "--json")
+    rolled = json.loads(cli(*fly, "--gains", str(tmp_path / "roll.toml")).stdout)
+    same = json.loads(cli(*fly, "--gains", str(tmp_path / "same.toml")).stdout)
+    default = json.loads(cli(*fly).stdout)
+    assert same == default and rolled["energy_J"] != default["energy_J"]
+    (tmp_path / "typo.toml").write_text("[steer]\nmim_rol_dk = 5.0\n")
+    r = cli(*fly, "--gains", str(tmp_path / "typo.toml"), check=False)
+    assert r.returncode == 2 and "unknown field `mim_rol_dk`" in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize(
     "args, needle",
     [

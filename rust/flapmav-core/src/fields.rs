@@ -277,6 +277,21 @@ fn with_key(key: Option<String>, message: String) -> String {
     }
 }
 
+/// Sets every key of the TOML document `doc` into `base`, table into table: a key that
+/// `doc` leaves out keeps `base`'s value.
+pub(crate) fn merge_toml(base: &mut toml::Value, doc: &toml::Value) {
+    merge(base, doc);
+}
+
+fn merge<D: Doc>(base: &mut D, doc: &D) {
+    for (key, value) in doc.entries().unwrap_or_default() {
+        match base.entry_mut(&key) {
+            Some(inner) if inner.entries().is_some() && value.entries().is_some() => merge(inner, &value),
+            _ => base.insert(&key, value),
+        }
+    }
+}
+
 /// A document value that [`key_at_fault`] walks: a TOML or a JSON value.
 trait Doc: Clone {
     fn entries(&self) -> Option<Vec<(String, Self)>>;

@@ -18,7 +18,8 @@ use crate::params::{or_default, PyParams};
 ///
 /// `FlightConfig(**sections)` starts from the defaults and replaces whole sections
 /// (`pitch`, `mim`, `scfm`, `limits`: dicts of all their fields, as in `to_dict()`);
-/// `FlightConfig.from_file(path)` reads a complete TOML file.
+/// `FlightConfig.from_file(path)` reads a TOML file over the defaults (a section or key it
+/// leaves out keeps its default).
 #[pyclass(frozen, module = "flapmav_env._core", name = "FlightConfig")]
 #[derive(Clone)]
 pub struct PyFlightConfig(pub FlightConfig);
@@ -37,7 +38,8 @@ impl PyFlightConfig {
         FlightConfig::default().with_sections(given).map(PyFlightConfig).map_err(to_py)
     }
 
-    /// Reads a complete flight config from a TOML file.
+    /// Reads a flight config from a TOML file over the defaults: a section or key the file
+    /// leaves out keeps its default.
     #[staticmethod]
     fn from_file(path: std::path::PathBuf) -> PyResult<Self> {
         FlightConfig::from_path(&path).map(PyFlightConfig).map_err(to_py)

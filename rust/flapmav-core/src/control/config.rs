@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_field, Error, Range};
-use crate::fields::{json_error, toml_error, value_error};
+use crate::fields::{json_error, merge_toml, toml_error, value_error};
 
 /// The default gains and limits, as shipped in `config/flight.toml`.
 pub const DEFAULT_FLIGHT_TOML: &str = include_str!("../../config/flight.toml");
@@ -152,11 +152,24 @@ impl FlightConfig {
         Ok(c)
     }
 
-    /// Loads a flight config (TOML) from a file.
+    /// Loads a flight config (TOML) from a file, over the shipped defaults: a section or a
+    /// key that the file leaves out keeps its default, so a file may hold only the gains it
+    /// changes (as a `Params` file may).
     pub fn from_path(path: &std::path::Path) -> Result<Self, Error> {
         let text =
             std::fs::read_to_string(path).map_err(|e| Error::Config(format!("cannot read {}: {e}", path.display())))?;
-        Self::from_toml_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
+        Self::default().with_toml_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
+    }
+
+    /// This config with what a TOML document sets: a section or a key that the document
+    /// leaves out keeps this config's value. The result is checked.
+    pub fn with_toml_str(&self, text: &str) -> Result<Self, Error> {
+        let doc: toml::Table = toml::from_str(text).map_err(|e| toml_error::<FlightConfig>(text, e))?;
+        let mut whole = toml::Value::try_from(self).expect("a flight config serialises to TOML");
+        merge_toml(&mut whole, &toml::Value::Table(doc));
+        let c: FlightConfig = whole.try_into().map_err(|e| toml_error::<FlightConfig>(text, e))?;
+        c.validate()?;
+        Ok(c)
     }
 
     /// This config with whole sections replaced: `sections` maps a section's name (`pitch`,
@@ -261,6 +274,27 @@ mod tests {
         assert!(msg.contains("pitch.thrust_share = 1.5") && msg.contains("[0, 1]"), "{msg}");
         let unknown = format!("{DEFAULT_FLIGHT_TOML}\n[extra]\nx = 1\n");
         assert!(FlightConfig::from_toml_str(&unknown).is_err());
+    }
+
+    #[test]
+    fn a_partial_file_changes_only_what_it_sets() {
+        // A first user's file: `flapmav fly --gains` with one key refused "missing field
+        // `deadband`"; the config file of the vehicle's parameters merged a partial file.
+        let base = FlightConfig::default();
+        let c = base.with_toml_str("[steer]\nmim_roll_dk = 5.0\n").unwrap();
+        assert_eq!(c.steer.mim_roll_dk, 5.0);
+        let mut expect = base.clone();
+        expect.steer.mim_roll_dk = 5.0;
+        assert_eq!(c, expect);
+        assert_eq!(base.with_toml_str("").unwrap(), base);
+        let e = base.with_toml_str("[steer]\nmim_roll_dk = \"x\"\n").unwrap_err().to_string();
+        assert!(e.contains("steer.mim_roll_dk") && e.contains("invalid type"), "{e}");
+        let e = base.with_toml_str("[steer]\nmim_rol_dk = 1.0\n").unwrap_err().to_string();
+        assert!(e.contains("unknown field `mim_rol_dk`"), "{e}");
+        let e = base.with_toml_str("[extra]\nx = 1\n").unwrap_err().to_string();
+        assert!(e.contains("unknown field `extra`"), "{e}");
+        let e = base.with_toml_str("[pitch]\nthrust_share = 1.5\n").unwrap_err().to_string();
+        assert!(e.contains("pitch.thrust_share = 1.5") && e.contains("[0, 1]"), "{e}");
     }
 
     #[test]
