@@ -7,8 +7,11 @@ their uids and specs are :mod:`flapmav_env.serving.wire`'s.
 
 **CreateWorld** settings (scalar tensors unless said):
 
-- ``task`` (string, required): a registered flapmav id, e.g. ``"FlapMAV-Hover-v4"``;
-- ``num_envs`` (integer, required): the vehicles, 1 to the server's ``max_vehicles``;
+- ``task`` (string, optional): a registered flapmav id, e.g. ``"FlapMAV-Square-v4"``
+  (default: the environments' default task, ``FlapMAV-Hover-v4``);
+- ``num_envs`` (integer, optional): the vehicles, 1 (the default) to the server's
+  ``max_vehicles``; a generic client's CreateWorld with no settings starts one vehicle
+  hovering;
 - ``seed`` (integer, optional): seeds the first episodes, vehicle i with seed + i;
 - ``autoreset_mode`` (string, optional): ``"next_step"`` (the default), ``"same_step"`` or
   ``"disabled"``, as Gymnasium's vector envs;
@@ -76,9 +79,13 @@ from dm_env_rpc.v1 import dm_env_rpc_pb2_grpc
 from google.rpc import code_pb2, status_pb2
 
 from ..envs.checks import autoreset_mode
+from ..envs.config import EnvConfig
 from ..envs.flapmav import FlapMavVectorEnv
-from ..envs.registry import task_of
+from ..envs.registry import env_id_of, task_of
 from . import wire
+
+#: The task of a CreateWorld that names none: the environments' default (the core's).
+DEFAULT_TASK = env_id_of(EnvConfig().task)
 
 log = logging.getLogger("flapmav.server")
 
@@ -354,15 +361,12 @@ class Servicer(dm_env_rpc_pb2_grpc.EnvironmentServicer):
 
     def _create_world(self, conn: Connection, request: pb.CreateWorldRequest, out: pb.CreateWorldResponse) -> None:
         settings = dict(request.settings)
-        for required in ("task", "num_envs"):
-            if required not in settings:
-                raise _invalid(f"CreateWorld needs the setting {required!r}")
-        env_id = _scalar("task", settings.pop("task"), str)
+        env_id = _scalar("task", settings.pop("task"), str) if "task" in settings else DEFAULT_TASK
         try:
             task = task_of(env_id)
         except ValueError as err:
             raise _invalid(f"setting 'task': {err}") from None
-        num_envs = _scalar("num_envs", settings.pop("num_envs"), int)
+        num_envs = _scalar("num_envs", settings.pop("num_envs"), int) if "num_envs" in settings else 1
         limits = self.limits
         if not 1 <= num_envs <= limits.max_vehicles:
             raise _invalid(

@@ -190,6 +190,28 @@ def test_settings_out_of_range_are_refused_by_name(bad, words):
         assert server.servicer.world_count == 0
 
 
+def test_a_generic_clients_create_world_with_no_settings_starts_one_hovering_vehicle():
+    # dm_env_rpc's own helper, as a client that knows nothing of flapmav calls it: it was
+    # refused with "CreateWorld needs the setting 'task'".
+    from dm_env_rpc.v1 import dm_env_adaptor
+
+    local = FlapMavVectorEnv("Hover", 1)
+    with running() as server:
+        _, conn = connect(server.address)
+        env, world = dm_env_adaptor.create_and_join_world(conn, create_world_settings={}, join_world_settings={})
+        try:
+            assert env.action_spec()["action"].shape == (1, local.action_dim)
+            assert env.reset().observation["observation"].shape == (1, local.obs_dim)
+            # The zero action is hover: the vehicle stays within centimetres of the origin.
+            zero = np.zeros((1, local.action_dim), np.float32)
+            for _ in range(10):
+                obs = env.step({"action": zero}).observation["observation"]
+                assert np.abs(obs[0, :3]).max() < 0.1, obs[0, :3]
+        finally:
+            env.close()
+            conn.send(pb.DestroyWorldRequest(world_name=world))
+
+
 def test_environment_arguments_and_vehicle_fields_reach_the_world():
     params = {"m_body": 0.0042}
     local = FlapMavVectorEnv("Hover", 2, actuation="scfm", preview_s=[0.1, 0.3, 0.6], params=params)
