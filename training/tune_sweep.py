@@ -5,6 +5,7 @@ together, into one table with means and confidence intervals over the seeds.
     python training/tune_sweep.py training/sweeps/study.toml --out training/policies/study
     python training/tune_sweep.py SWEEP --out DIR --resume          # after an interruption
     python training/tune_sweep.py SWEEP --out DIR --address auto    # on a running cluster
+    python training/tune_sweep.py SWEEP --out DIR --groups NAME ...  # train only these groups
 
 - A sweep file (training/sweeps/*.toml) names the ``trainer`` ("sb3": training/train_ppo.py,
   or "rllib": training/train_rllib.py, with ``env_runners`` Ray actors each), the ``seeds``,
@@ -25,6 +26,8 @@ together, into one table with means and confidence intervals over the seeds.
   (:data:`STATE_PERIOD_S` unless set): a kill loses what the last save does not hold.
 - Each finished run's policy goes to ``<out>/<group>/seed<S>/`` (what ``flapmav evaluate``
   reads), and ``<out>/study.json`` records the groups (with their trainers), seeds and wall time.
+  ``--groups`` trains only the groups named (new groups added to a sweep whose other policies
+  exist); ``study.json`` still records every group of the sweep, and the wall time adds up.
 - Then, unless ``--no-evaluate``, every policy and the baselines are scored on every
   maneuver (:func:`flapmav_env.study.evaluation.evaluate`) into ``--results`` (default
   ``<out>/evaluation``): ``evaluation.md``, the table of means and 95 % intervals over seeds,
@@ -658,6 +661,7 @@ def main(argv: list[str] | None = None) -> int:
         "--address", help="a running Ray cluster to join (auto, or host:port); default: start a local one"
     )
     parser.add_argument("--timesteps", type=int, help="override every run's total_timesteps (for a quick look)")
+    parser.add_argument("--groups", nargs="+", metavar="NAME", help="train only these groups of the sweep")
     parser.add_argument(
         "--max-concurrent", type=int, default=0, help="trials at a time (default: as many as the CPUs allow)"
     )
@@ -676,6 +680,11 @@ def main(argv: list[str] | None = None) -> int:
         sweep = load_sweep(args.sweep)
     except ValueError as e:
         parser.error(str(e))
+    names = [g.name for g in sweep.groups]
+    unknown_groups = sorted(set(args.groups or ()) - set(names))
+    if unknown_groups:
+        parser.error(f"--groups {' '.join(unknown_groups)}: not groups of {args.sweep} ({', '.join(names)})")
+    trained = Sweep(sweep.seeds, tuple(g for g in sweep.groups if g.name in args.groups)) if args.groups else sweep
     if args.max_concurrent < 0:
         parser.error(f"--max-concurrent = {args.max_concurrent} must be >= 0 (0: as the CPUs allow)")
     if args.timesteps is not None and args.timesteps < 1:
@@ -702,7 +711,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     try:
         results = run_sweep(
-            sweep,
+            trained,
             args.out,
             args.storage.resolve(),
             args.name or args.sweep.stem,
@@ -717,7 +726,8 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.time() - t0
     failed = [_unwrap(r.config) for r in results if r.error is not None]
     record = args.out / "study.json"
-    before = json.loads(record.read_text()) if record.exists() and args.resume else {"wall_time_s": 0.0}
+    kept = record.exists() and (args.resume or args.groups)
+    before = json.loads(record.read_text()) if kept else {"wall_time_s": 0.0}
     study = {
         "groups": {
             g.name: {"config": g.config, "overrides": list(g.overrides), "trainer": g.trainer} for g in sweep.groups

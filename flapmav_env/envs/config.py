@@ -52,12 +52,17 @@ def default_env_config() -> dict[str, Any]:
 
 def flight_config(gains: str | Path | Mapping[str, Any] | FlightConfig | None) -> FlightConfig | None:
     """A flight config from a TOML file, a dict of sections like
-    :func:`default_flight_config`, a :class:`FlightConfig`, or None (the default)."""
+    :func:`default_flight_config`, a :class:`FlightConfig`, or None (the default). A file or
+    a dict may be partial: what it sets, over the shipped config (e.g. ``{"steer":
+    {"mim_roll_dk": 5.0}}`` in a training config's ``[env.gains.steer]``)."""
     if gains is None or isinstance(gains, FlightConfig):
         return gains
     if isinstance(gains, Mapping):
         _check_flight_types(gains)
-        return FlightConfig(**gains)
+        merged = FlightConfig().to_dict()
+        for section, entries in gains.items():
+            merged[section].update(entries)
+        return FlightConfig(**merged)
     if not isinstance(gains, (str, Path)):
         raise TypeError(
             f"gains = {short(gains)} must be a flight config file, a dict of its sections, a FlightConfig or None"

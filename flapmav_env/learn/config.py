@@ -4,7 +4,9 @@ scripts of ``training/`` and the training benchmarks read.
 A config names the environment (``env_id``) and the learner (``algo``, a row of
 :data:`flapmav_env.learn.learners.LEARNERS`; PPO where it says nothing), the steps and
 environments, a limit on the wall time (``max_wall_s`` seconds from the process's
-start, 0 for none: training stops there, and saves), and tables of keyword arguments: ``[env]`` for the environment, one table
+start, 0 for none: training stops there, and saves), a warm-up of the critic
+(``critic_warmup_steps``: for so many steps PPO trains only its value function, the
+policy held where it starts; for a residual policy, at its baseline), and tables of keyword arguments: ``[env]`` for the environment, one table
 per learner (``[ppo]``, ``[sac]``, ``[td3]``, ``[sbx-sac]`` ...; the learner in use reads
 its own), ``[normalize]`` for SB3's ``VecNormalize``, and ``[eval]`` for the evaluations
 during training that time-to-MIM is read from (:mod:`flapmav_env.learn.evaluation`):
@@ -40,6 +42,7 @@ TRAIN_DEFAULTS: dict[str, Any] = {
     "num_envs": 16,
     "checkpoint_every": 100_000,
     "max_wall_s": 0,
+    "critic_warmup_steps": 0,
     "env": {},
     **{section: {} for section in dict.fromkeys(row.section for row in LEARNERS.values())},
     "normalize": {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0},
@@ -94,7 +97,7 @@ def train_config(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, A
             if not isinstance(value, str):
                 raise ValueError(f"{path}: {key} = {short(value)} must be a string")
         else:
-            low = 0 if key in ("total_timesteps", "max_wall_s") else 1
+            low = 0 if key in ("total_timesteps", "max_wall_s", "critic_warmup_steps") else 1
             if not isinstance(value, int) or isinstance(value, bool) or value < low:
                 raise ValueError(f"{path}: {key} = {short(value)} is outside the allowed range: whole numbers >= {low}")
     if cfg["algo"] not in LEARNERS:

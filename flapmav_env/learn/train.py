@@ -22,6 +22,11 @@ SB3's PPO, SAC and TD3, and SBX's (SB3's JAX port). ``flapmav train`` and
   read back without unpickling anything (:func:`flapmav_env.study.checkpoints.load_ppo`);
   the other learners' zips hold pickled objects (SBX's weights among them) and are read by
   the library's own ``load``: resume only runs you made.
+- **The critic's warm-up.** With ``critic_warmup_steps``, PPO's policy (the mean's output
+  layer and the log standard deviation) is held for the first so many steps while the
+  value function learns (:func:`hold_policy`): a residual policy keeps flying its baseline
+  until its advantages are read from a trained critic rather than a random one, which
+  otherwise drives its correction far from zero in the first updates.
 - **Evaluations.** With ``eval.every_steps``, the policy flies the evaluation maneuver
   (:mod:`flapmav_env.learn.evaluation`) every so many steps and at the end; the rows go to
   ``evaluations.csv``, and with ``eval.stop_at_mim`` training stops at the first that
@@ -304,6 +309,16 @@ def zero_output(model: Any, row: Learner) -> None:
             layer.bias.zero_()
 
 
+def hold_policy(model: Any, held: bool) -> None:
+    """Holds (``held``) or frees PPO's policy: the mean's output layer and the log standard
+    deviation stop (or resume) learning. Held, the action's distribution stays where it is
+    (the rest of the actor gets no gradient through a zero output layer, and while held it
+    is that layer that is fixed), and only the value function learns."""
+    policy = model.policy
+    for p in (*policy.action_net.parameters(), policy.log_std):
+        p.requires_grad_(not held)
+
+
 def _load(row: Learner, cfg: dict[str, Any], seed: int, env: Any, model_path: Path) -> Any:
     if row.name == "ppo":
         return load_ppo(
@@ -337,6 +352,9 @@ def train(
         raise ValueError(
             "algo = 'rllib-ppo' trains with flapmav_env.learn.rllib.train (RLlib has an interface of its own)"
         )
+    warmup = cfg.get("critic_warmup_steps", 0)
+    if warmup and row.name != "ppo":
+        raise ValueError(f"critic_warmup_steps = {warmup} needs algo = 'ppo' (it holds PPO's policy), not {row.name!r}")
     one_thread()
     out.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)
@@ -357,6 +375,8 @@ def train(
             raise ValueError(f"cannot resume: {e}") from None
         done = model.num_timesteps
         print(f"resuming from {model_path} at {done} steps")
+    if warmup:
+        hold_policy(model, done < warmup)
     # SB3's CSV log starts a new file; a resumed run keeps the rows up to its checkpoint.
     before = progress_rows(out / "progress.csv", done) if start is not None else []
     model.set_logger(configure(str(out), ["csv", "tensorboard"]))
@@ -392,6 +412,8 @@ def train(
 
         def _on_rollout_start(self) -> None:
             self.fresh = True
+            if warmup:  # the rollout just collected is the first that the policy learns from
+                hold_policy(self.model, self.model.num_timesteps < warmup)
 
         def _on_step(self) -> bool:
             steps = self.model.num_timesteps

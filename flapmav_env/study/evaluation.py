@@ -19,7 +19,8 @@ A policy is named by what it flies and its energy weight: ``PPO-MIM w2`` is a po
 commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 2 on
 RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
 was trained on Hover; ``PPO-MIM-residual w2`` corrects MIM's own action (the environment's
-``residual = "mim"``).
+``residual = "mim"``), and ``PPO-MIM+roll-residual`` MIM's with its roll loop on (the
+environment's ``gains`` set ``steer.mim_roll_dk``, as ``MIM+roll`` flies).
 
 ``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds S ...] --out DIR`` runs it;
 scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
@@ -123,14 +124,18 @@ def policy_name(meta: dict[str, Any]) -> str:
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")
     own = f" ({', '.join(notes)})" if notes else ""
-    kind = "-residual" if env_cfg.get("residual") is not None else ""
+    gains = env_cfg.get("gains")
+    steer = gains.get("steer", {}) if isinstance(gains, dict) else {}
+    roll = "+roll" if steer.get("mim_roll_dk", 0) > 0 else ""  # MIM's roll loop on (as MIM+roll flies)
+    kind = f"{roll}-residual" if env_cfg.get("residual") is not None else roll
     return f"PPO-{controller}{kind} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
 
 
-#: The environment settings a policy's observations and actions depend on, and the
-#: vehicle: a saved policy flies with these, and with the evaluation's own maneuver, length
-#: and reward weights. A residual policy's action is a correction of its baseline's.
-POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params", "residual", "residual_fraction")
+#: The environment settings a policy's observations and actions depend on, the vehicle and
+#: the baselines' gains: a saved policy flies with these, and with the evaluation's own
+#: maneuver, length and reward weights. A residual policy's action is a correction of its
+#: baseline's, which flies with the gains it was trained over.
+POLICY_ENV_KEYS = ("actuation", "cycles_per_step", "preview_s", "params", "gains", "residual", "residual_fraction")
 
 
 def policy_env(env_cfg: dict[str, Any]) -> dict[str, Any]:
