@@ -735,7 +735,10 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": list(sweep.seeds),
         "sweep": args.sweep.name,
         "wall_time_s": before["wall_time_s"] + wall,
-        "runs_trained": len(results) - len(failed),
+        # --resume's results hold the runs restored as finished; --groups adds to the others'.
+        "runs_trained": len(results)
+        - len(failed)
+        + (before.get("runs_trained", 0) if args.groups and not args.resume else 0),
     }
     args.out.mkdir(parents=True, exist_ok=True)
     _write_atomic(record, json.dumps(study, indent=2) + "\n")

@@ -13,8 +13,11 @@ from typing import Any
 
 from . import pyplot
 
-_NAME = re.compile(r"PPO-(?P<actuation>[A-Z]+) w(?P<w>[0-9.e+-]+)(?P<rest>.*)")
+_NAME = re.compile(r"PPO-(?P<actuation>[A-Za-z+-]+?) w(?P<w>[0-9.e+-]+)(?P<rest>.*)")
 _STYLE = {"MIM": ("tab:blue", "s"), "MIM+roll": ("tab:cyan", "^"), "SCFM": ("tab:orange", "D")}
+# The other learned kinds (residuals, the generalist of every regime, specialists), a colour
+# each, the same on every panel.
+_PALETTE = ("tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:gray")
 
 
 def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
@@ -23,6 +26,14 @@ def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
     flights)."""
     plt = pyplot()
     maneuvers = list(dict.fromkeys(r["maneuver"] for r in agg))
+    kinds = [
+        (m["actuation"], m["rest"])
+        for m in (_NAME.fullmatch(name) for name in dict.fromkeys(r["agent"] for r in agg if r["training_seeds"]))
+        if m
+    ]
+    colors = {k: _STYLE[k[0]][0] for k in kinds if k[0] in _STYLE and not k[1]}
+    others = [k for k in dict.fromkeys(kinds) if k not in colors]
+    colors |= {k: _PALETTE[i % len(_PALETTE)] for i, k in enumerate(others)}
     cols = 4
     nrows = math.ceil(len(maneuvers) / cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.6 * nrows), constrained_layout=True, squeeze=False)
@@ -35,7 +46,7 @@ def plot_pareto(agg: Sequence[dict[str, Any]], path: Path) -> Path:
                 lines.setdefault((m["actuation"], m["rest"]), []).append((float(m["w"]), r))
         for (actuation, rest), points in lines.items():
             points.sort(key=lambda p: p[0])
-            color = _STYLE.get(actuation, ("tab:green", "o"))[0]
+            color = colors[actuation, rest]
             xs = [r["rms_error_m"] * 100 for _, r in points]
             ys = [r["energy_J"] for _, r in points]
             ax.plot(xs, ys, "-", color=color, alpha=0.5, lw=1)

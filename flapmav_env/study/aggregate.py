@@ -20,6 +20,8 @@ The comparisons, each a markdown table:
   the baseline's), trade one for the other, or neither;
 - :func:`actuation_table`: learned MIM against learned SCFM at the same weight, beside the
   hand-tuned pair: does MIM's energy saving survive learning?
+- :func:`best_table`: per maneuver, the best learned policy of each kind (:func:`kind`)
+  against every baseline, and whether some learned policy dominates them all.
 
 An episode that loses control is shorter, so its energy is not comparable: an agent that
 loses control on a maneuver gets no verdict there.
@@ -127,13 +129,86 @@ def verdict(a: dict[str, Any], b: dict[str, Any]) -> str:
 
 def pairs(agg: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
     """The (learned MIM, learned SCFM) agents trained alike but for the actuation: names
-    ``PPO-MIM<rest>`` and ``PPO-SCFM<rest>``."""
+    ``PPO-MIM<rest>`` and ``PPO-SCFM<rest>``, MIM's with its roll loop or not
+    (``PPO-MIM+roll-residual``: SCFM has no roll loop to turn on)."""
     names = list(dict.fromkeys(r["agent"] for r in agg))
-    return [
-        (n.replace("PPO-SCFM", "PPO-MIM", 1), n)
-        for n in names
-        if n.startswith("PPO-SCFM") and n.replace("PPO-SCFM", "PPO-MIM", 1) in names
+    found = []
+    for n in names:
+        if n.startswith("PPO-SCFM"):
+            for mim in (n.replace("PPO-SCFM", "PPO-MIM", 1), n.replace("PPO-SCFM", "PPO-MIM+roll", 1)):
+                if mim in names:
+                    found.append((mim, n))
+    return found
+
+
+#: The kinds of learned policy, in the order :func:`best_table` shows them.
+KINDS = ("generalist", "generalist, every regime", "specialist", "residual over MIM", "residual over SCFM")
+
+
+def kind(agent: str, maneuvers: Sequence[str]) -> str:
+    """The kind of learned policy a name of :func:`flapmav_env.study.evaluation.policy_name`
+    is (one of :data:`KINDS`): a residual by its baseline, a specialist by its training
+    maneuver (one of ``maneuvers``), the generalist of every regime by RandomRegimes."""
+    if "-residual" in agent:
+        return "residual over SCFM" if agent.startswith("PPO-SCFM") else "residual over MIM"
+    if "(RandomRegimes" in agent:
+        return "generalist, every regime"
+    if any(f"({m}" in agent for m in maneuvers):
+        return "specialist"
+    return "generalist"
+
+
+def _dominated(r: dict[str, Any], base: dict[str, dict[str, Any]]) -> int:
+    return sum(verdict(r, b) == "dominates" for b in base.values())
+
+
+def best_table(agg: Sequence[dict[str, Any]]) -> str:
+    """Per maneuver, the best learned policy of each kind beside every baseline: the one
+    that never lost control and dominates the most baselines, then the one of least RMS
+    error; with the verdicts, and a count of the maneuvers where some learned policy
+    dominates every baseline."""
+    maneuvers = list(dict.fromkeys(r["maneuver"] for r in agg))
+    names = list(dict.fromkeys(r["agent"] for r in agg if not r["training_seeds"]))
+    lines = [
+        "| maneuver | kind | best policy | energy (J) [95 % CI] | RMS error (cm) [95 % CI] | "
+        + " | ".join(f"against {n}" for n in names)
+        + " |",
+        "|---|---|---|---:|---:|" + "---|" * len(names),
     ]
+    dominating = []
+    for m in maneuvers:
+        base = _baselines(agg, m)
+        for n in names:
+            b = base[n]
+            lines.append(
+                f"| {m} | hand-tuned | {n} | {_ci(b, 'energy', 'J')} | {_ci(b, 'rms', 'm', 100.0, 2)} |"
+                + " |" * len(names)
+            )
+        learned = [r for r in agg if r["maneuver"] == m and r["training_seeds"] and r["lost_control_rate"] == 0]
+        every = False
+        for k in KINDS:
+            mine = [r for r in learned if kind(r["agent"], maneuvers) == k]
+            if not mine:
+                continue
+            r = min(mine, key=lambda r: (-_dominated(r, base), r["rms_error_m"]))
+            every |= _dominated(r, base) == len(base)
+            lines.append(
+                f"| {m} | {k} | {r['agent']} | {_ci(r, 'energy', 'J')} | {_ci(r, 'rms', 'm', 100.0, 2)} | "
+                + " | ".join(verdict(r, base[n]) if n in base else "" for n in names)
+                + " |"
+            )
+        if every:
+            dominating.append(m)
+    lines += [
+        "",
+        f"Some learned policy dominates every baseline on {len(dominating)} of {len(maneuvers)} maneuvers"
+        + (f" ({', '.join(dominating)})." if dominating else "."),
+        "",
+        "Best of a kind: among its policies that lost control in no episode, the one that dominates the most "
+        "baselines, then the one of least RMS error. Verdicts as in the Pareto table (95 % intervals over training "
+        "seeds against the baseline's over evaluation seeds).",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 _MEAN = {"energy": "energy_J", "rms": "rms_error_m"}

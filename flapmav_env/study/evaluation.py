@@ -1,6 +1,6 @@
 """Score learned policies and the MIM and SCFM baselines on every maneuver, over seeds.
 
-Every agent flies every maneuver task through the same environment code
+Every agent flies the maneuver tasks through the same environment code
 (:class:`flapmav_env.envs.FlapMavVectorEnv`, one sub-environment per evaluation seed,
 randomised initial states): a learned policy (a folder written by training/train_ppo.py,
 with its ``model.zip``, ``vecnormalize.json`` and ``train_meta.json``, read without unpickling:
@@ -21,6 +21,9 @@ RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stro
 was trained on Hover; ``PPO-MIM-residual w2`` corrects MIM's own action (the environment's
 ``residual = "mim"``), and ``PPO-MIM+roll-residual`` MIM's with its roll loop on (the
 environment's ``gains`` set ``steer.mim_roll_dk``, as ``MIM+roll`` flies).
+
+A policy trained on one maneuver (a specialist: its task is one of :data:`MANEUVER_TASKS`)
+is scored on that maneuver only; every other policy, and every baseline, on all of them.
 
 ``flapmav evaluate --policy DIR [--policy DIR ...] [--seeds S ...] --out DIR`` runs it;
 scoring learned policies needs the ``train`` extra. With ``--video DIR`` it also records
@@ -81,6 +84,11 @@ class Agent:
     env_kwargs: dict[str, Any]
     make_act: Callable[[FlapMavVectorEnv], Act]
     training_seed: int | None = None
+    maneuver: str | None = None  # a specialist's: the one maneuver it is scored on
+
+    def flies(self, task: str) -> bool:
+        """Whether it is scored on ``task``: a specialist on its own maneuver only."""
+        return self.maneuver is None or self.maneuver == task
 
 
 def baseline_agent(controller: str, roll_loop: bool = False) -> Agent:
@@ -153,6 +161,8 @@ def learned_agent(folder: Path) -> Agent:
     meta = json.loads((folder / "train_meta.json").read_text())
     env_cfg = meta["config"].get("env", {})
     kwargs = policy_env(env_cfg)
+    task = task_of(flown_env_id(meta["env_id"], env_cfg))
+    maneuver = task if task in MANEUVER_TASKS else None
     if meta.get("trainer") == "rllib":
         from ..envs.rllib import RLlibPolicy
 
@@ -161,12 +171,12 @@ def learned_agent(folder: Path) -> Agent:
         def make(env: FlapMavVectorEnv) -> Act:
             return lambda obs: policy.predict(obs)[0]
 
-        return Agent(policy_name(meta), kwargs, make, int(meta["seed"]))
+        return Agent(policy_name(meta), kwargs, make, int(meta["seed"]), maneuver)
 
     from .checkpoints import load_ppo, read_stats
 
     stats = read_stats(folder / "vecnormalize.json")
-    probe = FlapMavVectorEnv(task_of(flown_env_id(meta["env_id"], env_cfg)), 1, **kwargs)
+    probe = FlapMavVectorEnv(task, 1, **kwargs)
     spaces = {"observation_space": probe.single_observation_space, "action_space": probe.single_action_space}
     probe.close()
     model = load_ppo(folder / "model.zip", device="cpu", **spaces)
@@ -174,7 +184,7 @@ def learned_agent(folder: Path) -> Agent:
     def make_sb3(env: FlapMavVectorEnv) -> Act:
         return lambda obs: model.predict(stats.normalize_obs(obs), deterministic=True)[0]
 
-    return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]))
+    return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]), maneuver)
 
 
 def policy_folders(path: Path) -> list[Path]:
@@ -273,7 +283,7 @@ def evaluate(
     :func:`policy_folders`) and the :func:`baseline_agents` on ``tasks``, over the evaluation ``seeds``;
     returns the rows of :func:`score`. If ``out`` is given, writes there ``runs.csv`` (those
     rows), ``evaluation.csv`` (:func:`flapmav_env.study.aggregate.aggregate`) and the tables of
-    :mod:`flapmav_env.study.aggregate`: ``evaluation.md``, ``pareto.md`` and ``actuation.md``. If
+    :mod:`flapmav_env.study.aggregate`: ``evaluation.md``, ``pareto.md``, ``actuation.md`` and ``best.md``. If
     ``video`` is given, writes the videos there (see the module docs)."""
     from tqdm import tqdm
 
@@ -285,7 +295,7 @@ def evaluate(
     learned = [learned_agent(p) for path in policies for p in policy_folders(path)]
     agents = learned + baseline_agents()
     filmed = {a.name: a for a in reversed(agents)}  # each name's first agent
-    jobs = [(t, a) for t in tasks for a in agents]
+    jobs = [(t, a) for t in tasks for a in agents if a.flies(t)]
     rows, films = [], {}
     for t, a in tqdm(jobs, desc="evaluate", unit="run", disable=not progress):
         frames: list[np.ndarray] | None = [] if video is not None and filmed[a.name] is a else None
@@ -297,7 +307,7 @@ def evaluate(
         fps = FlapMavVectorEnv.metadata["render_fps"]  # the default vehicle's stroke frequency
         for (t, name), frames in films.items():
             render.video(frames, str(video / f"{_slug(t)}_{_slug(name)}.mp4"), fps)
-        for name in dict.fromkeys(a.name for a in learned):
+        for name in dict.fromkeys(a.name for a in learned if a.flies(side_by_side)):
             pair = {name: films[side_by_side, name], "MIM": films[side_by_side, "MIM"]}
             render.side_by_side(pair, str(video / f"{_slug(side_by_side)}_{_slug(name)}_vs_mim.gif"), fps)
     if out is not None:
@@ -308,5 +318,6 @@ def evaluate(
         (out / "evaluation.md").write_text(aggregate.markdown_table(agg))
         (out / "pareto.md").write_text(aggregate.pareto_table(agg))
         (out / "actuation.md").write_text(aggregate.actuation_table(agg))
+        (out / "best.md").write_text(aggregate.best_table(agg))
         write_versions(out)
     return rows

@@ -41,8 +41,10 @@ def test_evaluate_scores_a_saved_policy_and_the_baselines(tmp_path, run_train):
     with (tmp_path / "eval" / "runs.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {row["agent"] for row in rows} == {"PPO-MIM w2 (Hover)", "MIM", "MIM+roll", "SCFM"}
-    assert len(rows) == 28 and all(row["seeds"] == "2" for row in rows)
-    for name in ("runs.csv", "evaluation.csv", "evaluation.md", "pareto.md", "actuation.md"):
+    # A Hover specialist is scored on Hover only; the baselines on all seven maneuvers.
+    assert [row["maneuver"] for row in rows if row["agent"] == "PPO-MIM w2 (Hover)"] == ["Hover"]
+    assert len(rows) == 1 + 7 * 3 and all(row["seeds"] == "2" for row in rows)
+    for name in ("runs.csv", "evaluation.csv", "evaluation.md", "pareto.md", "actuation.md", "best.md"):
         assert "nan" not in (tmp_path / "eval" / name).read_text().lower(), name
     assert (tmp_path / "eval" / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -65,7 +67,7 @@ def test_the_published_evaluation_is_what_flapmav_evaluate_gives_on_the_committe
         text=True,
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    for name in ("evaluation.md", "pareto.md", "actuation.md", "evaluation.csv", "runs.csv"):
+    for name in ("evaluation.md", "pareto.md", "actuation.md", "best.md", "evaluation.csv", "runs.csv"):
         assert_reproduces((tmp_path / name).read_text(), published / name, learned)
 
 

@@ -73,6 +73,16 @@ def test_flight_config_from_a_dict_a_file_or_the_default(tmp_path):
         )
     )
     assert flight_config(path) == flight_config(d)
+    # A partial dict sets what it names over the shipped config (a training config's
+    # [env.gains.steer]); FlightConfig's own constructor needs whole sections.
+    partial = flight_config({"steer": {"mim_roll_dk": 5.0}}).to_dict()
+    shipped = default_flight_config()
+    assert partial["steer"] == shipped["steer"] | {"mim_roll_dk": 5.0}
+    assert {k: v for k, v in partial.items() if k != "steer"} == {k: v for k, v in shipped.items() if k != "steer"}
+    with pytest.raises(ValueError, match="missing field `deadband`"):
+        FlightConfig(steer={"mim_roll_dk": 5.0})
+    with pytest.raises(ValueError, match=r"unknown key steer.'roll'"):
+        flight_config({"steer": {"roll": 5.0}})
     with pytest.raises(ValueError, match="unknown field `wind`"):
         FlightConfig(wind={})
     bad = default_flight_config()

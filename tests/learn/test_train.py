@@ -169,3 +169,38 @@ def test_a_fresh_residual_policy_acts_zero_and_flies_its_baseline(tmp_path, algo
         o_plain, r_plain, _, _ = plain.step(mim.predict(o_plain)[0])
         assert np.array_equal(o_res, o_plain) and np.array_equal(r_res, r_plain)
     assert obs.shape == (4, env.observation_space.shape[0])
+
+
+def test_the_critic_warm_up_holds_the_policy_and_then_frees_it(tmp_path):
+    # Held for every step, a residual policy's action stays zero (it still flies its
+    # baseline) while its value function learns; freed after the first rollout, it moves.
+    from flapmav_env.learn.train import _build, hold_policy, make_env
+    from flapmav_env.study.checkpoints import load_ppo
+
+    base = config(tmp_path, "ppo", extra=['env.residual="mim"'])
+    fresh = _build(LEARNERS["ppo"], base, 0, make_env(base, 0))
+    for warmup, moved in ((256, False), (32 * 4, True)):
+        out = tmp_path / f"w{warmup}"
+        cfg = config(
+            tmp_path, "ppo", extra=['env.residual="mim"', "ppo.learning_rate=1e-2", f"critic_warmup_steps={warmup}"]
+        )
+        train(cfg, 0, out, progress=False)
+        env = fresh.get_env()
+        spaces = {"observation_space": env.observation_space, "action_space": env.action_space}
+        policy = load_ppo(out / "model.zip", device="cpu", **spaces).policy
+        assert bool(policy.action_net.weight.abs().sum() > 0) is moved, warmup
+        assert bool((policy.log_std != fresh.policy.log_std).any()) is moved, warmup
+        learned = zip(policy.value_net.parameters(), fresh.policy.value_net.parameters())
+        assert any(bool((a != b).any()) for a, b in learned), "the critic learns either way"
+    hold_policy(fresh, True)
+    assert not fresh.policy.action_net.weight.requires_grad and not fresh.policy.log_std.requires_grad
+    assert all(p.requires_grad for p in fresh.policy.value_net.parameters())
+    hold_policy(fresh, False)
+    assert fresh.policy.action_net.weight.requires_grad and fresh.policy.log_std.requires_grad
+
+
+def test_a_critic_warm_up_is_ppos_and_a_whole_number(tmp_path):
+    with pytest.raises(ValueError, match=r"critic_warmup_steps = 100 needs algo = 'ppo'.*not 'sac'"):
+        train(config(tmp_path, "sac", extra=["critic_warmup_steps=100"]), 0, tmp_path / "x", progress=False)
+    with pytest.raises(ValueError, match=r"critic_warmup_steps = -1 is outside the allowed range: whole numbers >= 0"):
+        config(tmp_path, "ppo", extra=["critic_warmup_steps=-1"])

@@ -9,3 +9,20 @@ def test_plot_pareto_writes_a_png(tmp_path):
     rows = study() + [dict(r, agent="PPO-MIM w8") for r in study() if r["agent"] == "PPO-MIM w2"]
     path = plot_pareto(aggregate(rows), tmp_path / "sub" / "pareto.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_every_learned_kind_is_a_line_of_its_own():
+    from flapmav_env.plots.pareto import _NAME
+
+    parsed = [
+        (m["actuation"], m["w"], m["rest"])
+        for m in map(
+            _NAME.fullmatch,
+            ("PPO-MIM w0.5", "PPO-MIM+roll-residual w8 (RandomRegimes)", "PPO-SCFM-residual w8 (RandomRegimes)"),
+        )
+    ]
+    assert parsed == [
+        ("MIM", "0.5", ""),
+        ("MIM+roll-residual", "8", " (RandomRegimes)"),
+        ("SCFM-residual", "8", " (RandomRegimes)"),
+    ]

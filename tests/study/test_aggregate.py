@@ -5,8 +5,11 @@ import pytest
 
 from flapmav_env.study.aggregate import (
     COLUMNS,
+    KINDS,
     actuation_table,
     aggregate,
+    best_table,
+    kind,
     markdown_table,
     pairs,
     pareto_table,
@@ -83,3 +86,61 @@ def test_the_tables_pair_learned_mim_with_learned_scfm_and_name_every_verdict():
     assert "5.0% [" in hover and "4.8%" in hover  # 1 - 1.9 / 2.0; the hand-tuned 1 - 2.0 / 2.1
     forward = next(line for line in act.splitlines() if line.startswith("| Forward"))
     assert "none: lost control (SCFM 17%)" in forward
+
+
+def test_mim_roll_residuals_pair_with_scfm_residuals():
+    rows = [
+        row("Hover", "PPO-MIM+roll-residual w8 (RandomRegimes)", 0, 1.9, 0.005),
+        row("Hover", "PPO-SCFM-residual w8 (RandomRegimes)", 0, 2.0, 0.004),
+        row("Hover", "PPO-SCFM w8 (Hover)", 0, 2.0, 0.004),
+    ]
+    assert pairs(aggregate(rows)) == [
+        ("PPO-MIM+roll-residual w8 (RandomRegimes)", "PPO-SCFM-residual w8 (RandomRegimes)")
+    ]
+
+
+def test_kinds_are_read_from_the_names():
+    maneuvers = ("Hover", "Forward")
+    assert [
+        kind(n, maneuvers)
+        for n in (
+            "PPO-MIM w2",
+            "PPO-MIM w8 (RandomRegimes)",
+            "PPO-SCFM w8 (Forward)",
+            "PPO-MIM+roll-residual w8 (RandomRegimes)",
+            "PPO-SCFM-residual w8 (Hover)",
+            "PPO-MIM w2 (RLlib)",
+        )
+    ] == [
+        "generalist",
+        "generalist, every regime",
+        "specialist",
+        "residual over MIM",
+        "residual over SCFM",
+        "generalist",
+    ]
+    assert set(KINDS) >= {kind(n, maneuvers) for n in ("PPO-MIM w2", "PPO-MIM-residual w2")}
+
+
+def test_the_best_table_picks_per_kind_the_policy_that_dominates_most_and_counts_the_maneuvers():
+    rows = study()
+    for s, d in enumerate((-0.01, 0.0, 0.01)):
+        # dominates both baselines on Hover (less energy than MIM, less error than SCFM)
+        rows.append(row("Hover", "PPO-MIM-residual w8", s, 1.5 + d, 0.001 + d / 100))
+        # on Forward: less error still, but it lost control once: never the best
+        rows.append(row("Forward", "PPO-MIM-residual w8", s, 1.5 + d, 0.001, lost=0.2 if s == 1 else 0.0))
+        rows.append(row("Forward", "PPO-MIM w8 (Forward)", s, 2.5 + d, 0.002 + d / 100))
+    table = best_table(aggregate(rows))
+    lines = table.splitlines()
+    hover = [line for line in lines if line.startswith("| Hover |")]
+    assert [line.split(" | ")[1:3] for line in hover] == [
+        ["hand-tuned", "MIM"],
+        ["hand-tuned", "SCFM"],
+        ["generalist", "PPO-MIM w2"],  # it dominates MIM; PPO-SCFM w2, of less error, dominates none
+        ["residual over MIM", "PPO-MIM-residual w8"],
+    ]
+    assert hover[-1].endswith("| dominates | dominates |")
+    forward = [line.split(" | ")[1:3] for line in lines if line.startswith("| Forward |")]
+    assert ["residual over MIM", "PPO-MIM-residual w8"] not in forward
+    assert ["specialist", "PPO-MIM w8 (Forward)"] in forward
+    assert "dominates every baseline on 1 of 2 maneuvers (Hover)." in table

@@ -60,6 +60,7 @@ def test_evaluate_writes_the_rows_the_aggregates_and_the_tables(tmp_path):
         assert [r["agent"] for r in csv.DictReader(fh)] == [r["agent"] for r in agg]
     assert (tmp_path / "eval" / "evaluation.md").read_text() == aggregate.markdown_table(agg)
     assert (tmp_path / "eval" / "pareto.md").read_text() == aggregate.pareto_table(agg)
+    assert (tmp_path / "eval" / "best.md").read_text() == aggregate.best_table(agg)
     assert MANEUVER_TASKS == ("Hover", "Square", "Line", "Circle", "TakeoffDescent", "Forward", "Turn")
     with pytest.raises(ValueError, match="side_by_side = 'Turn'"):
         evaluate([], [0], None, tasks=("Hover",), progress=False, side_by_side="Turn")
@@ -102,6 +103,11 @@ def test_a_policy_is_named_by_its_actuation_weight_and_task():
     assert policy_name(meta) == "PPO-MIM w0.5"
     meta = {"env_id": "FlapMAV-Hover-v4", "config": {"env": {"actuation": "scfm"}}}
     assert policy_name(meta) == "PPO-SCFM w2 (Hover)"
+    env = {"residual": "mim", "gains": {"steer": {"mim_roll_dk": 5.0}}, "w_energy": 8.0}
+    meta = {"env_id": "FlapMAV-RandomRegimes-v4", "config": {"env": env}}
+    assert policy_name(meta) == "PPO-MIM+roll-residual w8 (RandomRegimes)"
+    meta["config"]["env"] = {"residual": "scfm", "actuation": "scfm", "w_energy": 8.0}
+    assert policy_name(meta) == "PPO-SCFM-residual w8 (RandomRegimes)"
 
 
 def test_a_learned_policy_is_an_agent():
@@ -112,6 +118,20 @@ def test_a_learned_policy_is_an_agent():
     assert agent.name == policy_name(meta) and agent.training_seed == meta["seed"]
     row = score(agent, "Hover", [0])
     assert row["agent"] == agent.name and row["training_seed"] == meta["seed"] and row["energy_J"] > 0
+
+
+def test_a_specialist_is_scored_on_its_own_maneuver_only(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    folder = tmp_path / "hover"
+    shutil.copytree(policy_folders(STUDY)[0], folder)
+    meta = json.loads((folder / "train_meta.json").read_text())
+    meta["env_id"] = "FlapMAV-Hover-v4"
+    (folder / "train_meta.json").write_text(json.dumps(meta))
+    agent = learned_agent(folder)
+    assert agent.maneuver == "Hover" and agent.flies("Hover") and not agent.flies("Line")
+    rows = evaluate([folder], [0], None, tasks=("Hover", "Line"), progress=False, side_by_side="Line")
+    assert [(r["maneuver"], r["agent"]) for r in rows if r["training_seed"] is not None] == [("Hover", agent.name)]
+    assert learned_agent(policy_folders(STUDY)[0]).maneuver is None, "the generalist flies every maneuver"
 
 
 def test_a_group_of_seeds_is_aggregated_over_its_training_seeds(tmp_path):

@@ -23,14 +23,38 @@ from tests.training.small import sweep_file  # noqa: E402
 def test_the_study_file_is_the_published_study():
     sweep = tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml")
     assert {g.trainer for g in sweep.groups} == {"sb3"} and sweep.seeds == (0, 1, 2, 3, 4)
-    assert [g.name for g in sweep.groups] == ["mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"]
+    assert [g.name for g in sweep.groups] == [
+        *("mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"),
+        *("regimes_mim_w8", "residual_mim_roll_w8", "residual_scfm_w8"),
+    ]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
+    assert {g.config for g in sweep.groups[5:]} == {"regimes.toml"}
     # The overrides the published runs were trained with (training/policies/study/study.json),
     # then one environment thread each.
     published = json.loads((ROOT / "training" / "policies" / "study" / "study.json").read_text())["groups"]
     assert {g.name: list(g.overrides) for g in sweep.groups} == {
         n: [*g["overrides"], "env.threads=1"] for n, g in published.items()
     }
+
+
+def test_the_residual_over_mim_roll_flies_mim_rolls_gains():
+    from flapmav_env.learn.config import train_config
+    from flapmav_env.study.flight import ROLL_LOOP
+
+    group = next(
+        g for g in tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml").groups if "roll" in g.name
+    )
+    cfg = train_config(ROOT / "training" / "configs" / group.config, group.overrides)
+    assert cfg["env"]["residual"] == "mim" and cfg["env"]["gains"] == {"steer": ROLL_LOOP}
+    assert cfg["critic_warmup_steps"] > 0
+
+
+def test_groups_that_are_not_the_sweeps_are_refused_by_name(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        tune_sweep.main(
+            [str(ROOT / "training" / "sweeps" / "study.toml"), "--out", str(tmp_path), "--groups", "mim_w3"]
+        )
+    assert "--groups mim_w3: not groups of" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(
