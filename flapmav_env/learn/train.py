@@ -22,8 +22,8 @@ SB3's PPO, SAC and TD3, and SBX's (SB3's JAX port). ``flapmav train`` and
   read back without unpickling anything (:func:`flapmav_env.study.checkpoints.load_ppo`);
   the other learners' zips hold pickled objects (SBX's weights among them) and are read by
   the library's own ``load``: resume only runs you made.
-- **The critic's warm-up.** With ``critic_warmup_steps``, PPO's policy (the mean's output
-  layer and the log standard deviation) is held for the first so many steps while the
+- **The critic's warm-up.** With ``critic_warmup_steps``, PPO's policy (its layers, the
+  mean's output layer and the log standard deviation) is held for the first so many steps while the
   value function learns (:func:`hold_policy`): a residual policy keeps flying its baseline
   until its advantages are read from a trained critic rather than a random one, which
   otherwise drives its correction far from zero in the first updates.
@@ -310,12 +310,14 @@ def zero_output(model: Any, row: Learner) -> None:
 
 
 def hold_policy(model: Any, held: bool) -> None:
-    """Holds (``held``) or frees PPO's policy: the mean's output layer and the log standard
-    deviation stop (or resume) learning. Held, the action's distribution stays where it is
-    (the rest of the actor gets no gradient through a zero output layer, and while held it
-    is that layer that is fixed), and only the value function learns."""
+    """Holds (``held``) or frees PPO's policy: the actor's own layers, the mean's output layer
+    and the log standard deviation stop (or resume) learning, so that the action's
+    distribution stays where it is and only the value function learns. (SB3's MlpPolicy
+    gives the actor and the critic networks of their own; the observation's flattening has
+    no weights.)"""
     policy = model.policy
-    for p in (*policy.action_net.parameters(), policy.log_std):
+    actor = (*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std)
+    for p in actor:
         p.requires_grad_(not held)
 
 

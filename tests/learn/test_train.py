@@ -174,10 +174,14 @@ def test_a_fresh_residual_policy_acts_zero_and_flies_its_baseline(tmp_path, algo
 def test_the_critic_warm_up_holds_the_policy_and_then_frees_it(tmp_path):
     # Held for every step, a residual policy's action stays zero (it still flies its
     # baseline) while its value function learns; freed after the first rollout, it moves.
-    from flapmav_env.learn.train import _build, hold_policy, make_env
+    from stable_baselines3.common.utils import set_random_seed
+
+    from flapmav_env.learn.train import _build, hold_policy, make_env, one_thread
     from flapmav_env.study.checkpoints import load_ppo
 
     base = config(tmp_path, "ppo", extra=['env.residual="mim"'])
+    one_thread()  # as train does before it builds: the same initial weights, to the bit
+    set_random_seed(0)
     fresh = _build(LEARNERS["ppo"], base, 0, make_env(base, 0))
     for warmup, moved in ((256, False), (32 * 4, True)):
         out = tmp_path / f"w{warmup}"
@@ -190,10 +194,14 @@ def test_the_critic_warm_up_holds_the_policy_and_then_frees_it(tmp_path):
         policy = load_ppo(out / "model.zip", device="cpu", **spaces).policy
         assert bool(policy.action_net.weight.abs().sum() > 0) is moved, warmup
         assert bool((policy.log_std != fresh.policy.log_std).any()) is moved, warmup
+        if not moved:  # the actor's hidden layers are held too
+            held = zip(policy.mlp_extractor.policy_net.parameters(), fresh.policy.mlp_extractor.policy_net.parameters())
+            assert all(bool((a == b).all()) for a, b in held)
         learned = zip(policy.value_net.parameters(), fresh.policy.value_net.parameters())
         assert any(bool((a != b).any()) for a, b in learned), "the critic learns either way"
     hold_policy(fresh, True)
     assert not fresh.policy.action_net.weight.requires_grad and not fresh.policy.log_std.requires_grad
+    assert not any(p.requires_grad for p in fresh.policy.mlp_extractor.policy_net.parameters())
     assert all(p.requires_grad for p in fresh.policy.value_net.parameters())
     hold_policy(fresh, False)
     assert fresh.policy.action_net.weight.requires_grad and fresh.policy.log_std.requires_grad
