@@ -5,8 +5,8 @@ A config names the environment (``env_id``) and the learner (``algo``, a row of
 :data:`flapmav_env.learn.learners.LEARNERS`; PPO where it says nothing), the steps and
 environments, a limit on the wall time (``max_wall_s`` seconds from the process's
 start, 0 for none: training stops there, and saves), a warm-up of the critic
-(``critic_warmup_steps``: for so many steps PPO trains only its value function, the
-policy held where it starts; for a residual policy, at its baseline), and tables of keyword arguments: ``[env]`` for the environment, one table
+(``critic_warmup_steps``, for a residual policy: for so many steps PPO trains only its
+value function, the policy held at its baseline), and tables of keyword arguments: ``[env]`` for the environment, one table
 per learner (``[ppo]``, ``[sac]``, ``[td3]``, ``[sbx-sac]`` ...; the learner in use reads
 its own), ``[normalize]`` for SB3's ``VecNormalize``, and ``[eval]`` for the evaluations
 during training that time-to-MIM is read from (:mod:`flapmav_env.learn.evaluation`):

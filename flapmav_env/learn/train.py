@@ -22,8 +22,8 @@ SB3's PPO, SAC and TD3, and SBX's (SB3's JAX port). ``flapmav train`` and
   read back without unpickling anything (:func:`flapmav_env.study.checkpoints.load_ppo`);
   the other learners' zips hold pickled objects (SBX's weights among them) and are read by
   the library's own ``load``: resume only runs you made.
-- **The critic's warm-up.** With ``critic_warmup_steps``, PPO's policy (its layers, the
-  mean's output layer and the log standard deviation) is held for the first so many steps while the
+- **The critic's warm-up.** With ``critic_warmup_steps``, a residual PPO policy (its
+  mean's output layer, at zero, and the log standard deviation) is held for the first so many steps while the
   value function learns (:func:`hold_policy`): a residual policy keeps flying its baseline
   until its advantages are read from a trained critic rather than a random one, which
   otherwise drives its correction far from zero in the first updates.
@@ -310,14 +310,13 @@ def zero_output(model: Any, row: Learner) -> None:
 
 
 def hold_policy(model: Any, held: bool) -> None:
-    """Holds (``held``) or frees PPO's policy: the actor's own layers, the mean's output layer
-    and the log standard deviation stop (or resume) learning, so that the action's
-    distribution stays where it is and only the value function learns. (SB3's MlpPolicy
-    gives the actor and the critic networks of their own; the observation's flattening has
-    no weights.)"""
+    """Holds (``held``) or frees a residual PPO policy: its mean's output layer and its log
+    standard deviation stop (or resume) learning. The output layer starts at zero
+    (:func:`zero_output`), so no gradient reaches the actor's hidden layers through it
+    either: the action's distribution stays where it starts, and only the value function
+    learns."""
     policy = model.policy
-    actor = (*policy.mlp_extractor.policy_net.parameters(), *policy.action_net.parameters(), policy.log_std)
-    for p in actor:
+    for p in (*policy.action_net.parameters(), policy.log_std):
         p.requires_grad_(not held)
 
 
@@ -357,6 +356,11 @@ def train(
     warmup = cfg.get("critic_warmup_steps", 0)
     if warmup and row.name != "ppo":
         raise ValueError(f"critic_warmup_steps = {warmup} needs algo = 'ppo' (it holds PPO's policy), not {row.name!r}")
+    if warmup and cfg["env"].get("residual") is None:
+        raise ValueError(
+            f"critic_warmup_steps = {warmup} holds a residual policy at its baseline; set env.residual "
+            "(a policy that does not start at zero would still move through its hidden layers)"
+        )
     one_thread()
     out.mkdir(parents=True, exist_ok=True)
     set_random_seed(seed)

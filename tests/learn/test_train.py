@@ -194,14 +194,13 @@ def test_the_critic_warm_up_holds_the_policy_and_then_frees_it(tmp_path):
         policy = load_ppo(out / "model.zip", device="cpu", **spaces).policy
         assert bool(policy.action_net.weight.abs().sum() > 0) is moved, warmup
         assert bool((policy.log_std != fresh.policy.log_std).any()) is moved, warmup
-        if not moved:  # the actor's hidden layers are held too
+        if not moved:  # no gradient reaches the actor's hidden layers through the zero layer
             held = zip(policy.mlp_extractor.policy_net.parameters(), fresh.policy.mlp_extractor.policy_net.parameters())
             assert all(bool((a == b).all()) for a, b in held)
         learned = zip(policy.value_net.parameters(), fresh.policy.value_net.parameters())
         assert any(bool((a != b).any()) for a, b in learned), "the critic learns either way"
     hold_policy(fresh, True)
     assert not fresh.policy.action_net.weight.requires_grad and not fresh.policy.log_std.requires_grad
-    assert not any(p.requires_grad for p in fresh.policy.mlp_extractor.policy_net.parameters())
     assert all(p.requires_grad for p in fresh.policy.value_net.parameters())
     hold_policy(fresh, False)
     assert fresh.policy.action_net.weight.requires_grad and fresh.policy.log_std.requires_grad
@@ -210,5 +209,7 @@ def test_the_critic_warm_up_holds_the_policy_and_then_frees_it(tmp_path):
 def test_a_critic_warm_up_is_ppos_and_a_whole_number(tmp_path):
     with pytest.raises(ValueError, match=r"critic_warmup_steps = 100 needs algo = 'ppo'.*not 'sac'"):
         train(config(tmp_path, "sac", extra=["critic_warmup_steps=100"]), 0, tmp_path / "x", progress=False)
+    with pytest.raises(ValueError, match=r"critic_warmup_steps = 100 holds a residual policy at its baseline"):
+        train(config(tmp_path, "ppo", extra=["critic_warmup_steps=100"]), 0, tmp_path / "x", progress=False)
     with pytest.raises(ValueError, match=r"critic_warmup_steps = -1 is outside the allowed range: whole numbers >= 0"):
         config(tmp_path, "ppo", extra=["critic_warmup_steps=-1"])
