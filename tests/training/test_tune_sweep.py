@@ -8,6 +8,7 @@ import json
 import signal
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -26,15 +27,28 @@ def test_the_study_file_is_the_published_study():
     assert [g.name for g in sweep.groups] == [
         *("mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"),
         *("regimes_mim_w8", "residual_mim_roll_w8", "residual_scfm_w8"),
+        *(f"specialist_mim_{m}" for m in ("hover", "square", "line", "circle", "takeoff_descent", "forward")),
     ]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
-    assert {g.config for g in sweep.groups[5:]} == {"regimes.toml"}
-    # The overrides the published runs were trained with (training/policies/study/study.json),
-    # then one environment thread each.
+    assert {g.config for g in sweep.groups[5:8]} == {"regimes.toml"}
+    assert {g.config for g in sweep.groups[8:]} == {"specialist.toml"}
+    # The sweep is what study.json records, and every published run was trained with its
+    # group's overrides (the environment's thread count aside: it changes no number).
     published = json.loads((ROOT / "training" / "policies" / "study" / "study.json").read_text())["groups"]
-    assert {g.name: list(g.overrides) for g in sweep.groups} == {
-        n: [*g["overrides"], "env.threads=1"] for n, g in published.items()
-    }
+    assert {g.name: list(g.overrides) for g in sweep.groups} == {n: g["overrides"] for n, g in published.items()}
+    for g in sweep.groups:
+        for seed in sweep.seeds:
+            meta = json.loads(
+                (ROOT / "training" / "policies" / "study" / g.name / f"seed{seed}" / "train_meta.json").read_text()
+            )
+            for item in g.overrides:
+                key, value = item.split("=", 1)
+                if key == "env.threads":
+                    continue
+                node = meta["config"]
+                for part in key.split("."):
+                    node = node[part]
+                assert node == tomllib.loads(f"v = {value}")["v"], (g.name, seed, item)
 
 
 def test_the_residual_over_mim_roll_flies_mim_rolls_gains():
