@@ -105,7 +105,9 @@ def test_flight_config_sections_and_unknown_keys(section, value, extra):
     settings = {s: dict(e) for s, e in FLIGHT_DEFAULTS.items()}
     settings[section] = value
     ok, _ = attempt(flight_config, settings, names=(section, *FLIGHT_DEFAULTS[section]))
-    assert not ok or same_value(value, FLIGHT_DEFAULTS[section])
+    # Accepted: the shipped section, or a part of it (a dict's sections merge over the shipped ones).
+    partial = isinstance(value, dict) and set(value) <= set(FLIGHT_DEFAULTS[section])
+    assert not ok or partial or same_value(value, FLIGHT_DEFAULTS[section])
     if extra not in FLIGHT_DEFAULTS[section]:
         settings[section] = {**FLIGHT_DEFAULTS[section], extra: 1.0}
         ok, _ = attempt(flight_config, settings, names=(extra,))

@@ -63,7 +63,7 @@ class _WithWorld(_OnServer):
 class TestCreateDestroyWorld(_OnServer, compliance.CreateDestroyWorld):
     @property
     def required_world_settings(self):
-        return settings(num_envs=VEHICLES)
+        return {}  # none: CreateWorld defaults the task and num_envs (one hovering vehicle)
 
     @property
     def invalid_world_settings(self):
