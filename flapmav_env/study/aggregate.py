@@ -162,6 +162,11 @@ def _dominated(r: dict[str, Any], base: dict[str, dict[str, Any]]) -> int:
     return sum(verdict(r, b) == "dominates" for b in base.values())
 
 
+def _against_header(columns: str, rule: str, names: Sequence[str]) -> list[str]:
+    """A table's header: ``columns``, then a verdict column "against <name>" per baseline."""
+    return ["| " + columns + " | " + " | ".join(f"against {n}" for n in names) + " |", rule + "---|" * len(names)]
+
+
 def best_table(agg: Sequence[dict[str, Any]]) -> str:
     """Per maneuver, the best learned policy of each kind beside every baseline: the one
     that never lost control and dominates the most baselines, then the one of least RMS
@@ -169,12 +174,11 @@ def best_table(agg: Sequence[dict[str, Any]]) -> str:
     dominates every baseline."""
     maneuvers = list(dict.fromkeys(r["maneuver"] for r in agg))
     names = list(dict.fromkeys(r["agent"] for r in agg if not r["training_seeds"]))
-    lines = [
-        "| maneuver | kind | best policy | energy (J) [95 % CI] | RMS error (cm) [95 % CI] | "
-        + " | ".join(f"against {n}" for n in names)
-        + " |",
-        "|---|---|---|---:|---:|" + "---|" * len(names),
-    ]
+    lines = _against_header(
+        "maneuver | kind | best policy | energy (J) [95 % CI] | RMS error (cm) [95 % CI]",
+        "|---|---|---|---:|---:|",
+        names,
+    )
     dominating = []
     for m in maneuvers:
         base = _baselines(agg, m)
@@ -256,12 +260,11 @@ def pareto_table(agg: Sequence[dict[str, Any]]) -> str:
     """Every learned agent against every baseline, maneuver by maneuver, with
     :func:`verdict`; and a count of the verdicts."""
     names = list(dict.fromkeys(r["agent"] for r in agg if not r["training_seeds"]))
-    lines = [
-        "| maneuver | policy | energy (J) [95 % CI] | RMS error (cm) [95 % CI] | lost control | "
-        + " | ".join(f"against {n}" for n in names)
-        + " |",
-        "|---|---|---:|---:|---:|" + "---|" * len(names),
-    ]
+    lines = _against_header(
+        "maneuver | policy | energy (J) [95 % CI] | RMS error (cm) [95 % CI] | lost control",
+        "|---|---|---:|---:|---:|",
+        names,
+    )
     counts: dict[tuple[str, str], int] = {}
     for r in agg:
         if not r["training_seeds"]:
