@@ -21,13 +21,16 @@ import tune_sweep  # noqa: E402
 from tests.training.small import sweep_file  # noqa: E402
 
 
+MANEUVERS = ("hover", "square", "line", "circle", "takeoff_descent", "forward")
+
+
 def test_the_study_file_is_the_published_study():
     sweep = tune_sweep.load_sweep(ROOT / "training" / "sweeps" / "study.toml")
     assert {g.trainer for g in sweep.groups} == {"sb3"} and sweep.seeds == (0, 1, 2, 3, 4)
     assert [g.name for g in sweep.groups] == [
         *("mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"),
         *("regimes_mim_w8", "residual_mim_roll_w8", "residual_scfm_w8"),
-        *(f"specialist_mim_{m}" for m in ("hover", "square", "line", "circle", "takeoff_descent", "forward")),
+        *(f"specialist_{a}_{m}" for a in ("mim", "scfm") for m in MANEUVERS),
     ]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
     assert {g.config for g in sweep.groups[5:8]} == {"regimes.toml"}
