@@ -23,8 +23,6 @@ LOCK_FOR   := --python-version 3.11 --python-platform x86_64-unknown-linux-gnu -
 LATEST := .venv-latest
 # uv checks certificates against the system's store (a proxy's CA lives there).
 export UV_SYSTEM_CERTS := 1
-# The thesis's figures, for the comparison table (shared/ stands beside the repository).
-FIGURES ?= ../shared/THESIS_FIGURES.md
 # Reliability: the fuzzing campaigns' and the soak's time (s), and where their figures go.
 FUZZ_S ?= 600
 SOAK_S ?= 600
@@ -71,8 +69,7 @@ results: build-all  ## Regenerate the committed results that the README shows, a
 	$(VENV)/bin/flapmav sysid --out training/results/sysid > /dev/null
 	$(PY) training/design_gains.py --from-sysid training/results/sysid/sysid_models.csv --compare training/results/sysid/lqr_comparison.md > /dev/null
 	$(VENV)/bin/flapmav coupling --out training/results/coupling --quiet > /dev/null
-	@if [ -f $(FIGURES) ]; then $(VENV)/bin/flapmav thesis --figures $(FIGURES) --out training/results/thesis > /dev/null; \
-	else echo "skipped the thesis comparison: no $(FIGURES) (set FIGURES=path/to/THESIS_FIGURES.md)"; fi
+	$(VENV)/bin/flapmav thesis --out training/results/thesis > /dev/null
 	$(PY) training/update_readme.py
 
 throughput: build-all  ## Measure throughput and profile PPO (a few minutes) into training/results/throughput; refresh the README

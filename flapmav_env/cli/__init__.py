@@ -255,7 +255,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     th = add("thesis", cmd_thesis, "The thesis's figures beside the model's: thesis_comparison.csv and .md.")
     th.add_argument(
-        "--figures", required=True, type=Path, metavar="FILE", help="the figures file (shared/THESIS_FIGURES.md)"
+        "--figures",
+        type=Path,
+        metavar="FILE",
+        help="a figures file (default: the shipped one, flapmav_env/study/thesis_figures.md)",
     )
     th.add_argument("--out", default="results/thesis", metavar="DIR", help="output folder (default results/thesis)")
 

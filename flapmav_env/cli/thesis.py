@@ -7,13 +7,13 @@ import argparse
 from pathlib import Path
 
 from ..study.tables import write_csv, write_versions
-from ..study.thesis import COLUMNS, compare, hover_regime, markdown, read_figures
+from ..study.thesis import COLUMNS, FIGURES, compare, hover_regime, markdown, read_figures
 from .common import load_params
 
 
 def cmd_thesis(args: argparse.Namespace) -> None:
     params = load_params(args.config)
-    rows = compare(read_figures(Path(args.figures)), params)
+    rows = compare(read_figures(Path(args.figures) if args.figures else FIGURES), params)
     out = Path(args.out)
     write_csv(out / "thesis_comparison.csv", rows, COLUMNS)
     (out / "thesis_comparison.md").write_text(markdown(rows, hover_regime(params)))

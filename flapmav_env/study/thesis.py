@@ -1,7 +1,7 @@
 """The thesis's figures beside the model's: a check of the physics, never a target.
 
-The thesis's values are read from a figures file (``shared/THESIS_FIGURES.md`` beside the
-repository: a Markdown table with the columns ``id``, ``figure``, ``conditions``,
+The thesis's values are read from a figures file (:data:`FIGURES`, ``thesis_figures.md``
+beside this module, is the shipped one: a Markdown table with the columns ``id``, ``figure``, ``conditions``,
 ``thesis value`` and ``where``); nothing of them is in this code. For each id it knows,
 :func:`compare` computes the model's value under the conditions the file states, in the
 unit of the thesis's value, and the difference. An id it does not know is reported as not
@@ -25,6 +25,9 @@ from .. import _core
 from ..envs.config import Params
 from .flight import fly
 
+#: The thesis's figures that the project compares with, shipped with the package.
+FIGURES = Path(__file__).with_name("thesis_figures.md")
+
 COLUMNS = ("id", "figure", "where", "thesis", "model", "unit", "difference_pct", "note")
 
 
@@ -44,7 +47,7 @@ class Figure:
 _NUMBER = re.compile(r"(?P<about>about\s+)?(?P<sign>[±∓+-])?(?P<x>\d+(?:\.\d+)?(?:e-?\d+)?)\s*(?P<unit>[^\s(]+)?")
 
 
-def read_figures(path: Path) -> list[Figure]:
+def read_figures(path: Path = FIGURES) -> list[Figure]:
     """The figures of a figures file: the rows of its table whose ``thesis value`` cell
     starts with a number (with an optional "about" and sign), and its unit."""
     figures = []

@@ -27,3 +27,12 @@ def test_thesis_writes_the_comparison_without_nan(cli, tmp_path):
 def test_a_missing_figures_file_is_one_line_and_exit_2(cli, tmp_path):
     r = cli("thesis", "--figures", str(tmp_path / "none.md"), "--out", str(tmp_path), check=False)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "none.md" in r.stderr
+
+
+def test_thesis_reads_the_shipped_figures_by_default(cli, tmp_path):
+    from flapmav_env.study.thesis import FIGURES, read_figures
+
+    cli("thesis", "--out", str(tmp_path))
+    with (tmp_path / "thesis_comparison.csv").open() as fh:
+        ids = [r["id"] for r in csv.DictReader(fh)]
+    assert ids == [f.id for f in read_figures(FIGURES)] and "hover_power_mim" in ids

@@ -11,7 +11,6 @@ from flapmav_env.study.thesis import compare, hover_regime, markdown, read_figur
 from tests.published import assert_reproduces, physics
 
 ROOT = Path(__file__).resolve().parents[2]
-SHARED_FIGURES = ROOT.parent / "shared" / "THESIS_FIGURES.md"
 
 FIGURES = """\
 # Figures
@@ -75,7 +74,6 @@ def test_the_hover_regime_is_measured_and_consistent():
     )
 
 
-@pytest.mark.skipif(not SHARED_FIGURES.exists(), reason="shared/THESIS_FIGURES.md is not beside the repository")
 def test_the_committed_comparison_is_what_the_code_computes():
     committed = ROOT / "training" / "results" / "thesis" / "thesis_comparison.md"
-    assert_reproduces(markdown(compare(read_figures(SHARED_FIGURES)), hover_regime()), committed, physics)
+    assert_reproduces(markdown(compare(read_figures()), hover_regime()), committed, physics)

@@ -20,7 +20,6 @@ import tune_sweep  # noqa: E402
 
 from tests.training.small import sweep_file  # noqa: E402
 
-
 MANEUVERS = ("hover", "square", "line", "circle", "takeoff_descent", "forward")
 
 
