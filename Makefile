@@ -31,7 +31,7 @@ REL    := training/results/reliability
 BASE   ?= 85f8726
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-all lock demo results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
+.PHONY: help venv build build-all lock demo docs wheel results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -53,7 +53,7 @@ build-all: venv  ## The same with make test's lock: every extra (test, train wit
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
 lock: venv  ## Refresh the locks to today's newest releases (then rerun the results and commit both together)
-	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server --extra jax \
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra scale --extra server --extra jax --extra docs \
 	  $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_TEST)
 	$(UV) pip compile pyproject.toml requirements/build.in -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_DEMO)
 	echo uv | $(UV) pip compile - -c $(LOCK_TEST) $(LOCK_FOR) $(LOCK_FLAGS) -o $(LOCK_UV)
@@ -62,6 +62,14 @@ demo: build  ## Set up, print the hover trim, write the force sweep and fly the 
 	$(VENV)/bin/flapmav trim
 	$(VENV)/bin/flapmav sweep --out $(OUT)/sweep
 	$(VENV)/bin/flapmav bench --out $(OUT)/bench
+
+docs: build-all  ## The documentation site, with warnings as errors, into docs/_build/html/ (index.html)
+	$(PY) -m sphinx -E -W --keep-going -q -b html docs docs/_build/html
+	@echo "wrote docs/_build/html/index.html"
+
+wheel: venv  ## An abi3 wheel of the package (CPython 3.10 and later; no Rust needed to install it) into dist/
+	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin build --release --quiet --out dist
+	@ls dist/*.whl
 
 results: build-all  ## Regenerate the committed results that the README shows, and its tables
 	$(VENV)/bin/flapmav sweep --out training/results/sweep --quiet
@@ -138,7 +146,7 @@ test-python:
 # their tolerance (tests/published.py).
 test-latest: venv  ## Run pytest on the newest releases of every dependency (no lock, no Ray) in .venv-latest
 	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
-	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server --extra jax \
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test --extra train --extra server --extra jax --extra docs \
 	  --upgrade --quiet --python $(LATEST)/bin/python -o $(LATEST)/requirements.txt
 	$(UV) pip sync --quiet --python $(LATEST)/bin/python $(LATEST)/requirements.txt
 	VIRTUAL_ENV=$(abspath $(LATEST)) $(LATEST)/bin/maturin develop --release --quiet --uv

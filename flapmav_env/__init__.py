@@ -3,7 +3,7 @@
 The physics lives in the Rust core (``flapmav_env._core``); this package is its Python
 front. Units are SI and angles radians. A reported quantity's name carries its unit
 (``lift_N``, ``energy_J``), and so does any name in a unit that is not SI radians
-(``psi0_deg``). The specification is MODEL.md; see the README.
+(``psi0_deg``). The model is docs/MODEL.md in the repository; see the README.
 
 The package is layered, and its folders are the layers; each may import those below it:
 

@@ -1,9 +1,10 @@
-"""Copy generated tables into README.md, between their markers.
+"""Copy generated tables into README.md and the documentation's pages, between their markers.
 
-A block ``<!-- generated: PATH -->`` ... ``<!-- end generated -->`` in the README is
+A block ``<!-- generated: PATH -->`` ... ``<!-- end generated -->`` in the README or in a
+page of ``docs/`` is
 replaced by the text of PATH (relative to the repo root). The tables themselves are
-written by the commands the README names (e.g. ``flapmav bench``); this only copies them,
-so the README never holds a typed-in number. ``--check`` fails if a block is stale (the
+written by the commands the pages name (e.g. ``flapmav bench``); this only copies them,
+so no page holds a typed-in number. ``--check`` fails if a block is stale (the
 test suite runs that).
 """
 
@@ -24,17 +25,30 @@ def render(readme: str) -> str:
     return BLOCK.sub(fill, readme)
 
 
+def pages() -> list[Path]:
+    """The README and the documentation's own pages (not the site's build or its
+    generated pages)."""
+    docs = sorted(p for p in (ROOT / "docs").rglob("*.md") if not {"_build", "_generated"} & set(p.parts))
+    return [ROOT / "README.md", *docs]
+
+
 def main(argv: list[str]) -> int:
-    path = ROOT / "README.md"
-    text = path.read_text()
-    new = render(text)
-    if "--check" in argv:
+    stale, count = [], 0
+    for path in pages():
+        text = path.read_text()
+        new = render(text)
+        count += len(BLOCK.findall(text))
         if new != text:
-            print("README.md holds stale generated blocks; run python training/update_readme.py", file=sys.stderr)
+            stale.append(path)
+            if "--check" not in argv:
+                path.write_text(new)
+    if "--check" in argv:
+        if stale:
+            names = ", ".join(str(p.relative_to(ROOT)) for p in stale)
+            print(f"{names}: stale generated blocks; run python training/update_readme.py", file=sys.stderr)
             return 1
         return 0
-    path.write_text(new)
-    print(f"updated {len(BLOCK.findall(text))} generated block(s) in {path}")
+    print(f"updated {len(stale)} file(s), {count} generated block(s) in all")
     return 0
 
 

@@ -138,6 +138,9 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
             return self.buffers.obs[0].copy(), {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Gymnasium's step: holds ``action`` (checked: finite, in [-1, 1]) for
+        ``cycles_per_step`` stroke cycles; returns ``(obs, reward, terminated, truncated,
+        info)``, the info with every reward term and the fields of ``INFO_FIELDS``."""
         if self._closed:
             raise RuntimeError("step() after close(): make a new environment")
         a = checks.actions(action, cast(tuple[int, ...], self.action_space.shape)).reshape(

@@ -3,7 +3,7 @@
 //! The physics of a hummingbird-scale, two-winged flapping-wing micro air vehicle whose
 //! wings pitch passively on a tunable torsional spring, after H. Mahjoubi, *Passive
 //! Dynamics and Maneuverability in Flapping-Wing Robots* (UC Santa Barbara, 2013). The
-//! specification is `MODEL.md` (shipped beside the repository as `shared/MODEL.md`); every
+//! model is the repository's `docs/MODEL.md` (cited as `MODEL.md §N`); every
 //! equation in this crate cites its section.
 //!
 //! - Units are SI; angles are radians. A name carries its unit where it is not SI radians.
