@@ -1,4 +1,4 @@
-"""Comparing a table made now with the committed one that the README shows.
+"""Comparing a table made now with the committed one that the docs show.
 
 Each committed results folder holds ``versions.json``: the libraries its tables were made with
 (:func:`flapmav_env.study.tables.write_versions`). Where the installed versions are those, a

@@ -26,7 +26,7 @@ How the gains are found
 6. The pitch PD keeps the thesis's "10 + 0.05 s" (it is not an LQR design); the pitch
    reference's limit and thrust share, the steering deadband, MIM's yaw gain and roll
    attenuation (the thesis's eta), the limits of SCFM and the flight box are kept from
-   the current file (chosen by simulation; see the README).
+   the current file (chosen by simulation; see docs/results/flight.md).
 
 Run ``python training/design_gains.py`` (after ``make build-all``: it needs python-control); ``--check`` only compares
 with the committed file and fails if they differ (the test suite runs that).
@@ -231,7 +231,7 @@ def render(current: dict, gains: dict[str, list[float]], args: argparse.Namespac
 # The LQR rows, the feed-forward slopes and steer.scfm_yaw are written by
 # training/design_gains.py (from the model's own stroke-averaged slopes at hover); rerun it
 # after changing the model instead of editing them. The [pitch] PD is the thesis's
-# "10 + 0.05 s"; the other values were chosen by simulation (README, "Flight"). This file is
+# "10 + 0.05 s"; the other values were chosen by simulation (docs/results/flight.md). This file is
 # the default that flapmav-core embeds; `flapmav fly --gains FILE` overrides it.
 #
 # Design: python training/design_gains.py --pos-m {args.pos_m} --vel-mps {args.vel_mps} --force-bw {args.force_bw}

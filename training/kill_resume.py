@@ -177,7 +177,7 @@ def kill_and_resume(
 
 
 def markdown(rows: list[Outcome]) -> str:
-    """The table of the README's Reliability section."""
+    """The table of the reliability page (docs/results/reliability.md)."""
     lines = [
         "| trainer | total steps | checkpoint every | logged at the kill | resumed from | steps lost | reached total | lost ≤ interval |",
         "|---|---:|---:|---:|---:|---:|---|---|",

@@ -35,7 +35,7 @@ together, into one table with means and confidence intervals over the seeds.
 
 Requires the ``train`` and ``scale`` extras. On a cluster, ``--storage`` must be a path every
 node sees (a shared file system, or a ``s3://``-style URI), and flapmav must be installed on
-every node (README, "Scale out").
+every node (docs/guides/scale.md).
 
 A test seam: ``FLAPMAV_TUNE_KILL_AT=STAGE:TRIAL[:N|:last][+SECONDS]`` SIGKILLs the sweep's
 whole process group at STAGE of the Nth checkpoint (default 1) that trial TRIAL reports in

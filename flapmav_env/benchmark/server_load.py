@@ -272,7 +272,7 @@ def run(
 
 
 def markdown(rows: list[dict[str, Any]], task: str) -> str:
-    """The table of the README's Server section."""
+    """The table of the server guide (docs/guides/server.md)."""
     lines = [
         f"| mode ({task}) | clients | vehicles each | requests each | vehicle-steps/s | p50 (ms) | p99 (ms) | p50 overhead (ms) | throughput, % of in process |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",

@@ -454,7 +454,7 @@ def timeline(results: list[PhaseResult]) -> list[dict[str, Any]]:
 
 
 def markdown(results: list[PhaseResult], seconds: float) -> str:
-    """The soak's table, as in the README."""
+    """The soak's table, as on the reliability page (docs/results/reliability.md)."""
     lines = [
         "| phase | autoreset | vehicles | vehicle-steps | simulated flight (h) | vehicle-steps/s | RSS start → end (MB) | RSS growth | non-finite | replay |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|---|",

@@ -266,7 +266,7 @@ def video(frames: list[np.ndarray], path: str, fps: float) -> None:
     clip.close()
 
 
-#: The animation for the README: its frames' scale, its length (s) and its frame rate.
+#: The animation of the flight page (docs/results/flight.md): its frames' scale, its length (s) and its frame rate.
 ANIMATION_SCALE = 0.5
 ANIMATION_S = 4.0
 ANIMATION_FPS = 12.5

@@ -151,7 +151,7 @@ def bandwidth_hz(rows: Sequence[dict[str, Any]], setup: CouplingSetup) -> float 
 
 
 def markdown(rows: Sequence[dict[str, Any]], setup: CouplingSetup) -> str:
-    """The README's summary: the bandwidth per averaging, and the worst correlations below it."""
+    """The summary on the model's results page: the bandwidth per averaging, and the worst correlations below it."""
     lines = [
         "| averaging | decoupled below (Hz) | lowest r(ideal, overall) there, lift / thrust | largest abs r(disturbance, overall) there, lift / thrust |",
         "|---|---:|---:|---:|",

@@ -423,7 +423,7 @@ def force_costs(params: _core.Params, step_bw: float = 0.05, h: float = 1e-3) ->
 
 
 def force_costs_markdown(rows: list[dict[str, Any]], hover_power_W: float) -> str:
-    """The table of the README: what a unit of force costs each method at hover."""
+    """The table of the model's results page: what a unit of force costs each method at hover."""
 
     def cost(v: float) -> str:
         return f"{round(v, 3) + 0.0:.3f}"  # no "-0.000"

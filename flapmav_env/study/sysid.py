@@ -318,7 +318,7 @@ def identify(
 
 
 def models_markdown(models: Sequence[dict[str, Any]], setup: SysidSetup) -> str:
-    """The table of the README: each channel's fitted model beside the static slope."""
+    """The table of the model's results page: each channel's fitted model beside the static slope."""
     lines = [
         "| channel | filter | K (bw per unit) | K (dB) | static slope | K / static | K_r (bw·s per unit) | pole (Hz) | fit error |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",

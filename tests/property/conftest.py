@@ -4,7 +4,7 @@ the examples each property test ran.
 Profiles: ``ci`` (the default: bounded example counts, no deadline, so that the whole
 folder runs in about a minute on 2 cores) and ``fuzz`` (many more examples), chosen with
 ``HYPOTHESIS_PROFILE=fuzz``. With ``FLAPMAV_PROPERTY_CSV=<path>``, the session ends by
-writing ``entry_point,test,examples,failures``, one row per property test (the README's
+writing ``entry_point,test,examples,failures``, one row per property test (the reliability page's
 "property-test examples run per entry point")."""
 
 from __future__ import annotations

@@ -102,7 +102,7 @@ field_table! {
     /// RK4 substeps per stroke cycle (§2.5); stroke reversals fall on substep boundaries.
     /// The default is the smallest setting of `flapmav bench-throughput`'s accuracy table at
     /// which the stroke-averaged lift, thrust and stroke power are all within 1e-5 of a
-    /// converged integration (README, "Throughput").
+    /// converged integration (docs/results/throughput.md).
     substeps_per_cycle: u32 = 70, "1", Range::Whole(8, 20_000);
     /// How the air meets the wings in flight (§3.4): "hover" (the thesis's model) or "relative".
     airflow: Airflow = Airflow::Hover, "1", Range::OneOf("\"hover\", \"relative\"");
