@@ -15,7 +15,9 @@ the output folder:
 - ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
   airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy;
 - ``active_pitch.csv`` and ``active_pitch.md``: per maneuver, the energy SCFM would spend
-  with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's.
+  with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's;
+- ``active_pitch_readings.csv`` and ``.md``: per flight, the mean power of every reading of
+  that actuator's power (:data:`flapmav_env.study.flight.PITCH_READINGS`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from ..study.flight import (
     CONTROLLERS,
     FAST_COLUMNS,
     MANEUVERS,
+    PITCH_READING_COLUMNS,
     TABLE_COLUMNS,
     TURN_COLUMNS,
     active_pitch_markdown,
@@ -43,6 +46,8 @@ from ..study.flight import (
     fly,
     fly_all,
     markdown_table,
+    pitch_reading_markdown,
+    pitch_reading_rows,
     table_rows,
     turn_markdown,
     turn_row,
@@ -87,6 +92,9 @@ def run_bench(
     pitch = active_pitch_rows(flights)
     write_csv(out_dir / "active_pitch.csv", pitch, ACTIVE_PITCH_COLUMNS)
     (out_dir / "active_pitch.md").write_text(active_pitch_markdown(pitch))
+    readings = pitch_reading_rows(flights)
+    write_csv(out_dir / "active_pitch_readings.csv", readings, PITCH_READING_COLUMNS)
+    (out_dir / "active_pitch_readings.md").write_text(pitch_reading_markdown(readings))
     if "turn" in maneuvers:
         turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
         looped = fly("mim", "turn", params=params, gains=with_roll_loop(gains))

@@ -378,6 +378,60 @@ def active_pitch_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The readings of the active-pitch energy (the core's ``PitchReadings``, MODEL.md §4), in
+#: the order the table shows them, with what each counts: the thesis's eq. 6.13 calls
+#: tau_psi = tau_ext the active torque without saying which torques it holds or how
+#: negative work counts, so :func:`pitch_reading_rows` gives each reading's mean power.
+PITCH_READINGS = (
+    ("spring_J", "spring |τ ψ̇| (E_ψ)"),
+    ("spring_positive_J", "spring, positive work only"),
+    ("spring_net_J", "spring, net (negative work recovered)"),
+    ("spring_damper_J", "spring and damper |τ ψ̇|"),
+    ("aero_J", "aerodynamic |τ ψ̇|"),
+    ("inertial_J", "inertial |J ψ̈ ψ̇|"),
+    ("aero_inertial_J", "aerodynamic and inertial, apart"),
+)
+
+#: The columns of ``active_pitch_readings.csv``.
+PITCH_READING_COLUMNS = ("maneuver", "controller", "duration_s", *(f"{k[:-2]}_W" for k, _ in PITCH_READINGS))
+
+
+def pitch_reading_rows(flights: list[Flight]) -> list[dict[str, Any]]:
+    """One row per flight that kept control: the mean power (W) of each reading of the
+    active-pitch energy over it (:data:`PITCH_READINGS`; the aerodynamic and inertial
+    parts apart are the sum of their two magnitudes)."""
+    rows = []
+    for f in flights:
+        s = f.summary
+        if s["lost_control"] or s["duration_s"] <= 0:
+            continue
+        r = dict(s["pitch_readings"])
+        r["aero_inertial_J"] = r["aero_J"] + r["inertial_J"]
+        row: dict[str, Any] = {"maneuver": f.maneuver, "controller": f.controller, "duration_s": s["duration_s"]}
+        row.update({f"{k[:-2]}_W": r[k] / s["duration_s"] for k, _ in PITCH_READINGS})
+        rows.append(row)
+    return rows
+
+
+def pitch_reading_markdown(rows: list[dict[str, Any]]) -> str:
+    """The readings of the active-pitch energy as Markdown: mean powers in W."""
+    lines = [
+        "| maneuver | controller | " + " | ".join(f"{name} (W)" for _, name in PITCH_READINGS) + " |",
+        "|---|---|" + "---:|" * len(PITCH_READINGS),
+    ]
+    for r in rows:
+        cells = " | ".join(f"{r[f'{k[:-2]}_W']:.4f}".replace("-0.0000", "0.0000") for k, _ in PITCH_READINGS)
+        lines.append(f"| {r['maneuver']} | {r['controller'].upper()} | {cells} |")
+    lines += [
+        "",
+        "Mean power over the flight, both wings, of each reading of an active pitch actuator's power along the wings' "
+        "passive pitch motion (MODEL.md §2.4, §4): the torque of the spring (E_ψ, the default), of the spring and the "
+        "damper, of the air (τ_aero = J_ψ ψ̈ + b_ψ ψ̇ + k_rot (ψ − ψ0)) and of the wing's inertia, each times ψ̇ and counted "
+        "by magnitude unless the row says otherwise.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def table_rows(flights: list[Flight]) -> list[dict[str, Any]]:
     """One table row per flight."""
     return [{k: f.report()[k] for k in TABLE_COLUMNS} for f in flights]

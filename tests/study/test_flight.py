@@ -196,3 +196,21 @@ def test_the_active_pitch_rows_add_e_psi_to_scfm_and_compare_mim():
     assert row["mim_saves_vs_active"] == 1 - mim["energy_J"] / row["scfm_active_J"]
     table = flight.active_pitch_markdown([row])
     assert table.startswith("| maneuver | SCFM E_stroke (J) |") and "| hover |" in table
+
+
+def test_the_pitch_readings_are_mean_powers_of_the_cores_readings_e_psi_first():
+    flights = [fly(c, "hover", duration_s=0.3) for c in ("mim", "scfm")]
+    rows = flight.pitch_reading_rows(flights)
+    assert [(r["maneuver"], r["controller"]) for r in rows] == [("hover", "mim"), ("hover", "scfm")]
+    for f, r in zip(flights, rows):
+        s, d = f.summary, f.summary["duration_s"]
+        assert r["spring_W"] == s["energy_pitch_J"] / d  # E_psi is the first reading
+        readings = s["pitch_readings"]
+        assert r["aero_inertial_W"] == (readings["aero_J"] + readings["inertial_J"]) / d
+        assert r["spring_net_W"] <= r["spring_positive_W"] <= r["spring_W"]
+        assert all(np.isfinite(v) for k, v in r.items() if k.endswith("_W"))
+    # A flight that lost control has no row.
+    lost = Flight("scfm", "hover", {**flights[1].summary, "lost_control": True}, flights[1].history)
+    assert flight.pitch_reading_rows([lost]) == []
+    table = flight.pitch_reading_markdown(rows)
+    assert table.count("| hover |") == 2 and "nan" not in table.lower()

@@ -1,6 +1,8 @@
 //! The energy model (MODEL.md §4): stroke power and impedance-actuator power of one wing.
 //! Negative work is not recovered, so both powers count by magnitude.
 
+use serde::{Deserialize, Serialize};
+
 use crate::params::Params;
 
 /// Stroke torque tau_phi = -r_CoP F_t + J_phi phi_ddot + b_phi phi_dot (§4), N*m, where F_t
@@ -65,6 +67,75 @@ pub fn pitch_power_signed(krot: f64, deflection: f64, dpsi: f64) -> f64 {
     -krot * deflection * dpsi
 }
 
+/// The signed powers (W) of the readings of the active-pitch energy that the thesis's
+/// eq. 6.13 could mean, along the wing's passive pitch motion (§2.4:
+/// J_psi psi_ddot = -b_psi psi_dot - k_rot (psi - psi0) + tau_aero, tau_aero = -s z_CoP F_N):
+/// `[spring, spring and damper, aerodynamic, inertial]`, the torque of each times psi_dot.
+/// - spring: -k_rot (psi - psi0), an actuator in the spring's place ([`pitch_power_signed`],
+///   E_psi's own);
+/// - spring and damper: -k_rot (psi - psi0) - b_psi psi_dot, one in place of the whole joint;
+/// - aerodynamic: tau_aero, the air's torque on the wing about its spar;
+/// - inertial: J_psi psi_ddot, what the wing's own pitch inertia takes.
+/// By the pitch equation, aerodynamic = inertial - (spring and damper); the readings differ
+/// in what they count by magnitude.
+pub fn pitch_powers(p: &Params, krot: f64, deflection: f64, dpsi: f64, ddpsi: f64) -> [f64; PITCH_CHANNELS] {
+    let spring = pitch_power_signed(krot, deflection, dpsi);
+    let joint = spring - p.b_psi * dpsi * dpsi;
+    let inertial = p.j_psi * ddpsi * dpsi;
+    [spring, joint, inertial - joint, inertial]
+}
+
+/// The number of signed powers of [`pitch_powers`].
+pub const PITCH_CHANNELS: usize = 4;
+
+/// The readings of the active-pitch energy over a flight or a cycle (J, both wings): each
+/// channel of [`pitch_powers`] integrated by magnitude (negative work not recovered, as the
+/// stroke power is, §4), and the spring's also with its negative work recovered (net) and
+/// with it free (positive work only). `spring_J` is E_psi itself.
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PitchReadings {
+    /// The integral of |tau_spring psi_dot|: E_psi, the default reading.
+    pub spring_J: f64,
+    /// The integral of max(tau_spring psi_dot, 0): negative work costs nothing.
+    pub spring_positive_J: f64,
+    /// The integral of tau_spring psi_dot: negative work is recovered in full.
+    pub spring_net_J: f64,
+    /// The integral of |(tau_spring - b_psi psi_dot) psi_dot|: the damper replaced too.
+    pub spring_damper_J: f64,
+    /// The integral of |tau_aero psi_dot|.
+    pub aero_J: f64,
+    /// The integral of |J_psi psi_ddot psi_dot|.
+    pub inertial_J: f64,
+}
+
+impl PitchReadings {
+    /// The readings of one step from the integrals of its channels by magnitude (`abs`, in
+    /// the order of [`pitch_powers`]) and of the spring's channel signed (`spring_net`).
+    pub fn from_integrals(abs: [f64; PITCH_CHANNELS], spring_net: f64) -> Self {
+        PitchReadings {
+            spring_J: abs[0],
+            spring_positive_J: 0.5 * (abs[0] + spring_net),
+            spring_net_J: spring_net,
+            spring_damper_J: abs[1],
+            aero_J: abs[2],
+            inertial_J: abs[3],
+        }
+    }
+
+    /// The sum of two readings (of two steps, or of a flight so far and a cycle).
+    pub fn add(&self, o: &Self) -> Self {
+        PitchReadings {
+            spring_J: self.spring_J + o.spring_J,
+            spring_positive_J: self.spring_positive_J + o.spring_positive_J,
+            spring_net_J: self.spring_net_J + o.spring_net_J,
+            spring_damper_J: self.spring_damper_J + o.spring_damper_J,
+            aero_J: self.aero_J + o.aero_J,
+            inertial_J: self.inertial_J + o.inertial_J,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,6 +147,25 @@ mod tests {
         assert!((pitch_power_signed(4e-3, -0.1, 2.0) - 8e-4).abs() < 1e-18);
         // A wing whose pitch is held (psi_dot = 0) costs nothing, however hard it is pushed.
         assert_eq!(pitch_power_signed(4e-3, 0.3, 0.0), 0.0);
+    }
+
+    #[test]
+    fn the_pitch_readings_powers_follow_the_pitch_equation_by_hand() {
+        let p = Params::default();
+        // The wing of the test above, accelerating its pitch at 100 rad/s^2.
+        let [spring, joint, aero, inertial] = pitch_powers(&p, 4e-3, -0.1, 2.0, 100.0);
+        assert!((spring - 8e-4).abs() < 1e-18);
+        // The damper's torque -b_psi psi_dot = -1e-5 N*m takes 2e-5 W more.
+        assert!((joint - (8e-4 - p.b_psi * 4.0)).abs() < 1e-18);
+        assert!((inertial - p.j_psi * 200.0).abs() < 1e-18);
+        // tau_aero = J psi_ddot + b psi_dot + k (psi - psi0): the pitch equation (§2.4).
+        let tau_aero = p.j_psi * 100.0 + p.b_psi * 2.0 + 4e-3 * -0.1;
+        assert!((aero - tau_aero * 2.0).abs() < 1e-18);
+        // From the integrals: positive work is the mean of the magnitude and the net.
+        let r = PitchReadings::from_integrals([3.0, 4.0, 5.0, 6.0], 1.0);
+        assert_eq!((r.spring_J, r.spring_positive_J, r.spring_net_J), (3.0, 2.0, 1.0));
+        assert_eq!((r.spring_damper_J, r.aero_J, r.inertial_J), (4.0, 5.0, 6.0));
+        assert_eq!(r.add(&r).aero_J, 10.0);
     }
 
     #[test]

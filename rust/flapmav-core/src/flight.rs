@@ -11,18 +11,19 @@
 //!
 //! Beside its energy a flight reports E_psi (§4), what active pitch actuators in place of
 //! the springs would spend on the same pitch profiles, the comparison of the thesis's §6.4.
-//! It is computed cycle by cycle ([`pitch_energy`]), off the path the environments step.
+//! It is computed cycle by cycle ([`crate::vehicle::pitch_energy`], with its other readings: [`pitch_readings`]), off the path the environments step.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{baseline, Controller, FlightConfig, FlightLimits};
+use crate::energy::PitchReadings;
 use crate::error::{check_field, Error, Range};
 use crate::fields::{Column, Record, Table};
 use crate::maneuver::Maneuver;
 use crate::params::Params;
 use crate::vehicle::{
-    pitch_energy, step_cycle, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState,
+    pitch_readings, step_cycle, step_part_of_cycle, CycleCommand, CyclePart, Disturbance, VehicleState,
 };
 
 /// The vehicle at the start of one cycle, and the command it got for that cycle. Its
@@ -53,6 +54,9 @@ pub struct Summary {
     /// E_psi (J), §4: what active pitch actuators would spend to move the wings through the
     /// same pitch profiles without their springs (thesis §6.4); not part of `energy_J`.
     pub energy_pitch_J: f64,
+    /// Every reading of the active-pitch energy over the flight (§4; `spring_J` is
+    /// `energy_pitch_J`): the analysis of the thesis's eq. 6.13 compares them.
+    pub pitch_readings: PitchReadings,
     /// energy / duration (W).
     pub mean_power_W: f64,
     /// Time flown (s): the duration asked for, to rounding, unless control was lost.
@@ -141,8 +145,9 @@ pub fn fly_from(
         n += 1;
     };
     let mut lost: Option<(String, f64)> = None;
-    // E_psi up to `state`, and up to `end` once the flight ends.
-    let (mut e_pitch, mut e_pitch_end) = (0.0, None);
+    // The active-pitch readings (E_psi their first) up to `state`, and up to `end` once the
+    // flight ends.
+    let (mut e_pitch, mut e_pitch_end) = (PitchReadings::default(), None);
     loop {
         track(&state);
         let r = maneuver.reference(state.time);
@@ -152,7 +157,12 @@ pub fn fly_from(
             break;
         }
         if record {
-            samples.push(Sample { state: state.clone(), reference: r.position, command, energy_pitch_J: e_pitch });
+            samples.push(Sample {
+                state: state.clone(),
+                reference: r.position,
+                command,
+                energy_pitch_J: e_pitch.spring_J,
+            });
         }
         let mut next = state.clone();
         let fraction = match part {
@@ -165,7 +175,7 @@ pub fn fly_from(
                 1.0
             }
         };
-        let e_next = e_pitch + pitch_energy(p, &state, &command, disturbance, fraction)?;
+        let e_next = e_pitch.add(&pitch_readings(p, &state, &command, disturbance, fraction)?);
         if let Some(reason) = check(limits, &next, &maneuver.reference(next.time).position) {
             lost = Some((reason, next.time));
             if next.is_finite() {
@@ -189,7 +199,8 @@ pub fn fly_from(
     let summary = Summary {
         energy_J: energy,
         energy_stroke_J: end.energy.stroke - e0.stroke,
-        energy_pitch_J: e_pitch_end.unwrap_or(e_pitch),
+        energy_pitch_J: e_pitch_end.unwrap_or(e_pitch).spring_J,
+        pitch_readings: e_pitch_end.unwrap_or(e_pitch),
         mean_power_W: if duration > 0.0 { energy / duration } else { 0.0 },
         duration_s: duration,
         rms_error_m: (sum_sq / n as f64).sqrt(),
@@ -317,11 +328,17 @@ mod tests {
                 _ => 1.0,
             };
             assert_eq!(fraction < 1.0, i + 1 == log.samples.len());
-            sum += pitch_energy(&p, &s.state, &s.command, &Disturbance::default(), fraction).unwrap();
+            sum += crate::vehicle::pitch_energy(&p, &s.state, &s.command, &Disturbance::default(), fraction).unwrap();
         }
         let summary = &log.summary;
         assert!(sum > 0.0 && summary.energy_pitch_J == sum, "{} against {sum}", summary.energy_pitch_J);
         assert_eq!(summary.energy_J, summary.energy_stroke_J, "SCFM: no impedance term, and no E_psi");
+        // The other readings: E_psi is the first; the net work is at most the positive work,
+        // which is at most the magnitude; a magnitude is never negative.
+        let r = &summary.pitch_readings;
+        assert_eq!(r.spring_J, summary.energy_pitch_J);
+        assert!(r.spring_net_J <= r.spring_positive_J && r.spring_positive_J <= r.spring_J);
+        assert!(r.spring_damper_J > 0.0 && r.aero_J > 0.0 && r.inertial_J > 0.0);
     }
 
     #[test]

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aero::{self, PlaneForce};
 use crate::average::{periodic_wing_state, WingCommand};
-use crate::energy::abs_simpson;
+use crate::energy::{abs_simpson, PitchReadings, PITCH_CHANNELS};
 use crate::error::{check_field, Error, Range};
 use crate::fields::{Span, Table};
 use crate::parallel::map_parts;
@@ -404,10 +404,11 @@ struct Context<'a> {
 /// Derivative of the flat state at time `t` from the start of the cycle, without the
 /// body's linear rotational damping (it is applied exactly by the integrating factor), and
 /// the signed powers that count by magnitude: the stroke power tau_phi phi_dot of each
-/// wing, then E_psi's tau_psi psi_dot of each wing (`[RIGHT, LEFT]` each). The stroke
-/// energy's own rate is left at zero: the step integrates the magnitudes of these powers
-/// itself ([`crate::energy::abs_simpson`], §4).
-fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
+/// wing (`[RIGHT, LEFT]`), then the active-pitch readings' powers of the right wing and of
+/// the left ([`crate::energy::pitch_powers`], E_psi's first). The stroke energy's own rate
+/// is left at zero: the step integrates the magnitudes of these powers itself
+/// ([`crate::energy::abs_simpson`], §4).
+fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; POWERS]) {
     let p = ctx.p;
     let q_raw = Quaternion::new(y[QUAT], y[QUAT + 1], y[QUAT + 2], y[QUAT + 3]);
     let attitude = UnitQuaternion::new_normalize(q_raw);
@@ -419,7 +420,7 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
     let ddbias = -ctx.omega_c * dbias;
 
     let mut dy = [0.0; N];
-    let mut powers = [0.0; 4];
+    let mut powers = [0.0; POWERS];
     let mut force = Vector3::zeros();
     let mut torque = Vector3::zeros();
     // The stroke of a wing, and the sine and cosine of its angle; computed once when both
@@ -455,7 +456,8 @@ fn rates(ctx: &Context<'_>, t: f64, y: &[f64; N]) -> ([f64; N], [f64; 4]) {
         let r = wing_rates(p, &kin, &w, &ctx.targets[side], &plane);
         dy[i..i + 4].copy_from_slice(&[r.d.psi, r.d.dpsi, r.d.log10_krot, r.d.psi0]);
         powers[side] = r.stroke_power_signed;
-        powers[2 + side] = r.pitch_power_signed;
+        let first = pitch_channel(side, 0);
+        powers[first..first + PITCH_CHANNELS].copy_from_slice(&r.pitch_powers);
         dy[E_IMP] += r.impedance_power;
         let f = e_t * plane.along_t + Vector3::z() * plane.along_z;
         let (cop, f) = if side == RIGHT { (cop, f) } else { (mirror(&cop), mirror(&f)) };
@@ -536,9 +538,9 @@ impl Etd {
 /// form, it stays accurate in the stiff, forced limit, where Omega_z follows the yaw torque
 /// within 38 us.
 ///
-/// Returns the step's E_psi, the active-pitch comparison energy (§4), which is not part of
-/// the state (see [`pitch_energy`]).
-fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) -> f64 {
+/// Returns the step's readings of the active-pitch comparison energy (§4, E_psi's first),
+/// which are not part of the state (see [`pitch_energy`]).
+fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd; N]) -> PitchReadings {
     let (nu, pu) = rates(ctx, t, y);
     let mut a = [0.0; N];
     for i in 0..N {
@@ -567,8 +569,20 @@ fn etd_rk4_step(ctx: &Context<'_>, y: &mut [f64; N], t: f64, h: f64, etd: &[Etd;
     // Keep the attitude a unit quaternion.
     let norm = y[QUAT..QUAT + 4].iter().map(|x| x * x).sum::<f64>().sqrt();
     y[QUAT..QUAT + 4].iter_mut().for_each(|x| *x /= norm);
-    // §4, E_psi: tau_psi psi_dot by magnitude, the same way.
-    by_magnitude(2 + RIGHT) + by_magnitude(2 + LEFT)
+    // §4, E_psi and its readings: each channel by magnitude, the same way, and the spring's
+    // signed too (RK4's own weights).
+    let abs = std::array::from_fn(|c| by_magnitude(pitch_channel(RIGHT, c)) + by_magnitude(pitch_channel(LEFT, c)));
+    let signed = |k: usize| h * (pu[k] + 2.0 * (pa[k] + pb[k]) + pc[k]) / 6.0;
+    PitchReadings::from_integrals(abs, signed(pitch_channel(RIGHT, 0)) + signed(pitch_channel(LEFT, 0)))
+}
+
+/// The powers [`rates`] returns: the stroke power of each wing, then the pitch channels of
+/// each.
+const POWERS: usize = 2 + 2 * PITCH_CHANNELS;
+
+/// Where channel `c` of wing `side`'s pitch powers sits among [`rates`]'s powers.
+const fn pitch_channel(side: usize, c: usize) -> usize {
+    2 + side * PITCH_CHANNELS + c
 }
 
 /// Advances `state` by one stroke cycle of `cmd` (period 2 pi / omega), under `dist`.
@@ -663,6 +677,18 @@ pub fn pitch_energy(
     dist: &Disturbance,
     fraction: f64,
 ) -> Result<f64, Error> {
+    Ok(pitch_readings(p, state, cmd, dist, fraction)?.spring_J)
+}
+
+/// Every reading of the active-pitch energy ([`PitchReadings`], §4) over the same part of
+/// the same cycle as [`pitch_energy`], whose E_psi is its `spring_J`.
+pub fn pitch_readings(
+    p: &Params,
+    state: &VehicleState,
+    cmd: &CycleCommand,
+    dist: &Disturbance,
+    fraction: f64,
+) -> Result<PitchReadings, Error> {
     check_field("fraction", fraction, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
     integrate_plain(p, &mut state.clone(), cmd, dist, Some(fraction))
 }
@@ -775,14 +801,14 @@ fn etd_coefficients(p: &Params, h: f64) -> [Etd; N] {
 }
 
 /// The plain stepper over a cycle of `cmd`, or its first `fraction`: advances `state`, and
-/// returns the E_psi of what it flew ([`pitch_energy`]).
+/// returns the active-pitch readings of what it flew ([`pitch_readings`]).
 fn integrate_plain(
     p: &Params,
     state: &mut VehicleState,
     cmd: &CycleCommand,
     dist: &Disturbance,
     fraction: Option<f64>,
-) -> Result<f64, Error> {
+) -> Result<PitchReadings, Error> {
     cmd.validate()?;
     let mut plan = CyclePlan::new(p, cmd);
     // A whole cycle takes the plan untouched.
@@ -791,16 +817,16 @@ fn integrate_plain(
     }
     let mut y = pack(state);
     let targets = cmd.impedance.each_ref().map(FilterTarget::from);
-    let mut pitch_energy = 0.0;
+    let mut readings = PitchReadings::default();
     for piece in plan.pieces() {
         let ctx = Context { p, cmd, dist, phases: piece.phases, targets, omega_c: 2.0 * PI * p.impedance_filter_hz };
         let (h, etd) = (piece.h, etd_coefficients(p, piece.h));
         for j in 0..piece.n {
-            pitch_energy += etd_rk4_step(&ctx, &mut y, piece.t0 + f64::from(j) * h, h, &etd);
+            readings = readings.add(&etd_rk4_step(&ctx, &mut y, piece.t0 + f64::from(j) * h, h, &etd));
         }
     }
     finish_cycle(state, &y, plan.stop);
-    Ok(pitch_energy)
+    Ok(readings)
 }
 
 /// Ends a cycle of `period`: `state` takes the integrated `y`, its time advances, and the

@@ -82,9 +82,9 @@ pub struct WingRates {
     pub stroke_power_signed: f64,
     /// Impedance-actuator power |P_IM| (W), §4.
     pub impedance_power: f64,
-    /// tau_psi psi_dot (W), signed: the power of an active pitch actuator in the spring's
-    /// place (§4, E_psi; [`energy::pitch_power_signed`]).
-    pub pitch_power_signed: f64,
+    /// The signed powers of the active-pitch readings (W), §4: the first is E_psi's,
+    /// tau_psi psi_dot of an actuator in the spring's place ([`energy::pitch_powers`]).
+    pub pitch_powers: [f64; energy::PITCH_CHANNELS],
 }
 
 /// The rates of one wing under the aerodynamic force `force` (hover or relative airflow,
@@ -109,7 +109,7 @@ pub fn wing_rates(
         d: WingState { psi: w.dpsi, dpsi: ddpsi, log10_krot: d_log10_krot, psi0: dpsi0 },
         stroke_power_signed: energy::signed_stroke_power(p, force.along_t, kin.dphi, kin.ddphi),
         impedance_power: energy::impedance_power(p, krot, dkrot, deflection, dpsi0),
-        pitch_power_signed: energy::pitch_power_signed(krot, deflection, w.dpsi),
+        pitch_powers: energy::pitch_powers(p, krot, deflection, w.dpsi, ddpsi),
     }
 }
 
