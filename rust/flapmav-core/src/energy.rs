@@ -76,6 +76,7 @@ pub fn pitch_power_signed(krot: f64, deflection: f64, dpsi: f64) -> f64 {
 /// - spring and damper: -k_rot (psi - psi0) - b_psi psi_dot, one in place of the whole joint;
 /// - aerodynamic: tau_aero, the air's torque on the wing about its spar;
 /// - inertial: J_psi psi_ddot, what the wing's own pitch inertia takes.
+///
 /// By the pitch equation, aerodynamic = inertial - (spring and damper); the readings differ
 /// in what they count by magnitude.
 pub fn pitch_powers(p: &Params, krot: f64, deflection: f64, dpsi: f64, ddpsi: f64) -> [f64; PITCH_CHANNELS] {
