@@ -15,7 +15,10 @@ the output folder:
 - ``fast_flight.csv`` and ``fast_flight.md``: the forward flight under the default hover
   airflow and under ``airflow = "relative"`` (MODEL.md §3.4): top speed and energy;
 - ``active_pitch.csv`` and ``active_pitch.md``: per maneuver, the energy SCFM would spend
-  with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's.
+  with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's;
+- ``takeoff_phases.csv`` and ``takeoff_phases.md``: the mean power of each controller during
+  the climb and during the descent of ``takeoff-descent`` (phases from the reference,
+  :func:`flapmav_env.study.flight.reference_phases`), beside the whole maneuver's.
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ from ..study.flight import (
     CONTROLLERS,
     FAST_COLUMNS,
     MANEUVERS,
+    PHASE_COLUMNS,
+    PHASE_MANEUVER,
     TABLE_COLUMNS,
     TURN_COLUMNS,
     active_pitch_markdown,
@@ -43,6 +48,8 @@ from ..study.flight import (
     fly,
     fly_all,
     markdown_table,
+    phase_row,
+    phases_markdown,
     table_rows,
     turn_markdown,
     turn_row,
@@ -87,6 +94,10 @@ def run_bench(
     pitch = active_pitch_rows(flights)
     write_csv(out_dir / "active_pitch.csv", pitch, ACTIVE_PITCH_COLUMNS)
     (out_dir / "active_pitch.md").write_text(active_pitch_markdown(pitch))
+    if PHASE_MANEUVER in maneuvers:
+        phases = [phase_row(f) for f in flights if f.maneuver == PHASE_MANEUVER]
+        write_csv(out_dir / "takeoff_phases.csv", phases, PHASE_COLUMNS)
+        (out_dir / "takeoff_phases.md").write_text(phases_markdown(phases))
     if "turn" in maneuvers:
         turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
         looped = fly("mim", "turn", params=params, gains=with_roll_loop(gains))

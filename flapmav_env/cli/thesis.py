@@ -1,5 +1,7 @@
 """``flapmav thesis``: the thesis's figures beside the model's (:mod:`flapmav_env.study.thesis`),
-written as ``thesis_comparison.csv`` and ``thesis_comparison.md``."""
+written as ``thesis_comparison.csv`` and ``thesis_comparison.md`` (with the phase-wise powers
+of the take-off and descent), and the candidate readings of the thesis's Fig. 5.4 (psi0 =
+±20° at k*) as ``psi20_readings.csv`` and ``psi20_readings.md``."""
 
 from __future__ import annotations
 
@@ -7,16 +9,34 @@ import argparse
 from pathlib import Path
 
 from ..study.tables import write_csv, write_versions
-from ..study.thesis import COLUMNS, FIGURES, compare, hover_regime, markdown, read_figures
+from ..study.thesis import (
+    COLUMNS,
+    FIGURES,
+    PSI20_COLUMNS,
+    compare,
+    hover_regime,
+    markdown,
+    phase_powers,
+    psi20_markdown,
+    psi20_readings,
+    read_figures,
+)
 from .common import load_params
 
 
 def cmd_thesis(args: argparse.Namespace) -> None:
     params = load_params(args.config)
-    rows = compare(read_figures(Path(args.figures) if args.figures else FIGURES), params)
+    figures = read_figures(Path(args.figures) if args.figures else FIGURES)
+    rows = compare(figures, params)
     out = Path(args.out)
     write_csv(out / "thesis_comparison.csv", rows, COLUMNS)
-    (out / "thesis_comparison.md").write_text(markdown(rows, hover_regime(params)))
+    (out / "thesis_comparison.md").write_text(markdown(rows, hover_regime(params), phase_powers(params)))
+    written = "thesis_comparison.csv, .md"
+    if {"lift_psi20", "thrust_psi20"} <= {f.id for f in figures}:
+        readings = psi20_readings(figures, params)
+        write_csv(out / "psi20_readings.csv", readings, PSI20_COLUMNS)
+        (out / "psi20_readings.md").write_text(psi20_markdown(readings, figures))
+        written += ", psi20_readings.csv, .md"
     write_versions(out)
     print((out / "thesis_comparison.md").read_text(), end="")
-    print(f"wrote {out}/thesis_comparison.csv, .md and versions.json")
+    print(f"wrote {out}/{written} and versions.json")

@@ -403,3 +403,130 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
             lines.append(f"| {m} | {e_mim:.3f} | {e_scfm:.3f} | {saving} |")
     lines += ["", "Both flights of a maneuver last exactly the same simulated time (the time column)."]
     return "\n".join(lines) + "\n"
+
+
+#: The columns of ``takeoff_phases.csv``: per controller, the climb and the descent of the
+#: ``takeoff-descent`` maneuver (times from the reference, :func:`reference_phases`), the
+#: energy E_IM (MODEL.md §4) and mean power over each, and the mean power over the whole
+#: maneuver (thesis §6.3.5 gives the mean power during the climb and during the descent).
+PHASE_COLUMNS = (
+    "controller",
+    "climb_start_s",
+    "climb_end_s",
+    "climb_energy_J",
+    "climb_mean_power_W",
+    "descent_start_s",
+    "descent_end_s",
+    "descent_energy_J",
+    "descent_mean_power_W",
+    "maneuver_mean_power_W",
+    "lost_control",
+)
+
+#: The maneuver whose phases the table gives.
+PHASE_MANEUVER = "takeoff-descent"
+
+#: The time step (s) on which the reference is evaluated to find the phase boundaries.
+PHASE_STEP_S = 1e-3
+
+#: How far (m) the reference height must move from a level to have left it.
+PHASE_TOLERANCE_M = 1e-12
+
+
+def reference_phases(t_s: np.ndarray, z_ref_m: np.ndarray, tol_m: float = PHASE_TOLERANCE_M) -> dict[str, float]:
+    """The climb and the descent of a reference height ``z_ref_m`` sampled at times ``t_s``
+    (increasing): the climb runs from leaving the start height (the last sample at it before
+    the reference first rises more than ``tol_m`` above it) to first reaching the top (the
+    largest height, within ``tol_m``); the descent from leaving the top (its last sample
+    there) to the last arrival at the final height (the first sample after which the
+    reference stays within ``tol_m`` of it). The flown path plays no part."""
+    t, z = np.asarray(t_s, dtype=float), np.asarray(z_ref_m, dtype=float)
+    if t.ndim != 1 or t.shape != z.shape or t.size < 3:
+        raise ValueError(f"t_s and z_ref_m must be 1-D of the same length, at least 3; got {t.shape} and {z.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(z)) and np.all(np.diff(t) > 0)):
+        raise ValueError("t_s must be finite and increasing, and z_ref_m finite")
+    if not (tol_m > 0 and math.isfinite(tol_m)):
+        raise ValueError(f"tol_m = {tol_m} must be in (0, inf)")
+    risen = np.flatnonzero(z > z[0] + tol_m)
+    if risen.size == 0:
+        raise ValueError(f"the reference never rises above its start height {z[0]} m (tol_m = {tol_m})")
+    top = z.max()
+    at_top = np.flatnonzero(z >= top - tol_m)
+    final = z[-1]
+    if final >= top - tol_m:
+        raise ValueError(f"the reference does not descend after its top ({top} m); it ends at {final} m")
+    away = np.flatnonzero(np.abs(z - final) > tol_m)
+    return {
+        "climb_start_s": float(t[risen[0] - 1]),
+        "climb_end_s": float(t[at_top[0]]),
+        "descent_start_s": float(t[at_top[-1]]),
+        "descent_end_s": float(t[away[-1] + 1]),
+    }
+
+
+def phase_energy(t_s: np.ndarray, energy_J: np.ndarray, start_s: float, end_s: float) -> tuple[float, float] | None:
+    """The energy (J) spent between ``start_s`` and ``end_s`` and its mean power (W), from a
+    cumulative energy sampled at ``t_s`` and interpolated linearly at the two times; None
+    where the samples do not reach ``end_s`` (a flight that lost control before)."""
+    t, e = np.asarray(t_s, dtype=float), np.asarray(energy_J, dtype=float)
+    if not end_s > start_s:
+        raise ValueError(f"end_s = {end_s} must be after start_s = {start_s}")
+    if start_s < t[0] or end_s > t[-1]:
+        return None
+    spent = float(np.interp(end_s, t, e) - np.interp(start_s, t, e))
+    return spent, spent / (end_s - start_s)
+
+
+def phase_row(flight: Flight, step_s: float = PHASE_STEP_S) -> dict[str, Any]:
+    """The phases of a ``takeoff-descent`` flight: boundaries from its maneuver's reference
+    evaluated every ``step_s`` (``_core.maneuver_reference``), energies from its history's
+    cumulative ``energy_J`` with the flight's end appended."""
+    if flight.maneuver != PHASE_MANEUVER:
+        raise ValueError(f"maneuver = {flight.maneuver!r}: the phases are those of {PHASE_MANEUVER!r}")
+    if not (0 < step_s <= 0.04):
+        raise ValueError(f"step_s = {step_s} must be in (0, 0.04] s")
+    h = flight.history
+    duration = float(flight.summary["duration_s"])
+    _, reference_duration = _core.maneuver_reference(flight.maneuver, np.zeros(1))
+    t_ref = np.arange(0.0, reference_duration + 0.5 * step_s, step_s)
+    reference, _ = _core.maneuver_reference(flight.maneuver, t_ref)
+    bounds = reference_phases(t_ref, reference["z_m"])
+    t, e = h["t_s"], h["energy_J"]
+    if duration > t[-1]:
+        t, e = np.append(t, duration), np.append(e, flight.summary["energy_J"])
+    row: dict[str, Any] = {"controller": flight.controller, **bounds}
+    for phase in ("climb", "descent"):
+        spent = phase_energy(t, e, bounds[f"{phase}_start_s"], bounds[f"{phase}_end_s"])
+        row[f"{phase}_energy_J"], row[f"{phase}_mean_power_W"] = spent if spent is not None else (None, None)
+    row["maneuver_mean_power_W"] = float(flight.summary["mean_power_W"])
+    row["lost_control"] = flight.lost_control
+    return row
+
+
+def phases_markdown(rows: list[dict[str, Any]]) -> str:
+    """The phase table as Markdown."""
+    lines = [
+        "| controller | climb (s) | climb energy (J) | climb mean power (W) | descent (s) | descent energy (J) "
+        "| descent mean power (W) | whole maneuver mean power (W) | lost control |",
+        "|---|---|---:|---:|---|---:|---:|---:|---|",
+    ]
+
+    def cell(x: float | None, fmt: str) -> str:
+        return "n/a (lost control)" if x is None else format(x, fmt)
+
+    for r in rows:
+        lines.append(
+            f"| {r['controller'].upper()} | {r['climb_start_s']:.3f} to {r['climb_end_s']:.3f} "
+            f"| {cell(r['climb_energy_J'], '.3f')} | {cell(r['climb_mean_power_W'], '.3f')} "
+            f"| {r['descent_start_s']:.3f} to {r['descent_end_s']:.3f} | {cell(r['descent_energy_J'], '.3f')} "
+            f"| {cell(r['descent_mean_power_W'], '.3f')} | {r['maneuver_mean_power_W']:.3f} "
+            f"| {'yes' if r['lost_control'] else 'no'} |"
+        )
+    lines += [
+        "",
+        f"The phases come from the reference of `{PHASE_MANEUVER}` (evaluated every {PHASE_STEP_S * 1e3:g} ms), not "
+        "from the flown path: the climb from its leaving the start height to first reaching its top, the descent "
+        "from leaving the top to its last arrival at its final height. A phase's mean power is its energy E_IM "
+        "(MODEL.md §4), the cumulative energy interpolated at the boundaries, over its duration.",
+    ]
+    return "\n".join(lines) + "\n"

@@ -23,7 +23,7 @@ from typing import Any
 
 from .. import _core
 from ..envs.config import Params
-from .flight import fly
+from .flight import CONTROLLERS, PHASE_MANEUVER, fly, phase_row
 
 #: The thesis's figures that the project compares with, shipped with the package.
 FIGURES = Path(__file__).with_name("thesis_figures.md")
@@ -81,6 +81,9 @@ _MODEL: dict[str, tuple[str, Callable[[Params], float]]] = {
         "bw",
         lambda p: _bw(_core.stroke_average(_core.trim(p).k_op, math.radians(-15), params=p).thrust_N, p),
     ),
+    # Fig. 5.4: k* = 1.5e-3 N·m/rad; lift is even in psi0, thrust odd (forward at psi0 < 0).
+    "lift_psi20": ("bw", lambda p: _bw(_core.stroke_average(1.5e-3, math.radians(20), params=p).lift_N, p)),
+    "thrust_psi20": ("bw", lambda p: _bw(_core.stroke_average(1.5e-3, math.radians(-20), params=p).thrust_N, p)),
     "split_thrust": ("bw", lambda p: _bw(_core.stroke_average(_core.trim(p).k_op, split=0.4, params=p).thrust_N, p)),
     "hover_power_mim": ("W", lambda p: fly("mim", "hover", params=p).summary["mean_power_W"]),
     "hover_power_scfm": ("W", lambda p: fly("scfm", "hover", params=p).summary["mean_power_W"]),
@@ -127,8 +130,18 @@ def hover_regime(params: Params | None = None) -> dict[str, float]:
     }
 
 
-def markdown(rows: list[dict[str, Any]], regime: dict[str, float]) -> str:
-    """The comparison and the hover regime, as Markdown."""
+def phase_powers(params: Params | None = None) -> list[dict[str, Any]]:
+    """Per controller, the mean power during the climb and during the descent of
+    ``takeoff-descent`` (thesis §6.3.5; :func:`flapmav_env.study.flight.phase_row`)."""
+    return [phase_row(fly(c, PHASE_MANEUVER, params=params)) for c in CONTROLLERS]
+
+
+def _power(x: float | None) -> str:
+    return "n/a (lost control)" if x is None else f"{x:.3f}"
+
+
+def markdown(rows: list[dict[str, Any]], regime: dict[str, float], phases: list[dict[str, Any]] | None = None) -> str:
+    """The comparison, the hover regime and (if given) the phase-wise powers, as Markdown."""
     lines = [
         "| figure | where | thesis | model | unit | difference | note |",
         "|---|---|---:|---:|---|---:|---|",
@@ -148,5 +161,154 @@ def markdown(rows: list[dict[str, Any]], regime: dict[str, float]) -> str:
         f"| stroke power, both wings | {regime['stroke_power_W']:.3f} W |",
         f"| ideal induced power (actuator disk over the swept area) | {regime['ideal_power_W']:.4f} W |",
         f"| figure of merit | {regime['figure_of_merit']:.3f} |",
+    ]
+    if phases:
+        lines += [
+            "",
+            "### Phase-wise powers of the take-off and descent",
+            "",
+            "The thesis gives the mean power during the climb and during the descent (§6.3.5); its figures file "
+            "quotes no value of them, so these are the model's alone (phases from the reference of "
+            f"`{PHASE_MANEUVER}`, E_IM over each, MODEL.md §4; the same table as `flapmav bench`'s `takeoff_phases.md`).",
+            "",
+            "| controller | climb (s) | climb mean power (W) | descent (s) | descent mean power (W) | whole maneuver (W) |",
+            "|---|---|---:|---|---:|---:|",
+        ]
+        for r in phases:
+            lines.append(
+                f"| {r['controller'].upper()} | {r['climb_start_s']:.3f} to {r['climb_end_s']:.3f} "
+                f"| {_power(r['climb_mean_power_W'])} | {r['descent_start_s']:.3f} to {r['descent_end_s']:.3f} "
+                f"| {_power(r['descent_mean_power_W'])} | {r['maneuver_mean_power_W']:.3f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+#: The stiffness of the thesis's Fig. 5.2 and 5.4 (N·m/rad).
+K_STAR = 1.5e-3
+#: The equilibrium angle of Fig. 5.4 (deg).
+PSI20_DEG = 20.0
+#: A reading matches a thesis figure within this relative difference: the band within which
+#: the model meets the thesis's other force figures (thesis_comparison.md).
+MATCH_RTOL = 0.055
+
+PSI20_COLUMNS = (
+    "reading",
+    "lift_plus_bw",
+    "lift_minus_bw",
+    "thrust_minus_bw",
+    "thrust_plus_bw",
+    "lift_difference_pct",
+    "thrust_difference_pct",
+    "matches",
+)
+
+
+def psi0_of_thrust(thrust_bw: float, params: Params | None = None, k_rot: float = K_STAR) -> float:
+    """The psi0 (rad, in [-psi0_max, 0]) at which the model's mean forward thrust per wing at
+    ``k_rot`` is ``thrust_bw``, by bisection (thrust grows as psi0 falls below 0, MODEL.md §5)."""
+    p = params or Params()
+    lo, hi = -p.psi0_max, 0.0
+
+    def thrust(psi0: float) -> float:
+        return _bw(_core.stroke_average(k_rot, psi0, params=p).thrust_N, p)
+
+    if not thrust(hi) <= thrust_bw <= thrust(lo):
+        raise ValueError(
+            f"thrust_bw = {thrust_bw} is outside the thrust range [0, {thrust(lo):.4g}] bw at k_rot = {k_rot}"
+        )
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if thrust(mid) > thrust_bw else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _psi20_setups(p: Params, thrust_bw: float) -> list[tuple[str, Callable[[float], Any]]]:
+    """The candidate readings of Fig. 5.4: (name, the stroke average at a psi0 in rad)."""
+    trim = _core.trim(p)
+    scale = psi0_of_thrust(thrust_bw, p) / -math.radians(PSI20_DEG)
+
+    def held(k: float, q: Params) -> Callable[[float], Any]:
+        return lambda psi0: _core.stroke_average(k, psi0, params=q)
+
+    def through_filter(psi0: float) -> Any:
+        # Six cycles through the impedance filter (MODEL.md §2.4), their mean: one row per cycle.
+        r = _core.cycle_response(K_STAR, psi0, cycles=6, filter=True, moving=False, params=p)
+        return type("Mean", (), {"lift_N": float(r["lift_N"].mean()), "thrust_N": float(r["thrust_N"].mean())})()
+
+    return [
+        ("the model: one cycle after warm-up, k* = 1.5e-3, c_rot = 0.4π", held(K_STAR, p)),
+        ("the first cycle from rest (no warm-up)", held(K_STAR, p.replace(warmup_cycles=0))),
+        ("the mean of six cycles through the impedance filter", through_filter),
+        ("translational force only (c_rot = 0)", held(K_STAR, p.replace(c_rot=0.0))),
+        ("thin-airfoil rotational force (c_rot = π/2)", held(K_STAR, p.replace(c_rot=math.pi / 2))),
+        ("no pitch damping (b_psi = 0)", held(K_STAR, p.replace(b_psi=0.0))),
+        (f"at the lift peak, k_rot = {trim.k_peak:.3g}", held(trim.k_peak, p)),
+        (f"at k_op = {trim.k_op:.3g}", held(trim.k_op, p)),
+        (
+            f"ψ0 rescaled so that the thrust matches: ±20° read as ±{PSI20_DEG * scale:.2f}°",
+            lambda psi0: _core.stroke_average(K_STAR, psi0 * scale, params=p),
+        ),
+    ]
+
+
+def psi20_readings(figures: list[Figure], params: Params | None = None) -> list[dict[str, Any]]:
+    """Candidate readings of the thesis's Fig. 5.4 (mean lift and thrust per wing at
+    psi0 = ±20°, k* = 1.5e-3 N·m/rad, one wing, body fixed, hover airflow): each reading's
+    lift at +20° and -20° and thrust at -20° (forward) and +20°, beside the thesis's
+    ``lift_psi20`` and ``thrust_psi20`` of ``figures``. A reading matches where both its
+    lift and its forward thrust are within ``MATCH_RTOL`` of the thesis's. Body fixed, the
+    stroke plane, the body frame and the world frame coincide, so "thrust" is F_X of
+    MODEL.md §2.3 in all three."""
+    by = {f.id: f for f in figures}
+    missing = {"lift_psi20", "thrust_psi20"} - set(by)
+    if missing:
+        raise ValueError(f"the figures file lacks {sorted(missing)}, the thesis's Fig. 5.4 values")
+    p = params or Params()
+    lift_t, thrust_t = by["lift_psi20"].value, by["thrust_psi20"].value
+    psi = math.radians(PSI20_DEG)
+    rows = []
+    for name, average in _psi20_setups(p, thrust_t):
+        plus, minus = average(psi), average(-psi)
+        row = {
+            "reading": name,
+            "lift_plus_bw": _bw(plus.lift_N, p),
+            "lift_minus_bw": _bw(minus.lift_N, p),
+            "thrust_minus_bw": _bw(minus.thrust_N, p),
+            "thrust_plus_bw": _bw(plus.thrust_N, p),
+        }
+        row["lift_difference_pct"] = 100 * (row["lift_plus_bw"] / lift_t - 1)
+        row["thrust_difference_pct"] = 100 * (row["thrust_minus_bw"] / thrust_t - 1)
+        row["matches"] = bool(
+            abs(row["lift_difference_pct"]) <= 100 * MATCH_RTOL
+            and abs(row["thrust_difference_pct"]) <= 100 * MATCH_RTOL
+        )
+        rows.append(row)
+    return rows
+
+
+def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure]) -> str:
+    """The readings of Fig. 5.4 as Markdown."""
+    by = {f.id: f for f in figures}
+    lines = [
+        f"Thesis, Fig. 5.4 (k_rot = 1.5e-3 N·m/rad, ψ0 = ±20°, one wing, body fixed): lift {by['lift_psi20'].value:g} bw, "
+        f"thrust ∓{by['thrust_psi20'].value:g} bw per wing. A reading matches if both are within "
+        f"{100 * MATCH_RTOL:g} % of the thesis.",
+        "",
+        "| reading | lift at +20° (bw) | lift at −20° (bw) | thrust at −20° (bw) | thrust at +20° (bw) "
+        "| lift vs thesis | thrust vs thesis | matches |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['reading']} | {r['lift_plus_bw']:.4f} | {r['lift_minus_bw']:.4f} | {r['thrust_minus_bw']:+.4f} "
+            f"| {r['thrust_plus_bw']:+.4f} | {r['lift_difference_pct']:+.1f} % | {r['thrust_difference_pct']:+.1f} % "
+            f"| {'yes' if r['matches'] else 'no'} |"
+        )
+    lines += [
+        "",
+        "Body fixed, the stroke plane is horizontal: the stroke-plane, body and world frames coincide, and the wing is "
+        "one element at its centre of pressure (MODEL.md §2.3), so neither the frame of the thrust nor the CoP "
+        "component changes it. Lift is even in ψ0 and thrust odd (mirror symmetry of the hover airflow), so the "
+        "sign convention of ψ0 changes no magnitude either.",
     ]
     return "\n".join(lines) + "\n"
