@@ -309,6 +309,8 @@ def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure]) -> str:
         "Body fixed, the stroke plane is horizontal: the stroke-plane, body and world frames coincide, and the wing is "
         "one element at its centre of pressure (MODEL.md §2.3), so neither the frame of the thrust nor the CoP "
         "component changes it. Lift is even in ψ0 and thrust odd (mirror symmetry of the hover airflow), so the "
-        "sign convention of ψ0 changes no magnitude either.",
+        "sign convention of ψ0 changes no magnitude either. Without pitch damping the start transient never decays, "
+        "so that reading is not a periodic cycle; the first cycle from rest is not mirror symmetric, as the cycle "
+        "starts at the front of the stroke with the wing at ψ0.",
     ]
     return "\n".join(lines) + "\n"

@@ -136,3 +136,13 @@ def test_bench_writes_the_turn_and_fast_flight_tables_without_nan(tmp_path):
     assert "| MIM | thesis |" in turn and "| MIM | thesis + roll loop |" in turn and "| SCFM | thesis |" in turn
     fast = (tmp_path / "fast_flight.md").read_text()
     assert "| MIM | hover |" in fast and "| SCFM | relative |" in fast
+
+
+def test_bench_writes_the_takeoff_phases_table(tmp_path):
+    run_bench(tmp_path, maneuvers=("takeoff-descent",), progress=False)
+    text = (tmp_path / "takeoff_phases.csv").read_text()
+    assert "nan" not in text.lower()
+    rows = list(csv.DictReader(text.splitlines()))
+    assert [r["controller"] for r in rows] == ["mim", "scfm"]
+    assert all(float(r["climb_mean_power_W"]) > 0 and float(r["descent_mean_power_W"]) > 0 for r in rows)
+    assert (tmp_path / "takeoff_phases.md").read_text().startswith("| controller | climb (s) |")

@@ -36,3 +36,6 @@ def test_thesis_reads_the_shipped_figures_by_default(cli, tmp_path):
     with (tmp_path / "thesis_comparison.csv").open() as fh:
         ids = [r["id"] for r in csv.DictReader(fh)]
     assert ids == [f.id for f in read_figures(FIGURES)] and "hover_power_mim" in ids
+    assert "Phase-wise powers of the take-off and descent" in (tmp_path / "thesis_comparison.md").read_text()
+    readings = (tmp_path / "psi20_readings.csv").read_text()
+    assert "nan" not in readings.lower() and readings.startswith("reading,lift_plus_bw")

@@ -196,3 +196,69 @@ def test_the_active_pitch_rows_add_e_psi_to_scfm_and_compare_mim():
     assert row["mim_saves_vs_active"] == 1 - mim["energy_J"] / row["scfm_active_J"]
     table = flight.active_pitch_markdown([row])
     assert table.startswith("| maneuver | SCFM E_stroke (J) |") and "| hover |" in table
+
+
+# A reference by hand: holds at 1 m to 2 s, rises 1 m/s to 5 m at 6 s, holds to 7 s,
+# descends 2 m/s to 3 m at 8 s, holds to 10 s; sampled every 0.5 s.
+HAND_T = np.arange(0.0, 10.01, 0.5)
+HAND_Z = np.interp(HAND_T, [0, 2, 6, 7, 8, 10], [1, 1, 5, 5, 3, 3])
+
+
+def test_the_phases_come_from_the_reference_hand_made():
+    assert flight.reference_phases(HAND_T, HAND_Z) == {
+        "climb_start_s": 2.0,
+        "climb_end_s": 6.0,
+        "descent_start_s": 7.0,
+        "descent_end_s": 8.0,
+    }
+    # A top without a hold, and a descent that overshoots and comes back: the last arrival counts.
+    t = np.arange(0.0, 6.01, 1.0)
+    assert flight.reference_phases(t, np.array([0, 0, 2, 1, 0, 1, 1.0])) == {
+        "climb_start_s": 1.0,
+        "climb_end_s": 2.0,
+        "descent_start_s": 2.0,
+        "descent_end_s": 5.0,
+    }
+
+
+def test_a_reference_without_a_climb_or_a_descent_is_refused_by_name():
+    with pytest.raises(ValueError, match="never rises above its start height"):
+        flight.reference_phases(HAND_T, 5 - HAND_Z)
+    with pytest.raises(ValueError, match="does not descend after its top"):
+        flight.reference_phases(HAND_T, np.minimum(HAND_T, 4.0))
+    with pytest.raises(ValueError, match="tol_m = -1"):
+        flight.reference_phases(HAND_T, HAND_Z, tol_m=-1)
+    with pytest.raises(ValueError, match="increasing"):
+        flight.reference_phases(HAND_T[::-1], HAND_Z)
+
+
+def test_the_phase_energy_is_interpolated_at_the_boundaries():
+    # 2 W to 4 s, then 3 W: cumulative energy sampled every second.
+    t = np.arange(0.0, 8.01, 1.0)
+    e = np.where(t <= 4, 2 * t, 8 + 3 * (t - 4))
+    assert flight.phase_energy(t, e, 1.0, 3.0) == (4.0, 2.0)
+    spent, power = flight.phase_energy(t, e, 2.5, 6.5)  # 1.5 s at 2 W, 2.5 s at 3 W
+    assert spent == pytest.approx(10.5) and power == pytest.approx(10.5 / 4)
+    assert flight.phase_energy(t, e, 2.0, 9.0) is None  # past the samples: a shorter flight
+    with pytest.raises(ValueError, match="end_s = 1.0 must be after start_s = 2.0"):
+        flight.phase_energy(t, e, 2.0, 1.0)
+
+
+def test_the_takeoff_phases_of_both_controllers_have_no_nan_and_add_up(tmp_path):
+    rows = [flight.phase_row(fly(c, "takeoff-descent")) for c in flight.CONTROLLERS]
+    for r in rows:
+        # The reference (MODEL.md §7): up to 10 m from 0.5 s to 4.5 s, hover 1 s, down to 5 m by 9.5 s.
+        assert (r["climb_start_s"], r["climb_end_s"]) == pytest.approx((0.5, 4.5), abs=2e-3)
+        assert (r["descent_start_s"], r["descent_end_s"]) == pytest.approx((5.5, 9.5), abs=2e-3)
+        for phase in ("climb", "descent"):
+            duration = r[f"{phase}_end_s"] - r[f"{phase}_start_s"]
+            assert r[f"{phase}_mean_power_W"] == pytest.approx(r[f"{phase}_energy_J"] / duration)
+            assert 1.0 < r[f"{phase}_mean_power_W"] < 4.0
+    from flapmav_env.study.tables import write_csv
+
+    text = write_csv(tmp_path / "p.csv", rows, flight.PHASE_COLUMNS).read_text()
+    assert "nan" not in text.lower()
+    md = flight.phases_markdown(rows)
+    assert "| MIM | 0.500 to 4.500 |" in md and "| SCFM |" in md
+    with pytest.raises(ValueError, match="maneuver = 'hover'"):
+        flight.phase_row(fly("mim", "hover"))

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 import flapmav_env as fm
-from flapmav_env.study.thesis import compare, hover_regime, markdown, read_figures
+from flapmav_env.study import thesis
+from flapmav_env.study.thesis import compare, hover_regime, markdown, phase_powers, read_figures
 from tests.published import assert_reproduces, physics
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,4 +77,62 @@ def test_the_hover_regime_is_measured_and_consistent():
 
 def test_the_committed_comparison_is_what_the_code_computes():
     committed = ROOT / "training" / "results" / "thesis" / "thesis_comparison.md"
-    assert_reproduces(markdown(compare(read_figures()), hover_regime()), committed, physics)
+    assert_reproduces(markdown(compare(read_figures()), hover_regime(), phase_powers()), committed, physics)
+
+
+def test_the_committed_psi20_readings_are_what_the_code_computes():
+    committed = ROOT / "training" / "results" / "thesis" / "psi20_readings.md"
+    figures = read_figures()
+    assert_reproduces(thesis.psi20_markdown(thesis.psi20_readings(figures), figures), committed, physics)
+
+
+def test_the_psi20_figures_are_computed_at_k_star_with_the_thrust_forward():
+    by = {r["id"]: r for r in compare(read_figures())}
+    w = fm.Params().weight_N
+    assert by["lift_psi20"]["model"] == fm.stroke_average(1.5e-3, math.radians(20)).lift_N / w
+    assert by["thrust_psi20"]["model"] == fm.stroke_average(1.5e-3, math.radians(-20)).thrust_N / w > 0
+
+
+def test_each_psi20_reading_is_mirror_symmetric_and_has_no_nan():
+    figures = read_figures()
+    rows = thesis.psi20_readings(figures)
+    assert len(rows) == len({r["reading"] for r in rows}) >= 8
+    for r in rows:
+        values = [r[k] for k in thesis.PSI20_COLUMNS[1:-1]]
+        assert all(math.isfinite(v) for v in values), r["reading"]
+        if "from rest" in r["reading"]:
+            # The first cycle from rest starts at the front of the stroke, at psi = psi0: no mirror.
+            assert r["lift_plus_bw"] != r["lift_minus_bw"]
+            continue
+        # Hover airflow: lift even in psi0, thrust odd (MODEL.md §2.2, §2.3); 1e-6, as without
+        # damping (b_psi = 0) the start transient never decays and the two differ by 2e-7.
+        assert r["lift_plus_bw"] == pytest.approx(r["lift_minus_bw"], rel=1e-6), r["reading"]
+        assert r["thrust_plus_bw"] == pytest.approx(-r["thrust_minus_bw"], rel=1e-6), r["reading"]
+        assert r["thrust_minus_bw"] > 0
+    by = {r["reading"].split(":")[0]: r for r in rows}
+    # The filter passes a held command unchanged: its mean is the model's cycle.
+    base = rows[0]
+    assert by["the mean of six cycles through the impedance filter"]["thrust_minus_bw"] == pytest.approx(
+        base["thrust_minus_bw"], rel=1e-12
+    )
+    # The rescaled psi0 gives the thesis's thrust by construction; matching means both within MATCH_RTOL.
+    rescaled = rows[-1]
+    assert rescaled["thrust_difference_pct"] == pytest.approx(0, abs=1e-6)
+    for r in rows:
+        assert r["matches"] == (
+            abs(r["lift_difference_pct"]) <= 100 * thesis.MATCH_RTOL
+            and abs(r["thrust_difference_pct"]) <= 100 * thesis.MATCH_RTOL
+        )
+
+
+def test_psi0_of_thrust_inverts_the_thrust_and_refuses_what_is_out_of_reach():
+    w = fm.Params().weight_N
+    psi0 = thesis.psi0_of_thrust(0.2)
+    assert fm.stroke_average(1.5e-3, psi0).thrust_N / w == pytest.approx(0.2, rel=1e-9)
+    with pytest.raises(ValueError, match="thrust_bw = 5"):
+        thesis.psi0_of_thrust(5.0)
+
+
+def test_the_readings_need_the_fig_5_4_figures(tmp_path):
+    with pytest.raises(ValueError, match="lacks"):
+        thesis.psi20_readings(read_figures(write(tmp_path)))
