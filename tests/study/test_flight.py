@@ -262,3 +262,9 @@ def test_the_takeoff_phases_of_both_controllers_have_no_nan_and_add_up(tmp_path)
     assert "| MIM | 0.500 to 4.500 |" in md and "| SCFM |" in md
     with pytest.raises(ValueError, match="maneuver = 'hover'"):
         flight.phase_row(fly("mim", "hover"))
+
+
+def test_the_committed_takeoff_phases_are_what_the_code_computes():
+    committed = Path(__file__).resolve().parents[2] / "training" / "results" / "baselines" / "takeoff_phases.md"
+    rows = [flight.phase_row(fly(c, "takeoff-descent")) for c in flight.CONTROLLERS]
+    assert_reproduces(flight.phases_markdown(rows), committed, physics)
