@@ -21,9 +21,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import _core
 from ..envs.config import Params
 from .flight import CONTROLLERS, PHASE_MANEUVER, fly, phase_row
+from .wing_cycle import wing_cycle
 
 #: The thesis's figures that the project compares with, shipped with the package.
 FIGURES = Path(__file__).with_name("thesis_figures.md")
@@ -286,8 +289,22 @@ def psi20_readings(figures: list[Figure], params: Params | None = None) -> list[
     return rows
 
 
-def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure]) -> str:
-    """The readings of Fig. 5.4 as Markdown."""
+def thrust_swing(params: Params | None = None) -> dict[str, float]:
+    """How the mean thrust at k*, psi0 = -20° comes about (:func:`wing_cycle`): the cycle
+    means of F_X and of |F_X| and the largest |F_X|, in bw. The mean is what is left of a
+    force that swings forward in one half-stroke and backward in the other."""
+    p = params or Params()
+    c = wing_cycle(K_STAR, -math.radians(PSI20_DEG), params=p)
+    t = c.t_s
+    return {
+        "mean_bw": c.mean("thrust_N") / p.weight_N,
+        "mean_abs_bw": float(np.trapezoid(np.abs(c.thrust_N), t) / (t[-1] - t[0])) / p.weight_N,
+        "peak_bw": float(np.abs(c.thrust_N).max()) / p.weight_N,
+    }
+
+
+def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure], swing: dict[str, float] | None = None) -> str:
+    """The readings of Fig. 5.4 as Markdown, with the thrust's swing over the cycle if given."""
     by = {f.id: f for f in figures}
     lines = [
         f"Thesis, Fig. 5.4 (k_rot = 1.5e-3 N·m/rad, ψ0 = ±20°, one wing, body fixed): lift {by['lift_psi20'].value:g} bw, "
@@ -313,4 +330,12 @@ def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure]) -> str:
         "so that reading is not a periodic cycle; the first cycle from rest is not mirror symmetric, as the cycle "
         "starts at the front of the stroke with the wing at ψ0.",
     ]
+    if swing:
+        lines += [
+            "",
+            f"Over the cycle at ψ0 = −20° the forward thrust swings to ±{swing['peak_bw']:.2f} bw; its mean "
+            f"{swing['mean_bw']:+.4f} bw is {100 * swing['mean_bw'] / swing['mean_abs_bw']:.1f} % of the mean of its "
+            f"magnitude, {swing['mean_abs_bw']:.3f} bw, so a change of 1 % of that magnitude in one half-stroke alone moves the mean thrust "
+            f"by {swing['mean_abs_bw'] / swing['mean_bw']:.1f} % (`psi20_cycle.png`).",
+        ]
     return "\n".join(lines) + "\n"

@@ -83,7 +83,8 @@ def test_the_committed_comparison_is_what_the_code_computes():
 def test_the_committed_psi20_readings_are_what_the_code_computes():
     committed = ROOT / "training" / "results" / "thesis" / "psi20_readings.md"
     figures = read_figures()
-    assert_reproduces(thesis.psi20_markdown(thesis.psi20_readings(figures), figures), committed, physics)
+    made = thesis.psi20_markdown(thesis.psi20_readings(figures), figures, thesis.thrust_swing())
+    assert_reproduces(made, committed, physics)
 
 
 def test_the_psi20_figures_are_computed_at_k_star_with_the_thrust_forward():
