@@ -326,8 +326,8 @@ def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure], swing: dic
         "Body fixed, the stroke plane is horizontal: the stroke-plane, body and world frames coincide, and the wing is "
         "one element at its centre of pressure (MODEL.md §2.3), so neither the frame of the thrust nor the CoP "
         "component changes it. Lift is even in ψ0 and thrust odd (mirror symmetry of the hover airflow), so the "
-        "sign convention of ψ0 changes no magnitude either. Without pitch damping the start transient never decays, "
-        "so that reading is not a periodic cycle; the first cycle from rest is not mirror symmetric, as the cycle "
+        "sign convention of ψ0 changes no magnitude either. Without pitch damping only the rotational force damps the "
+        "start transient, so that reading is not quite periodic after the warm-up; the first cycle from rest is not mirror symmetric, as the cycle "
         "starts at the front of the stroke with the wing at ψ0.",
     ]
     if swing:

@@ -106,7 +106,7 @@ def test_each_psi20_reading_is_mirror_symmetric_and_has_no_nan():
             assert r["lift_plus_bw"] != r["lift_minus_bw"]
             continue
         # Hover airflow: lift even in psi0, thrust odd (MODEL.md §2.2, §2.3); 1e-6, as without
-        # damping (b_psi = 0) the start transient never decays and the two differ by 2e-7.
+        # damping (b_psi = 0) only the rotational force damps the start transient: they differ by 2e-7.
         assert r["lift_plus_bw"] == pytest.approx(r["lift_minus_bw"], rel=1e-6), r["reading"]
         assert r["thrust_plus_bw"] == pytest.approx(-r["thrust_minus_bw"], rel=1e-6), r["reading"]
         assert r["thrust_minus_bw"] > 0
