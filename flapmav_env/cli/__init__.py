@@ -253,7 +253,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    th = add("thesis", cmd_thesis, "The thesis's figures beside the model's: thesis_comparison.csv and .md.")
+    th = add(
+        "thesis",
+        cmd_thesis,
+        "The thesis's figures beside the model's: thesis_comparison.csv and .md, psi20_readings.csv and .md, psi20_cycle.png.",
+    )
     th.add_argument(
         "--figures",
         type=Path,
