@@ -225,6 +225,14 @@ def psi0_of_thrust(thrust_bw: float, params: Params | None = None, k_rot: float 
     return 0.5 * (lo + hi)
 
 
+@dataclass(frozen=True)
+class _Means:
+    """Mean lift and thrust (N) of several cycles, read like a stroke average."""
+
+    lift_N: float
+    thrust_N: float
+
+
 def _psi20_setups(p: Params, thrust_bw: float) -> list[tuple[str, Callable[[float], Any]]]:
     """The candidate readings of Fig. 5.4: (name, the stroke average at a psi0 in rad)."""
     trim = _core.trim(p)
@@ -236,7 +244,7 @@ def _psi20_setups(p: Params, thrust_bw: float) -> list[tuple[str, Callable[[floa
     def through_filter(psi0: float) -> Any:
         # Six cycles through the impedance filter (MODEL.md §2.4), their mean: one row per cycle.
         r = _core.cycle_response(K_STAR, psi0, cycles=6, filter=True, moving=False, params=p)
-        return type("Mean", (), {"lift_N": float(r["lift_N"].mean()), "thrust_N": float(r["thrust_N"].mean())})()
+        return _Means(float(r["lift_N"].mean()), float(r["thrust_N"].mean()))
 
     return [
         ("the model: one cycle after warm-up, k* = 1.5e-3, c_rot = 0.4π", held(K_STAR, p)),
@@ -272,7 +280,7 @@ def psi20_readings(figures: list[Figure], params: Params | None = None) -> list[
     rows = []
     for name, average in _psi20_setups(p, thrust_t):
         plus, minus = average(psi), average(-psi)
-        row = {
+        row: dict[str, Any] = {
             "reading": name,
             "lift_plus_bw": _bw(plus.lift_N, p),
             "lift_minus_bw": _bw(minus.lift_N, p),
