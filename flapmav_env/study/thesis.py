@@ -246,6 +246,11 @@ def _psi20_setups(p: Params, thrust_bw: float) -> list[tuple[str, Callable[[floa
         r = _core.cycle_response(K_STAR, psi0, cycles=6, filter=True, moving=False, params=p)
         return _Means(float(r["lift_N"].mean()), float(r["thrust_N"].mean()))
 
+    def in_plane(psi0: float) -> _Means:
+        # The stroke-tangential force -s F_D (MODEL.md §2.3) in place of its projection F_X.
+        c = wing_cycle(K_STAR, psi0, params=p)
+        return _Means(c.mean("lift_N"), c.mean("tangential_N"))
+
     return [
         ("the model: one cycle after warm-up, k* = 1.5e-3, c_rot = 0.4π", held(K_STAR, p)),
         ("the first cycle from rest (no warm-up)", held(K_STAR, p.replace(warmup_cycles=0))),
@@ -255,6 +260,7 @@ def _psi20_setups(p: Params, thrust_bw: float) -> list[tuple[str, Callable[[floa
         ("no pitch damping (b_psi = 0)", held(K_STAR, p.replace(b_psi=0.0))),
         (f"at the lift peak, k_rot = {trim.k_peak:.3g}", held(trim.k_peak, p)),
         (f"at k_op = {trim.k_op:.3g}", held(trim.k_op, p)),
+        ("the in-plane force along the stroke, not projected on x (wing_cycle)", in_plane),
         (
             f"ψ0 rescaled so that the thrust matches: ±20° read as ±{PSI20_DEG * scale:.2f}°",
             lambda psi0: _core.stroke_average(K_STAR, psi0 * scale, params=p),
@@ -333,7 +339,7 @@ def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure], swing: dic
         "",
         "Body fixed, the stroke plane is horizontal: the stroke-plane, body and world frames coincide, and the wing is "
         "one element at its centre of pressure (MODEL.md §2.3), so neither the frame of the thrust nor the CoP "
-        "component changes it. Lift is even in ψ0 and thrust odd (mirror symmetry of the hover airflow), so the "
+        "component changes it; the in-plane reading takes the force along the stroke without its projection on x. Lift is even in ψ0 and thrust odd (mirror symmetry of the hover airflow), so the "
         "sign convention of ψ0 changes no magnitude either. Without pitch damping only the rotational force damps the "
         "start transient, so that reading is not quite periodic after the warm-up; the first cycle from rest is not mirror symmetric, as the cycle "
         "starts at the front of the stroke with the wing at ψ0.",

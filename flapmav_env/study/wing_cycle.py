@@ -27,7 +27,8 @@ STEPS_PER_HALF = 600
 class WingCycle:
     """One periodic cycle of one wing, sampled at the RK4 step boundaries: time into the
     cycle (s), stroke angle phi (rad, §2.1), pitch psi (rad), angle of attack alpha (rad,
-    §2.2), lift F_Z (N, body z) and forward thrust F_X (N, body x) (§2.3)."""
+    §2.2), lift F_Z (N, body z), forward thrust F_X (N, body x) and the in-plane force
+    -s F_D along the stroke's tangent e_t, before its projection on x (N, §2.3)."""
 
     t_s: np.ndarray
     phi: np.ndarray
@@ -35,6 +36,7 @@ class WingCycle:
     alpha: np.ndarray
     lift_N: np.ndarray
     thrust_N: np.ndarray
+    tangential_N: np.ndarray
 
     def mean(self, key: str) -> float:
         """The cycle mean of a force, by the trapezoidal rule over the samples."""
@@ -93,7 +95,7 @@ def wing_cycle(
                     alpha, f_n, f_t = forces(y[0], y[1], s, dphi)
                     drag = f_n * math.sin(alpha) + f_t * math.cos(alpha)
                     lift = f_n * math.cos(alpha) - f_t * math.sin(alpha)
-                    record.append((t0 + tau, phi, y[0], alpha, lift, -s * drag * math.cos(phi)))
+                    record.append((t0 + tau, phi, y[0], alpha, lift, -s * drag * math.cos(phi), -s * drag))
                 if i == steps_per_half:
                     break
                 k1 = rhs(tau, y, s, duration, phase)
@@ -102,4 +104,4 @@ def wing_cycle(
                 k4 = rhs(tau + h, y + h * k3, s, duration, phase)
                 y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     a = np.array(record)
-    return WingCycle(*(a[:, j] for j in range(6)))
+    return WingCycle(*(a[:, j] for j in range(7)))
