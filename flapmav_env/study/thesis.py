@@ -349,7 +349,8 @@ def psi20_markdown(rows: list[dict[str, Any]], figures: list[Figure], swing: dic
             "",
             f"Over the cycle at ψ0 = −20° the forward thrust swings to ±{swing['peak_bw']:.2f} bw; its mean "
             f"{swing['mean_bw']:+.4f} bw is {100 * swing['mean_bw'] / swing['mean_abs_bw']:.1f} % of the mean of its "
-            f"magnitude, {swing['mean_abs_bw']:.3f} bw, so a change of 1 % of that magnitude in one half-stroke alone moves the mean thrust "
-            f"by {swing['mean_abs_bw'] / swing['mean_bw']:.1f} % (`psi20_cycle.png`).",
+            f"magnitude, {swing['mean_abs_bw']:.3f} bw, so a change of one half-stroke's thrust by 1 % of that mean "
+            f"magnitude ({0.01 * swing['mean_abs_bw']:.3f} bw) moves the mean thrust by "
+            f"{swing['mean_abs_bw'] / swing['mean_bw']:.1f} % (`psi20_cycle.png`).",
         ]
     return "\n".join(lines) + "\n"
