@@ -18,6 +18,9 @@ the output folder:
   with an active pitch actuator in place of its springs (E_psi, MODEL.md §4), beside MIM's;
 - ``active_pitch_readings.csv`` and ``.md``: per flight, the mean power of every reading of
   that actuator's power (:data:`flapmav_env.study.flight.PITCH_READINGS`).
+- ``takeoff_phases.csv`` and ``takeoff_phases.md``: the mean power of each controller during
+  the climb and during the descent of ``takeoff-descent`` (phases from the reference,
+  :func:`flapmav_env.study.flight.reference_phases`), beside the whole maneuver's.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from ..study.flight import (
     CONTROLLERS,
     FAST_COLUMNS,
     MANEUVERS,
+    PHASE_COLUMNS,
+    PHASE_MANEUVER,
     PITCH_READING_COLUMNS,
     TABLE_COLUMNS,
     TURN_COLUMNS,
@@ -46,6 +51,8 @@ from ..study.flight import (
     fly,
     fly_all,
     markdown_table,
+    phase_row,
+    phases_markdown,
     pitch_reading_markdown,
     pitch_reading_rows,
     table_rows,
@@ -95,6 +102,10 @@ def run_bench(
     readings = pitch_reading_rows(flights)
     write_csv(out_dir / "active_pitch_readings.csv", readings, PITCH_READING_COLUMNS)
     (out_dir / "active_pitch_readings.md").write_text(pitch_reading_markdown(readings))
+    if PHASE_MANEUVER in maneuvers:
+        phases = [phase_row(f) for f in flights if f.maneuver == PHASE_MANEUVER]
+        write_csv(out_dir / "takeoff_phases.csv", phases, PHASE_COLUMNS)
+        (out_dir / "takeoff_phases.md").write_text(phases_markdown(phases))
     if "turn" in maneuvers:
         turns = [turn_row(f) for f in flights if f.maneuver == "turn"]
         looped = fly("mim", "turn", params=params, gains=with_roll_loop(gains))
