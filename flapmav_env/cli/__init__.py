@@ -16,6 +16,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav thesis``: the thesis's figures beside the model's (:mod:`.thesis`).
 - ``flapmav sysid``: system identification of the wing around hover (:mod:`.sysid`).
 - ``flapmav coupling``: the decoupling study around hover (:mod:`.coupling`).
+- ``flapmav drift``: the sideways drift while yawing toward a target, with and without the stroke bias's roll coupling (:mod:`.drift`).
 - ``flapmav serve``: the dm_env_rpc environment server (:mod:`.serve`).
 - ``flapmav bench-server``: the server under load, against stepping in process (:mod:`.serve`).
 - ``flapmav soak``: many vehicles for minutes: memory, throughput, non-finite values, replays (:mod:`.soak`).
@@ -41,6 +42,7 @@ from ..study.flight import CONTROLLERS, MANEUVERS
 from ..study.sweep import ScfmGrid, SweepGrid
 from .common import CliError
 from .coupling import add_parser as add_coupling_parser
+from .drift import add_parser as add_drift_parser
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
@@ -65,6 +67,8 @@ _FLAG_OF = {
     "omega": "--frequency-hz",
     "split": "--split",
     "duration_s": "--duration",
+    "distance_m": "--distances",
+    "bearing_deg": "--bearings",
 }
 
 
@@ -416,6 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_sysid_parser(add, _finite)
     add_coupling_parser(add, _finite)
+    add_drift_parser(add, _finite)
     add_serve_parsers(add, _finite)
     add_soak_parser(add, _finite)
     return parser
