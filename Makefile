@@ -77,6 +77,7 @@ results: build-all  ## Regenerate the committed results that the README shows, a
 	$(VENV)/bin/flapmav sysid --out training/results/sysid > /dev/null
 	$(PY) training/design_gains.py --from-sysid training/results/sysid/sysid_models.csv --compare training/results/sysid/lqr_comparison.md > /dev/null
 	$(VENV)/bin/flapmav coupling --out training/results/coupling --quiet > /dev/null
+	$(VENV)/bin/flapmav drift --out training/results/drift --quiet > /dev/null
 	$(VENV)/bin/flapmav thesis --out training/results/thesis > /dev/null
 	$(PY) training/update_readme.py
 
