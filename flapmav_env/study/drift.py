@@ -431,7 +431,8 @@ def markdown(result: DriftStudy) -> str:
         f"root find to within {BIAS_TOL_DEG:g}° in {z.evaluations} evaluations).",
         "",
         "Lateral drift (m) per turn: the largest distance from the straight line between the start and the target, "
-        "steering as the thesis has it (no roll loop).",
+        "steering as the thesis has it (no roll loop); the summary's mean and max are over every turn, a flight that "
+        "lost control up to where it ended.",
         "",
     ]
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
