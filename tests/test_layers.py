@@ -28,7 +28,8 @@ ALLOWED: dict[str, set[str]] = {
     "learn": {"_core", "envs", "study"},
     "benchmark": {"_core", "envs", "serving", "study", "learn"},
     "plots": {"_core", "envs", "study", "learn", "benchmark"},
-    "cli": {"_core", "envs", "serving", "study", "learn", "benchmark", "plots", "flapmav_env"},
+    "replay": {"_core", "envs", "study"},
+    "cli": {"_core", "envs", "serving", "study", "learn", "benchmark", "plots", "replay", "flapmav_env"},
 }
 
 

@@ -382,6 +382,20 @@ class FlapMavVectorEnv(ArrayVectorEnv):
         if self.render_mode == "human":
             self.render()
 
+    def action_fields(self) -> list[dict[str, Any]]:
+        """The action's layout (the core's ``BatchEnv.action_fields()``): each entry's name,
+        unit and the values at -1, 0 and +1 (``low``, ``hover``, ``high``)."""
+        return self._batch.action_fields()
+
+    def state(self, i: int) -> dict[str, Any]:
+        """Sub-environment ``i``'s vehicle state now, as ``BatchEnv.state_json`` gives it:
+        time, position, velocity, attitude (quaternion x, y, z, w), rates, each wing's psi,
+        log10(k_rot) and psi0, the filtered bias and the energy so far (the replays of
+        :mod:`flapmav_env.replay` record an episode from it)."""
+        if not 0 <= i < self.num_envs:
+            raise ValueError(f"i = {i} is outside the allowed range [0, {self.num_envs - 1}]")
+        return json.loads(self._batch.state_json(i))
+
     def frames(self, indices: list[int] | None = None) -> list[np.ndarray]:
         """The frame of each sub-environment (of those in ``indices``), drawn by
         :mod:`flapmav_env.envs.render`; empty without a render mode."""
