@@ -6,6 +6,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav trim``: the hover stiffness k_op (:mod:`.model`).
 - ``flapmav sweep``: lift, thrust, lateral force and power over MIM's plane (log10(k_rot) x psi0) and SCFM's (frequency x split), and the cost of a unit of force, as CSV and plots (:mod:`.sweep`).
 - ``flapmav fly``: one maneuver with a baseline controller (MIM or SCFM): summary, CSV, plot (:mod:`.flights`).
+- ``flapmav replay``: a flight or a policy's episode (or two side by side) in 3-D, one offline HTML page (:mod:`.replay`).
 - ``flapmav bench``: every maneuver with both controllers: energy tables and plots (:mod:`.flights`).
 - ``flapmav bench-throughput``: stroke cycles per second, with accuracy (:mod:`.throughput`).
 - ``flapmav bench-scale``: RLlib's sampling with 0, 1, 2 env runners against SB3 (:mod:`.throughput`).
@@ -22,7 +23,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 
 Flags take degrees and hertz where their names say so; everything else is SI. Bad input
 ends the command with exit status 2 and one line on stderr. The commands are the only
-modules that draw pictures (:mod:`flapmav_env.plots`).
+modules that draw pictures (:mod:`flapmav_env.plots`, :mod:`flapmav_env.replay`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from .coupling import add_parser as add_coupling_parser
 from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
+from .replay import add_parser as add_replay_parser
 from .serve import add_parsers as add_serve_parsers
 from .soak import add_parser as add_soak_parser
 from .sweep import cmd_sweep
@@ -242,6 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a video of the flight, a frame per stroke cycle (.mp4 or .gif; needs moviepy)",
     )
     fl.add_argument("--json", action="store_true", help="print one JSON object")
+
+    add_replay_parser(add, _finite)
 
     b = add("bench", cmd_bench, "Fly every maneuver with both controllers: energy tables and plots.")
     b.add_argument("--out", default="results/bench", metavar="DIR", help="output folder (default results/bench)")

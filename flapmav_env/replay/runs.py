@@ -131,7 +131,7 @@ def episode(agent: Agent, task: str, seed: int, label: str | None = None) -> Run
     """One episode of ``task`` flown by ``agent`` from ``seed`` (as :func:`flapmav_env.study.evaluation.score`
     flies its first seed), one row per step: the state at the step's start and the stroke
     the step flies. A residual policy's stroke is drawn as its baseline's nominal one."""
-    env = FlapMavVectorEnv(task, 1, autoreset_mode="disabled", **{**EVAL_ENV, **agent.env_kwargs})
+    env = FlapMavVectorEnv(task, 1, autoreset_mode="Disabled", **{**EVAL_ENV, **agent.env_kwargs})
     try:
         act = agent.make_act(env)
         actuation = agent.env_kwargs.get("actuation", "impedance")
