@@ -77,6 +77,13 @@ def add_parser(add: Callable[..., argparse.ArgumentParser], finite: Callable[[st
         metavar="N",
         help=f"keep every N-th row (cycle or step), to stay under the {MAX_BYTES / 1e6:g} MB limit (default 1)",
     )
+    r.add_argument(
+        "--max-mb",
+        type=finite,
+        default=MAX_BYTES / 1e6,
+        metavar="MB",
+        help=f"the largest page written (default {MAX_BYTES / 1e6:g}); a larger one is an error that names the --every to use",
+    )
     r.add_argument("--out", required=True, type=Path, metavar="FILE.html", help="the page to write")
     r.add_argument(
         "--screenshot",
@@ -91,6 +98,8 @@ def add_parser(add: Callable[..., argparse.ArgumentParser], finite: Callable[[st
 def _runs(args: argparse.Namespace) -> list[Run]:
     if not args.controller and not args.policy:
         raise CliError("nothing to replay: give --controller (with --maneuver) or --policy (with --task)")
+    if not args.max_mb > 0:
+        raise CliError(f"--max-mb = {args.max_mb:g} is outside the allowed range: above 0")
     if args.every < 1:
         raise CliError(f"--every = {args.every} is outside the allowed range: at least 1")
     maneuver = args.maneuver
@@ -133,7 +142,7 @@ def _runs(args: argparse.Namespace) -> list[Run]:
 def cmd_replay(args: argparse.Namespace) -> None:
     runs = _runs(args)
     try:
-        path = write(args.out, runs, every=args.every)
+        path = write(args.out, runs, every=args.every, max_bytes=int(args.max_mb * 1e6))
     except FileNotFoundError as e:  # three.js is missing: name the package
         raise CliError(str(e)) from e
     size = path.stat().st_size

@@ -75,15 +75,25 @@ def write(
     larger than ``max_bytes``, naming the ``every`` that fits."""
     items = [runs] if isinstance(runs, (Run, Flight)) else list(runs)
     chosen = [_as_run(r) for r in items]
-    data = page_data(chosen, every)
-    text = render_page(data, three_js(), title or " vs ".join(r.label for r in chosen))
+    three = three_js()
+    name = title or " vs ".join(r.label for r in chosen)
+
+    def page(n: int) -> str:
+        return render_page(page_data(chosen, n), three, name)
+
+    text = page(every)
     size = len(text.encode())
     if size > max_bytes:
-        three = len(three_js().encode())
-        need = math.ceil(every * (size - three) / max(max_bytes - three, 1))
+        rows = max(len(r.t_s) for r in chosen)
+        base = len(page(rows).encode())  # the first and last rows only
+        if base > max_bytes:
+            raise ValueError(f"max_bytes = {max_bytes} is below the page's own {base} bytes: no replay fits")
+        need = max(every + 1, math.ceil(every * (size - base) / max(max_bytes - base, 1)))
+        while need < rows and len(page(need).encode()) > max_bytes:
+            need += max(1, need // 10)
         raise ValueError(
-            f"the replay would be {size / 1e6:.1f} MB, over the {max_bytes / 1e6:g} MB limit: "
-            f"keep fewer rows with --every {max(need, every + 1)}"
+            f"the replay would be {size / 1e6:.2f} MB, over the {max_bytes / 1e6:g} MB limit: "
+            f"keep fewer rows with --every {need}"
         )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
