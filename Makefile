@@ -33,7 +33,7 @@ REL    := training/results/reliability
 BASE   ?= 85f8726
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-all lock demo results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
+.PHONY: help system venv build build-all lock replay demo results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -50,7 +50,25 @@ build: venv  ## Install the demo's locked dependencies and build the extension i
 	$(UV) pip install --quiet --python $(PY) -r $(LOCK_DEMO)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
-build-all: venv  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server)
+# The system packages the replays need: Debian's chromium (the browser test drives it
+# headless) and libjs-three (three.js r111, which flapmav replay inlines). Installed with
+# apt-get where this runs as root on Debian; elsewhere a note, and the browser test skips.
+SYSTEM_PACKAGES := chromium libjs-three
+THREE_JS := /usr/share/javascript/three/three.min.js
+
+system:  ## Install the system packages of the replays (chromium, libjs-three) if missing, as root with apt-get
+	@if command -v chromium >/dev/null 2>&1 && [ -f $(THREE_JS) ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing $(SYSTEM_PACKAGES) with apt-get"; \
+	  (apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES) || \
+	   (apt-get update -qq && apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES))) >/dev/null || \
+	  echo "note: apt-get could not install $(SYSTEM_PACKAGES): the browser test will skip"; \
+	else \
+	  echo "note: chromium or libjs-three is missing and apt-get cannot run here (not root, or not Debian):"; \
+	  echo "      flapmav replay needs libjs-three, and the browser test will skip without chromium"; \
+	fi
+
+build-all: venv system  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server), and the system packages
 	$(UV) pip sync --quiet --python $(PY) $(LOCK_TEST)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
