@@ -125,6 +125,15 @@ evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 
+# The README's replays: the generalist (PPO-MIM w2, seed 0) beside MIM on the square, every
+# second cycle, committed with its screenshot; MIM's 25 s forward flight, its screenshot only.
+REPLAY := training/results/replay
+replay: build-all  ## The README's 3-D replays and their screenshots into training/results/replay (a minute)
+	$(VENV)/bin/flapmav replay --policy training/policies/study/mim_w2/seed0 --controller mim --maneuver square --every 2 \
+	  --out $(REPLAY)/square_ppo_vs_mim.html --screenshot $(REPLAY)/square_ppo_vs_mim.png --at 3.3
+	$(VENV)/bin/flapmav replay --controller mim --maneuver forward --out $(OUT)/replay/forward_mim.html \
+	  --screenshot $(REPLAY)/forward_mim.png --at 12 --follow
+
 server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process, and the Rust client (two minutes) into training/results/server; refresh the README
 	FLAPMAV_PYTHON=$(abspath $(PY)) cargo build --release --locked --quiet --manifest-path rust/flapmav-client/Cargo.toml
 	$(VENV)/bin/flapmav bench-server --out training/results/server --rust-client rust/flapmav-client/target/release/flapmav-client

@@ -18,7 +18,7 @@ def test_the_parser_has_every_subcommand():
     from flapmav_env.cli import build_parser
 
     parser = build_parser()
-    for name in ("forces", "trim", "sweep", "fly", "bench", "bench-throughput", "evaluate"):
+    for name in ("forces", "trim", "sweep", "fly", "replay", "bench", "bench-throughput", "evaluate"):
         assert f"\n    {name}" in parser.format_help()
         with pytest.raises(SystemExit) as e:
             parser.parse_args([name, "--help"])
