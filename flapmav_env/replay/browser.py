@@ -46,7 +46,8 @@ def open_page(path: str | Path, viewport: dict[str, int] | None = None) -> Itera
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=executable, args=list(FLAGS))
         try:
-            page = browser.new_page(viewport=viewport or VIEWPORT)
+            size = viewport or VIEWPORT
+            page = browser.new_page(viewport={"width": size["width"], "height": size["height"]})
             page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.route(
