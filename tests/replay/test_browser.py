@@ -132,3 +132,27 @@ def test_a_screenshot_is_not_blank(opened):
         "return Array.from(px); })()"
     )
     assert np.std(canvas) > 1, "WebGL drew something at the centre of the view"
+
+
+def test_each_stroke_arc_spans_the_amplitude_about_beta_phi_and_holds_the_wing_tip(opened):
+    page, _ = opened
+    _slide_to(page, 1.0)
+    got = page.evaluate(
+        """(() => { const r = window.replay, ve = r.vehicles[0], v = ve.run.vehicle, k = ve.now.k, out = {};
+        for (const side of ['r', 'l']) {
+          const a = r.scene.getObjectByName(`stroke-arc-${side}-0`), p = a.geometry.attributes.position, ends = [];
+          for (const j of [0, p.count - 1]) {
+            const q = new THREE.Vector3(p.getX(j), p.getY(j), p.getZ(j)).applyMatrix4(a.matrix);
+            ends.push(Math.atan2(q.x - v.root_m[0], Math.abs(q.y)));
+          }
+          const w = r.scene.getObjectByName(`wing-${side}-0`).geometry.attributes.position;
+          const tip = Math.atan2(w.getX(1) - v.root_m[0], Math.abs(w.getY(1)));
+          out[side] = { ends, tip };
+        }
+        out.bias = ve.run.bias[k]; out.amplitude = v.amplitude; return out; })()"""
+    )
+    b, a = got["bias"], got["amplitude"]
+    assert abs(b) > 0.01, "a flight with a stroke bias, so that the test can tell the two arcs' turns apart"
+    for side in ("r", "l"):
+        assert got[side]["ends"] == pytest.approx([b - a, b + a], abs=1e-6), side
+        assert b - a - 1e-4 <= got[side]["tip"] <= b + a + 1e-4, side  # the samples are rounded to 1e-4 rad
