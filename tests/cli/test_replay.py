@@ -48,11 +48,17 @@ def test_two_baselines_side_by_side_with_every(tmp_path, cli):
     assert len(runs[0]["t"]) == 6  # rows 0, 5, ..., 20 and the last
 
 
-def test_a_policy_beside_a_baseline(tmp_path, cli):
+def test_a_policy_beside_a_baseline(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
+    from flapmav_env.cli import main
+
     out = tmp_path / "policy.html"
     policy = policy_folders(STUDY / "mim_w2")[0]
-    cli("replay", "--policy", str(policy), "--controller", "mim", "--maneuver", "hover", "--out", str(out))
+    # in process: torch is loaded once for the suite, not per command
+    assert (
+        main(["replay", "--policy", str(policy), "--controller", "mim", "--maneuver", "hover", "--out", str(out)]) == 0
+    )
+    assert "MIM vs PPO-MIM w2 (seed 0)" in capsys.readouterr().out
     runs = _runs(out)
     assert runs[0]["label"] == "MIM" and runs[1]["label"] == "PPO-MIM w2 (seed 0)"
     assert runs[1]["end_s"] == pytest.approx(1.0) and len(runs[1]["t"]) == 25
@@ -64,26 +70,34 @@ def _error(r, pattern):
     assert re.search(pattern, r.stderr), r.stderr
 
 
-def test_bad_input_is_one_line_naming_it(tmp_path, cli):
+class _Result:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def test_bad_input_is_one_line_naming_it(tmp_path, cli, capsys):
+    from flapmav_env.cli import main
+
+    def run(*args):  # in process, as the command runs
+        status = main(["replay", *args])
+        captured = capsys.readouterr()
+        return _Result(status, captured.out, captured.err)
+
     out = str(tmp_path / "x.html")
+    # one as a user runs it, the others in process
     _error(cli("replay", "--controller", "mim", "--maneuver", "loop", "--out", out, check=False), "--maneuver = 'loop'")
     empty = tmp_path / "empty"
     empty.mkdir()
-    _error(cli("replay", "--policy", str(empty), "--task", "Hover", "--out", out, check=False), "no policy there")
+    _error(run("--policy", str(empty), "--task", "Hover", "--out", out), "no policy there")
     meta_only = tmp_path / "meta_only"
     meta_only.mkdir()
     shutil.copy(policy_folders(STUDY / "mim_w2")[0] / "train_meta.json", meta_only)
-    _error(cli("replay", "--policy", str(meta_only), "--task", "Hover", "--out", out, check=False), "no model.zip")
-    _error(
-        cli("replay", "--policy", str(tmp_path / "nowhere"), "--task", "Hover", "--out", out, check=False),
-        "no such folder",
-    )
-    _error(cli("replay", "--out", out, check=False), "nothing to replay")
-    _error(
-        cli("replay", "--controller", "mim", "--task", "Hover", "--every", "0", "--out", out, check=False),
-        "--every = 0",
-    )
-    _error(cli("replay", "--controller", "mim", "--task", "Fly", "--out", out, check=False), "--task = 'Fly'")
+    _error(run("--policy", str(meta_only), "--task", "Hover", "--out", out), "no model.zip")
+    _error(run("--policy", str(tmp_path / "nowhere"), "--task", "Hover", "--out", out), "no such folder")
+    _error(run("--out", out), "nothing to replay")
+    _error(run("--controller", "mim", "--task", "Hover", "--every", "0", "--out", out), "--every = 0")
+    _error(run("--controller", "mim", "--task", "Fly", "--out", out), "--task = 'Fly'")
+    _error(run("--controller", "mim", "--task", "RandomWaypoints", "--out", out), "--controller needs --maneuver")
     assert not Path(out).exists()
 
 
