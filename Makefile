@@ -31,7 +31,7 @@ REL    := training/results/reliability
 BASE   ?= 85f8726
 
 .DEFAULT_GOAL := help
-.PHONY: help venv build build-all lock demo docs wheel results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
+.PHONY: help system venv build build-all lock replay demo docs wheel results throughput bench-core bench-training scale trainers policies evaluation server fuzz soak test test-rust test-python test-latest lint clean
 
 help:  ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -48,7 +48,25 @@ build: venv  ## Install the demo's locked dependencies and build the extension i
 	$(UV) pip install --quiet --python $(PY) -r $(LOCK_DEMO)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
-build-all: venv  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server)
+# The system packages the replays need: Debian's chromium (the browser test drives it
+# headless) and libjs-three (three.js r111, which flapmav replay inlines). Installed with
+# apt-get where this runs as root on Debian; elsewhere a note, and the browser test skips.
+SYSTEM_PACKAGES := chromium libjs-three
+THREE_JS := /usr/share/javascript/three/three.min.js
+
+system:  ## Install the system packages of the replays (chromium, libjs-three) if missing, as root with apt-get
+	@if command -v chromium >/dev/null 2>&1 && [ -f $(THREE_JS) ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing $(SYSTEM_PACKAGES) with apt-get"; \
+	  (apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES) || \
+	   (apt-get update -qq && apt-get install -y --no-install-recommends $(SYSTEM_PACKAGES))) >/dev/null || \
+	  echo "note: apt-get could not install $(SYSTEM_PACKAGES): the browser test will skip"; \
+	else \
+	  echo "note: chromium or libjs-three is missing and apt-get cannot run here (not root, or not Debian):"; \
+	  echo "      flapmav replay needs libjs-three, and the browser test will skip without chromium"; \
+	fi
+
+build-all: venv system  ## The same with make test's lock: every extra (test, train with torch, scale with Ray, server), and the system packages
 	$(UV) pip sync --quiet --python $(PY) $(LOCK_TEST)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --quiet --uv
 
@@ -112,6 +130,15 @@ evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/
 	cp $(OUT)/videos/square_ppo-mim-w2_vs_mim.gif training/results/evaluation/
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
+
+# The README's replays: the generalist (PPO-MIM w2, seed 0) beside MIM on the square, every
+# second cycle, committed with its screenshot; MIM's 25 s forward flight, its screenshot only.
+REPLAY := training/results/replay
+replay: build-all  ## The README's 3-D replays and their screenshots into training/results/replay (a minute)
+	$(VENV)/bin/flapmav replay --policy training/policies/study/mim_w2/seed0 --controller mim --maneuver square --every 2 \
+	  --out $(REPLAY)/square_ppo_vs_mim.html --screenshot $(REPLAY)/square_ppo_vs_mim.png --at 3.3
+	$(VENV)/bin/flapmav replay --controller mim --maneuver forward --out $(OUT)/replay/forward_mim.html \
+	  --screenshot $(REPLAY)/forward_mim.png --at 12 --follow
 
 server: build-all  ## The server under load: 1 and 8 clients x 64 vehicles x 1,000 steps against stepping in process, and the Rust client (two minutes) into training/results/server; refresh the README
 	FLAPMAV_PYTHON=$(abspath $(PY)) cargo build --release --locked --quiet --manifest-path rust/flapmav-client/Cargo.toml
