@@ -54,7 +54,7 @@ def test_the_wheel_is_abi3_and_ships_the_stub_and_the_figures(wheel):
     assert "-cp310-abi3-" in wheel.name
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"flapmav_env/_core.abi3.so", "flapmav_env/_core.pyi", "flapmav_env/py.typed"} <= names
-    assert "flapmav_env/study/thesis_figures.md" in names
+    assert {"flapmav_env/study/thesis_figures.md", "flapmav_env/replay/page.html"} <= names
 
 
 def test_the_wheel_installs_without_compiling_and_runs(wheel, tmp_path):
