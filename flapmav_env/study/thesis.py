@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import _core
 from ..envs.config import Params
-from .flight import CONTROLLERS, PHASE_MANEUVER, fly, phase_row
+from .flight import CONTROLLERS, PHASE_MANEUVER, PITCH_READINGS, Flight, fly, phase_energy, phase_row, reference_phases
 from .wing_cycle import wing_cycle
 
 #: The thesis's figures that the project compares with, shipped with the package.
@@ -73,6 +73,49 @@ def _bw(newtons: float, p: Params) -> float:
     return newtons / p.weight_N
 
 
+#: The flights and their parts over which the thesis's §6.4 states the extra power of an
+#: active pitch actuator reproducing controller 2's (SCFM's) pitch profiles: the hover, the
+#: take-off (the climb of ``takeoff-descent``, from its reference) and forward flight at
+#: 10 m/s (the part of ``forward`` where the reference holds its top speed, to 0.1 %).
+ACTIVE_PITCH = {
+    "active_pitch_hover": ("hover", "the whole flight"),
+    "active_pitch_takeoff": ("takeoff-descent", "the climb"),
+    "active_pitch_forward": ("forward", "at the top speed"),
+}
+
+
+def active_pitch_part(flight: Flight) -> tuple[float, float]:
+    """The part of ``flight`` (start and end, s) that :data:`ACTIVE_PITCH` names for its
+    maneuver, from the maneuver's reference (every 1 ms), never from the flown path."""
+    duration = float(flight.summary["duration_s"])
+    if flight.maneuver == "hover":
+        return 0.0, duration
+    t = np.arange(0.0, duration + 5e-4, 1e-3)
+    ref, _ = _core.maneuver_reference(flight.maneuver, t)
+    if flight.maneuver == "takeoff-descent":
+        b = reference_phases(t, ref["z_m"])
+        return b["climb_start_s"], b["climb_end_s"]
+    if flight.maneuver == "forward":
+        speed = np.hypot(ref["vx_mps"], ref["vz_mps"])
+        return float(t[np.flatnonzero(speed >= 0.999 * speed.max())[0]]), duration
+    raise ValueError(f"maneuver = {flight.maneuver!r}: the active-pitch parts are of {sorted(ACTIVE_PITCH)}")
+
+
+def active_pitch_power(flight: Flight) -> float:
+    """E_psi's mean power (W, MODEL.md §4) over the part of ``flight`` of
+    :func:`active_pitch_part`, from the history's cumulative ``energy_pitch_J`` (with the
+    flight's end appended)."""
+    start, end = active_pitch_part(flight)
+    h, s = flight.history, flight.summary
+    t, e = h["t_s"], h["energy_pitch_J"]
+    if s["duration_s"] > t[-1]:
+        t, e = np.append(t, s["duration_s"]), np.append(e, s["energy_pitch_J"])
+    spent = phase_energy(t, e, start, end)
+    if spent is None:
+        raise ValueError(f"the {flight.controller} flight of {flight.maneuver} lost control before {end} s")
+    return spent[1]
+
+
 # What the model gives for each id, under the stated conditions, in the thesis's unit.
 # Signs follow the thesis's wording: "thrust_psi15" is the forward thrust at psi0 = -15 deg
 # (the same magnitude, backward, at +15 deg).
@@ -89,6 +132,10 @@ _MODEL: dict[str, tuple[str, Callable[[Params], float]]] = {
     "thrust_psi20": ("bw", lambda p: _bw(_core.stroke_average(1.5e-3, math.radians(-20), params=p).thrust_N, p)),
     "split_thrust": ("bw", lambda p: _bw(_core.stroke_average(_core.trim(p).k_op, split=0.4, params=p).thrust_N, p)),
     "hover_power_mim": ("W", lambda p: fly("mim", "hover", params=p).summary["mean_power_W"]),
+    **{
+        name: ("W", lambda p, m=maneuver: active_pitch_power(fly("scfm", m, params=p)))
+        for name, (maneuver, _) in ACTIVE_PITCH.items()
+    },
     "hover_power_scfm": ("W", lambda p: fly("scfm", "hover", params=p).summary["mean_power_W"]),
 }
 
@@ -131,6 +178,64 @@ def hover_regime(params: Params | None = None) -> dict[str, float]:
         "ideal_power_W": ideal,
         "figure_of_merit": ideal / (2 * a.stroke_power_W),
     }
+
+
+#: The columns of ``active_pitch_readings.csv``.
+ACTIVE_PITCH_READING_COLUMNS = ("id", "maneuver", "thesis_W", *(f"{k[:-2]}_W" for k, _ in PITCH_READINGS))
+
+
+def active_pitch_readings(figures: list[Figure], params: Params | None = None) -> list[dict[str, Any]]:
+    """For each active-pitch figure of ``figures`` (:data:`ACTIVE_PITCH`), the thesis's value
+    beside the mean power over SCFM's whole flight of every reading of the active-pitch
+    energy (:data:`flapmav_env.study.flight.PITCH_READINGS`): the core integrates them per
+    flight, not per part, so a row's readings are of the whole maneuver."""
+    rows = []
+    for f in figures:
+        if f.id not in ACTIVE_PITCH:
+            continue
+        flight = fly("scfm", ACTIVE_PITCH[f.id][0], params=params)
+        s = flight.summary
+        readings = dict(s["pitch_readings"])
+        readings["aero_inertial_J"] = readings["aero_J"] + readings["inertial_J"]
+        row: dict[str, Any] = {"id": f.id, "maneuver": flight.maneuver, "thesis_W": f.value}
+        row.update({f"{k[:-2]}_W": readings[k] / s["duration_s"] for k, _ in PITCH_READINGS})
+        rows.append(row)
+    return rows
+
+
+def active_pitch_markdown(rows: list[dict[str, Any]], regime: dict[str, float]) -> str:
+    """The readings against the thesis's values, and the pitch amplitude at which E_psi's
+    own reading would give the thesis's hover figure: at a fixed stiffness and stroke the
+    spring's work per cycle goes with the square of the pitch amplitude."""
+    names = [name for _, name in PITCH_READINGS]
+    lines = [
+        "| figure | maneuver | thesis (W) | " + " | ".join(f"{n} (W)" for n in names) + " |",
+        "|---|---|---:|" + "---:|" * len(names),
+    ]
+    for r in rows:
+        cells = " | ".join(f"{r[f'{k[:-2]}_W']:.4f}".replace("-0.0000", "0.0000") for k, _ in PITCH_READINGS)
+        lines.append(f"| {r['id']} | {r['maneuver']} | {r['thesis_W']:.4f} | {cells} |")
+    lines.append("")
+    for r in rows:
+        best = max((k for k, _ in PITCH_READINGS), key=lambda k: r[f"{k[:-2]}_W"])
+        lines.append(
+            f"- {r['id']}: the thesis's value is {r['thesis_W'] / r['spring_W']:.1f} times E_ψ's reading and "
+            f"{r['thesis_W'] / r[f'{best[:-2]}_W']:.1f} times the largest ({dict(PITCH_READINGS)[best]})."
+        )
+    hover = next((r for r in rows if r["id"] == "active_pitch_hover"), None)
+    if hover is not None and hover["spring_W"] > 0:
+        need = regime["pitch_amplitude_deg"] * math.sqrt(hover["thesis_W"] / hover["spring_W"])
+        lines.append(
+            f"- E_ψ's reading would reach the thesis's hover figure at a pitch amplitude of about {need:.0f}° "
+            f"(the model's wing pitches {regime['pitch_amplitude_deg']:.1f}° at k_op in hover), at the same stiffness."
+        )
+    lines += [
+        "",
+        "Mean powers of SCFM's whole flight, both wings (`flapmav bench`'s `active_pitch_readings.md` has every flight). "
+        "The comparison table's active-pitch rows take E_ψ over the part the thesis names (the climb of the take-off, "
+        "forward flight at its top speed), from the reference.",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def phase_powers(params: Params | None = None) -> list[dict[str, Any]]:

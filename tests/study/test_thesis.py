@@ -4,6 +4,7 @@ are computed under the stated conditions, and nothing is made up for an unknown 
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import flapmav_env as fm
@@ -137,3 +138,52 @@ def test_psi0_of_thrust_inverts_the_thrust_and_refuses_what_is_out_of_reach():
 def test_the_readings_need_the_fig_5_4_figures(tmp_path):
     with pytest.raises(ValueError, match="lacks"):
         thesis.psi20_readings(read_figures(write(tmp_path)))
+
+
+def _history_flight(maneuver, duration_s, power_W):
+    from flapmav_env.study.flight import Flight
+
+    t = np.arange(0.0, duration_s + 1e-9, 0.04)
+    summary = {"duration_s": duration_s, "energy_pitch_J": power_W * duration_s, "lost_control": False}
+    return Flight("scfm", maneuver, summary, {"t_s": t, "energy_pitch_J": power_W * t})
+
+
+def test_the_active_pitch_parts_come_from_the_reference():
+    assert thesis.active_pitch_part(_history_flight("hover", 1.0, 0.1)) == (0.0, 1.0)
+    start, end = thesis.active_pitch_part(_history_flight("takeoff-descent", 15.0, 0.1))
+    assert (start, end) == pytest.approx((0.5, 4.5))  # the climb of the reference, as its phases give it
+    start, end = thesis.active_pitch_part(_history_flight("forward", 25.0, 0.1))
+    t = np.array([start - 0.01, start])
+    ref, _ = fm._core.maneuver_reference("forward", t)
+    assert ref["vx_mps"][0] < 0.999 * 10.0 <= ref["vx_mps"][1] and end == 25.0
+    with pytest.raises(ValueError, match="maneuver = 'square'"):
+        thesis.active_pitch_part(_history_flight("square", 10.0, 0.1))
+
+
+def test_the_active_pitch_power_is_the_mean_over_the_part_by_hand():
+    # E_psi spent at a steady 0.1 W, then at 0.3 W after 2 s: the climb (0.5-4.5 s) averages
+    # (1.5 * 0.1 + 2.5 * 0.3) / 4 W.
+    f = _history_flight("takeoff-descent", 15.0, 0.1)
+    t = f.history["t_s"]
+    f.history["energy_pitch_J"] = np.where(t < 2.0, 0.1 * t, 0.2 + 0.3 * (t - 2.0))
+    f.summary["energy_pitch_J"] = float(f.history["energy_pitch_J"][-1])
+    assert thesis.active_pitch_power(f) == pytest.approx((1.5 * 0.1 + 2.5 * 0.3) / 4.0)
+
+
+def test_the_active_pitch_readings_put_e_psi_first_beside_the_thesis(tmp_path):
+    rows = thesis.active_pitch_readings(read_figures(), None)
+    assert [r["id"] for r in rows] == ["active_pitch_hover", "active_pitch_takeoff", "active_pitch_forward"]
+    hover = rows[0]
+    from flapmav_env.study.flight import fly
+
+    f = fly("scfm", "hover")
+    assert hover["spring_W"] == f.summary["energy_pitch_J"] / f.summary["duration_s"]
+    assert all(math.isfinite(v) for r in rows for k, v in r.items() if k.endswith("_W"))
+    text = thesis.active_pitch_markdown(rows, hover_regime())
+    assert "times E_ψ's reading" in text and "nan" not in text.lower()
+
+
+def test_the_committed_active_pitch_readings_are_what_the_code_computes():
+    committed = ROOT / "training" / "results" / "thesis" / "active_pitch_readings.md"
+    made = thesis.active_pitch_markdown(thesis.active_pitch_readings(read_figures()), hover_regime())
+    assert_reproduces(made, committed, physics)
