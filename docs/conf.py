@@ -22,13 +22,19 @@ author = "the flapmav developers"
 copyright = "2026, the flapmav developers"
 release = flapmav_env.__version__
 
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
+# sphinx-mathjax-offline copies MathJax into the site, so that the model's equations render
+# with no network.
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",
+]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build"]
 myst_enable_extensions = ["dollarmath", "amsmath", "deflist", "colon_fence"]
 myst_heading_anchors = 4
-# MathJax's script is loaded from its CDN only where a page holds math; the offline pages are
-# the model's. The site has no other remote resource.
 html_theme = "furo"
 html_title = f"flapmav {release}"
 html_static_path: list[str] = []

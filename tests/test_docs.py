@@ -60,6 +60,16 @@ def test_every_internal_link_and_image_resolves(site):
     assert not broken, "\n".join(broken[:20])
 
 
+def test_the_site_loads_nothing_from_the_network(site):
+    remote = [
+        f"{page.relative_to(site)}: {ref}"
+        for page in sorted(site.rglob("*.html"))
+        for ref in re.findall(r'<(?:script|img|link)[^>]*(?:src|href)="(https?://[^"]+)"', page.read_text())
+    ]
+    assert not remote, remote[:10]
+    assert (site / "_static" / "mathjax" / "tex-chtml.js").exists()  # the model's equations render offline
+
+
 def test_every_task_has_a_page_holding_the_cores_tables(site):
     cfg = EnvConfig()
     names = [f["name"] for f in EnvConfig.fields()]
