@@ -129,6 +129,9 @@ def policy_name(meta: dict[str, Any]) -> str:
     controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
     task = task_of(flown_env_id(meta["env_id"], env_cfg))
     notes = [task] if task != "RandomWaypoints" else []
+    fraction = env_cfg.get("residual_fraction")
+    if env_cfg.get("residual") is not None and fraction is not None and fraction != _DEFAULTS["residual_fraction"]:
+        notes.append(f"fraction {fraction:g}")  # a residual bounded otherwise than by default
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")
     own = f" ({', '.join(notes)})" if notes else ""

@@ -108,6 +108,11 @@ def test_a_policy_is_named_by_its_actuation_weight_and_task():
     assert policy_name(meta) == "PPO-MIM+roll-residual w8 (RandomRegimes)"
     meta["config"]["env"] = {"residual": "scfm", "actuation": "scfm", "w_energy": 8.0}
     assert policy_name(meta) == "PPO-SCFM-residual w8 (RandomRegimes)"
+    # A residual bounded otherwise than by default says so; the default bound does not.
+    meta["config"]["env"] = {**env, "residual_fraction": 0.1, "w_energy": 2.0}
+    assert policy_name(meta) == "PPO-MIM+roll-residual w2 (RandomRegimes, fraction 0.1)"
+    meta["config"]["env"] = {**env, "residual_fraction": 0.25}
+    assert policy_name(meta) == "PPO-MIM+roll-residual w8 (RandomRegimes)"
 
 
 def test_a_learned_policy_is_an_agent():
