@@ -32,6 +32,7 @@ __all__ = [
     "STATE_FIELDS",
     "TASKS",
     "TASK_TABLE",
+    "WING_CYCLE_FIELDS",
     "BatchEnv",
     "CouplingSetup",
     "EnvConfig",
@@ -50,6 +51,7 @@ __all__ = [
     "stroke_average_batch",
     "time_step_batch",
     "trim",
+    "wing_cycle",
     "__version__",
 ]
 __version__: str
@@ -169,6 +171,19 @@ def stroke_average_batch(
     params: Params | None = None,
     threads: int = 0,
 ) -> dict[str, npt.NDArray[np.float64]]: ...
+def wing_cycle(
+    krot: float,
+    psi0: float | None = None,
+    *,
+    bias: float | None = None,
+    amplitude: float | None = None,
+    omega: float | None = None,
+    split: float | None = None,
+    params: Params | None = None,
+) -> dict[str, npt.NDArray[np.float64]]: ...
+
+WING_CYCLE_FIELDS: list[dict[str, str]]
+
 def cycle_response(
     krot: float,
     psi0: float | None = None,

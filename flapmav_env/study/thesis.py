@@ -116,6 +116,10 @@ def active_pitch_power(flight: Flight) -> float:
     return spent[1]
 
 
+def _scfm_active_pitch(maneuver: str) -> Callable[[Params], float]:
+    return lambda p: active_pitch_power(fly("scfm", maneuver, params=p))
+
+
 # What the model gives for each id, under the stated conditions, in the thesis's unit.
 # Signs follow the thesis's wording: "thrust_psi15" is the forward thrust at psi0 = -15 deg
 # (the same magnitude, backward, at +15 deg).
@@ -132,10 +136,7 @@ _MODEL: dict[str, tuple[str, Callable[[Params], float]]] = {
     "thrust_psi20": ("bw", lambda p: _bw(_core.stroke_average(1.5e-3, math.radians(-20), params=p).thrust_N, p)),
     "split_thrust": ("bw", lambda p: _bw(_core.stroke_average(_core.trim(p).k_op, split=0.4, params=p).thrust_N, p)),
     "hover_power_mim": ("W", lambda p: fly("mim", "hover", params=p).summary["mean_power_W"]),
-    **{
-        name: ("W", lambda p, m=maneuver: active_pitch_power(fly("scfm", m, params=p)))
-        for name, (maneuver, _) in ACTIVE_PITCH.items()
-    },
+    **{name: ("W", _scfm_active_pitch(maneuver)) for name, (maneuver, _) in ACTIVE_PITCH.items()},
     "hover_power_scfm": ("W", lambda p: fly("scfm", "hover", params=p).summary["mean_power_W"]),
 }
 

@@ -11,8 +11,8 @@ from flapmav_env.study.wing_cycle import wing_cycle
 
 def test_the_wing_cycles_are_drawn(tmp_path):
     cycles = {
-        "0": wing_cycle(1.5e-3, steps_per_half=50),
-        "-20": wing_cycle(1.5e-3, math.radians(-20), steps_per_half=50),
+        "0": wing_cycle(1.5e-3, substeps=100),
+        "-20": wing_cycle(1.5e-3, math.radians(-20), substeps=100),
     }
     path = plot_wing_cycles(cycles, fm.Params().weight_N, tmp_path / "c.png", "title")
     assert path.stat().st_size > 10_000

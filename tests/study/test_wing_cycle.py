@@ -36,5 +36,5 @@ def test_bad_input_is_refused_by_name():
         wing_cycle(-1.0)
     with pytest.raises(ValueError, match="psi0 = 2"):
         wing_cycle(1.5e-3, 2.0)
-    with pytest.raises(ValueError, match="steps_per_half = 2"):
-        wing_cycle(1.5e-3, steps_per_half=2)
+    with pytest.raises(ValueError, match="substeps = 2"):
+        wing_cycle(1.5e-3, substeps=2)

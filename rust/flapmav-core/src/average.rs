@@ -15,7 +15,7 @@ use crate::fields::{Column, Record, Table};
 use crate::integrate::rk4_step_abs;
 use crate::parallel::map_parts;
 use crate::params::Params;
-use crate::stroke::{CycleGrid, Stroke};
+use crate::stroke::{CycleGrid, Half, Stroke};
 use crate::wing::{wing_rates, FilterTarget, ImpedanceCommand, WingState};
 
 /// What one wing does over a stroke cycle: its impedance command and its stroke.
@@ -90,6 +90,57 @@ impl Record for StrokeAverages {
     ];
 }
 
+/// One wing at one instant of its periodic cycle (§2): what the thesis's Fig. 5.2 and 5.3
+/// draw over a cycle, and what [`stroke_average`] averages.
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WingSample {
+    /// Time into the cycle (s), from the front of the stroke.
+    pub time_s: f64,
+    /// Stroke angle phi (rad), §2.1.
+    pub phi: f64,
+    /// Pitch angle psi (rad), §2.2.
+    pub psi: f64,
+    /// Angle of attack alpha = pi/2 + s psi (rad), §2.2 (hover airflow).
+    pub alpha: f64,
+    /// Lift F_Z (N), along body z, §2.3.
+    pub lift_N: f64,
+    /// Forward thrust F_X (N), along body x, §2.3.
+    pub thrust_N: f64,
+    /// The in-plane force along the stroke's tangent e_t, -s F_D (N), before its projection on x.
+    pub tangential_N: f64,
+}
+
+impl Record for WingSample {
+    const COLUMNS: &'static [Column<Self>] = &[
+        Column::new("time_s", "s", "time into the cycle, from the front of the stroke", |w| w.time_s),
+        Column::new("phi", "rad", "stroke angle", |w| w.phi),
+        Column::new("psi", "rad", "pitch angle, from the vertical", |w| w.psi),
+        Column::new("alpha", "rad", "angle of attack (hover airflow)", |w| w.alpha),
+        Column::new("lift_N", "N", "lift, along body z", |w| w.lift_N),
+        Column::new("thrust_N", "N", "forward thrust, along body x", |w| w.thrust_N),
+        Column::new("tangential_N", "N", "in-plane force along the stroke's tangent, before its projection", |w| {
+            w.tangential_N
+        }),
+    ];
+}
+
+/// The cycle that [`stroke_average`] averages, sampled at the start of each of its
+/// substeps and at its end (`p.substeps_per_cycle + 1` samples: more substeps, finer
+/// curves). Validates `p` and `cmd`, and refuses a diverged integration as the average does.
+pub fn wing_cycle(p: &Params, cmd: &WingCommand) -> Result<Vec<WingSample>, Error> {
+    p.validate()?;
+    cmd.validate()?;
+    let mut samples = Vec::with_capacity(p.substeps_per_cycle as usize + 1);
+    let (a, _) = integrate(p, cmd, Some(&mut samples));
+    finite(a, cmd)?;
+    if samples.iter().all(|s| [s.psi, s.lift_N, s.thrust_N, s.tangential_N].iter().all(|x| x.is_finite())) {
+        Ok(samples)
+    } else {
+        Err(Error::NoSolution(format!("the wing's cycle diverged for {cmd:?}; try more substeps_per_cycle")))
+    }
+}
+
 // Layout of the RK4 state: the wing joint, then the integrated quantities. The response
 // module builds on it (its commands come after these).
 pub(crate) const PSI: usize = 0;
@@ -160,6 +211,26 @@ pub fn periodic_wing_state(p: &Params, cmd: &WingCommand) -> Result<WingState, E
 }
 
 fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, WingState) {
+    integrate(p, cmd, None)
+}
+
+/// The periodic cycle's averages and its end state, and, if `samples` is given, the wing at
+/// the start of each substep of the measured cycle and at its end ([`wing_cycle`]).
+fn integrate(p: &Params, cmd: &WingCommand, mut samples: Option<&mut Vec<WingSample>>) -> (StrokeAverages, WingState) {
+    let sample = |t: f64, tau: f64, half: Half, y: &[f64; N]| {
+        let kin = cmd.stroke.kinematics(half, tau);
+        let s = half.sign();
+        let force = aero::hover_force(p, y[PSI], y[DPSI], kin.dphi, s);
+        WingSample {
+            time_s: t,
+            phi: kin.phi,
+            psi: y[PSI],
+            alpha: FRAC_PI_2 + s * y[PSI],
+            lift_N: force.along_z,
+            thrust_N: force.forward(kin.phi),
+            tangential_N: force.along_t,
+        }
+    };
     let grid = CycleGrid::new(&cmd.stroke, p.substeps_per_cycle);
     let w0 = WingState::settled(&cmd.impedance);
     let mut y = [0.0; N];
@@ -170,9 +241,16 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
     for cycle in 0..=p.warmup_cycles {
         let measuring = cycle == p.warmup_cycles;
         y[LIFT..].fill(0.0);
+        let mut t_half = 0.0;
+        let mut last = None;
         for (half, steps, h) in grid.halves() {
             let s = half.sign();
             for j in 0..steps {
+                if measuring {
+                    if let Some(out) = samples.as_deref_mut() {
+                        out.push(sample(t_half + f64::from(j) * h, f64::from(j) * h, half, &y));
+                    }
+                }
                 rk4_step_abs(&mut y, f64::from(j) * h, h, &[P_STROKE], |tau, y| {
                     let kin = cmd.stroke.kinematics(half, tau);
                     let w = unpack(y);
@@ -194,6 +272,12 @@ fn stroke_average_unchecked(p: &Params, cmd: &WingCommand) -> (StrokeAverages, W
                     alpha = (alpha.0.min(a), alpha.1.max(a));
                 }
             }
+            last = Some((t_half, half, f64::from(steps) * h));
+            t_half += f64::from(steps) * h;
+        }
+        // The end of the measured cycle: the last half-stroke's end.
+        if let (true, Some(out), Some((start, half, duration))) = (measuring, samples.as_deref_mut(), last) {
+            out.push(sample(start + duration, duration, half, &y));
         }
     }
     let period = cmd.stroke.period();
@@ -227,6 +311,31 @@ mod tests {
         assert!(minus.thrust_N > 0.0, "psi0 < 0 gives forward thrust (§5)");
         assert!((plus.thrust_N + minus.thrust_N).abs() < 1e-9 * minus.thrust_N);
         assert!((plus.lift_N - minus.lift_N).abs() < 1e-9 * plus.lift_N);
+    }
+
+    #[test]
+    fn the_wing_cycle_is_the_averaged_cycle_sample_by_sample() {
+        let p = Params { substeps_per_cycle: 1200, ..Params::default() };
+        for psi0 in [0.0, 0.35, -0.35] {
+            let c = cmd(1.5e-3, psi0);
+            let (a, w) = (stroke_average(&p, &c).unwrap(), wing_cycle(&p, &c).unwrap());
+            let period = c.stroke.period();
+            assert_eq!(w.len(), 1201);
+            assert!(w[0].time_s == 0.0 && (w[1200].time_s - period).abs() < 1e-15 * period);
+            assert!(w.windows(2).all(|x| x[1].time_s > x[0].time_s));
+            // The trapezoid of the samples against RK4's own integral of the same forces.
+            let mean = |f: fn(&WingSample) -> f64| {
+                w.windows(2).map(|x| 0.5 * (f(&x[0]) + f(&x[1])) * (x[1].time_s - x[0].time_s)).sum::<f64>() / period
+            };
+            assert!((mean(|s| s.lift_N) / a.lift_N - 1.0).abs() < 1e-5, "{psi0}");
+            assert!((mean(|s| s.thrust_N) - a.thrust_N).abs() < 1e-5 * a.lift_N, "{psi0}");
+            let (lo, hi) = w.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, s| (m.0.min(s.psi), m.1.max(s.psi)));
+            assert!((lo - a.pitch_min).abs() < 1e-6 && (hi - a.pitch_max).abs() < 1e-6, "{psi0}");
+            // The stroke starts at the front (phi = A0), and the thrust is the in-plane force's projection.
+            assert!((w[0].phi - p.stroke_amplitude).abs() < 1e-12);
+            assert!(w.iter().all(|s| (s.thrust_N - s.tangential_N * s.phi.cos()).abs() < 1e-15));
+        }
+        assert!(wing_cycle(&p, &cmd(-1e-3, 0.0)).is_err());
     }
 
     #[test]

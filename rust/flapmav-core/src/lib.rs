@@ -74,7 +74,7 @@ pub mod trim;
 pub mod vehicle;
 pub mod wing;
 
-pub use average::{stroke_average, stroke_average_batch, StrokeAverages, WingCommand};
+pub use average::{stroke_average, stroke_average_batch, wing_cycle, StrokeAverages, WingCommand, WingSample};
 pub use error::{Error, Range};
 pub use fields::{Column, FieldInfo, Record, Setting, Span, Table};
 pub use params::{Airflow, Params, FIELDS};

@@ -2,7 +2,7 @@
 
 use flapmav_core::response::{CycleResponse, Excitation, MovingResponse, ResponseSetup, Sine, SETTLE_CYCLES};
 use flapmav_core::vehicle::STATE_FIELDS;
-use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand};
+use flapmav_core::{ImpedanceCommand, Record, Stroke, StrokeAverages, Trim, VehicleState, WingCommand, WingSample};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -45,6 +45,29 @@ fn stroke_average(
     let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
     let cmd = WingCommand { impedance: ImpedanceCommand::new(krot, psi0), stroke };
     py.allow_threads(|| flapmav_core::stroke_average(&p, &cmd)).map(PyStrokeAverages).map_err(to_py)
+}
+
+/// The cycle that `stroke_average` averages, sample by sample (`p.substeps_per_cycle + 1`
+/// samples: the start of each substep and the end): a dict of arrays, one per column of
+/// `WING_CYCLE_FIELDS`.
+#[pyfunction]
+#[pyo3(signature = (krot, psi0 = None, *, bias = None, amplitude = None, omega = None, split = None, params = None))]
+#[allow(clippy::too_many_arguments)]
+fn wing_cycle<'py>(
+    py: Python<'py>,
+    krot: f64,
+    psi0: Option<f64>,
+    bias: Option<f64>,
+    amplitude: Option<f64>,
+    omega: Option<f64>,
+    split: Option<f64>,
+    params: Option<&PyParams>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = or_default(params);
+    let stroke = Stroke::nominal_except(&p, amplitude, omega, split, bias);
+    let cmd = WingCommand { impedance: ImpedanceCommand::new(krot, psi0), stroke };
+    let samples = py.allow_threads(|| flapmav_core::wing_cycle(&p, &cmd)).map_err(to_py)?;
+    conv::columns(py, WingSample::COLUMNS, &samples)
 }
 
 /// Stroke averages for arrays of k_rot and psi0 (same length), in parallel over `threads`
@@ -157,6 +180,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTrim>()?;
     m.add_function(wrap_pyfunction!(stroke_average, m)?)?;
     m.add_function(wrap_pyfunction!(stroke_average_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(wing_cycle, m)?)?;
+    m.add("WING_CYCLE_FIELDS", conv::column_table(m.py(), WingSample::COLUMNS)?)?;
     m.add_function(wrap_pyfunction!(cycle_response, m)?)?;
     m.add("CYCLE_RESPONSE_FIELDS", conv::column_table(m.py(), CycleResponse::COLUMNS)?)?;
     m.add_function(wrap_pyfunction!(trim, m)?)?;
