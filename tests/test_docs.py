@@ -71,7 +71,6 @@ def test_the_site_loads_nothing_from_the_network(site):
 
 
 def test_every_task_has_a_page_holding_the_cores_tables(site):
-    cfg = EnvConfig()
     names = [f["name"] for f in EnvConfig.fields()]
     for row in _core.TASK_TABLE:
         text = _text(site / "_generated" / "envs" / f"{row['name']}.html")
@@ -83,7 +82,7 @@ def test_every_task_has_a_page_holding_the_cores_tables(site):
             for f in batch.action_fields():
                 assert f["name"] in text and f"{f['high']:.6g}" in text, (row["name"], actuation, f["name"])
         assert all(t["name"] in text for t in _core.REWARD_TERMS)
-        assert all(n in text for n in names) and cfg is not None
+        assert all(n in text for n in names)
         assert f"This page is of v{ENV_VERSION}" in text
 
 
