@@ -94,7 +94,7 @@ fn takeoff_descent() -> Vec<Segment> {
     s
 }
 
-/// 6. Forward flight: accelerate to a sustained 10 m/s at constant height. MODEL.md says
+/// 6. Forward flight: accelerate to a sustained 10 m/s at constant height. The specification says
 ///    about 15 s; 25 s shows the steady state (speed, height and pitch settled).
 fn forward() -> Vec<Segment> {
     // As Maneuver::cruise builds it: hover until 1 s, 10 m/s reached at 7 s.

@@ -13,7 +13,7 @@
 //!   body's rotational damping -b_omega/J Omega is stiff (b_omega/J_yaw = 2.6e4 1/s), so it
 //!   is integrated exactly by exponential time differencing (ETDRK4); everything else,
 //!   gyroscopic terms included, is classical RK4. The integrating-factor (Lawson) RK4 that
-//!   MODEL.md suggests is stable too, but it follows the forced yaw rate poorly at h*lambda
+//!   the specification suggests is stable too, but it follows the forced yaw rate poorly at h*lambda
 //!   ~ 6 (it missed the yaw rate by 25 % against a ten times finer step); ETDRK4 is exact for
 //!   constant forcing and keeps fourth order. The accuracy of the choice is tested against a
 //!   ten times finer step under an asymmetric disturbance.
