@@ -413,6 +413,11 @@ def pitch_reading_rows(flights: list[Flight]) -> list[dict[str, Any]]:
     return rows
 
 
+def pitch_reading_cells(row: dict[str, Any]) -> str:
+    """A row's mean powers (W) in the order of :data:`PITCH_READINGS`, as Markdown cells."""
+    return " | ".join(f"{row[f'{k[:-2]}_W']:.4f}".replace("-0.0000", "0.0000") for k, _ in PITCH_READINGS)
+
+
 def pitch_reading_markdown(rows: list[dict[str, Any]]) -> str:
     """The readings of the active-pitch energy as Markdown: mean powers in W."""
     lines = [
@@ -420,8 +425,7 @@ def pitch_reading_markdown(rows: list[dict[str, Any]]) -> str:
         "|---|---|" + "---:|" * len(PITCH_READINGS),
     ]
     for r in rows:
-        cells = " | ".join(f"{r[f'{k[:-2]}_W']:.4f}".replace("-0.0000", "0.0000") for k, _ in PITCH_READINGS)
-        lines.append(f"| {r['maneuver']} | {r['controller'].upper()} | {cells} |")
+        lines.append(f"| {r['maneuver']} | {r['controller'].upper()} | {pitch_reading_cells(r)} |")
     lines += [
         "",
         "Mean power over the flight, both wings, of each reading of an active pitch actuator's power along the wings' "

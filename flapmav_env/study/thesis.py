@@ -25,7 +25,18 @@ import numpy as np
 
 from .. import _core
 from ..envs.config import Params
-from .flight import CONTROLLERS, PHASE_MANEUVER, PITCH_READINGS, Flight, fly, phase_energy, phase_row, reference_phases
+from .flight import (
+    CONTROLLERS,
+    PHASE_MANEUVER,
+    PITCH_READINGS,
+    Flight,
+    fly,
+    phase_energy,
+    phase_row,
+    pitch_reading_cells,
+    pitch_reading_rows,
+    reference_phases,
+)
 from .wing_cycle import wing_cycle
 
 #: The thesis's figures that the project compares with, shipped with the package.
@@ -195,11 +206,11 @@ def active_pitch_readings(figures: list[Figure], params: Params | None = None) -
         if f.id not in ACTIVE_PITCH:
             continue
         flight = fly("scfm", ACTIVE_PITCH[f.id][0], params=params)
-        s = flight.summary
-        readings = dict(s["pitch_readings"])
-        readings["aero_inertial_J"] = readings["aero_J"] + readings["inertial_J"]
+        powers = pitch_reading_rows([flight])
+        if not powers:
+            raise ValueError(f"figure {f.id!r}: SCFM's {flight.maneuver} flight lost control")
         row: dict[str, Any] = {"id": f.id, "maneuver": flight.maneuver, "thesis_W": f.value}
-        row.update({f"{k[:-2]}_W": readings[k] / s["duration_s"] for k, _ in PITCH_READINGS})
+        row.update({k: v for k, v in powers[0].items() if k.endswith("_W")})
         rows.append(row)
     return rows
 
@@ -214,8 +225,7 @@ def active_pitch_markdown(rows: list[dict[str, Any]], regime: dict[str, float]) 
         "|---|---|---:|" + "---:|" * len(names),
     ]
     for r in rows:
-        cells = " | ".join(f"{r[f'{k[:-2]}_W']:.4f}".replace("-0.0000", "0.0000") for k, _ in PITCH_READINGS)
-        lines.append(f"| {r['id']} | {r['maneuver']} | {r['thesis_W']:.4f} | {cells} |")
+        lines.append(f"| {r['id']} | {r['maneuver']} | {r['thesis_W']:.4f} | {pitch_reading_cells(r)} |")
     lines.append("")
     for r in rows:
         best = max((k for k, _ in PITCH_READINGS), key=lambda k: r[f"{k[:-2]}_W"])
