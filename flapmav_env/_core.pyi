@@ -100,6 +100,7 @@ class Params:
     z_cop_per_span: float
     j_psi: float
     b_psi: float
+    k_rot_gain: float
     j_phi: float
     b_phi: float
     c_rot: float
@@ -322,6 +323,17 @@ class EnvConfig:
     disturbance_force_N: float
     gust_force_N: float
     disturbance_torque_Nm: float
+    randomize: dict[str, float]
+    noise_position_m: float
+    noise_velocity_mps: float
+    noise_attitude: float
+    noise_rates: float
+    bias_position_m: float
+    bias_velocity_mps: float
+    bias_attitude: float
+    bias_rates: float
+    obs_delay_steps: int
+    action_delay_steps: int
     preview_s: list[float]
     max_error_m: float
     residual: str | None
@@ -353,6 +365,7 @@ class BatchEnv:
     def action_fields(self) -> list[dict[str, Any]]: ...
     def duration(self, i: int) -> float: ...
     def state_json(self, i: int) -> str: ...
+    def model_json(self, i: int) -> str: ...
     def reset(self, seeds: list[int | None], obs: npt.NDArray[np.float32]) -> None: ...
     def reset_one(self, i: int, seed: int | None, obs: npt.NDArray[np.float32]) -> None: ...
     def step(

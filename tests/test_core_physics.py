@@ -210,3 +210,13 @@ def test_the_angle_of_attack_range_follows_the_pitch():
     a = fm.stroke_average(fm.trim().k_op)
     assert a.alpha_min == pytest.approx(math.pi / 2 - a.pitch_max, abs=1e-3)
     assert a.alpha_min < a.alpha_max <= math.pi / 2 + a.pitch_max
+
+
+def test_a_spring_gain_is_a_stiffer_joint_than_commanded():
+    # §2.4: the joint exerts k_rot_gain * k_rot, so a gain of 1.2 at k flies as 1.2 k does.
+    k = 3e-3
+    stiff = fm.stroke_average(k, 0.1, params=fm.Params(k_rot_gain=1.2))
+    plain = fm.stroke_average(1.2 * k, 0.1)
+    for field in ("lift_N", "thrust_N", "stroke_power_W"):
+        assert getattr(stiff, field) == pytest.approx(getattr(plain, field), rel=1e-9), field
+    assert stiff.lift_N != fm.stroke_average(k, 0.1).lift_N

@@ -103,64 +103,99 @@ or :class:`flapmav_env.config.FlightConfig`). The arguments ``duration``,
 ``disturbance_force``, ``gust_force`` and ``disturbance_torque`` were renamed when their
 names took their units; the old names still work, with a ``DeprecationWarning``:
 
-=====================  =================  ====  ============================================================
-argument               default            unit  meaning
-=====================  =================  ====  ============================================================
-task                   'Hover'            1     The task: which reference the episodes fly. Allowed: one of
-                                                "Hover", "Square", "Line", "Circle", "TakeoffDescent",
-                                                "Forward", "Turn", "RandomWaypoints", "RandomRegimes".
-actuation              'impedance'        1     What the action commands: "impedance" (k_rot, psi0,
-                                                beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
-                                                of "impedance", "scfm".
-cycles_per_step        1                  1     Stroke cycles per step: one action is held this long.
-                                                Allowed: whole numbers in [1, 1000].
-duration_s             None               s     Episode length; none: the maneuver's own. Allowed: (0, inf).
-w_alive                2.0                1     Reward for each step under control. Allowed: [0, inf).
-w_position             1.0                1     Largest penalty of the position error. Allowed: [0, inf).
-position_scale_m       0.25               m     Position error at which its penalty reaches 63 % of
-                                                w_position. Allowed: (0, inf).
-w_precision            0.5                1     Largest penalty of the fine position kernel, which makes
-                                                centimetres count. Allowed: [0, inf).
-precision_scale_m      0.02               m     Position error at which the fine kernel's penalty reaches 63
-                                                % of w_precision. Allowed: (0, inf).
-w_velocity             0.2                1     Largest penalty of the velocity error. Allowed: [0, inf).
-velocity_scale_mps     1.0                m/s   Velocity error at which its penalty reaches 63 % of
-                                                w_velocity. Allowed: (0, inf).
-w_energy               2.0                1     Reward weight of the energy above hover's, per unit of hover
-                                                energy of the step. Allowed: [0, inf).
-init_position_m        0.02               m     Initial position offset, uniform in +-this along X and Z.
-                                                Allowed: [0, 1000000000].
-init_velocity_mps      0.05               m/s   Initial velocity offset, uniform in +-this along X and Z.
-                                                Allowed: [0, 1000000000].
-init_pitch             0.0349066 (2 deg)  rad   Initial pitch offset, uniform in +-this. Allowed: [0,
-                                                0.7853981633974483].
-init_lateral           False              1     Whether the initial offsets also act along Y. The baselines
-                                                do not control the lateral axis, so a lateral offset would
-                                                drift uncorrected; off by default so that they are scored on
-                                                what they control. Allowed: one of true, false.
-disturbance_force_N    0.0                N     Standard deviation of a steady force on the body, drawn per
-                                                episode and axis. Allowed: [0, inf).
-gust_force_N           0.0                N     Standard deviation of a gust force, drawn per step and axis.
-                                                Allowed: [0, inf).
-disturbance_torque_Nm  0.0                N*m   Standard deviation of a steady torque, drawn per episode and
-                                                axis. Allowed: [0, inf).
-preview_s              [0.2, 0.5, 1.0]    s     Look-ahead times of the reference preview. Allowed: [0,
-                                                inf).
-max_error_m            2.0                m     A tracking error beyond this loses control. Allowed: (0,
-                                                inf).
-residual               None               1     The baseline controller that the action corrects, or none
-                                                (the action is the command). With a baseline (whose
-                                                actuation must be this environment's), each normalised
-                                                command is the baseline's own action on the step's
-                                                observation, as `baseline_actions` gives it, plus
-                                                `residual_fraction` times the agent's action, held to [-1,
-                                                1]: the zero action flies the baseline. Allowed: one of
-                                                "mim", "scfm".
-residual_fraction      0.25               1     How far a residual action moves each normalised command
-                                                (whose range is [-1, 1]) at its +-1: the correction's bound,
-                                                as a fraction of the half-range on either side of hover.
-                                                Allowed: [0, 1].
-=====================  =================  ====  ============================================================
+=====================  =================  ============  ============================================================
+argument               default            unit          meaning
+=====================  =================  ============  ============================================================
+task                   'Hover'            1             The task: which reference the episodes fly. Allowed: one of
+                                                        "Hover", "Square", "Line", "Circle", "TakeoffDescent",
+                                                        "Forward", "Turn", "RandomWaypoints", "RandomRegimes".
+actuation              'impedance'        1             What the action commands: "impedance" (k_rot, psi0,
+                                                        beta_phi) or "scfm" (omega, delta, beta_phi). Allowed: one
+                                                        of "impedance", "scfm".
+cycles_per_step        1                  1             Stroke cycles per step: one action is held this long.
+                                                        Allowed: whole numbers in [1, 1000].
+duration_s             None               s             Episode length; none: the maneuver's own. Allowed: (0, inf).
+w_alive                2.0                1             Reward for each step under control. Allowed: [0, inf).
+w_position             1.0                1             Largest penalty of the position error. Allowed: [0, inf).
+position_scale_m       0.25               m             Position error at which its penalty reaches 63 % of
+                                                        w_position. Allowed: (0, inf).
+w_precision            0.5                1             Largest penalty of the fine position kernel, which makes
+                                                        centimetres count. Allowed: [0, inf).
+precision_scale_m      0.02               m             Position error at which the fine kernel's penalty reaches 63
+                                                        % of w_precision. Allowed: (0, inf).
+w_velocity             0.2                1             Largest penalty of the velocity error. Allowed: [0, inf).
+velocity_scale_mps     1.0                m/s           Velocity error at which its penalty reaches 63 % of
+                                                        w_velocity. Allowed: (0, inf).
+w_energy               2.0                1             Reward weight of the energy above hover's, per unit of hover
+                                                        energy of the step. Allowed: [0, inf).
+init_position_m        0.02               m             Initial position offset, uniform in +-this along X and Z.
+                                                        Allowed: [0, 1000000000].
+init_velocity_mps      0.05               m/s           Initial velocity offset, uniform in +-this along X and Z.
+                                                        Allowed: [0, 1000000000].
+init_pitch             0.0349066 (2 deg)  rad           Initial pitch offset, uniform in +-this. Allowed: [0,
+                                                        0.7853981633974483].
+init_lateral           False              1             Whether the initial offsets also act along Y. The baselines
+                                                        do not control the lateral axis, so a lateral offset would
+                                                        drift uncorrected; off by default so that they are scored on
+                                                        what they control. Allowed: one of true, false.
+disturbance_force_N    0.0                N             Standard deviation of a steady force on the body, drawn per
+                                                        episode and axis. Allowed: [0, inf).
+gust_force_N           0.0                N             Standard deviation of a gust force, drawn per step and axis.
+                                                        Allowed: [0, inf).
+disturbance_torque_Nm  0.0                N*m           Standard deviation of a steady torque, drawn per episode and
+                                                        axis. Allowed: [0, inf).
+randomize              {}                 1 (relative)  The vehicle's parameters drawn anew at each reset, per sub-
+                                                        environment (domain randomisation, [`super::randomize`]):
+                                                        {name: spread}, each parameter uniform in (1 - spread, 1 +
+                                                        spread) times its value; relative, in [0, 1). None by
+                                                        default. Allowed: one of "rho", "wing_span", "s1", "s2",
+                                                        "r_cop_per_span", "z_cop_per_span", "j_psi", "b_psi",
+                                                        "k_rot_gain", "j_phi", "b_phi", "c_rot", "m_body", "j_roll",
+                                                        "j_pitch", "j_yaw", "b_omega", "b_v", "h0", "u0", "a2r6",
+                                                        "stroke_amplitude", "impedance_filter_hz".
+noise_position_m       0.0                m             Standard deviation of the white noise on the sensed
+                                                        position, per step and axis ([`super::sensing`]). Allowed:
+                                                        [0, inf).
+noise_velocity_mps     0.0                m/s           Standard deviation of the white noise on the sensed mean
+                                                        velocity, per step and axis. Allowed: [0, inf).
+noise_attitude         0 (0 deg)          rad           Standard deviation of the white noise on the sensed
+                                                        attitude: a rotation in body axes, per step and axis.
+                                                        Allowed: [0, 0.7853981633974483].
+noise_rates            0.0                rad/s         Standard deviation of the white noise on the sensed mean
+                                                        body rates, per step and axis. Allowed: [0, inf).
+bias_position_m        0.0                m             Standard deviation of the sensed position's bias, drawn per
+                                                        episode and axis. Allowed: [0, inf).
+bias_velocity_mps      0.0                m/s           Standard deviation of the sensed mean velocity's bias, drawn
+                                                        per episode and axis. Allowed: [0, inf).
+bias_attitude          0 (0 deg)          rad           Standard deviation of the sensed attitude's bias (a rotation
+                                                        in body axes), drawn per episode and axis. Allowed: [0,
+                                                        0.7853981633974483].
+bias_rates             0.0                rad/s         Standard deviation of the sensed mean body rates' bias,
+                                                        drawn per episode and axis. Allowed: [0, inf).
+obs_delay_steps        0                  steps         Steps by which the observation lags: each step returns the
+                                                        reading of this many steps before (a step is cycles_per_step
+                                                        stroke cycles, 40 ms by default). Allowed: whole numbers in
+                                                        [0, 1000].
+action_delay_steps     0                  steps         Steps by which the actuation lags: each step applies the
+                                                        command of this many steps before (hover's until the first
+                                                        arrives). Allowed: whole numbers in [0, 1000].
+preview_s              [0.2, 0.5, 1.0]    s             Look-ahead times of the reference preview. Allowed: [0,
+                                                        inf).
+max_error_m            2.0                m             A tracking error beyond this loses control. Allowed: (0,
+                                                        inf).
+residual               None               1             The baseline controller that the action corrects, or none
+                                                        (the action is the command). With a baseline (whose
+                                                        actuation must be this environment's), each normalised
+                                                        command is the baseline's own action on the step's
+                                                        observation, as `baseline_actions` gives it, plus
+                                                        `residual_fraction` times the agent's action, held to [-1,
+                                                        1]: the zero action flies the baseline. Allowed: one of
+                                                        "mim", "scfm".
+residual_fraction      0.25               1             How far a residual action moves each normalised command
+                                                        (whose range is [-1, 1]) at its +-1: the correction's bound,
+                                                        as a fraction of the half-range on either side of hover.
+                                                        Allowed: [0, 1].
+=====================  =================  ============  ============================================================
 """
 
 from __future__ import annotations

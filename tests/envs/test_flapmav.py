@@ -173,6 +173,11 @@ def test_disturbances_push_the_vehicle():
         (dict(residual="pid"), 'residual = "pid" is not one of "mim", "scfm"'),
         (dict(residual="scfm"), 'residual = "scfm" commands the "scfm" actuation, not actuation = "impedance"'),
         (dict(residual="mim", residual_fraction=2.0), "residual_fraction = 2.0 is outside the allowed range [0, 1]"),
+        (dict(randomize={"m_body": 1.5}), "randomize.m_body = 1.5 is outside the allowed range [0, 1)"),
+        (dict(randomize={"krot_min": 0.1}), 'randomize names "krot_min", which is not one of "rho"'),
+        (dict(randomize={"stroke_amplitude": 0.8}), "randomize.stroke_amplitude = 0.8 reaches stroke_amplitude = "),
+        (dict(obs_delay_steps=-1), "obs_delay_steps"),
+        (dict(noise_position_m=-0.1), "noise_position_m = -0.1 m is outside the allowed range"),
     ],
 )
 def test_bad_env_arguments_are_named(kwargs, needle):
@@ -410,3 +415,44 @@ def test_a_residual_env_at_the_zero_action_flies_its_baseline_and_corrects_it_ot
     assert not np.array_equal(o_res, o_plain)
     with pytest.raises(ValueError, match=r"action\[0\]\.1 = 1\.5 is outside the allowed range \[-1, 1\]"):
         residual.step(np.where(np.arange(zero.shape[1]) == 1, 1.5, 0.0).astype(np.float32) + zero)
+
+
+def test_randomised_vehicles_are_drawn_per_episode_and_vehicle_from_the_seed():
+    env = FlapMavVectorEnv("Hover", 6, randomize={"m_body": 0.2, "k_rot_gain": 0.1})
+    nominal = fm.Params()
+
+    def draws():
+        return [(env.model(i)["m_body"], env.model(i)["k_rot_gain"]) for i in range(6)]
+
+    env.reset(seed=list(range(6)))
+    first = draws()
+    assert len(set(first)) == 6
+    assert all(abs(m / nominal.m_body - 1) <= 0.2 and abs(g - 1) <= 0.1 for m, g in first)
+    assert all(env.model(i)["b_psi"] == nominal.b_psi for i in range(6)), "only the named parameters vary"
+    env.reset(seed=list(range(6)))
+    assert draws() == first, "seeded"
+    env.reset()
+    assert draws() != first, "a new draw at every reset"
+    plain = FlapMavVectorEnv("Hover", 2)
+    plain.reset(seed=[0, 1])
+    assert plain.model(1) == nominal.to_dict(), "none named: the environment's own model"
+    with pytest.raises(ValueError, match=r"i = 6 is outside the allowed range \[0, 5\]"):
+        env.model(6)
+
+
+def test_a_heavier_vehicle_sinks_under_mim_and_delays_change_what_it_flies():
+    def flown(**kw):
+        env = FlapMavVectorEnv("Hover", 4, **kw)
+        policy = BaselinePolicy("mim", env)
+        obs, _ = env.reset(seed=[0, 1, 2, 3])
+        z = []
+        for _ in range(10):
+            obs, _, _, _, _ = env.step(policy.predict(obs)[0])
+            z.append(obs[:, 2].mean())  # the height error
+        return obs, np.mean(z)
+
+    base_obs, base = flown()
+    _, heavy = flown(randomize={"m_body": [1.1, 1.1]})  # heavier than MIM is tuned for
+    assert heavy < base - 1e-3
+    late_obs, _ = flown(obs_delay_steps=2, action_delay_steps=1)
+    assert not np.array_equal(late_obs, base_obs)

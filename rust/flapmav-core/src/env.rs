@@ -14,6 +14,8 @@
 //!   share;
 //! - [`reward`]: the reward terms ([`REWARD_TERMS`]: each term's formula and settings, the
 //!   one text of the info's docs; [`StepInfo`], [`INFO_FIELDS`]), termination and truncation;
+//! - [`randomize`]: the vehicle's parameters drawn per episode and sub-environment;
+//! - [`sensing`]: sensor noise and bias, observation delay and actuation latency;
 //! - [`batch`]: the slots, their resets and the stepping, over the crate's one parallel
 //!   helper ([`crate::parallel`]).
 //!
@@ -36,7 +38,9 @@
 
 pub mod batch;
 pub mod config;
+pub mod randomize;
 pub mod reward;
+pub mod sensing;
 pub mod spaces;
 
 pub use batch::{BatchEnv, StepOut};

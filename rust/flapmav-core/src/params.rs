@@ -55,6 +55,11 @@ field_table! {
     j_psi: f64 = 1.564e-8, "kg*m^2", Range::Positive;
     /// Passive pitch damping b_psi (§1, §2.4).
     b_psi: f64 = 5e-6, "N*m*s", Range::NonNegative;
+    /// The spring's true stiffness over the commanded one (§2.4): the joint exerts
+    /// k_rot_gain * k_rot. 1 in the thesis; a model error for robustness studies (a spring
+    /// stiffer or softer than its actuator believes). Commands, the filters and the
+    /// observations keep the commanded k_rot.
+    k_rot_gain: f64 = 1.0, "1", Range::Positive;
     /// Moment of inertia J_phi of one wing about its stroke axis (§1, §4).
     j_phi: f64 = 4.894e-7, "kg*m^2", Range::NonNegative;
     /// Stroke damping b_phi (§1, §4).

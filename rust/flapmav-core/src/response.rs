@@ -256,7 +256,7 @@ fn integrate(
                         // §2.4 without the filter: the joint follows the command's own rates.
                         r.d.log10_krot = rate(&excitation.delta_k, t);
                         r.d.psi0 = rate(&excitation.psi0, t);
-                        let krot = w.krot();
+                        let krot = w.stiffness(p);
                         r.impedance_power = crate::energy::impedance_power(
                             p,
                             krot,

@@ -863,13 +863,33 @@ pub fn step_each_part(
     dists: &[Disturbance],
     fractions: &[f64],
 ) -> Result<(), Error> {
-    if cmds.len() != states.len() || dists.len() != states.len() || fractions.len() != states.len() {
+    step_each_model(&vec![p; states.len()], states, cmds, dists, fractions)
+}
+
+/// [`step_each_part`], each vehicle on its own model `models[i]` (an environment's
+/// randomised vehicles), still eight at a time on the lane path. The models must share
+/// their airflow (§3.4), which selects the kernel's variant.
+pub fn step_each_model(
+    models: &[&Params],
+    states: &mut [VehicleState],
+    cmds: &[CycleCommand],
+    dists: &[Disturbance],
+    fractions: &[f64],
+) -> Result<(), Error> {
+    let n = states.len();
+    if models.len() != n || cmds.len() != n || dists.len() != n || fractions.len() != n {
         return Err(Error::Invalid(format!(
-            "step_each needs one command, one disturbance and one fraction per vehicle: {} states, {} commands, {} disturbances, {} fractions",
-            states.len(),
+            "step_each needs one model, one command, one disturbance and one fraction per vehicle: {n} states, {} models, {} commands, {} disturbances, {} fractions",
+            models.len(),
             cmds.len(),
             dists.len(),
             fractions.len()
+        )));
+    }
+    if let Some(p) = models.iter().find(|p| p.airflow != models[0].airflow) {
+        return Err(Error::Invalid(format!(
+            "the vehicles of one step must share their airflow: {:?} and {:?}",
+            models[0].airflow, p.airflow
         )));
     }
     cmds.iter().try_for_each(CycleCommand::validate)?;
@@ -877,13 +897,16 @@ pub fn step_each_part(
         check_field("fraction", f, Range::Closed(f64::MIN_POSITIVE, 1.0), "1")?;
     }
     // Runs of up to eight neighbours step together; a short run, one vehicle at a time.
-    let chunks = cmds.chunks(lanes::LANES).zip(dists.chunks(lanes::LANES)).zip(fractions.chunks(lanes::LANES));
-    for (group, ((cmds, dists), fractions)) in states.chunks_mut(lanes::LANES).zip(chunks) {
+    let l = lanes::LANES;
+    let chunks = models.chunks(l).zip(cmds.chunks(l)).zip(dists.chunks(l)).zip(fractions.chunks(l));
+    for (group, (((models, cmds), dists), fractions)) in states.chunks_mut(l).zip(chunks) {
         if group.len() >= lanes::MIN_GROUP {
-            lanes::step_group::<{ lanes::LANES }>(p, group, cmds, dists, fractions);
+            lanes::step_group::<{ lanes::LANES }>(models, group, cmds, dists, fractions);
         } else {
             for j in 0..group.len() {
-                lanes::step_group::<1>(p, &mut group[j..=j], &cmds[j..=j], &dists[j..=j], &fractions[j..=j]);
+                let one = j..=j;
+                let (m, c, d, f) = (&models[one.clone()], &cmds[one.clone()], &dists[one.clone()], &fractions[one]);
+                lanes::step_group::<1>(m, &mut group[j..=j], c, d, f);
             }
         }
     }

@@ -70,6 +70,12 @@ impl WingState {
     pub fn krot(&self) -> f64 {
         (self.log10_krot * LN_10).exp()
     }
+
+    /// The stiffness the joint exerts (N*m/rad, §2.4): k_rot_gain times [`WingState::krot`],
+    /// the commanded one.
+    pub fn stiffness(&self, p: &Params) -> f64 {
+        p.k_rot_gain * self.krot()
+    }
 }
 
 /// The time derivative of a wing's state, with the powers it costs.
@@ -96,7 +102,7 @@ pub fn wing_rates(
     target: &FilterTarget,
     force: &PlaneForce,
 ) -> WingRates {
-    let krot = w.krot();
+    let krot = w.stiffness(p);
     let deflection = w.psi - w.psi0;
     // §2.4: J_psi psi_ddot = -b_psi psi_dot - k_rot (psi - psi0) - s z_CoP F_N.
     let ddpsi = (-p.b_psi * w.dpsi - krot * deflection - force.s * p.z_cop() * force.normal) / p.j_psi;

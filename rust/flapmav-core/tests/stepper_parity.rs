@@ -2,7 +2,9 @@
 //! within 1e-12 (shared or per-vehicle stroke timing, hover or relative airflow), and the
 //! same bits whatever the grouping, the batch slice or the thread count.
 
-use flapmav_core::vehicle::{step_batch, step_cycle_plain, step_each, step_each_part, step_part_of_cycle, Stepper};
+use flapmav_core::vehicle::{
+    step_batch, step_cycle_plain, step_each, step_each_model, step_each_part, step_part_of_cycle, Stepper,
+};
 use flapmav_core::{trim, Airflow, CycleCommand, Disturbance, Params, VehicleState};
 use nalgebra::Vector3;
 
@@ -176,4 +178,52 @@ fn parts_of_cycles_on_the_lane_path_equal_the_plain_stepper_and_do_not_depend_on
     }
     let err = step_each_part(&p, &mut fast, &cmds, &dists, &vec![1.5; states.len()]).unwrap_err().to_string();
     assert!(err.contains("fraction = 1.5"), "{err}");
+}
+
+#[test]
+fn vehicles_of_different_models_step_together_as_each_would_alone() {
+    // An environment's randomised vehicles: every lane its own mass, spring gain, damping,
+    // inertia and (for some) stroke amplitude, which takes the kernel off the shared timing.
+    let (p, k, states) = batch(11);
+    let (cmds, dists) = mixed(&p, k, states.len(), p.stroke_omega, 0.5);
+    let fractions: Vec<f64> = (0..states.len()).map(|i| [1.0, 0.37, 1.0, 0.8][i % 4]).collect();
+    for airflow in [Airflow::Hover, Airflow::Relative] {
+        let models: Vec<Params> = (0..states.len())
+            .map(|i| {
+                let f = i as f64;
+                Params {
+                    m_body: p.m_body * (0.85 + 0.03 * f),
+                    k_rot_gain: 0.9 + 0.02 * f,
+                    b_psi: p.b_psi * (0.6 + 0.1 * f),
+                    j_pitch: p.j_pitch * (1.1 - 0.02 * f),
+                    b_omega: p.b_omega * (0.9 + 0.02 * f),
+                    stroke_amplitude: p.stroke_amplitude * if i % 3 == 0 { 1.02 } else { 1.0 },
+                    airflow,
+                    ..p.clone()
+                }
+            })
+            .collect();
+        let refs: Vec<&Params> = models.iter().collect();
+        let mut fast = states.clone();
+        step_each_model(&refs, &mut fast, &cmds, &dists, &fractions).unwrap();
+        for i in 0..states.len() {
+            let mut plain = states[i].clone();
+            step_part_of_cycle(&models[i], &mut plain, &cmds[i], &dists[i], fractions[i]).unwrap();
+            assert_close(&plain, &fast[i], 1e-12);
+            let mut alone = states[i].clone();
+            let one = i..=i;
+            step_each_part(
+                &models[i],
+                std::slice::from_mut(&mut alone),
+                &cmds[one.clone()],
+                &dists[one.clone()],
+                &fractions[one],
+            )
+            .unwrap();
+            assert_eq!(alone, fast[i], "vehicle {i}, {airflow:?}");
+        }
+    }
+    let mixed_air = [&p, &Params { airflow: Airflow::Relative, ..p.clone() }];
+    let err = step_each_model(&mixed_air, &mut states[..2].to_vec(), &cmds[..2], &dists[..2], &[1.0; 2]).unwrap_err();
+    assert!(err.to_string().contains("must share their airflow"), "{err}");
 }

@@ -111,6 +111,12 @@ impl PyBatchEnv {
         self.inner.state(i).map(|s| serde_json::to_string(s).unwrap_or_default()).map_err(to_py)
     }
 
+    /// The model that sub-environment `i` flies in its episode (a draw of `randomize`, or the
+    /// batch's own), as JSON.
+    fn model_json(&self, i: usize) -> PyResult<String> {
+        self.inner.model(i).map(|p| serde_json::to_string(p).unwrap_or_default()).map_err(to_py)
+    }
+
     /// Resets every sub-environment (seeds: one int or None each) into `obs` (n x obs_dim).
     fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>, obs: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
         let mut obs = conv::readwrite("obs", obs)?;

@@ -17,10 +17,11 @@ use crate::parallel::{map_parts, Split};
 use crate::params::Params;
 use crate::stroke::Stroke;
 use crate::trim::trim;
-use crate::vehicle::{step_each_part, CycleCommand, CyclePart, Disturbance, VehicleState};
+use crate::vehicle::{step_each_model, CycleCommand, CyclePart, Disturbance, VehicleState};
 use crate::wing::ImpedanceCommand;
 
 use super::config::{Autoreset, EnvConfig};
+use super::sensing::Sensing;
 
 /// A thread steps whole multiples of this many environments: one lane group, so that groups
 /// stay whole and a batch of 16 already uses two threads (the pool's threads wait for work,
@@ -41,6 +42,12 @@ struct Slot {
     state: VehicleState,
     maneuver: Maneuver,
     rng: StdRng,
+    /// This episode's draw of the vehicle, or none: the batch's own model.
+    model: Option<Params>,
+    /// Its sensors' bias and its delayed observations and commands.
+    sensing: Sensing,
+    /// The observation last returned (which a residual's baseline reads).
+    seen: [f32; OBS_DIM],
     steady: Disturbance,
     steps: u64,
     sum_sq_error: f64,
@@ -60,6 +67,8 @@ pub struct BatchEnv {
     p_hover: f64,
     /// The periodic hover start of every episode, before its random offsets.
     start: VehicleState,
+    /// The zero action's command (hover), which a delayed actuation holds at first.
+    hover: CycleCommand,
     slots: Vec<Slot>,
 }
 
@@ -112,7 +121,7 @@ fn normal(rng: &mut StdRng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
 }
 
-fn normal3(rng: &mut StdRng, std: f64) -> Vector3<f64> {
+pub(super) fn normal3(rng: &mut StdRng, std: f64) -> Vector3<f64> {
     if std == 0.0 {
         return Vector3::zeros();
     }
@@ -133,6 +142,7 @@ impl BatchEnv {
         params.validate()?;
         flight.validate()?;
         cfg.validate()?;
+        cfg.randomize.check_ends(&params)?;
         // Checked before anything is allocated: a huge n would abort the process on the
         // allocation of its slots (and of the caller's buffers), not fail.
         if !(1..=MAX_ENVS).contains(&n) {
@@ -147,19 +157,23 @@ impl BatchEnv {
             WingCommand { impedance: ImpedanceCommand { krot: k_op, psi0: 0.0 }, stroke: Stroke::nominal(&params) };
         let p_hover = 2.0 * stroke_average(&params, &hover)?.stroke_power_W;
         let start = VehicleState::hovering(&params, k_op)?;
+        let hover = spaces::command_of(&params, &flight, cfg.actuation, k_op, &vec![0.0; cfg.actuation.dim()])?;
         // Until the first reset: the task's maneuver, or a path drawn from seed 0.
         let maneuver = cfg.task.spec().reference(&mut StdRng::seed_from_u64(0));
         let slot = Slot {
             state: start.clone(),
             maneuver,
             rng: StdRng::seed_from_u64(0),
+            model: None,
+            sensing: Sensing::default(),
+            seen: [0.0; OBS_DIM],
             steady: Disturbance::default(),
             steps: 0,
             sum_sq_error: 0.0,
             done: true,
         };
         let slots = (0..n).map(|_| Slot { rng: StdRng::from_entropy(), ..slot.clone() }).collect();
-        Ok(BatchEnv { params, flight, cfg, autoreset, k_op, p_hover, start, slots })
+        Ok(BatchEnv { params, flight, cfg, autoreset, k_op, p_hover, start, hover, slots })
     }
 
     /// Number of sub-environments.
@@ -212,6 +226,13 @@ impl BatchEnv {
         Ok(self.cfg.duration_s.unwrap_or(self.slots[i].maneuver.duration))
     }
 
+    /// The model that sub-environment `i` flies in its current episode: a draw of `randomize`,
+    /// or the batch's own.
+    pub fn model(&self, i: usize) -> Result<&Params, Error> {
+        self.check_index(i)?;
+        Ok(self.slots[i].model.as_ref().unwrap_or(&self.params))
+    }
+
     /// The vehicle state of sub-environment `i`.
     pub fn state(&self, i: usize) -> Result<&VehicleState, Error> {
         self.check_index(i)?;
@@ -225,13 +246,13 @@ impl BatchEnv {
         if obs.len() != OBS_DIM {
             return Err(Error::Invalid(format!("obs must hold {OBS_DIM} values, got {}", obs.len())));
         }
-        let (cfg, start) = (&self.cfg, &self.start);
         let slot = &mut self.slots[i];
         if let Some(seed) = seed {
             slot.rng = StdRng::seed_from_u64(seed);
         }
-        reset_slot(cfg, start, slot);
-        spaces::observe(cfg, self.k_op, &slot.state, &slot.maneuver, obs);
+        let (cfg, k_op) = (&self.cfg, self.k_op);
+        reset_slot(cfg, &self.params, &self.start, &self.hover, slot);
+        observe_slot(cfg, k_op, slot, obs);
         Ok(())
     }
 
@@ -321,6 +342,12 @@ impl BatchEnv {
             });
         }
         let mut slots = std::mem::take(&mut self.slots);
+        // A delayed actuation applies the command of action_delay_steps steps before.
+        for (slot, command) in slots.iter_mut().zip(&mut commands) {
+            if let Some(c) = command {
+                *c = slot.sensing.actuate(*c);
+            }
+        }
         let env = &*self;
         let results =
             map_parts(((&mut slots[..], &commands[..]), out), threads, ENVS_PER_THREAD, |((slots, commands), out)| {
@@ -336,10 +363,8 @@ impl BatchEnv {
     /// `residual_fraction` times `a`, each value held to [-1, 1].
     fn residual_command(&self, baseline: &dyn Controller, slot: &Slot, a: &[f32]) -> Result<CycleCommand, Error> {
         spaces::check_action(a)?;
-        let mut obs = [0f32; OBS_DIM];
-        spaces::observe(&self.cfg, self.k_op, &slot.state, &slot.maneuver, &mut obs);
         let mut total = vec![0f32; a.len()];
-        self.action_of(&baseline.command_from(&spaces::control_input(&obs)), &mut total)?;
+        self.action_of(&baseline.command_from(&spaces::control_input(&slot.seen)), &mut total)?;
         let fraction = self.cfg.residual_fraction as f32;
         for (t, &x) in total.iter_mut().zip(a) {
             *t = (*t + fraction * x).clamp(-1.0, 1.0);
@@ -385,7 +410,9 @@ impl BatchEnv {
             if active.is_empty() {
                 break;
             }
-            step_each_part(&self.params, &mut next, &cmds, &dists, &fractions)?;
+            let models: Vec<&Params> =
+                active.iter().map(|&j| slots[j].model.as_ref().unwrap_or(&self.params)).collect();
+            step_each_model(&models, &mut next, &cmds, &dists, &fractions)?;
             // Each vehicle moved takes its new state, and whether it lost control there.
             for (&j, next) in active.iter().zip(next.drain(..)) {
                 let slot = &mut slots[j];
@@ -404,8 +431,8 @@ impl BatchEnv {
             final_obs.fill(0.0);
             if commands[j].is_none() {
                 // NEXT_STEP: this step only resets the episode that ended on the last one.
-                reset_slot(cfg, &self.start, slot);
-                spaces::observe(cfg, self.k_op, &slot.state, &slot.maneuver, obs);
+                reset_slot(cfg, &self.params, &self.start, &self.hover, slot);
+                observe_slot(cfg, self.k_op, slot, obs);
                 (*reward, *terminated, *truncated) = (0.0, false, false);
                 *info = StepInfo { time_s: slot.state.time, ..StepInfo::default() };
                 continue;
@@ -418,7 +445,7 @@ impl BatchEnv {
             *reward = info.reward();
             *terminated = lost;
             *truncated = !lost && reward::truncated(cfg, &self.params, &slot.state, &slot.maneuver);
-            spaces::observe(cfg, self.k_op, &slot.state, &slot.maneuver, obs);
+            observe_slot(cfg, self.k_op, slot, obs);
             if *terminated || *truncated {
                 info.episode_energy_J = slot.state.energy.total();
                 info.episode_rms_error_m = (slot.sum_sq_error / slot.steps as f64).sqrt();
@@ -426,8 +453,8 @@ impl BatchEnv {
                     Autoreset::Disabled | Autoreset::NextStep => slot.done = true,
                     Autoreset::SameStep => {
                         final_obs.copy_from_slice(obs);
-                        reset_slot(cfg, &self.start, slot);
-                        spaces::observe(cfg, self.k_op, &slot.state, &slot.maneuver, obs);
+                        reset_slot(cfg, &self.params, &self.start, &self.hover, slot);
+                        observe_slot(cfg, self.k_op, slot, obs);
                     }
                 }
             }
@@ -436,9 +463,20 @@ impl BatchEnv {
     }
 }
 
+/// What sub-environment `slot` returns of its state: the observation of its sensors
+/// ([`super::sensing`]), which it also keeps as the one its agent last saw.
+fn observe_slot(cfg: &EnvConfig, k_op: f64, slot: &mut Slot, obs: &mut [f32]) {
+    let error = slot.sensing.error(cfg, &mut slot.rng);
+    spaces::observe(cfg, k_op, &slot.state, &slot.maneuver, error.as_ref(), obs);
+    slot.sensing.delay(cfg, obs);
+    slot.seen.copy_from_slice(obs);
+}
+
 /// A fresh episode: the periodic hover start with random offsets, a new path for a task that
-/// draws one per episode (RandomWaypoints), and new steady disturbances.
-fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
+/// draws one per episode (RandomWaypoints), new steady disturbances, then (drawn last, so that
+/// the draws before do not depend on them) a new model of the vehicle ([`super::randomize`]) and new
+/// sensor biases. `hover` is the command that a delayed actuation holds at first.
+fn reset_slot(cfg: &EnvConfig, nominal: &Params, start: &VehicleState, hover: &CycleCommand, slot: &mut Slot) {
     let rng = &mut slot.rng;
     let mut s = start.clone();
     let axes = if cfg.init_lateral { [1.0, 1.0, 1.0] } else { [1.0, 0.0, 1.0] };
@@ -455,6 +493,8 @@ fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
     }
     slot.steady =
         Disturbance { force: normal3(rng, cfg.disturbance_force_N), torque: normal3(rng, cfg.disturbance_torque_Nm) };
+    slot.model = cfg.randomize.draw(nominal, rng);
+    slot.sensing.reset(cfg, rng, hover);
     slot.state = s;
     slot.steps = 0;
     slot.sum_sq_error = 0.0;
@@ -464,6 +504,7 @@ fn reset_slot(cfg: &EnvConfig, start: &VehicleState, slot: &mut Slot) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::randomize::{Spread, Spreads};
 
     /// `steps` steps of a batch of `n` on `cfg` from seeds 0.., each action chosen by
     /// `act(env, obs)`: the observations and rewards of every step.
@@ -473,14 +514,28 @@ mod tests {
         steps: usize,
         act: impl Fn(&BatchEnv, &[f32]) -> Vec<f32>,
     ) -> (Vec<f32>, Vec<f64>) {
-        let mut env = BatchEnv::new(Params::default(), FlightConfig::default(), cfg, n, Autoreset::SameStep).unwrap();
+        let seeds: Vec<u64> = (0..n as u64).collect();
+        fly_on(Params::default(), cfg, &seeds, steps, 0, |env, obs, _| act(env, obs))
+    }
+
+    /// [`fly`] on the model `params`, from `seeds`, over `threads` threads; `act(env, obs, step)`.
+    fn fly_on(
+        params: Params,
+        cfg: EnvConfig,
+        seeds: &[u64],
+        steps: usize,
+        threads: usize,
+        act: impl Fn(&BatchEnv, &[f32], usize) -> Vec<f32>,
+    ) -> (Vec<f32>, Vec<f64>) {
+        let n = seeds.len();
+        let mut env = BatchEnv::new(params, FlightConfig::default(), cfg, n, Autoreset::SameStep).unwrap();
         let mut obs = vec![0f32; n * OBS_DIM];
-        env.reset(&(0..n as u64).map(Some).collect::<Vec<_>>(), &mut obs).unwrap();
+        env.reset(&seeds.iter().map(|&s| Some(s)).collect::<Vec<_>>(), &mut obs).unwrap();
         let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
         let (mut info, mut final_obs) = (vec![StepInfo::default(); n], vec![0f32; n * OBS_DIM]);
-        let (mut all_obs, mut all_rewards) = (Vec::new(), Vec::new());
-        for _ in 0..steps {
-            let actions = act(&env, &obs);
+        let (mut all_obs, mut all_rewards) = (obs.clone(), Vec::new());
+        for step in 0..steps {
+            let actions = act(&env, &obs, step);
             let out = StepOut {
                 obs: &mut obs,
                 reward: &mut reward,
@@ -489,7 +544,7 @@ mod tests {
                 info: &mut info,
                 final_obs: &mut final_obs,
             };
-            env.step(&actions, out, 0).unwrap();
+            env.step(&actions, out, threads).unwrap();
             all_obs.extend_from_slice(&obs);
             all_rewards.extend_from_slice(&reward);
         }
@@ -539,6 +594,149 @@ mod tests {
             let e = env.residual_command(env.baseline(name).unwrap().as_ref(), &env.slots[0], &vec![1.5; dim]);
             assert!(e.unwrap_err().to_string().starts_with("0 = 1.5"), "{name}");
         }
+    }
+
+    /// MIM's actions on the observations.
+    fn mim(env: &BatchEnv, obs: &[f32], _: usize) -> Vec<f32> {
+        let mut a = vec![0f32; obs.len() / OBS_DIM * env.action_dim()];
+        env.baseline_actions(env.baseline("mim").unwrap().as_ref(), obs, &mut a).unwrap();
+        a
+    }
+
+    /// A fixed open-loop sequence of impedance actions, the same for every vehicle.
+    fn wobble(env: &BatchEnv, obs: &[f32], step: usize) -> Vec<f32> {
+        let x = (0.3 * step as f32).sin() * 0.5;
+        let one: Vec<f32> = (0..env.action_dim()).map(|k| x * (1.0 - 0.3 * k as f32)).collect();
+        one.repeat(obs.len() / OBS_DIM)
+    }
+
+    fn randomized() -> EnvConfig {
+        let spreads = [("m_body", 0.2), ("k_rot_gain", 0.2), ("b_psi", 0.5), ("stroke_amplitude", 0.05)];
+        EnvConfig {
+            task: crate::task::Task::of("Square"),
+            randomize: Spreads(spreads.iter().map(|&(k, v)| (k.to_owned(), Spread::Relative(v))).collect()),
+            ..EnvConfig::default()
+        }
+    }
+
+    #[test]
+    fn randomised_vehicles_are_drawn_per_vehicle_seeded_and_thread_invariant() {
+        let seeds: Vec<u64> = (0..19).map(|i| 100 + 7 * i).collect();
+        let one = fly_on(Params::default(), randomized(), &seeds, 30, 1, mim);
+        assert_eq!(fly_on(Params::default(), randomized(), &seeds, 30, 2, mim), one, "any thread count");
+        // A vehicle alone flies as it does among others (its model is its own seed's draw).
+        let alone = fly_on(Params::default(), randomized(), &seeds[5..6], 30, 1, mim);
+        let row = |(o, r): &(Vec<f32>, Vec<f64>), i: usize, n: usize| {
+            (
+                o.chunks(OBS_DIM).skip(i).step_by(n).flatten().copied().collect::<Vec<_>>(),
+                r.iter().skip(i).step_by(n).copied().collect::<Vec<_>>(),
+            )
+        };
+        assert_eq!(row(&one, 5, seeds.len()), row(&alone, 0, 1));
+        // The draws differ from vehicle to vehicle and stay within their spreads.
+        let mut env =
+            BatchEnv::new(Params::default(), FlightConfig::default(), randomized(), 19, Autoreset::SameStep).unwrap();
+        env.reset(&seeds.iter().map(|&s| Some(s)).collect::<Vec<_>>(), &mut vec![0f32; 19 * OBS_DIM]).unwrap();
+        let nominal = Params::default();
+        let masses: Vec<f64> = (0..19).map(|i| env.model(i).unwrap().m_body / nominal.m_body).collect();
+        assert!(masses.iter().all(|m| (0.8..=1.2).contains(m)), "{masses:?}");
+        assert!(masses.windows(2).all(|w| w[0] != w[1]), "{masses:?}");
+    }
+
+    #[test]
+    fn with_every_spread_zero_and_the_sensors_exact_the_environment_is_nominal_bit_for_bit() {
+        let zero = EnvConfig {
+            randomize: Spreads(
+                [("m_body", 0.0), ("k_rot_gain", 0.0)]
+                    .iter()
+                    .map(|&(k, v)| (k.to_owned(), Spread::Relative(v)))
+                    .collect(),
+            ),
+            ..EnvConfig::default()
+        };
+        let cfg = EnvConfig { task: crate::task::Task::of("Square"), gust_force_N: 1e-4, ..EnvConfig::default() };
+        let seeds: Vec<u64> = (0..9).collect();
+        let nominal = fly_on(Params::default(), cfg.clone(), &seeds, 30, 0, mim);
+        assert_eq!(
+            fly_on(Params::default(), EnvConfig { task: cfg.task, gust_force_N: 1e-4, ..zero }, &seeds, 30, 0, mim),
+            nominal
+        );
+    }
+
+    #[test]
+    fn a_delayed_observation_is_the_one_of_k_steps_before() {
+        let cfg = EnvConfig { task: crate::task::Task::of("Square"), ..EnvConfig::default() };
+        let seeds = [11u64, 12, 13];
+        let (plain, _) = fly_on(Params::default(), cfg.clone(), &seeds, 20, 0, wobble);
+        let (late, _) = fly_on(Params::default(), EnvConfig { obs_delay_steps: 2, ..cfg }, &seeds, 20, 0, wobble);
+        let row = 3 * OBS_DIM; // the batch's observations of one step
+        for t in 0..=20 {
+            let seen = &late[t * row..(t + 1) * row];
+            let then = t.saturating_sub(2);
+            assert_eq!(seen, &plain[then * row..(then + 1) * row], "step {t}");
+        }
+    }
+
+    #[test]
+    fn a_delayed_actuation_applies_the_command_of_k_steps_before() {
+        let cfg = EnvConfig { task: crate::task::Task::of("Square"), ..EnvConfig::default() };
+        let seeds = [21u64, 22, 23];
+        let late = fly_on(Params::default(), EnvConfig { action_delay_steps: 1, ..cfg.clone() }, &seeds, 20, 0, wobble);
+        // The same flight: hover's (the zero action) first, then each action a step late.
+        let shifted = fly_on(Params::default(), cfg, &seeds, 20, 0, |env, obs, step| {
+            if step == 0 {
+                vec![0.0; obs.len() / OBS_DIM * env.action_dim()]
+            } else {
+                wobble(env, obs, step - 1)
+            }
+        });
+        assert_eq!(late, shifted);
+    }
+
+    #[test]
+    fn sensor_noise_changes_what_the_agent_sees_and_not_what_the_vehicle_does() {
+        let cfg = EnvConfig { task: crate::task::Task::of("Square"), ..EnvConfig::default() };
+        let seeds: Vec<u64> = (0..8).collect();
+        let (clean, r_clean) = fly_on(Params::default(), cfg.clone(), &seeds, 40, 0, wobble);
+        let noisy = EnvConfig { noise_position_m: 0.01, bias_attitude: 0.02, noise_rates: 0.1, ..cfg };
+        let (seen, r_seen) = fly_on(Params::default(), noisy, &seeds, 40, 0, wobble);
+        assert_eq!(r_seen, r_clean, "the rewards read the true state");
+        let p = spaces::obs::POSITION_ERROR.indices();
+        let diffs: Vec<f64> = seen
+            .chunks(OBS_DIM)
+            .zip(clean.chunks(OBS_DIM))
+            .flat_map(|(a, b)| (p.clone()).map(move |k| f64::from(a[k] - b[k])))
+            .collect();
+        let std = (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len() as f64).sqrt();
+        assert!((std / 0.01 - 1.0).abs() < 0.1, "position noise std {std}");
+        let (b, v) = (spaces::obs::BIAS.start, spaces::obs::REF_VELOCITY.indices());
+        for (a, c) in seen.chunks(OBS_DIM).zip(clean.chunks(OBS_DIM)) {
+            assert_eq!((a[b], &a[v.clone()]), (c[b], &c[v.clone()]), "the controller's own numbers are read exactly");
+        }
+    }
+
+    #[test]
+    fn bad_randomisation_is_named() {
+        let cfg = |pairs: &[(&str, f64)]| EnvConfig {
+            randomize: Spreads(pairs.iter().map(|&(k, v)| (k.to_owned(), Spread::Relative(v))).collect()),
+            ..EnvConfig::default()
+        };
+        let new = |c: EnvConfig| {
+            BatchEnv::new(Params::default(), FlightConfig::default(), c, 1, Autoreset::Disabled)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(
+            new(cfg(&[("m_body", -0.1)])).starts_with("randomize.m_body = -0.1 is outside the allowed range [0, 1)")
+        );
+        assert!(new(cfg(&[("krot_min", 0.1)])).starts_with("randomize names \"krot_min\", which is not one of"));
+        assert!(new(cfg(&[("stroke_amplitude", 0.8)]))
+            .starts_with("randomize.stroke_amplitude = 0.8 reaches stroke_amplitude = "));
+        let e = EnvConfig::default()
+            .with_overrides([("randomize".to_owned(), crate::Setting::Json(serde_json::json!({"m_body": "x"})))]);
+        assert!(e.unwrap_err().to_string().starts_with("randomize"), "a bad value names the setting");
+        let e = EnvConfig { obs_delay_steps: 5000, ..EnvConfig::default() }.validate().unwrap_err().to_string();
+        assert!(e.starts_with("obs_delay_steps = 5000"), "{e}");
     }
 
     #[test]

@@ -9,6 +9,8 @@ pub use crate::control::Actuation;
 use crate::control::{ControllerSpec, CONTROLLER_NAMES};
 use crate::error::{Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
+
+use super::randomize::{Spreads, RANDOMIZABLE};
 pub use crate::task::Task;
 
 /// The version of every environment, the `-v<N>` of its id. It goes up whenever an
@@ -114,6 +116,34 @@ field_table! {
     gust_force_N: f64 = 0.0, "N", Range::NonNegative;
     /// Standard deviation of a steady torque, drawn per episode and axis.
     disturbance_torque_Nm: f64 = 0.0, "N*m", Range::NonNegative;
+    /// The vehicle's parameters drawn anew at each reset, per sub-environment (domain
+    /// randomisation, [`super::randomize`]): {name: spread}, each parameter uniform in
+    /// (1 - spread, 1 + spread) times its value (a spread in [0, 1)), or {name: [lo, hi]},
+    /// uniform in (lo, hi) times its value (equal ends: a fixed model error). None by default.
+    randomize: Spreads = Spreads::default(), "1 (relative)", Range::Names(&RANDOMIZABLE);
+    /// Standard deviation of the white noise on the sensed position, per step and axis
+    /// ([`super::sensing`]).
+    noise_position_m: f64 = 0.0, "m", Range::NonNegative;
+    /// Standard deviation of the white noise on the sensed mean velocity, per step and axis.
+    noise_velocity_mps: f64 = 0.0, "m/s", Range::NonNegative;
+    /// Standard deviation of the white noise on the sensed attitude: a rotation in body axes, per step and axis.
+    noise_attitude: f64 = 0.0, "rad", Range::Closed(0.0, PI / 4.0);
+    /// Standard deviation of the white noise on the sensed mean body rates, per step and axis.
+    noise_rates: f64 = 0.0, "rad/s", Range::NonNegative;
+    /// Standard deviation of the sensed position's bias, drawn per episode and axis.
+    bias_position_m: f64 = 0.0, "m", Range::NonNegative;
+    /// Standard deviation of the sensed mean velocity's bias, drawn per episode and axis.
+    bias_velocity_mps: f64 = 0.0, "m/s", Range::NonNegative;
+    /// Standard deviation of the sensed attitude's bias (a rotation in body axes), drawn per episode and axis.
+    bias_attitude: f64 = 0.0, "rad", Range::Closed(0.0, PI / 4.0);
+    /// Standard deviation of the sensed mean body rates' bias, drawn per episode and axis.
+    bias_rates: f64 = 0.0, "rad/s", Range::NonNegative;
+    /// Steps by which the observation lags: each step returns the reading of this many steps
+    /// before (a step is cycles_per_step stroke cycles, 40 ms by default).
+    obs_delay_steps: u32 = 0, "steps", Range::Whole(0, 1000);
+    /// Steps by which the actuation lags: each step applies the command of this many steps
+    /// before (hover's until the first arrives).
+    action_delay_steps: u32 = 0, "steps", Range::Whole(0, 1000);
     /// Look-ahead times of the reference preview.
     preview_s: [f64; 3] = [0.2, 0.5, 1.0], "s", Range::NonNegative;
     /// A tracking error beyond this loses control.

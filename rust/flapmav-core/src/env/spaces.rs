@@ -16,6 +16,7 @@ use crate::vehicle::{CycleCommand, VehicleState, LEFT, RIGHT};
 use crate::wing::ImpedanceCommand;
 
 use super::config::{Actuation, EnvConfig};
+use super::sensing::SensorError;
 
 /// The observation's spans (all f32; world axes unless said).
 pub mod obs {
@@ -105,9 +106,30 @@ pub const OBS_FIELDS: [Span; 10] = [
 /// Length of an observation.
 pub const OBS_DIM: usize = obs::PREVIEW.end();
 
-/// Writes the observation of a vehicle in `state` flying `maneuver` into `out` (OBS_DIM values).
-pub(crate) fn observe(cfg: &EnvConfig, k_op: f64, state: &VehicleState, maneuver: &Maneuver, out: &mut [f32]) {
-    let s = state;
+/// Writes the observation of a vehicle in `state` flying `maneuver` into `out` (OBS_DIM values),
+/// its sensed quantities read with `error` if any ([`super::sensing`]).
+pub(crate) fn observe(
+    cfg: &EnvConfig,
+    k_op: f64,
+    state: &VehicleState,
+    maneuver: &Maneuver,
+    error: Option<&SensorError>,
+    out: &mut [f32],
+) {
+    let sensed;
+    let s = match error {
+        None => state,
+        Some(e) => {
+            sensed = VehicleState {
+                position: state.position + e.position,
+                mean_velocity: state.mean_velocity + e.velocity,
+                attitude: e.turn(&state.attitude),
+                mean_rates: state.mean_rates + e.rates,
+                ..state.clone()
+            };
+            &sensed
+        }
+    };
     let r = maneuver.reference(s.time);
     let rot = s.attitude.to_rotation_matrix();
     let m = rot.matrix();
@@ -376,7 +398,7 @@ mod tests {
         s.position = Vector3::new(1e300, -1e60, 0.5);
         let m = Maneuver::builtin("hover").unwrap();
         let mut out = [0f32; OBS_DIM];
-        observe(&EnvConfig::default(), k_op, &s, &m, &mut out);
+        observe(&EnvConfig::default(), k_op, &s, &m, None, &mut out);
         assert_eq!(out[obs::POSITION_ERROR.indices()], [f32::MAX, -f32::MAX, 0.5]);
         assert!(out.iter().all(|x| x.is_finite()));
     }

@@ -42,16 +42,17 @@ pub const MIN_GROUP: usize = 3;
 /// code below (a fused multiply-add counts two; abs, round, floor, comparisons and
 /// selections count none):
 ///
-/// - one evaluation of the derivative, 515: attitude (quaternion norm and rotation matrix)
-///   52, stroke and bias filter 7, sin_cos(phi) 42, two sin_cos(psi) 84, two exp 66 (k_rot),
+/// - one evaluation of the derivative, 517: attitude (quaternion norm and rotation matrix)
+///   52, stroke and bias filter 7, sin_cos(phi) 42, two sin_cos(psi) 84, two exp 66 and
+///   two products by k_rot_gain 2 (k_rot),
 ///   the two wings' forces, pitch, filters, torques and powers 2 x 75, the sums 8, the body
 ///   (drag, gravity, disturbance, Euler, kinematics) 106;
 /// - four evaluations, the ETDRK4 combinations of the 24 state components (20 each) and the
-///   quaternion normalisation (12): 4 x 515 + 480 + 12 = 2552.
+///   quaternion normalisation (12): 4 x 517 + 480 + 12 = 2560.
 ///
 /// The stroke kinematics (two sine-cosine pairs and some 16 operations per substep) are
 /// shared by the lanes of a group and not counted.
-pub const FLOP_PER_SUBSTEP: u32 = 2552;
+pub const FLOP_PER_SUBSTEP: u32 = 2560;
 /// Sine-cosine pairs per vehicle and substep: three per evaluation (phi and both psi).
 pub const SIN_COS_PER_SUBSTEP: u32 = 12;
 /// Exponentials per vehicle and substep: two per evaluation (both wings' k_rot).
@@ -146,53 +147,69 @@ fn exp<const FMA: bool>(x: f64) -> f64 {
     horner::<FMA, 14>(r, &INV_FACT) * f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
-/// The constants of the evaluations, shared by all lanes: the parameters that the
-/// equations use, with the divisions turned into products once.
-struct Ctx {
-    omega_c: f64,
+/// The constants of the evaluations, lane by lane: each vehicle's parameters that the
+/// equations use, with the divisions turned into products once. The lanes of a group may
+/// fly different vehicles (an environment's randomised models); mostly they fly one.
+struct Ctx<const L: usize> {
+    omega_c: [f64; L],
     /// rho S1 R^4 (kg*m): F_N,t = this C_N phi_dot^2.
-    q_t: f64,
+    q_t: [f64; L],
     /// c_rot rho S2 R^4 (kg*m): F_N,rot = this alpha_dot |phi_dot|.
-    q_rot: f64,
-    r_cop: f64,
-    inv_r_cop: f64,
-    z_cop: f64,
-    u0: f64,
-    h0: f64,
-    b_psi: f64,
-    inv_j_psi: f64,
-    j_phi: f64,
-    b_phi: f64,
-    inv_8_a2r6: f64,
-    mg: f64,
-    b_v: f64,
-    inv_m: f64,
-    j: [f64; 3],
-    inv_j: [f64; 3],
+    q_rot: [f64; L],
+    r_cop: [f64; L],
+    inv_r_cop: [f64; L],
+    z_cop: [f64; L],
+    u0: [f64; L],
+    h0: [f64; L],
+    b_psi: [f64; L],
+    inv_j_psi: [f64; L],
+    j_phi: [f64; L],
+    b_phi: [f64; L],
+    inv_8_a2r6: [f64; L],
+    mg: [f64; L],
+    b_v: [f64; L],
+    inv_m: [f64; L],
+    j: [[f64; 3]; L],
+    inv_j: [[f64; 3]; L],
+    /// The spring's true stiffness over the commanded (filtered) one, k_rot_gain (§2.4).
+    k_gain: [f64; L],
 }
 
-impl Ctx {
-    fn new(p: &Params) -> Self {
-        let r4 = p.wing_span * p.wing_span * p.wing_span * p.wing_span;
+/// R_w^4 (m^4).
+fn span4(p: &Params) -> f64 {
+    p.wing_span * p.wing_span * p.wing_span * p.wing_span
+}
+
+impl<const L: usize> Ctx<L> {
+    /// Lane `l` flies `models[lane(l)]`.
+    fn new(models: &[&Params], lane: impl Fn(usize) -> usize) -> Self {
+        let each = |f: &dyn Fn(&Params) -> f64| std::array::from_fn(|l| f(models[lane(l)]));
         Ctx {
-            omega_c: 2.0 * PI * p.impedance_filter_hz,
-            q_t: p.rho * p.s1 * r4,
-            q_rot: p.c_rot * p.rho * p.s2 * r4,
-            r_cop: p.r_cop(),
-            inv_r_cop: 1.0 / p.r_cop(),
-            z_cop: p.z_cop(),
-            u0: p.u0,
-            h0: p.h0,
-            b_psi: p.b_psi,
-            inv_j_psi: 1.0 / p.j_psi,
-            j_phi: p.j_phi,
-            b_phi: p.b_phi,
-            inv_8_a2r6: 1.0 / (8.0 * p.a2r6),
-            mg: p.m_body * p.g,
-            b_v: p.b_v,
-            inv_m: 1.0 / p.m_body,
-            j: [p.j_roll, p.j_pitch, p.j_yaw],
-            inv_j: [1.0 / p.j_roll, 1.0 / p.j_pitch, 1.0 / p.j_yaw],
+            omega_c: each(&|p| 2.0 * PI * p.impedance_filter_hz),
+            q_t: each(&|p| p.rho * p.s1 * span4(p)),
+            q_rot: each(&|p| p.c_rot * p.rho * p.s2 * span4(p)),
+            r_cop: each(&|p| p.r_cop()),
+            inv_r_cop: each(&|p| 1.0 / p.r_cop()),
+            z_cop: each(&|p| p.z_cop()),
+            u0: each(&|p| p.u0),
+            h0: each(&|p| p.h0),
+            b_psi: each(&|p| p.b_psi),
+            inv_j_psi: each(&|p| 1.0 / p.j_psi),
+            j_phi: each(&|p| p.j_phi),
+            b_phi: each(&|p| p.b_phi),
+            inv_8_a2r6: each(&|p| 1.0 / (8.0 * p.a2r6)),
+            mg: each(&|p| p.m_body * p.g),
+            b_v: each(&|p| p.b_v),
+            inv_m: each(&|p| 1.0 / p.m_body),
+            j: std::array::from_fn(|l| {
+                let p = models[lane(l)];
+                [p.j_roll, p.j_pitch, p.j_yaw]
+            }),
+            inv_j: std::array::from_fn(|l| {
+                let p = models[lane(l)];
+                [1.0 / p.j_roll, 1.0 / p.j_pitch, 1.0 / p.j_yaw]
+            }),
+            k_gain: each(&|p| p.k_rot_gain),
         }
     }
 }
@@ -253,7 +270,7 @@ struct Kinematics<const L: usize> {
 /// relative airflow of §3.4 instead of hover airflow.
 #[inline(always)]
 fn rates<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
-    c: &Ctx,
+    c: &Ctx<L>,
     u: &Inputs<L>,
     kin: &Kinematics<L>,
     sign: &[[f64; L]; 2],
@@ -270,7 +287,7 @@ fn rates<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHASES: bool, const RELATIVE: bool>(
-    c: &Ctx,
+    c: &Ctx<L>,
     u: &Inputs<L>,
     kin: &Kinematics<L>,
     sign: &[[f64; L]; 2],
@@ -296,13 +313,13 @@ fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHA
     let (ox, oy, oz) = (y[OMEGA][l], y[OMEGA + 1][l], y[OMEGA + 2][l]);
     let body = Body { v: [vx, vy, vz], omega: [ox, oy, oz] };
     // The stroke-bias filter (§2.1, §6), shared by both wings.
-    let dbias = c.omega_c * (u.bias[l] - y[BIAS][l]);
-    let ddbias = -c.omega_c * dbias;
+    let dbias = c.omega_c[l] * (u.bias[l] - y[BIAS][l]);
+    let ddbias = -c.omega_c[l] * dbias;
     // The stroke: the first lane's when all share it, so that it stays in registers.
     let (k, m) = (kin, if SHARED { 0 } else { l });
     let geometry = |side: usize, (sin_phi, cos_phi): (f64, f64)| {
         let dphi = dbias + k.dphi[side][m];
-        WingGeometry { sin_phi, cos_phi, dphi, ddphi: ddbias + k.ddphi[side][m], q: c.q_t * dphi * dphi }
+        WingGeometry { sin_phi, cos_phi, dphi, ddphi: ddbias + k.ddphi[side][m], q: c.q_t[l] * dphi * dphi }
     };
     let phi_r = sin_cos::<FMA>(y[BIAS][l] + k.phi[RIGHT][m]);
     // Under equal splits both wings are at the same stroke angle: one sine and cosine.
@@ -311,7 +328,8 @@ fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHA
     // Both wings, written out (no inner loop, so that the loop over lanes vectorises); their
     // transcendentals side by side, so that even one vehicle's pair shares vector instructions.
     let trig = WING.map(|i| sin_cos::<FMA>(y[i][l]));
-    let krot = WING.map(|i| exp::<FMA>(y[i + 2][l] * LN_10));
+    // §2.4: the spring's stiffness, k_rot_gain times the filtered command.
+    let krot = WING.map(|i| c.k_gain[l] * exp::<FMA>(y[i + 2][l] * LN_10));
     let r = wing_lane::<L, FMA, RELATIVE>(c, u, &geo[RIGHT], &body, sign[RIGHT][m], y, dy, l, RIGHT, trig[0], krot[0]);
     let lw = wing_lane::<L, FMA, RELATIVE>(c, u, &geo[LEFT], &body, sign[LEFT][m], y, dy, l, LEFT, trig[1], krot[1]);
     let (fx, fy, fz) = (r.f[0] + lw.f[0], r.f[1] + lw.f[1], r.f[2] + lw.f[2]);
@@ -325,12 +343,12 @@ fn rates_lane<const L: usize, const FMA: bool, const SHARED: bool, const TWO_PHA
     let ex_b = fma(r00, ex, fma(r10, ey, r20 * ez));
     let ey_b = fma(r01, ex, fma(r11, ey, r21 * ez));
     let ez_b = fma(r02, ex, fma(r12, ey, r22 * ez));
-    let drag = c.b_v * fma(vx, vx, fma(vy, vy, vz * vz)).sqrt();
-    let force = |f: f64, r: f64, v: f64, e: f64| fma(-c.mg, r, fma(-drag, v, f + e));
-    dy[VEL][l] = fma(force(fx, r20, vx, ex_b), c.inv_m, -fma(oy, vz, -(oz * vy)));
-    dy[VEL + 1][l] = fma(force(fy, r21, vy, ey_b), c.inv_m, -fma(oz, vx, -(ox * vz)));
-    dy[VEL + 2][l] = fma(force(fz, r22, vz, ez_b), c.inv_m, -fma(ox, vy, -(oy * vx)));
-    let ([jx, jy, jz], [ix, iy, iz]) = (c.j, c.inv_j);
+    let drag = c.b_v[l] * fma(vx, vx, fma(vy, vy, vz * vz)).sqrt();
+    let force = |f: f64, r: f64, v: f64, e: f64| fma(-c.mg[l], r, fma(-drag, v, f + e));
+    dy[VEL][l] = fma(force(fx, r20, vx, ex_b), c.inv_m[l], -fma(oy, vz, -(oz * vy)));
+    dy[VEL + 1][l] = fma(force(fy, r21, vy, ey_b), c.inv_m[l], -fma(oz, vx, -(ox * vz)));
+    dy[VEL + 2][l] = fma(force(fz, r22, vz, ez_b), c.inv_m[l], -fma(ox, vy, -(oy * vx)));
+    let ([jx, jy, jz], [ix, iy, iz]) = (c.j[l], c.inv_j[l]);
     // J Omega_dot = torque - Omega x (J Omega).
     dy[OMEGA][l] = (tx + u.torque[0][l] - (jz - jy) * (oy * oz)) * ix;
     dy[OMEGA + 1][l] = (ty + u.torque[1][l] - (jx - jz) * (oz * ox)) * iy;
@@ -377,7 +395,7 @@ struct WingOut {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn wing_lane<const L: usize, const FMA: bool, const RELATIVE: bool>(
-    c: &Ctx,
+    c: &Ctx<L>,
     u: &Inputs<L>,
     g: &WingGeometry,
     body: &Body,
@@ -395,29 +413,29 @@ fn wing_lane<const L: usize, const FMA: bool, const RELATIVE: bool>(
     let fma = madd::<FMA>;
     // §3.2: centre of pressure in this wing's own (right-wing) axes.
     let (sin_phi, cos_phi) = (g.sin_phi, g.cos_phi);
-    let z_sin_psi = c.z_cop * sin_psi;
-    let cx = fma(c.r_cop, sin_phi, fma(z_sin_psi, cos_phi, c.u0));
-    let cy = fma(-c.r_cop, cos_phi, z_sin_psi * sin_phi);
-    let cz = fma(-c.z_cop, cos_psi, c.h0 + c.z_cop);
+    let z_sin_psi = c.z_cop[l] * sin_psi;
+    let cx = fma(c.r_cop[l], sin_phi, fma(z_sin_psi, cos_phi, c.u0[l]));
+    let cy = fma(-c.r_cop[l], cos_phi, z_sin_psi * sin_phi);
+    let cz = fma(-c.z_cop[l], cos_psi, c.h0[l] + c.z_cop[l]);
     // The force in the wing's stroke plane: along e_t, along z, and the normal force.
     let (s, along_t, lift, normal) = if RELATIVE {
-        relative_force::<FMA>(c, g, body, mirror, [cx, cy, cz], s_stroke, sin_psi, cos_psi, dpsi)
+        relative_force::<L, FMA>(c, l, g, body, mirror, [cx, cy, cz], s_stroke, sin_psi, cos_psi, dpsi)
     } else {
         // §2.2-2.3, hover airflow: sin(alpha) = cos(psi), cos(alpha) = -s sin(psi);
         // F_N = rho S1 R^4 C_N phi_dot^2 + c_rot rho S2 R^4 alpha_dot |phi_dot|, alpha_dot = s psi_dot.
         let s = s_stroke;
         let (sin_a, cos_a) = (cos_psi, -s * sin_psi);
-        let normal = fma(g.q * 3.4, sin_a, c.q_rot * s * g.dphi.abs() * dpsi);
+        let normal = fma(g.q * 3.4, sin_a, c.q_rot[l] * s * g.dphi.abs() * dpsi);
         let tangential = tangential::<FMA>(g.q, cos_a);
         (s, -s * fma(normal, sin_a, tangential * cos_a), fma(normal, cos_a, -(tangential * sin_a)), normal)
     };
     // §2.4 and the 10 Hz filters.
     let defl = psi - psi0;
-    let dlogk = c.omega_c * (u.log10_krot[side][l] - logk);
-    let dpsi0 = c.omega_c * (u.psi0[side][l] - psi0);
+    let dlogk = c.omega_c[l] * (u.log10_krot[side][l] - logk);
+    let dpsi0 = c.omega_c[l] * (u.psi0[side][l] - psi0);
     let dk = krot * LN_10 * dlogk;
     dy[i][l] = dpsi;
-    dy[i + 1][l] = fma(-c.b_psi, dpsi, fma(-krot, defl, -(s * c.z_cop * normal))) * c.inv_j_psi;
+    dy[i + 1][l] = fma(-c.b_psi[l], dpsi, fma(-krot, defl, -(s * c.z_cop[l] * normal))) * c.inv_j_psi[l];
     dy[i + 2][l] = dlogk;
     dy[i + 3][l] = dpsi0;
     // §3.2: force and centre of pressure in body axes, the left wing's mirrored in y.
@@ -427,8 +445,8 @@ fn wing_lane<const L: usize, const FMA: bool, const RELATIVE: bool>(
         f: [wx, wy, wz],
         t: [fma(cy, wz, -(cz * wy)), fma(cz, wx, -(cx * wz)), fma(cx, wy, -(cy * wx))],
         // §4.
-        p_stroke: fma(-c.r_cop, along_t, fma(c.j_phi, g.ddphi, c.b_phi * g.dphi)) * g.dphi,
-        p_imp: fma(krot * krot * dk, c.inv_8_a2r6, fma(0.5 * dk * defl, defl, -(krot * defl * dpsi0))).abs(),
+        p_stroke: fma(-c.r_cop[l], along_t, fma(c.j_phi[l], g.ddphi, c.b_phi[l] * g.dphi)) * g.dphi,
+        p_imp: fma(krot * krot * dk, c.inv_8_a2r6[l], fma(0.5 * dk * defl, defl, -(krot * defl * dpsi0))).abs(),
     }
 }
 
@@ -451,8 +469,9 @@ fn tangential<const FMA: bool>(q: f64, cos_a: f64) -> f64 {
 /// Returns s, the force along e_t and along z, and the normal force.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn relative_force<const FMA: bool>(
-    c: &Ctx,
+fn relative_force<const L: usize, const FMA: bool>(
+    c: &Ctx<L>,
+    l: usize,
     g: &WingGeometry,
     body: &Body,
     mirror: f64,
@@ -469,7 +488,7 @@ fn relative_force<const FMA: bool>(
     let ux = vx + fma(oy, cz, -(oz * cy));
     let uy = vy + fma(oz, cx, -(ox * cz));
     let u_z = vz + fma(ox, cy, -(oy * cx));
-    let u_t = fma(ux, g.cos_phi, uy * g.sin_phi) + g.dphi * c.r_cop;
+    let u_t = fma(ux, g.cos_phi, uy * g.sin_phi) + g.dphi * c.r_cop[l];
     let speed = fma(u_t, u_t, u_z * u_z).sqrt();
     let s = if u_t == 0.0 { s_stroke } else { u_t.signum() };
     // At rest the wing feels no force; a unit speed keeps the arithmetic finite meanwhile.
@@ -478,9 +497,9 @@ fn relative_force<const FMA: bool>(
     let (d_t, d_z) = (u_t * inv_speed, u_z * inv_speed);
     let cos_a = fma(-d_t, sin_psi, d_z * cos_psi).clamp(-1.0, 1.0);
     let sin_a = fma(-cos_a, cos_a, 1.0).sqrt();
-    let rate = speed * c.inv_r_cop;
-    let q = c.q_t * rate * rate;
-    let normal = fma(q * 3.4, sin_a, c.q_rot * (s * dpsi * rate));
+    let rate = speed * c.inv_r_cop[l];
+    let q = c.q_t[l] * rate * rate;
+    let normal = fma(q * 3.4, sin_a, c.q_rot[l] * (s * dpsi * rate));
     let tangential = tangential::<FMA>(q, cos_a);
     let lift = fma(normal, cos_a, -(tangential * sin_a));
     let drag = fma(normal, sin_a, tangential * cos_a);
@@ -491,10 +510,10 @@ fn relative_force<const FMA: bool>(
     (s, zero(along_t), zero(along_z), zero(normal))
 }
 
-/// What one call of the kernel steps: the vehicle model, up to `L` vehicles, and each one's
-/// command, disturbance and fraction of its cycle (in (0, 1]).
+/// What one call of the kernel steps: up to `L` vehicles, and each one's model, command,
+/// disturbance and fraction of its cycle (in (0, 1]).
 struct Group<'a> {
-    p: &'a Params,
+    models: &'a [&'a Params],
     group: &'a mut [VehicleState],
     cmds: &'a [CycleCommand],
     dists: &'a [Disturbance],
@@ -511,25 +530,27 @@ struct Group<'a> {
 /// all lanes share the stroke timing (the impedance actuation's case), the stroke
 /// kinematics are evaluated once per stage for all of them.
 ///
+/// `models[i]` is vehicle i's model; the models share their airflow (the caller checks).
+///
 /// A lane's arithmetic does not depend on `L` or on the other lanes (no libm, and no
 /// operation that the compiler may fuse or reorder), so a vehicle gets the same bits in any
 /// group as alone. It does depend on the build that the CPU selects: the AVX-512 and the
 /// AVX2 builds fuse multiply-adds (one rounding) and agree with each other bit for bit; the
 /// portable build does not, and agrees with them to rounding.
 pub(super) fn step_group<const L: usize>(
-    p: &Params,
+    models: &[&Params],
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
     fractions: &[f64],
 ) {
-    step_group_in::<L>(Build::detect(), p, group, cmds, dists, fractions)
+    step_group_in::<L>(Build::detect(), models, group, cmds, dists, fractions)
 }
 
 /// [`step_group`] in the build `build` (panics if this CPU cannot run it).
 fn step_group_in<const L: usize>(
     build: Build,
-    p: &Params,
+    models: &[&Params],
     group: &mut [VehicleState],
     cmds: &[CycleCommand],
     dists: &[Disturbance],
@@ -537,11 +558,16 @@ fn step_group_in<const L: usize>(
 ) {
     assert!(build.runs_here(), "this CPU cannot run the {} build", build.name());
     // The kernel's variant, each compiled on its own: the stroke timing shared by all lanes
-    // or each lane's own, one or two stroke angles per lane, hover or relative airflow.
-    let shared = cmds.iter().all(|c| c.omega == cmds[0].omega && c.split == cmds[0].split)
-        && fractions.iter().all(|&f| f == fractions[0]);
+    // or each lane's own, one or two stroke angles per lane, hover or relative airflow. The
+    // timing is shared when the commands, the cuts and the models' strokes are.
+    let (c0, p0) = (&cmds[0], models[0]);
+    let shared = cmds.iter().all(|c| c.omega == c0.omega && c.split == c0.split)
+        && fractions.iter().all(|&f| f == fractions[0])
+        && models
+            .iter()
+            .all(|p| p.stroke_amplitude == p0.stroke_amplitude && p.substeps_per_cycle == p0.substeps_per_cycle);
     let two_phases = cmds.iter().any(|c| c.split[0] != c.split[1]);
-    let relative = p.airflow == Airflow::Relative;
+    let relative = p0.airflow == Airflow::Relative;
     let run = match (shared, two_phases, relative) {
         (true, false, false) => step_variant::<L, true, false, false>,
         (true, true, false) => step_variant::<L, true, true, false>,
@@ -552,7 +578,7 @@ fn step_group_in<const L: usize>(
         (false, false, true) => step_variant::<L, false, false, true>,
         (false, true, true) => step_variant::<L, false, true, true>,
     };
-    run(build, Group { p, group, cmds, dists, fractions })
+    run(build, Group { models, group, cmds, dists, fractions })
 }
 
 /// [`step_group`] in one variant and one build, which this CPU runs ([`step_group_in`]).
@@ -668,9 +694,9 @@ struct Timing<const L: usize> {
     sign: [[f64; L]; 2],
     half_start: [[f64; L]; 2],
     etd: Coefficients<L>,
-    /// The coefficients last worked out, and their substep (s): the lanes of a group
-    /// mostly share them.
-    last_etd: Option<(f64, [Etd; N])>,
+    /// The coefficients last worked out, their substep (s) and their model: the lanes of a
+    /// group mostly share them.
+    last_etd: Option<(f64, *const Params, [Etd; N])>,
 }
 
 impl<const L: usize> Timing<L> {
@@ -703,10 +729,10 @@ impl<const L: usize> Timing<L> {
             (self.sign[side][l], self.half_start[side][l]) = (ph.half.sign(), ph.half_start);
         }
         let etd = match self.last_etd {
-            Some((h, etd)) if h == piece.h => etd,
+            Some((h, model, etd)) if h == piece.h && std::ptr::eq(model, p) => etd,
             _ => super::etd_coefficients(p, piece.h),
         };
-        self.last_etd = Some((piece.h, etd));
+        self.last_etd = Some((piece.h, p, etd));
         self.etd.set(l, &etd);
     }
 
@@ -771,8 +797,9 @@ fn step_group_impl<
 >(
     g: Group<'_>,
 ) {
-    let Group { p, group, cmds, dists, fractions } = g;
+    let Group { models, group, cmds, dists, fractions } = g;
     debug_assert!(!group.is_empty() && group.len() <= L && cmds.len() == group.len() && dists.len() == group.len());
+    debug_assert!(models.len() == group.len());
     debug_assert!(fractions.len() == group.len() && fractions.iter().all(|&f| f > 0.0 && f <= 1.0));
     // Unused lanes repeat the last vehicle, so they compute finite numbers.
     let lane = |l: usize| l.min(group.len() - 1);
@@ -784,9 +811,9 @@ fn step_group_impl<
         }
     }
     let inputs = Inputs::<L>::new(cmds, dists);
-    let ctx = Ctx::new(p);
+    let ctx = Ctx::<L>::new(models, lane);
     let plans: [CyclePlan; L] = std::array::from_fn(|l| {
-        let (plan, fraction) = (CyclePlan::new(p, &cmds[lane(l)]), fractions[lane(l)]);
+        let (plan, fraction) = (CyclePlan::new(models[lane(l)], &cmds[lane(l)]), fractions[lane(l)]);
         if fraction < 1.0 {
             plan.until(fraction * plan.period)
         } else {
@@ -808,11 +835,11 @@ fn step_group_impl<
         for l in 0..L {
             let (piece, plan) = (timing.piece[l], &plans[l]);
             if step == 0 {
-                timing.enter(p, l, &plan.pieces[0]);
+                timing.enter(models[lane(l)], l, &plan.pieces[0]);
                 fresh = true;
             } else if timing.substep[l] == plan.pieces[piece].n && piece + 1 < plan.len {
                 timing.piece[l] = piece + 1;
-                timing.enter(p, l, &plan.pieces[piece + 1]);
+                timing.enter(models[lane(l)], l, &plan.pieces[piece + 1]);
                 fresh = true;
             }
         }
@@ -937,8 +964,8 @@ mod tests {
         for (p, states, cmds, dists) in variants() {
             let (mut native, mut portable) = (states.clone(), states);
             for _ in 0..5 {
-                step_group::<LANES>(&p, &mut native, &cmds, &dists, &[1.0; LANES]);
-                step_group_in::<LANES>(Build::Portable, &p, &mut portable, &cmds, &dists, &[1.0; LANES]);
+                step_group::<LANES>(&[&p; LANES], &mut native, &cmds, &dists, &[1.0; LANES]);
+                step_group_in::<LANES>(Build::Portable, &[&p; LANES], &mut portable, &cmds, &dists, &[1.0; LANES]);
             }
             for (a, b) in native.iter().zip(&portable) {
                 for (x, y) in a.to_array().iter().zip(b.to_array()) {
@@ -956,8 +983,8 @@ mod tests {
         }
         for (p, states, cmds, dists) in variants() {
             let (mut wide, mut narrow) = (states.clone(), states);
-            step_group_in::<LANES>(Build::Avx512, &p, &mut wide, &cmds, &dists, &[1.0; LANES]);
-            step_group_in::<LANES>(Build::Avx2, &p, &mut narrow, &cmds, &dists, &[1.0; LANES]);
+            step_group_in::<LANES>(Build::Avx512, &[&p; LANES], &mut wide, &cmds, &dists, &[1.0; LANES]);
+            step_group_in::<LANES>(Build::Avx2, &[&p; LANES], &mut narrow, &cmds, &dists, &[1.0; LANES]);
             assert_eq!(wide, narrow);
         }
     }
