@@ -132,6 +132,8 @@ def policy_name(meta: dict[str, Any]) -> str:
     fraction = env_cfg.get("residual_fraction")
     if env_cfg.get("residual") is not None and fraction is not None and fraction != _DEFAULTS["residual_fraction"]:
         notes.append(f"fraction {fraction:g}")  # a residual bounded otherwise than by default
+    if env_cfg.get("randomize"):
+        notes.append("randomised")  # trained on randomised vehicles (and noisy sensors, if set)
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")
     own = f" ({', '.join(notes)})" if notes else ""
@@ -166,6 +168,8 @@ def learned_agent(folder: Path) -> Agent:
     kwargs = policy_env(env_cfg)
     task = task_of(flown_env_id(meta["env_id"], env_cfg))
     maneuver = task if task in MANEUVER_TASKS else None
+    if env_cfg.get("randomize"):
+        notes.append("randomised")  # trained on randomised vehicles (and noisy sensors, if set)
     if meta.get("trainer") == "rllib":
         from ..envs.rllib import RLlibPolicy
 
