@@ -12,7 +12,9 @@ per measurement) and ``throughput.md`` into the output folder (the command draws
 - ``python-vec``: ``gymnasium.make_vec("FlapMAV-Hover-v<N>", num_envs=B).step`` with random
   actions: what the binding, the observation, the reward and the numpy copies cost on top.
   ``python-vec-scfm`` is the same with ``actuation="scfm"`` (every vehicle its own stroke
-  frequency and splits), ``python-vec-relative`` with ``airflow = "relative"``.
+  frequency and splits), ``python-vec-relative`` with ``airflow = "relative"``,
+  ``python-vec-randomized`` with every vehicle its own mass, spring gain, pitch damping and
+  wing inertia (``randomize``, drawn per episode).
 - ``python-sb3``: ``flapmav_env.envs.sb3.FlapMavVecEnv(...).step``, the SB3 adapter (needs the
   ``train`` extra; left out without it).
 - ``numpy``: the same model in NumPy, vectorised over the batch
@@ -146,6 +148,7 @@ PYTHON_PATHS: dict[str, tuple[bool, dict[str, Any], dict[str, Any]]] = {
     "python-vec": (False, {}, {}),
     "python-vec-scfm": (False, {"actuation": "scfm"}, {}),
     "python-vec-relative": (False, {}, {"airflow": "relative"}),
+    "python-vec-randomized": (False, {"randomize": {"m_body": 0.2, "k_rot_gain": 0.2, "b_psi": 0.5, "j_psi": 0.2}}, {}),
     "python-sb3": (True, {}, {}),
 }
 
@@ -238,7 +241,7 @@ def run(
     jobs += [("python-sb3", cores, b, default) for b in batches if b <= TARGET_BATCH and sb3_available()]
     jobs += [
         (impl, cores, b, default)
-        for impl in ("python-vec-scfm", "python-vec-relative")
+        for impl in ("python-vec-scfm", "python-vec-relative", "python-vec-randomized")
         for b in batches
         if 16 <= b <= 256
     ]
@@ -384,6 +387,8 @@ def targets(rows: list[dict[str, Any]], cores: int) -> list[str]:
 TARGET_BINDING_OVERHEAD = 0.15
 TARGET_BINDING_US_AT_1 = 30.0
 TARGET_CONFIG_RATIO = 1.5
+#: Randomised vehicles stay on the lane path (issue 31): within this of the default.
+TARGET_RANDOMIZED_RATIO = 1.2
 
 
 def bindings(rows: list[dict[str, Any]], cores: int) -> list[str]:
@@ -427,17 +432,18 @@ def bindings(rows: list[dict[str, Any]], cores: int) -> list[str]:
             out.append(
                 f"| {name} under {TARGET_BINDING_US_AT_1:.0f} µs per call at batch 1 | {us:,.1f} µs | {_yes(us < TARGET_BINDING_US_AT_1)} |"
             )
-    for impl, what in (
-        ("python-vec-scfm", "SCFM actuation, per-vehicle commands"),
-        ("python-vec-relative", "relative airflow"),
+    for impl, what, target in (
+        ("python-vec-scfm", "SCFM actuation, per-vehicle commands", TARGET_CONFIG_RATIO),
+        ("python-vec-relative", "relative airflow", TARGET_CONFIG_RATIO),
+        ("python-vec-randomized", "randomised vehicles (domain randomisation)", TARGET_RANDOMIZED_RATIO),
     ):
         for r in pick(rows, impl, batch=256):
             base = pick(rows, "python-vec", batch=256)
             if base:
                 x = base[0]["cycles_per_s"] / r["cycles_per_s"]
                 out.append(
-                    f"| {what} within {TARGET_CONFIG_RATIO}x of the default per vehicle-cycle at batch 256 "
-                    f"| {x:,.2f}x | {_yes(x <= TARGET_CONFIG_RATIO)} |"
+                    f"| {what} within {target}x of the default per vehicle-cycle at batch 256 "
+                    f"| {x:,.2f}x | {_yes(x <= target)} |"
                 )
     return out
 

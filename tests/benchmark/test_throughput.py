@@ -20,6 +20,7 @@ def test_run_writes_the_csv_and_the_markdown_and_returns_the_rows(tmp_path):
         "python-sb3",
         "python-vec-scfm",
         "python-vec-relative",
+        "python-vec-randomized",
         "numpy",
     }
     assert all(r["cycles_per_s"] > 0 and r["substeps"] == default_substeps() for r in rows)

@@ -42,6 +42,7 @@ def test_bench_throughput_writes_its_csv(tmp_path):
         "python-sb3",
         "python-vec-scfm",
         "python-vec-relative",
+        "python-vec-randomized",
         "numpy",
     }
     for row in rows:
