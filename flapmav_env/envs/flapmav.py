@@ -179,6 +179,11 @@ class FlapMavEnv(gym.Env[np.ndarray, np.ndarray]):
     def close(self) -> None:
         self._closed = True
 
+    def model(self) -> dict[str, Any]:
+        """The vehicle model of the current episode: a draw of the ``randomize`` setting, or
+        the environment's own ``params`` (as :meth:`FlapMavVectorEnv.model` gives it)."""
+        return json.loads(self._batch.model_json(0))
+
     def baseline_action(self, controller: str, obs: np.ndarray) -> np.ndarray:
         """The action the hand-tuned baseline (one of ``flapmav_env._core.CONTROLLERS``) takes on ``obs``."""
         out = np.zeros((1, cast(tuple[int, ...], self.action_space.shape)[0]), dtype=np.float32)

@@ -433,11 +433,15 @@ def test_randomised_vehicles_are_drawn_per_episode_and_vehicle_from_the_seed():
     assert draws() == first, "seeded"
     env.reset()
     assert draws() != first, "a new draw at every reset"
+    env.reset(seed=list(range(6)))
     plain = FlapMavVectorEnv("Hover", 2)
     plain.reset(seed=[0, 1])
     assert plain.model(1) == nominal.to_dict(), "none named: the environment's own model"
     with pytest.raises(ValueError, match=r"i = 6 is outside the allowed range \[0, 5\]"):
         env.model(6)
+    single = fm.FlapMavEnv("Hover", randomize={"m_body": 0.2, "k_rot_gain": 0.1})
+    single.reset(seed=3)
+    assert single.model() == env.model(3), "the single environment draws as sub-environment 3 does"
 
 
 def test_a_heavier_vehicle_sinks_under_mim_and_delays_change_what_it_flies():
