@@ -124,10 +124,12 @@ trainers: build-all  ## SB3 against RLlib on the hover config (3 seeds each, abo
 policies: build-all  ## Train the published study (23 groups x 5 seeds of PPO: generalists, residuals, specialists, and two on randomised vehicles; about 3.3 h on 2 cores, the sum of its groups' times in study.json) with Ray Tune into training/policies/study/
 	$(PY) training/tune_sweep.py training/sweeps/study.toml --out training/policies/study --no-evaluate
 
-evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; refresh the README
+evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; the robustness study (model error, delays, noise); refresh the README
 	$(VENV)/bin/flapmav evaluate --policy training/policies/study --out training/results/evaluation \
 	  --video $(OUT)/videos --side-by-side Square --quiet
 	cp $(OUT)/videos/square_ppo-mim-w2_vs_mim.gif training/results/evaluation/
+	$(VENV)/bin/flapmav robustness --out training/results/robustness --quiet \
+	  $(foreach g,mim_w2 regimes_mim_w8 regimes_mim_w8_randomized residual_mim_roll_w2_f0.1 residual_mim_roll_w2_f0.1_randomized residual_scfm_w8,--policy training/policies/study/$(g))
 	$(PY) training/plot_learning.py training/policies/study --out training/results/evaluation/learning_curves.png
 	$(PY) training/update_readme.py
 

@@ -69,6 +69,7 @@ INFO_FIELDS: list[dict[str, Any]]
 REWARD_TERMS: list[dict[str, Any]]
 OBS_DIM: int
 OBS_FIELDS: list[dict[str, Any]]
+RANDOMIZABLE: list[str]
 STATE_FIELDS: list[dict[str, Any]]
 LOG_COLUMNS: list[dict[str, str]]
 REFERENCE_COLUMNS: list[dict[str, str]]

@@ -18,6 +18,7 @@ Subcommands, one module each beside this one (this module builds the parser and 
 - ``flapmav sysid``: system identification of the wing around hover (:mod:`.sysid`).
 - ``flapmav coupling``: the decoupling study around hover (:mod:`.coupling`).
 - ``flapmav drift``: the sideways drift while yawing toward a target, with and without the stroke bias's roll coupling (:mod:`.drift`).
+- ``flapmav robustness``: the learned policies against the hand-tuned controllers under model error (:mod:`.robustness`).
 - ``flapmav serve``: the dm_env_rpc environment server (:mod:`.serve`).
 - ``flapmav bench-server``: the server under load, against stepping in process (:mod:`.serve`).
 - ``flapmav soak``: many vehicles for minutes: memory, throughput, non-finite values, replays (:mod:`.soak`).
@@ -48,6 +49,7 @@ from .evaluate import cmd_evaluate
 from .flights import cmd_bench, cmd_fly
 from .model import cmd_forces, cmd_trim
 from .replay import add_parser as add_replay_parser
+from .robustness import add_parser as add_robustness_parser
 from .serve import add_parsers as add_serve_parsers
 from .soak import add_parser as add_soak_parser
 from .sweep import cmd_sweep
@@ -429,6 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sysid_parser(add, _finite)
     add_coupling_parser(add, _finite)
     add_drift_parser(add, _finite)
+    add_robustness_parser(add)
     add_serve_parsers(add, _finite)
     add_soak_parser(add, _finite)
     return parser

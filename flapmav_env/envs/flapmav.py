@@ -255,14 +255,6 @@ class ArrayVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             self.step_batch(a)
         return self.buffers
 
-    def model(self, i: int) -> dict[str, Any]:
-        """The vehicle model that sub-environment ``i`` flies in its current episode: a draw
-        of the ``randomize`` setting (each named parameter scaled by a factor uniform in
-        ``1 +- spread``, at every reset), or the environment's own ``params``."""
-        if not 0 <= i < self.num_envs:
-            raise ValueError(f"i = {i} is outside the allowed range [0, {self.num_envs - 1}]")
-        return json.loads(self._batch.model_json(i))
-
     def frames(self, indices: list[int] | None = None) -> list[np.ndarray]:
         """The frame of each sub-environment (of those in ``indices``); empty without a render mode."""
         return []

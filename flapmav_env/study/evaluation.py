@@ -168,8 +168,6 @@ def learned_agent(folder: Path) -> Agent:
     kwargs = policy_env(env_cfg)
     task = task_of(flown_env_id(meta["env_id"], env_cfg))
     maneuver = task if task in MANEUVER_TASKS else None
-    if env_cfg.get("randomize"):
-        notes.append("randomised")  # trained on randomised vehicles (and noisy sensors, if set)
     if meta.get("trainer") == "rllib":
         from ..envs.rllib import RLlibPolicy
 

@@ -229,6 +229,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("TASKS", Task::NAMES.to_vec())?;
     m.add("TASK_TABLE", task_table(py)?)?;
     m.add("ENV_VERSION", ENV_VERSION)?;
+    m.add("RANDOMIZABLE", flapmav_core::env::randomize::RANDOMIZABLE.to_vec())?;
     m.add("OBS_DIM", OBS_DIM)?;
     m.add("OBS_FIELDS", conv::spans(py, &OBS_FIELDS)?)?;
     m.add("INFO_FIELDS", info_fields(py)?)?;
