@@ -81,9 +81,10 @@ pub struct Sensing {
 }
 
 impl Sensing {
-    /// A new episode: a new bias (drawn after everything else that a reset draws), and the
-    /// queues full of the reset's observation `first` and of `hover` (the vehicle holds the
-    /// hover command until its agent's first command arrives).
+    /// A new episode: a new bias (drawn after everything else that a reset draws), no
+    /// readings yet (the episode's first fills the queue, [`Sensing::delay`]), and the
+    /// commands in flight all `hover` (the vehicle holds the hover command until its agent's
+    /// first command arrives).
     pub fn reset(&mut self, cfg: &EnvConfig, rng: &mut StdRng, hover: &CycleCommand) {
         self.bias = SensorError::draw(rng, bias_std(cfg));
         self.seen.clear();

@@ -9,10 +9,11 @@
 //! lanes. On x86-64 CPUs with AVX-512 the step is compiled a second time for them and
 //! chosen at run time; elsewhere the portable build runs.
 //!
-//! Each lane has its own command (impedance, bias, stroke frequency and each wing's split)
-//! and disturbance, and follows its own cut of the cycle. When the lanes of a group share the
-//! stroke timing (the impedance actuation), the stroke kinematics are evaluated once for all
-//! of them; when the wings of every lane share it, one stroke angle serves both. Hover and
+//! Each lane has its own model (an environment's randomised vehicles), its own command
+//! (impedance, bias, stroke frequency and each wing's split) and disturbance, and follows its
+//! own cut of the cycle. When the lanes of a group share the stroke timing (the impedance
+//! actuation, on models of one stroke amplitude), the stroke kinematics are evaluated once
+//! for all of them; when the wings of every lane share it, one stroke angle serves both. Hover and
 //! relative airflow (§3.4) both run here. Each variant is compiled on its own. Tests hold the
 //! kernel to the plain path within 1e-12, and a vehicle to the same bits whatever its group.
 
