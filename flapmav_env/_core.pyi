@@ -26,6 +26,7 @@ __all__ = [
     "MAX_DURATION_S",
     "OBS_DIM",
     "OBS_FIELDS",
+    "RANDOMIZABLE",
     "REFERENCE_COLUMNS",
     "REWARD_TERMS",
     "SIN_COS_PER_SUBSTEP",

@@ -28,12 +28,19 @@ def test_the_study_file_is_the_published_study():
     assert {g.trainer for g in sweep.groups} == {"sb3"} and sweep.seeds == (0, 1, 2, 3, 4)
     assert [g.name for g in sweep.groups] == [
         *("mim_w0.5", "mim_w2", "mim_w8", "mim_w32", "scfm_w2"),
-        *("regimes_mim_w8", "residual_mim_roll_w8", "residual_mim_roll_w2_f0.1", "residual_scfm_w8"),
+        *("regimes_mim_w8", "residual_mim_roll_w8", "residual_mim_roll_w2_f0.1"),
+        *("regimes_mim_w8_randomized", "residual_mim_roll_w2_f0.1_randomized", "residual_scfm_w8"),
         *(f"specialist_{a}_{m}" for a in ("mim", "scfm") for m in MANEUVERS),
     ]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
-    assert {g.config for g in sweep.groups[5:9]} == {"regimes.toml"}
-    assert {g.config for g in sweep.groups[9:]} == {"specialist.toml"}
+    assert {g.config for g in sweep.groups[5:11]} == {"regimes.toml"}
+    assert {g.config for g in sweep.groups[11:]} == {"specialist.toml"}
+    # The randomised twins differ from their nominal groups by the randomisation alone.
+    named = {g.name: list(g.overrides) for g in sweep.groups}
+    for twin in ("regimes_mim_w8", "residual_mim_roll_w2_f0.1"):
+        extra = [o for o in named[f"{twin}_randomized"] if o not in named[twin]]
+        assert extra and all(o.split("=")[0].split(".")[1].startswith(("randomize", "noise_")) for o in extra), extra
+        assert all(o in named[f"{twin}_randomized"] for o in named[twin])
     # The sweep is what study.json records, and every published run was trained with its
     # group's overrides (the environment's thread count aside: it changes no number).
     published = json.loads((ROOT / "training" / "policies" / "study" / "study.json").read_text())["groups"]
