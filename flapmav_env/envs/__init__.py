@@ -147,12 +147,14 @@ disturbance_torque_Nm  0.0                N*m           Standard deviation of a 
 randomize              {}                 1 (relative)  The vehicle's parameters drawn anew at each reset, per sub-
                                                         environment (domain randomisation, [`super::randomize`]):
                                                         {name: spread}, each parameter uniform in (1 - spread, 1 +
-                                                        spread) times its value; relative, in [0, 1). None by
-                                                        default. Allowed: one of "rho", "wing_span", "s1", "s2",
-                                                        "r_cop_per_span", "z_cop_per_span", "j_psi", "b_psi",
-                                                        "k_rot_gain", "j_phi", "b_phi", "c_rot", "m_body", "j_roll",
-                                                        "j_pitch", "j_yaw", "b_omega", "b_v", "h0", "u0", "a2r6",
-                                                        "stroke_amplitude", "impedance_filter_hz".
+                                                        spread) times its value (a spread in [0, 1)), or {name: [lo,
+                                                        hi]}, uniform in (lo, hi) times its value (equal ends: a
+                                                        fixed model error). None by default. Allowed: one of "rho",
+                                                        "wing_span", "s1", "s2", "r_cop_per_span", "z_cop_per_span",
+                                                        "j_psi", "b_psi", "k_rot_gain", "j_phi", "b_phi", "c_rot",
+                                                        "m_body", "j_roll", "j_pitch", "j_yaw", "b_omega", "b_v",
+                                                        "h0", "u0", "a2r6", "stroke_amplitude",
+                                                        "impedance_filter_hz".
 noise_position_m       0.0                m             Standard deviation of the white noise on the sensed
                                                         position, per step and axis ([`super::sensing`]). Allowed:
                                                         [0, inf).
