@@ -42,7 +42,7 @@ from ..benchmark.throughput import BATCHES, BUDGET_S, REPEATS
 from ..study.evaluation import EVAL_SEEDS, MANEUVER_TASKS
 from ..study.flight import CONTROLLERS, MANEUVERS
 from ..study.sweep import ScfmGrid, SweepGrid
-from .common import CliError
+from .common import CliError, add_policy_argument
 from .coupling import add_parser as add_coupling_parser
 from .drift import add_parser as add_drift_parser
 from .evaluate import cmd_evaluate
@@ -391,13 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
         "Score saved PPO policies (needs the train extra) and the hand-tuned baselines on every maneuver, over seeds.",
         config=False,
     )
-    ev.add_argument(
-        "--policy",
-        type=Path,
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable). "
+    add_policy_argument(
+        ev,
+        "a folder written by training/train_ppo.py, a group of seed<S>/ folders or a study of groups (repeatable). "
         "Load only policies you trust: SB3 models are read without unpickling, but RLlib checkpoints are pickles by Ray's design",
     )
     ev.add_argument(

@@ -1,8 +1,9 @@
 """What the subcommands of ``flapmav`` share: the user-error type, loading a parameter file,
-and printing a result as aligned lines or one JSON object."""
+the ``--policy`` argument, and printing a result as aligned lines or one JSON object."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -18,6 +19,12 @@ class CliError(Exception):
 def load_params(path: Path | None) -> _core.Params:
     """The parameters of ``--config FILE``, or the defaults."""
     return _core.Params() if path is None else _core.Params.from_file(path)
+
+
+def add_policy_argument(parser: argparse.ArgumentParser, help: str) -> None:
+    """``--policy DIR``, repeatable, into ``args.policy`` (a list of paths): the saved
+    policies a command reads, ``help`` saying which of a folder's policies it takes."""
+    parser.add_argument("--policy", type=Path, action="append", default=[], metavar="DIR", help=help)
 
 
 def rad(deg: float | None) -> float | None:

@@ -26,7 +26,7 @@ from .. import _core
 from ..replay import MAX_BYTES, Run, episode, write
 from ..study.evaluation import EVAL_SEEDS, learned_agent, policy_folders
 from ..study.flight import CONTROLLERS, MANEUVERS, fly, with_roll_loop
-from .common import CliError, load_params
+from .common import CliError, add_policy_argument, load_params
 
 #: The baselines a replay flies: the core's controllers, and MIM with its roll loop.
 REPLAY_CONTROLLERS = (*CONTROLLERS, "mim+roll")
@@ -55,13 +55,9 @@ def add_parser(add: Callable[..., argparse.ArgumentParser], finite: Callable[[st
         metavar="FILE",
         help="the baselines' flight config (gains, limits) TOML, over the shipped one",
     )
-    r.add_argument(
-        "--policy",
-        type=Path,
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="a saved policy's episode on --task (repeatable; a group of seed<S>/ folders gives its first). "
+    add_policy_argument(
+        r,
+        "a saved policy's episode on --task (repeatable; a group of seed<S>/ folders gives its first). "
         "Load only policies you trust",
     )
     r.add_argument(

@@ -30,7 +30,7 @@ from ..study.robustness import (
     study,
 )
 from ..study.tables import write_csv, write_versions
-from .common import CliError
+from .common import CliError, add_policy_argument
 
 #: The defaults: with them the baselines and four groups of five policies (the study's
 #: mim_w2, regimes_mim_w8, residual_mim_roll_w2_f0.1 and residual_scfm_w8) on every maneuver
@@ -90,13 +90,9 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> None:
         "(mass, spring gain, pitch damping, delays, position noise) alone, and joint random draws of the model.",
         config=False,
     )
-    r.add_argument(
-        "--policy",
-        type=Path,
-        action="append",
-        default=[],
-        metavar="DIR",
-        help="a policy folder, a group of seed<S>/ folders or a study of groups (repeatable; needs the train extra). "
+    add_policy_argument(
+        r,
+        "a policy folder, a group of seed<S>/ folders or a study of groups (repeatable; needs the train extra). "
         "Load only policies you trust (see flapmav evaluate)",
     )
     r.add_argument(

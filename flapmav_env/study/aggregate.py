@@ -195,10 +195,11 @@ def best_table(agg: Sequence[dict[str, Any]]) -> str:
             if not mine:
                 continue
             r = min(mine, key=lambda r: (-_dominated(r, base), r["rms_error_m"]))
-            every |= _dominated(r, base) == len(base)
+            verdicts = {n: verdict(r, b) for n, b in base.items()}
+            every |= all(v == "dominates" for v in verdicts.values())
             lines.append(
                 f"| {m} | {k} | {r['agent']} | {_ci(r, 'energy', 'J')} | {_ci(r, 'rms', 'm', 100.0, 2)} | "
-                + " | ".join(verdict(r, base[n]) if n in base else "" for n in names)
+                + " | ".join(verdicts.get(n, "") for n in names)
                 + " |"
             )
         if every:
