@@ -5,7 +5,7 @@
 
 Each argument is a policy, a group of ``seed<S>/`` policies or a study of groups
 (:func:`flapmav_env.study.evaluation.policy_folders`); policies of one name
-(:func:`flapmav_env.study.evaluation.policy_name`) form one curve. Reads each policy's
+(:func:`flapmav_env.study.evaluation.policy_names`) form one curve. Reads each policy's
 ``progress.csv`` (SB3's CSV log, or train_rllib.py's with SB3's column names) and
 ``train_meta.json`` (written by train_ppo.py or train_rllib.py). Writes
 the plot (drawn by :mod:`flapmav_env.plots.learning`): per group the mean episode return
@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from flapmav_env.plots.learning import Curve, plot_learning_curves
-from flapmav_env.study.evaluation import policy_folders, policy_name
+from flapmav_env.study.evaluation import policy_folders, policy_names
 from flapmav_env.study.stats import bootstrap_ci
 
 POINTS = 100  # steps of the common grid
@@ -58,11 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("policies", type=Path, nargs="+", help="policies, groups of seeds or studies")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
+    folders = [folder for path in args.policies for folder in policy_folders(path)]
+    metas = [json.loads((folder / "train_meta.json").read_text()) for folder in folders]
     groups: dict[str, list[dict]] = {}
-    for path in args.policies:
-        for folder in policy_folders(path):
-            meta = json.loads((folder / "train_meta.json").read_text())
-            groups.setdefault(policy_name(meta), []).append({"meta": meta, "curve": curve(folder)})
+    for folder, meta, name in zip(folders, metas, policy_names(metas)):
+        groups.setdefault(name, []).append({"meta": meta, "curve": curve(folder)})
     lines = [
         "| policy | environment | seeds | steps per run | wall time per run | hardware | versions |",
         "|---|---|---|---:|---:|---|---|",

@@ -20,7 +20,12 @@ commands the springs (the impedance actuation, MIM's) trained at ``w_energy`` = 
 RandomWaypoints (the generalist); ``PPO-SCFM w2 (Hover)`` commands the SCFM stroke and
 was trained on Hover; ``PPO-MIM-residual w2`` corrects MIM's own action (the environment's
 ``residual = "mim"``), and ``PPO-MIM+roll-residual`` MIM's with its roll loop on (the
-environment's ``gains`` set ``steer.mim_roll_dk``, as ``MIM+roll`` flies).
+environment's ``gains`` set ``steer.mim_roll_dk``, as ``MIM+roll`` flies). Policies scored
+together that would share a name but were trained for different budgets
+(``total_timesteps``) are told apart by :func:`policy_names`: every policy of that task then
+carries its budget among its notes, ``PPO-MIM w8 (Hover, 2M steps)`` beside
+``PPO-MIM w8 (Hover, 0.6M steps)`` and ``PPO-SCFM w8 (Hover, 0.6M steps)``, so that the
+learned MIM and SCFM of one budget still pair.
 
 A policy trained on one maneuver (a specialist: its task is one of :data:`MANEUVER_TASKS`)
 is scored on that maneuver only; every other policy, and every baseline, on all of them.
@@ -36,7 +41,7 @@ and an animation of that policy beside MIM on the ``--side-by-side`` maneuver
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -122,12 +127,17 @@ def baseline_agents() -> list[Agent]:
 _DEFAULTS = {f["name"]: f["default"] for f in EnvConfig.fields()}
 
 
-def policy_name(meta: dict[str, Any]) -> str:
-    """The name of a policy from its ``train_meta.json`` (see the module docs)."""
+def _task(meta: dict[str, Any]) -> str:
+    return task_of(flown_env_id(meta["env_id"], meta["config"].get("env", {})))
+
+
+def policy_name(meta: dict[str, Any], budget: bool = False) -> str:
+    """The name of a policy from its ``train_meta.json`` (see the module docs); with
+    ``budget``, its training budget (``config.total_timesteps``) among the notes."""
     env_cfg = meta["config"].get("env", {})
     actuation = env_cfg.get("actuation", _DEFAULTS["actuation"])
     controller = next(c for c, a in ACTUATION.items() if a == actuation).upper()
-    task = task_of(flown_env_id(meta["env_id"], env_cfg))
+    task = _task(meta)
     notes = [task] if task != "RandomWaypoints" else []
     fraction = env_cfg.get("residual_fraction")
     if env_cfg.get("residual") is not None and fraction is not None and fraction != _DEFAULTS["residual_fraction"]:
@@ -136,12 +146,26 @@ def policy_name(meta: dict[str, Any]) -> str:
         notes.append("randomised")  # trained on randomised vehicles (and noisy sensors, if set)
     if meta.get("trainer") == "rllib":
         notes.append("RLlib")
+    if budget:
+        notes.append(f"{meta['config']['total_timesteps'] / 1e6:g}M steps")
     own = f" ({', '.join(notes)})" if notes else ""
     gains = env_cfg.get("gains")
     steer = gains.get("steer", {}) if isinstance(gains, dict) else {}
     roll = "+roll" if steer.get("mim_roll_dk", 0) > 0 else ""  # MIM's roll loop on (as MIM+roll flies)
     kind = f"{roll}-residual" if env_cfg.get("residual") is not None else roll
     return f"PPO-{controller}{kind} w{env_cfg.get('w_energy', _DEFAULTS['w_energy']):g}{own}"
+
+
+def policy_names(metas: Sequence[dict[str, Any]]) -> list[str]:
+    """The names of policies scored together, from their ``train_meta.json``: each one's
+    :func:`policy_name`, with the budget among the notes of every policy of a task where two
+    policies of one name were trained for different budgets."""
+    names = [policy_name(m) for m in metas]
+    budgets: dict[str, set[int]] = {}
+    for name, meta in zip(names, metas):
+        budgets.setdefault(name, set()).add(meta["config"]["total_timesteps"])
+    told_apart = {_task(m) for name, m in zip(names, metas) if len(budgets[name]) > 1}
+    return [policy_name(m, budget=_task(m) in told_apart) for m in metas]
 
 
 #: The environment settings a policy's observations and actions depend on, the vehicle and
@@ -156,17 +180,17 @@ def policy_env(env_cfg: dict[str, Any]) -> dict[str, Any]:
     return {k: env_cfg[k] for k in POLICY_ENV_KEYS if k in env_cfg}
 
 
-def learned_agent(folder: Path) -> Agent:
+def learned_agent(folder: Path, name: str | None = None) -> Agent:
     """A PPO policy saved by training/train_ppo.py (SB3: needs the ``train`` extra) or by
     training/train_rllib.py (``"trainer": "rllib"`` in its ``train_meta.json``: needs the
-    ``scale`` extra too)."""
+    ``scale`` extra too), named ``name`` (by default, its :func:`policy_name`)."""
     import torch
 
     torch.set_num_threads(1)  # the same arithmetic on every machine and run
     meta = json.loads((folder / "train_meta.json").read_text())
-    env_cfg = meta["config"].get("env", {})
-    kwargs = policy_env(env_cfg)
-    task = task_of(flown_env_id(meta["env_id"], env_cfg))
+    name = policy_name(meta) if name is None else name
+    kwargs = policy_env(meta["config"].get("env", {}))
+    task = _task(meta)
     maneuver = task if task in MANEUVER_TASKS else None
     if meta.get("trainer") == "rllib":
         from ..envs.rllib import RLlibPolicy
@@ -176,7 +200,7 @@ def learned_agent(folder: Path) -> Agent:
         def make(env: FlapMavVectorEnv) -> Act:
             return lambda obs: policy.predict(obs)[0]
 
-        return Agent(policy_name(meta), kwargs, make, int(meta["seed"]), maneuver)
+        return Agent(name, kwargs, make, int(meta["seed"]), maneuver)
 
     from .checkpoints import load_ppo, read_stats
 
@@ -189,7 +213,15 @@ def learned_agent(folder: Path) -> Agent:
     def make_sb3(env: FlapMavVectorEnv) -> Act:
         return lambda obs: model.predict(stats.normalize_obs(obs), deterministic=True)[0]
 
-    return Agent(policy_name(meta), kwargs, make_sb3, int(meta["seed"]), maneuver)
+    return Agent(name, kwargs, make_sb3, int(meta["seed"]), maneuver)
+
+
+def learned_agents(folders: Sequence[Path]) -> Iterator[Agent]:
+    """The policies of ``folders`` (each a policy's), loaded one by one and named together
+    (:func:`policy_names`)."""
+    names = policy_names([json.loads((f / "train_meta.json").read_text()) for f in folders])
+    for folder, name in zip(folders, names):
+        yield learned_agent(folder, name)
 
 
 def policy_folders(path: Path) -> list[Path]:
@@ -297,7 +329,7 @@ def evaluate(
 
     if side_by_side not in tasks:
         raise ValueError(f"side_by_side = {side_by_side!r} is not one of the evaluated tasks {', '.join(tasks)}")
-    learned = [learned_agent(p) for path in policies for p in policy_folders(path)]
+    learned = list(learned_agents([p for path in policies for p in policy_folders(path)]))
     agents = learned + baseline_agents()
     filmed = {a.name: a for a in reversed(agents)}  # each name's first agent
     jobs = [(t, a) for t in tasks for a in agents if a.flies(t)]

@@ -84,7 +84,7 @@ import numpy as np
 from .. import _core
 from ..envs import FlapMavVectorEnv
 from .aggregate import pairs
-from .evaluation import EVAL_SEEDS, MANEUVER_TASKS, Agent, baseline_agents, learned_agent, policy_folders, score
+from .evaluation import EVAL_SEEDS, MANEUVER_TASKS, Agent, baseline_agents, learned_agents, policy_folders, score
 from .stats import bootstrap_ci, bootstrap_ratio
 
 #: What an error sets: a Params field, scaled; or EnvConfig fields, set.
@@ -317,7 +317,8 @@ def load_agents(policies: Sequence[Path] = (), progress: bool = True) -> list[Ag
     from tqdm import tqdm
 
     folders = [p for path in policies for p in policy_folders(Path(path))]
-    learned = [learned_agent(f) for f in tqdm(folders, desc="load", unit="policy", disable=not progress or not folders)]
+    loading = learned_agents(folders)
+    learned = list(tqdm(loading, total=len(folders), desc="load", unit="policy", disable=not progress or not folders))
     return baseline_agents() + learned
 
 

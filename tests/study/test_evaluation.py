@@ -6,6 +6,7 @@ import csv
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -19,6 +20,7 @@ from flapmav_env.study.evaluation import (
     learned_agent,
     policy_folders,
     policy_name,
+    policy_names,
     score,
 )
 
@@ -113,6 +115,33 @@ def test_a_policy_is_named_by_its_actuation_weight_and_task():
     assert policy_name(meta) == "PPO-MIM+roll-residual w2 (RandomRegimes, fraction 0.1)"
     meta["config"]["env"] = {**env, "residual_fraction": 0.25}
     assert policy_name(meta) == "PPO-MIM+roll-residual w8 (RandomRegimes)"
+
+
+def test_policies_of_one_name_and_different_budgets_are_told_apart_with_their_task():
+    def meta(env_id: str, steps: int, **env: Any) -> dict[str, Any]:
+        return {"env_id": env_id, "config": {"total_timesteps": steps, "env": {"w_energy": 8.0, **env}}}
+
+    metas = [
+        meta("FlapMAV-Hover-v4", 600_000),
+        meta("FlapMAV-Hover-v4", 2_000_000),
+        meta("FlapMAV-Hover-v4", 600_000, actuation="scfm"),
+        meta("FlapMAV-Circle-v4", 600_000),
+        meta("FlapMAV-RandomWaypoints-v4", 5_000_000),
+        meta("FlapMAV-RandomWaypoints-v4", 2_500_000, w_energy=2.0),
+    ]
+    assert policy_names(metas) == [
+        "PPO-MIM w8 (Hover, 0.6M steps)",
+        "PPO-MIM w8 (Hover, 2M steps)",
+        "PPO-SCFM w8 (Hover, 0.6M steps)",  # the whole task: it still pairs with its MIM
+        "PPO-MIM w8 (Circle)",  # one budget on its task: no note
+        "PPO-MIM w8",
+        "PPO-MIM w2",  # different budgets but different names
+    ]
+    assert aggregate.pairs([{"agent": n} for n in policy_names(metas)]) == [
+        ("PPO-MIM w8 (Hover, 0.6M steps)", "PPO-SCFM w8 (Hover, 0.6M steps)")
+    ]
+    assert aggregate.kind("PPO-MIM w8 (Hover, 2M steps)", MANEUVER_TASKS) == "specialist"
+    assert policy_names(metas[3:]) == [policy_name(m) for m in metas[3:]], "no budget told, none named"
 
 
 def test_a_learned_policy_is_an_agent():
