@@ -121,7 +121,7 @@ trainers: build-all  ## SB3 against RLlib on the hover config (3 seeds each, abo
 	$(PY) training/plot_learning.py training/policies/trainers --out training/results/trainers/learning_curves.png
 	$(PY) training/update_readme.py
 
-policies: build-all  ## Train the published study (23 groups x 5 seeds of PPO: generalists, residuals, specialists, and two on randomised vehicles; about 3.3 h on 2 cores, the sum of its groups' times in study.json) with Ray Tune into training/policies/study/
+policies: build-all  ## Train the published study (25 groups x 5 seeds of PPO: generalists, residuals, specialists, and two on randomised vehicles; about 3.6 h on 2 cores, the sum of its groups' times in study.json) with Ray Tune into training/policies/study/
 	$(PY) training/tune_sweep.py training/sweeps/study.toml --out training/policies/study --no-evaluate
 
 evaluation: build-all  ## Score the study and the baselines (videos into $(OUT)/videos); the Pareto plot, the learning curves; the robustness study (model error, delays, noise); refresh the README

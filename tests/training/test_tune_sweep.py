@@ -31,6 +31,7 @@ def test_the_study_file_is_the_published_study():
         *("regimes_mim_w8", "residual_mim_roll_w8", "residual_mim_roll_w2_f0.1"),
         *("regimes_mim_w8_randomized", "residual_mim_roll_w2_f0.1_randomized", "residual_scfm_w8"),
         *(f"specialist_{a}_{m}" for a in ("mim", "scfm") for m in MANEUVERS),
+        *("specialist_mim_hover_2m", "specialist_mim_circle_2m"),
     ]
     assert sweep.groups[1].config == "generalist.toml" and sweep.groups[4].config == "generalist_scfm.toml"
     assert {g.config for g in sweep.groups[5:11]} == {"regimes.toml"}
