@@ -9,9 +9,9 @@ pub use crate::control::Actuation;
 use crate::control::{ControllerSpec, CONTROLLER_NAMES};
 use crate::error::{Error, Range};
 use crate::fields::{checked_by_serde, field_table, FieldInfo, Table};
+pub use crate::task::Task;
 
 use super::randomize::{Spreads, RANDOMIZABLE};
-pub use crate::task::Task;
 
 /// The version of every environment, the `-v<N>` of its id. It goes up whenever an
 /// environment returns something else for the same seed and actions:
@@ -34,8 +34,9 @@ pub use crate::task::Task;
 ///   `precision_scale_m` = 2 cm): a centimetre of error costs 0.24 a step, as much as 12 %
 ///   more power at the new default `w_energy` = 2 (it cost 0.04, next to an energy term of
 ///   0.5); the energy term counts the energy above hover's (0 while hovering), so that a
-///   large energy weight does not make ending an episode early pay; RandomWaypoints flies 3-D paths that need turns (Y no
-///   longer 0) and, one episode in four, a dash: forward flight to 2-10 m/s.
+///   large energy weight does not make ending an episode early pay; RandomWaypoints
+///   flies 3-D paths that need turns (Y no longer 0) and, one episode in four, a dash:
+///   forward flight to 2-10 m/s.
 ///
 /// A new task (a row of [`crate::task::TASKS`]) is a new environment id that leaves the
 /// others' returns alone: it does not change the version.
