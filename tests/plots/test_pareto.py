@@ -26,3 +26,15 @@ def test_every_learned_kind_is_a_line_of_its_own():
         ("MIM+roll-residual", "8", " (RandomRegimes)"),
         ("SCFM-residual", "8", " (RandomRegimes)"),
     ]
+
+
+def test_the_specialists_of_every_maneuver_are_one_kind_and_their_budget_a_note():
+    from flapmav_env.plots.pareto import _parse
+
+    maneuvers = ("Hover", "Circle")
+    assert _parse("PPO-MIM w8 (Hover, 2M steps)", maneuvers) == (("MIM", " (specialist)"), 8.0, ", 2M steps")
+    assert _parse("PPO-MIM w8 (Circle)", maneuvers) == (("MIM", " (specialist)"), 8.0, "")
+    assert _parse("PPO-SCFM w8 (Hover, 0.6M steps)", maneuvers)[0] == ("SCFM", " (specialist)")
+    # A policy of a training task that is no maneuver keeps its name as its kind.
+    assert _parse("PPO-MIM w8 (RandomRegimes)", maneuvers) == (("MIM", " (RandomRegimes)"), 8.0, "")
+    assert _parse("MIM", maneuvers) is None
