@@ -12,11 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ..study.aggregate import kind
 from . import pyplot
 
 _NAME = re.compile(r"PPO-(?P<actuation>[A-Za-z+-]+?) w(?P<w>[0-9.e+-]+)(?P<rest>.*)")
-# A specialist's name holds its maneuver, and its budget where the study trained two.
-_SPECIALIST = re.compile(r" \((?P<task>[A-Za-z]+)(?:, (?P<budget>[^)]+ steps))?\)")
 _STYLE = {"MIM": ("tab:blue", "s"), "MIM+roll": ("tab:cyan", "^"), "SCFM": ("tab:orange", "D")}
 # The other learned kinds (residuals, the generalist of every regime, specialists), a colour
 # each, the same on every panel.
@@ -90,9 +89,11 @@ def _parse(name: str, maneuvers: Sequence[str]) -> tuple[tuple[str, str], float,
     if not m:
         return None
     rest, note = m["rest"], ""
-    s = _SPECIALIST.fullmatch(rest)
-    if s and s["task"] in maneuvers:
-        rest, note = " (specialist)", f", {s['budget']}" if s["budget"] else ""
+    if kind(name, maneuvers) == "specialist":  # its maneuver is its first note
+        notes = ["specialist", *rest.strip()[1:-1].split(", ")[1:]]
+        if notes[-1].endswith("M steps"):  # the budget, last (policy_names)
+            note = f", {notes.pop()}"
+        rest = f" ({', '.join(notes)})"
     return (m["actuation"], rest), float(m["w"]), note
 
 
